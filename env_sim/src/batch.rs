@@ -1,0 +1,799 @@
+//! The batched simulator: many episodes stepped together, struct-of-arrays, no allocation per step.
+//!
+//! Agents of one species are stored episode-major (all rovers of episode 0, then of episode 1, ...)
+//! and so are the observation, action and reward buffers, so a policy reads a whole species across
+//! all episodes as one contiguous matrix. Episodes may have different team compositions (the
+//! mainland evaluates sampled teams together); all share the scenario and step in lockstep.
+
+use crate::rng::EpisodeRng;
+use crate::scenario::{Scenario, TeamSpec};
+use crate::species::*;
+use std::ops::Range;
+
+/// Marks "no agent" in credit and detector slots.
+pub const NO_AGENT: u32 = u32::MAX;
+
+/// Per-species arrays of one kind of agent, episode-major.
+#[derive(Clone, Debug, Default)]
+pub struct Agents {
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+    /// Drone height dz; 0 on the ground.
+    pub z: Vec<f32>,
+    /// Current observation radius: rover o, comms 5 or 15, drone footprint half-width 5 dz.
+    pub radius: Vec<f32>,
+    /// Energy left in units (rovers, drones with limited energy); unused otherwise.
+    pub energy: Vec<f32>,
+    pub active: Vec<bool>,
+    /// Comms only: settled for good.
+    pub settled: Vec<bool>,
+    /// Index of the episode each agent belongs to.
+    pub episode: Vec<u32>,
+}
+
+/// What does not change about a POI between episodes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoiSpec {
+    pub base_value: f32,
+    pub coupling: u32,
+    pub timed: bool,
+    pub low_power: bool,
+    pub fixed: Option<[f32; 2]>,
+}
+
+/// POI state of every episode; POI k of episode e is at index `e * n_pois + k`.
+#[derive(Clone, Debug, Default)]
+pub struct Pois {
+    pub spec: Vec<PoiSpec>,
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
+    /// Current value V_k(t).
+    pub value: Vec<f32>,
+    pub detected: Vec<bool>,
+    /// The drone (index within its episode) that first detected it; `NO_AGENT` if none did.
+    pub detected_by_drone: Vec<u32>,
+    /// Best score over the states so far.
+    pub best: Vec<f32>,
+    /// First state on which `best` was reached.
+    pub best_step: Vec<u32>,
+    /// The rovers (episode indices) credited on `best_step`, `max_coupling` slots per POI.
+    pub credit_rovers: Vec<u32>,
+    /// The comms station credited on `best_step`.
+    pub credit_comms: Vec<u32>,
+}
+
+/// What a step writes: observations and dense rewards, species by species, episode-major.
+#[derive(Clone, Debug, Default)]
+pub struct StepOutput {
+    /// `obs[s]` holds `agents(s) x obs_dim(s)` values.
+    pub obs: PerSpecies<Vec<f32>>,
+    /// `reward[s]` holds the dense reward (eq. 10) of each agent on the new state.
+    pub reward: PerSpecies<Vec<f32>>,
+}
+
+/// A batch that cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BatchError {
+    #[error("scenario `{0}` has stages: pick one with Scenario::stage(n) first")]
+    Staged(String),
+    #[error("a batch needs at least one episode")]
+    Empty,
+    #[error("{0} seeds given for {1} episodes")]
+    SeedCount(usize, usize),
+}
+
+/// The per-episode result of scoring.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeScore {
+    /// phi = sum over POIs of the best score (eq. 8).
+    pub team_fitness: f64,
+    pub pois_visited: usize,
+    pub pois_total: usize,
+}
+
+impl EpisodeScore {
+    pub fn fraction_visited(&self) -> f64 {
+        self.pois_visited as f64 / self.pois_total.max(1) as f64
+    }
+}
+
+/// Hot copies of the scenario's numbers.
+#[derive(Clone, Debug)]
+struct Params {
+    width: f32,
+    height: f32,
+    start_square: f32,
+    steps: u32,
+    observe_position: bool,
+    require_comms: bool,
+    start_energy: PerSpecies<Option<f32>>,
+    rover_initial_radius: f32,
+    rover_fixed_radius: Option<f32>,
+}
+
+#[derive(Clone, Debug)]
+pub struct EnvBatch {
+    scenario: Scenario,
+    p: Params,
+    teams: Vec<TeamSpec>,
+    /// `offsets[s][e]..offsets[s][e + 1]` are the agents of species s in episode e.
+    offsets: PerSpecies<Vec<usize>>,
+    agents: PerSpecies<Agents>,
+    pois: Pois,
+    n_pois: usize,
+    max_coupling: usize,
+    seeds: Vec<u64>,
+    rngs: Vec<EpisodeRng>,
+    t: u32,
+    started: bool,
+    /// (distance, rover index) of the rovers covering one POI; reused, never reallocated.
+    scratch: Vec<(f32, u32)>,
+}
+
+#[inline]
+fn clamp_finite(v: f32, lo: f32, hi: f32) -> f32 {
+    // A non-finite action component (a diverged policy, a malformed message) counts as 0.
+    let v = if v.is_finite() { v } else { 0.0 };
+    v.clamp(lo, hi)
+}
+
+/// Quadrant of a relative position: NE, NW, SW, SE = 0..4. A point on an axis belongs to the
+/// quadrant counter-clockwise of it; the origin to NE.
+#[inline]
+pub fn quadrant(dx: f32, dy: f32) -> usize {
+    if dx > 0.0 && dy >= 0.0 {
+        0
+    } else if dx <= 0.0 && dy > 0.0 {
+        1
+    } else if dx < 0.0 && dy <= 0.0 {
+        2
+    } else if dx >= 0.0 && dy < 0.0 {
+        3
+    } else {
+        0
+    }
+}
+
+impl EnvBatch {
+    /// One episode per team. Call [`EnvBatch::reset`] before stepping.
+    pub fn new(scenario: &Scenario, teams: Vec<TeamSpec>) -> Result<EnvBatch, BatchError> {
+        if scenario.is_staged() {
+            return Err(BatchError::Staged(scenario.name.clone()));
+        }
+        if teams.is_empty() {
+            return Err(BatchError::Empty);
+        }
+        let p = Params {
+            width: scenario.world.width,
+            height: scenario.world.height,
+            start_square: scenario.world.start_square,
+            steps: scenario.steps,
+            observe_position: scenario.observe_position,
+            require_comms: scenario.require_comms,
+            start_energy: PerSpecies::from_fn(|s| scenario.start_energy(s)),
+            rover_initial_radius: scenario
+                .rover
+                .fixed_radius
+                .unwrap_or(scenario.rover.initial_radius),
+            rover_fixed_radius: scenario.rover.fixed_radius,
+        };
+        let mut spec = Vec::new();
+        for g in &scenario.pois {
+            for j in 0..g.count {
+                spec.push(PoiSpec {
+                    base_value: g.value,
+                    coupling: g.coupling,
+                    timed: g.timed,
+                    low_power: g.low_power,
+                    fixed: g.positions.as_ref().map(|ps| ps[j]),
+                });
+            }
+        }
+        let n_pois = spec.len();
+        let max_coupling = spec.iter().map(|s| s.coupling as usize).max().unwrap_or(1);
+        let n = teams.len();
+        let offsets = PerSpecies::from_fn(|s| {
+            let mut o = Vec::with_capacity(n + 1);
+            o.push(0);
+            for t in &teams {
+                o.push(o.last().unwrap() + t.count(s));
+            }
+            o
+        });
+        let agents = PerSpecies::from_fn(|s| {
+            let m = offsets[s][n];
+            let mut a = Agents {
+                x: vec![0.0; m],
+                y: vec![0.0; m],
+                z: vec![0.0; m],
+                radius: vec![0.0; m],
+                energy: vec![0.0; m],
+                active: vec![true; m],
+                settled: vec![false; m],
+                episode: vec![0; m],
+            };
+            for e in 0..n {
+                for i in offsets[s][e]..offsets[s][e + 1] {
+                    a.episode[i] = e as u32;
+                }
+            }
+            a
+        });
+        let total = n * n_pois;
+        let pois = Pois {
+            spec,
+            x: vec![0.0; total],
+            y: vec![0.0; total],
+            value: vec![0.0; total],
+            detected: vec![false; total],
+            detected_by_drone: vec![NO_AGENT; total],
+            best: vec![0.0; total],
+            best_step: vec![0; total],
+            credit_rovers: vec![NO_AGENT; total * max_coupling],
+            credit_comms: vec![NO_AGENT; total],
+        };
+        let max_rovers = teams.iter().map(|t| t.rovers).max().unwrap_or(0);
+        Ok(EnvBatch {
+            scenario: scenario.clone(),
+            p,
+            teams,
+            offsets,
+            agents,
+            pois,
+            n_pois,
+            max_coupling,
+            seeds: vec![0; n],
+            rngs: vec![EpisodeRng::new(0); n],
+            t: 0,
+            started: false,
+            scratch: Vec::with_capacity(max_rovers),
+        })
+    }
+
+    /// `n` episodes of the same team.
+    pub fn uniform(scenario: &Scenario, team: TeamSpec, n: usize) -> Result<EnvBatch, BatchError> {
+        EnvBatch::new(scenario, vec![team; n])
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+    pub fn episodes(&self) -> usize {
+        self.teams.len()
+    }
+    pub fn team(&self, e: usize) -> TeamSpec {
+        self.teams[e]
+    }
+    pub fn teams(&self) -> &[TeamSpec] {
+        &self.teams
+    }
+    pub fn seed(&self, e: usize) -> u64 {
+        self.seeds[e]
+    }
+    /// Index of the current state: 0 after reset, `steps` when done.
+    pub fn t(&self) -> u32 {
+        self.t
+    }
+    pub fn is_done(&self) -> bool {
+        self.started && self.t >= self.p.steps
+    }
+    pub fn n_pois(&self) -> usize {
+        self.n_pois
+    }
+    pub fn obs_dim(&self, s: Species) -> usize {
+        s.obs_dim(self.p.observe_position)
+    }
+    /// Number of agents of species `s` over all episodes.
+    pub fn agent_count(&self, s: Species) -> usize {
+        *self.offsets[s].last().unwrap()
+    }
+    /// Rows of species `s` that belong to episode `e`.
+    pub fn range(&self, s: Species, e: usize) -> Range<usize> {
+        self.offsets[s][e]..self.offsets[s][e + 1]
+    }
+    pub fn poi_range(&self, e: usize) -> Range<usize> {
+        e * self.n_pois..(e + 1) * self.n_pois
+    }
+    pub fn agents(&self, s: Species) -> &Agents {
+        &self.agents[s]
+    }
+    pub fn pois(&self) -> &Pois {
+        &self.pois
+    }
+    pub fn max_coupling(&self) -> usize {
+        self.max_coupling
+    }
+
+    /// Energy left as a fraction of the start energy; 1 when unlimited.
+    pub fn energy_fraction(&self, s: Species, i: usize) -> f32 {
+        match self.p.start_energy[s] {
+            Some(e0) => self.agents[s].energy[i] / e0,
+            None => 1.0,
+        }
+    }
+
+    /// Buffers of the right sizes for this batch's observations and rewards.
+    pub fn new_output(&self) -> StepOutput {
+        StepOutput {
+            obs: PerSpecies::from_fn(|s| vec![0.0; self.agent_count(s) * self.obs_dim(s)]),
+            reward: PerSpecies::from_fn(|s| vec![0.0; self.agent_count(s)]),
+        }
+    }
+
+    /// An action buffer of the right sizes, all zeros.
+    pub fn new_actions(&self) -> PerSpecies<Vec<f32>> {
+        PerSpecies::from_fn(|s| vec![0.0; self.agent_count(s) * ACTION_DIM])
+    }
+
+    /// Places every episode anew from its seed and produces state 0.
+    pub fn reset(&mut self, seeds: &[u64], out: &mut StepOutput) -> Result<(), BatchError> {
+        if seeds.len() != self.episodes() {
+            return Err(BatchError::SeedCount(seeds.len(), self.episodes()));
+        }
+        self.t = 0;
+        self.started = true;
+        for e in 0..self.episodes() {
+            self.seeds[e] = seeds[e];
+            self.rngs[e] = EpisodeRng::new(seeds[e]);
+            self.place(e);
+        }
+        self.update_values();
+        for e in 0..self.episodes() {
+            self.detect(e);
+        }
+        self.observe(out);
+        self.score();
+        Ok(())
+    }
+
+    /// Applies `actions` (per species, episode-major, [`ACTION_DIM`] per agent) and produces the
+    /// next state.
+    ///
+    /// # Panics
+    /// If the batch was not reset, is done, or a buffer has the wrong length: these are bugs in the
+    /// caller, not conditions of the world.
+    pub fn step(&mut self, actions: &PerSpecies<Vec<f32>>, out: &mut StepOutput) {
+        assert!(self.started, "EnvBatch::step before reset");
+        assert!(!self.is_done(), "EnvBatch::step after the last step");
+        for s in Species::ALL {
+            assert_eq!(
+                actions[s].len(),
+                self.agent_count(s) * ACTION_DIM,
+                "{s} action buffer length"
+            );
+        }
+        self.t += 1;
+        self.apply_actions(actions);
+        self.update_values();
+        for e in 0..self.episodes() {
+            self.detect(e);
+        }
+        self.observe(out);
+        self.score();
+    }
+
+    fn place(&mut self, e: usize) {
+        let p = &self.p;
+        let rng = &mut self.rngs[e];
+        let (cx, cy, half) = (p.width / 2.0, p.height / 2.0, p.start_square / 2.0);
+        for s in Species::ALL {
+            let a = &mut self.agents[s];
+            for i in self.offsets[s][e]..self.offsets[s][e + 1] {
+                a.x[i] = rng.uniform(cx - half, cx + half);
+                a.y[i] = rng.uniform(cy - half, cy + half);
+                a.active[i] = true;
+                a.settled[i] = false;
+                a.energy[i] = p.start_energy[s].unwrap_or(0.0);
+                let (z, r) = match s {
+                    Species::Rover => (0.0, p.rover_initial_radius),
+                    Species::Drone => (1.0, DRONE_FOOTPRINT_PER_HEIGHT),
+                    Species::Comms => (0.0, COMMS_MOVING_RADIUS),
+                };
+                a.z[i] = z;
+                a.radius[i] = r;
+            }
+        }
+        let mc = self.max_coupling;
+        for k in 0..self.n_pois {
+            let g = e * self.n_pois + k;
+            let [x, y] = match self.pois.spec[k].fixed {
+                Some(xy) => xy,
+                None => loop {
+                    let x = rng.uniform(0.0, p.width);
+                    let y = rng.uniform(0.0, p.height);
+                    if (x - cx).abs() > half || (y - cy).abs() > half {
+                        break [x, y];
+                    }
+                },
+            };
+            self.pois.x[g] = x;
+            self.pois.y[g] = y;
+            self.pois.detected[g] = false;
+            self.pois.detected_by_drone[g] = NO_AGENT;
+            self.pois.best[g] = 0.0;
+            self.pois.best_step[g] = 0;
+            self.pois.credit_comms[g] = NO_AGENT;
+            self.pois.credit_rovers[g * mc..(g + 1) * mc].fill(NO_AGENT);
+        }
+    }
+
+    fn apply_actions(&mut self, actions: &PerSpecies<Vec<f32>>) {
+        let (w, h) = (self.p.width, self.p.height);
+        for s in Species::ALL {
+            let lo = s.action_low();
+            let hi = s.action_high();
+            let e0 = self.p.start_energy[s];
+            let fixed_radius = self.p.rover_fixed_radius;
+            let a = &mut self.agents[s];
+            let act = &actions[s];
+            for i in 0..a.x.len() {
+                if !a.active[i] {
+                    continue;
+                }
+                let dx = clamp_finite(act[i * 3], lo[0], hi[0]);
+                let dy = clamp_finite(act[i * 3 + 1], lo[1], hi[1]);
+                let u = clamp_finite(act[i * 3 + 2], lo[2], hi[2]);
+                let v = (dx * dx + dy * dy).sqrt();
+                match s {
+                    Species::Comms => {
+                        if a.settled[i] {
+                            continue;
+                        }
+                        if u >= 0.5 {
+                            a.settled[i] = true;
+                            a.radius[i] = COMMS_SETTLED_RADIUS;
+                            continue;
+                        }
+                        a.radius[i] = COMMS_MOVING_RADIUS;
+                    }
+                    Species::Rover | Species::Drone => {
+                        let (radius, cost) = if s == Species::Rover {
+                            let o = fixed_radius.unwrap_or(u);
+                            (o, 0.5 * o + 0.3 * v)
+                        } else {
+                            (DRONE_FOOTPRINT_PER_HEIGHT * u, 0.4 * u + 0.3 * v)
+                        };
+                        if e0.is_some() {
+                            if a.energy[i] < cost {
+                                a.active[i] = false;
+                                continue;
+                            }
+                            a.energy[i] -= cost;
+                        }
+                        a.radius[i] = radius;
+                        if s == Species::Drone {
+                            a.z[i] = u;
+                        }
+                    }
+                }
+                a.x[i] = (a.x[i] + dx).clamp(0.0, w);
+                a.y[i] = (a.y[i] + dy).clamp(0.0, h);
+            }
+        }
+    }
+
+    fn update_values(&mut self) {
+        let t = self.t as f32;
+        let n = self.n_pois;
+        for (g, v) in self.pois.value.iter_mut().enumerate() {
+            let spec = &self.pois.spec[g % n];
+            *v = if spec.timed {
+                (spec.base_value - t).max(0.0)
+            } else {
+                spec.base_value
+            };
+        }
+    }
+
+    /// Drones detect the low-power POIs under their footprints, then each rover in agent order
+    /// draws its chance (o / 100) for each undetected one within its radius.
+    fn detect(&mut self, e: usize) {
+        let pois = &mut self.pois;
+        let drones = &self.agents[Species::Drone];
+        let rovers = &self.agents[Species::Rover];
+        let d0 = self.offsets[Species::Drone][e];
+        let r0 = self.offsets[Species::Rover][e];
+        for k in e * self.n_pois..(e + 1) * self.n_pois {
+            if !pois.spec[k - e * self.n_pois].low_power || pois.detected[k] {
+                continue;
+            }
+            let mut best = (f32::INFINITY, NO_AGENT);
+            for j in self.offsets[Species::Drone][e]..self.offsets[Species::Drone][e + 1] {
+                if !drones.active[j] {
+                    continue;
+                }
+                let dx = pois.x[k] - drones.x[j];
+                let dy = pois.y[k] - drones.y[j];
+                let h = drones.radius[j];
+                if dx.abs() <= h && dy.abs() <= h {
+                    let d2 = dx * dx + dy * dy;
+                    if d2 < best.0 {
+                        best = (d2, (j - d0) as u32);
+                    }
+                }
+            }
+            if best.1 != NO_AGENT {
+                pois.detected[k] = true;
+                pois.detected_by_drone[k] = best.1;
+            }
+        }
+        let rng = &mut self.rngs[e];
+        for i in r0..self.offsets[Species::Rover][e + 1] {
+            if !rovers.active[i] {
+                continue;
+            }
+            let o = rovers.radius[i];
+            for k in e * self.n_pois..(e + 1) * self.n_pois {
+                if !pois.spec[k - e * self.n_pois].low_power || pois.detected[k] {
+                    continue;
+                }
+                let dx = pois.x[k] - rovers.x[i];
+                let dy = pois.y[k] - rovers.y[i];
+                if dx * dx + dy * dy <= o * o && rng.next_f32() < o / 100.0 {
+                    pois.detected[k] = true;
+                }
+            }
+        }
+    }
+
+    fn observe(&self, out: &mut StepOutput) {
+        for s in Species::ALL {
+            let dim = self.obs_dim(s);
+            let obs = &mut out.obs[s];
+            let rew = &mut out.reward[s];
+            assert_eq!(
+                obs.len(),
+                self.agent_count(s) * dim,
+                "{s} observation buffer length"
+            );
+            assert_eq!(rew.len(), self.agent_count(s), "{s} reward buffer length");
+            for e in 0..self.episodes() {
+                for i in self.range(s, e) {
+                    let row = &mut obs[i * dim..(i + 1) * dim];
+                    match s {
+                        Species::Drone => self.drone_obs(i, e, row),
+                        _ => self.density_obs(s, i, e, row),
+                    }
+                    rew[i] = self.dense_reward(s, i, e);
+                }
+            }
+        }
+    }
+
+    /// Rover and comms sensors: quadrant densities (eq. 4, 5), energy, own position.
+    fn density_obs(&self, s: Species, i: usize, e: usize, out: &mut [f32]) {
+        out.fill(0.0);
+        let me = &self.agents[s];
+        if !me.active[i] {
+            return;
+        }
+        let (x, y, r) = (me.x[i], me.y[i], me.radius[i]);
+        let r2 = r * r;
+        for (ch, other) in Species::ALL.into_iter().enumerate() {
+            let a = &self.agents[other];
+            for j in self.range(other, e) {
+                if (other == s && j == i) || !a.active[j] {
+                    continue;
+                }
+                let dx = a.x[j] - x;
+                let dy = a.y[j] - y;
+                let d2 = dx * dx + dy * dy;
+                if d2 <= r2 {
+                    out[quadrant(dx, dy) * 6 + ch] += 1.0 / d2.sqrt().max(1.0);
+                }
+            }
+        }
+        let pois = &self.pois;
+        for k in self.poi_range(e) {
+            let spec = &pois.spec[k - e * self.n_pois];
+            if spec.low_power && !pois.detected[k] {
+                continue;
+            }
+            let dx = pois.x[k] - x;
+            let dy = pois.y[k] - y;
+            let d2 = dx * dx + dy * dy;
+            if d2 <= r2 {
+                let ch = if spec.low_power {
+                    5
+                } else if spec.timed {
+                    4
+                } else {
+                    3
+                };
+                out[quadrant(dx, dy) * 6 + ch] += pois.value[k] / d2.sqrt().max(1.0);
+            }
+        }
+        out[24] = self.energy_fraction(s, i);
+        if self.p.observe_position {
+            out[25] = x / self.p.width;
+            out[26] = y / self.p.height;
+        }
+    }
+
+    /// Drone camera: per-channel counts on the 15 x 15 grid, inside the footprint only.
+    fn drone_obs(&self, i: usize, e: usize, out: &mut [f32]) {
+        out.fill(0.0);
+        let me = &self.agents[Species::Drone];
+        if !me.active[i] {
+            return;
+        }
+        let (x, y, h) = (me.x[i], me.y[i], me.radius[i]);
+        let cells = DRONE_GRID * DRONE_GRID;
+        let mut put = |ch: usize, dx: f32, dy: f32| {
+            if dx.abs() <= h && dy.abs() <= h {
+                let col = (((dx + DRONE_GRID_HALF) / DRONE_CELL) as usize).min(DRONE_GRID - 1);
+                let row = (((dy + DRONE_GRID_HALF) / DRONE_CELL) as usize).min(DRONE_GRID - 1);
+                out[ch * cells + row * DRONE_GRID + col] += 1.0;
+            }
+        };
+        // Channel order: rovers, POIs, comms, drones.
+        for (ch, s) in [
+            (0, Species::Rover),
+            (2, Species::Comms),
+            (3, Species::Drone),
+        ] {
+            let a = &self.agents[s];
+            for j in self.range(s, e) {
+                if (s == Species::Drone && j == i) || !a.active[j] {
+                    continue;
+                }
+                put(ch, a.x[j] - x, a.y[j] - y);
+            }
+        }
+        for k in self.poi_range(e) {
+            put(1, self.pois.x[k] - x, self.pois.y[k] - y);
+        }
+        out[cells * DRONE_CHANNELS] = self.energy_fraction(Species::Drone, i);
+        if self.p.observe_position {
+            out[cells * DRONE_CHANNELS + 1] = x / self.p.width;
+            out[cells * DRONE_CHANNELS + 2] = y / self.p.height;
+        }
+    }
+
+    /// Eq. 10: the best value-over-distance of any POI with value left.
+    fn dense_reward(&self, s: Species, i: usize, e: usize) -> f32 {
+        let me = &self.agents[s];
+        if !me.active[i] {
+            return 0.0;
+        }
+        let (x, y) = (me.x[i], me.y[i]);
+        let mut best = 0.0f32;
+        for k in self.poi_range(e) {
+            let v = self.pois.value[k];
+            if v <= 0.0 {
+                continue;
+            }
+            if s != Species::Drone
+                && self.pois.spec[k - e * self.n_pois].low_power
+                && !self.pois.detected[k]
+            {
+                continue;
+            }
+            let dx = self.pois.x[k] - x;
+            let dy = self.pois.y[k] - y;
+            best = best.max(v / (dx * dx + dy * dy).sqrt().max(1.0));
+        }
+        best
+    }
+
+    /// Eq. 8 on the current state: each POI's score, and the running best with its credit.
+    fn score(&mut self) {
+        let mc = self.max_coupling;
+        let require_comms = self.p.require_comms;
+        let rovers = &self.agents[Species::Rover];
+        let comms = &self.agents[Species::Comms];
+        let pois = &mut self.pois;
+        let scratch = &mut self.scratch;
+        for e in 0..self.teams.len() {
+            let rr = self.offsets[Species::Rover][e]..self.offsets[Species::Rover][e + 1];
+            let cr = self.offsets[Species::Comms][e]..self.offsets[Species::Comms][e + 1];
+            for k in e * self.n_pois..(e + 1) * self.n_pois {
+                let spec = pois.spec[k - e * self.n_pois];
+                let v = pois.value[k];
+                if v <= 0.0 || (spec.low_power && !pois.detected[k]) {
+                    continue;
+                }
+                let (px, py) = (pois.x[k], pois.y[k]);
+                let c = spec.coupling as usize;
+                scratch.clear();
+                for j in rr.clone() {
+                    if !rovers.active[j] {
+                        continue;
+                    }
+                    let dx = rovers.x[j] - px;
+                    let dy = rovers.y[j] - py;
+                    let d2 = dx * dx + dy * dy;
+                    let o = rovers.radius[j];
+                    if d2 <= o * o {
+                        scratch.push((d2.sqrt(), (j - rr.start) as u32));
+                    }
+                }
+                if scratch.len() < c {
+                    continue;
+                }
+                let mut station = NO_AGENT;
+                if require_comms {
+                    let mut best_d2 = f32::INFINITY;
+                    for j in cr.clone() {
+                        let dx = comms.x[j] - px;
+                        let dy = comms.y[j] - py;
+                        let d2 = dx * dx + dy * dy;
+                        let r = comms.radius[j];
+                        if d2 <= r * r && d2 < best_d2 {
+                            best_d2 = d2;
+                            station = (j - cr.start) as u32;
+                        }
+                    }
+                    if station == NO_AGENT {
+                        continue;
+                    }
+                }
+                if c == 1 {
+                    let m = scratch
+                        .iter()
+                        .copied()
+                        .reduce(|a, b| if b.0 < a.0 { b } else { a })
+                        .unwrap();
+                    scratch[0] = m;
+                } else {
+                    scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                }
+                let sum: f32 = scratch[..c].iter().map(|(d, _)| d.max(1.0)).sum();
+                let score = v * c as f32 / sum;
+                if score > pois.best[k] {
+                    pois.best[k] = score;
+                    pois.best_step[k] = self.t;
+                    pois.credit_comms[k] = station;
+                    let slots = &mut pois.credit_rovers[k * mc..(k + 1) * mc];
+                    slots.fill(NO_AGENT);
+                    for (slot, (_, j)) in slots.iter_mut().zip(&scratch[..c]) {
+                        *slot = *j;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Team fitness (eq. 8) and POIs visited of episode `e` so far.
+    pub fn episode_score(&self, e: usize) -> EpisodeScore {
+        let best = &self.pois.best[self.poi_range(e)];
+        EpisodeScore {
+            team_fitness: best.iter().map(|&b| b as f64).sum(),
+            pois_visited: best.iter().filter(|&&b| b > 0.0).count(),
+            pois_total: self.n_pois,
+        }
+    }
+
+    /// Individual fitness (eq. 9 credit) of every agent of episode `e`, species by species in
+    /// agent order.
+    pub fn individual_fitness(&self, e: usize) -> PerSpecies<Vec<f64>> {
+        let mut f = PerSpecies::from_fn(|s| vec![0.0f64; self.teams[e].count(s)]);
+        let mc = self.max_coupling;
+        for k in self.poi_range(e) {
+            let b = self.pois.best[k] as f64;
+            if b <= 0.0 {
+                continue;
+            }
+            for &j in &self.pois.credit_rovers[k * mc..(k + 1) * mc] {
+                if j != NO_AGENT {
+                    f[Species::Rover][j as usize] += b;
+                }
+            }
+            let c = self.pois.credit_comms[k];
+            if c != NO_AGENT {
+                f[Species::Comms][c as usize] += b;
+            }
+            let d = self.pois.detected_by_drone[k];
+            if d != NO_AGENT {
+                f[Species::Drone][d as usize] += b;
+            }
+        }
+        f
+    }
+
+    /// Species fitness in episode `e`: the sum of its members' credit (eq. 1).
+    pub fn species_fitness(&self, e: usize) -> PerSpecies<f64> {
+        let f = self.individual_fitness(e);
+        PerSpecies::from_fn(|s| f[s].iter().sum())
+    }
+}

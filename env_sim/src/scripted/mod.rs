@@ -1,0 +1,66 @@
+//! Built-in scripted teams that frame what learning must achieve.
+//!
+//! - [`RandomTeam`]: uniform actions, the floor.
+//! - [`GreedyTeam`]: each agent acts on its own observation vector and its memory of it, exactly
+//!   what a learned policy sees: the fair bar a learned team must beat.
+//! - [`OracleTeam`]: sees the whole world and plans; the ceiling learned teams are measured against.
+
+mod greedy;
+mod oracle;
+mod random;
+
+pub use greedy::GreedyTeam;
+pub use oracle::OracleTeam;
+pub use random::RandomTeam;
+
+use crate::batch::{EnvBatch, StepOutput};
+use crate::species::PerSpecies;
+
+/// A team controller for every episode of a batch.
+pub trait TeamPolicy {
+    /// Called after `EnvBatch::reset`, before the first `act`.
+    fn reset(&mut self, batch: &EnvBatch);
+    /// Writes the actions for the next step, given the state just produced.
+    fn act(&mut self, batch: &EnvBatch, out: &StepOutput, actions: &mut PerSpecies<Vec<f32>>);
+}
+
+/// Direction of each quadrant (NE, NW, SW, SE) as a unit vector.
+pub(crate) const QUADRANT_DIR: [[f32; 2]; 4] = [
+    [
+        std::f32::consts::FRAC_1_SQRT_2,
+        std::f32::consts::FRAC_1_SQRT_2,
+    ],
+    [
+        -std::f32::consts::FRAC_1_SQRT_2,
+        std::f32::consts::FRAC_1_SQRT_2,
+    ],
+    [
+        -std::f32::consts::FRAC_1_SQRT_2,
+        -std::f32::consts::FRAC_1_SQRT_2,
+    ],
+    [
+        std::f32::consts::FRAC_1_SQRT_2,
+        -std::f32::consts::FRAC_1_SQRT_2,
+    ],
+];
+
+/// Plays every episode of `batch` to the end with `policy`; returns nothing, the batch holds the
+/// scores. `on_state` sees every state, state 0 included (for dumps and recordings).
+pub fn run_episodes(
+    batch: &mut EnvBatch,
+    policy: &mut dyn TeamPolicy,
+    seeds: &[u64],
+    mut on_state: impl FnMut(&EnvBatch),
+) -> Result<(), crate::batch::BatchError> {
+    let mut out = batch.new_output();
+    let mut actions = batch.new_actions();
+    batch.reset(seeds, &mut out)?;
+    policy.reset(batch);
+    on_state(batch);
+    while !batch.is_done() {
+        policy.act(batch, &out, &mut actions);
+        batch.step(&actions, &mut out);
+        on_state(batch);
+    }
+    Ok(())
+}

@@ -1,0 +1,103 @@
+//! Recorded states, with the field names of `EnvState`, `AgentState` and `PoiState` in the ROS
+//! interface, so a dump, a bag and a topic all read the same.
+
+use crate::batch::EnvBatch;
+use crate::species::Species;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AgentState {
+    /// "rover_0", "drone_3", "comms_1", ...: species name and index within the species.
+    pub agent_id: String,
+    pub species: Species,
+    pub x: f32,
+    pub y: f32,
+    /// Drone height dz; 0 on the ground.
+    pub z: f32,
+    /// Current observation radius (rover o, comms 5 or 15, drone footprint half-width h).
+    pub radius: f32,
+    /// Fraction of the start energy left; 1 when unlimited.
+    pub energy: f32,
+    pub settled: bool,
+    pub active: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PoiState {
+    pub id: u32,
+    pub timed: bool,
+    pub low_power: bool,
+    pub x: f32,
+    pub y: f32,
+    /// Current value V_k(t).
+    pub value: f32,
+    pub coupling: u32,
+    pub detected: bool,
+    /// Max over states so far of s_k(t).
+    pub best_score: f32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnvState {
+    pub episode: u32,
+    pub step: u32,
+    pub agents: Vec<AgentState>,
+    pub pois: Vec<PoiState>,
+    /// Sum of the best scores so far.
+    pub team_fitness: f64,
+}
+
+/// The agent id of index `i` (within its species) of species `s`.
+pub fn agent_id(s: Species, i: usize) -> String {
+    format!("{}_{}", s.name(), i)
+}
+
+impl EnvBatch {
+    /// The current state of episode `e`; `episode` is the number written into it.
+    pub fn snapshot(&self, e: usize, episode: u32) -> EnvState {
+        let mut agents = Vec::with_capacity(self.team(e).total());
+        for s in Species::ALL {
+            let a = self.agents(s);
+            let r = self.range(s, e);
+            for i in r.clone() {
+                agents.push(AgentState {
+                    agent_id: agent_id(s, i - r.start),
+                    species: s,
+                    x: a.x[i],
+                    y: a.y[i],
+                    z: a.z[i],
+                    radius: a.radius[i],
+                    energy: self.energy_fraction(s, i),
+                    settled: a.settled[i],
+                    active: a.active[i],
+                });
+            }
+        }
+        let p = self.pois();
+        let pr = self.poi_range(e);
+        let pois = pr
+            .clone()
+            .map(|k| {
+                let spec = &p.spec[k - pr.start];
+                PoiState {
+                    id: (k - pr.start) as u32,
+                    timed: spec.timed,
+                    low_power: spec.low_power,
+                    x: p.x[k],
+                    y: p.y[k],
+                    value: p.value[k],
+                    coupling: spec.coupling,
+                    detected: p.detected[k],
+                    best_score: p.best[k],
+                }
+            })
+            .collect();
+        EnvState {
+            episode,
+            step: self.t(),
+            agents,
+            pois,
+            team_fitness: self.episode_score(e).team_fitness,
+        }
+    }
+}

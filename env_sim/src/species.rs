@@ -1,0 +1,113 @@
+//! The three species of the asymmetric rover domain and what is fixed about each.
+
+use serde::{Deserialize, Serialize};
+use std::ops::{Index, IndexMut};
+
+/// A kind of agent. The discriminants are the `species` constants of `AgentObservation.msg`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Species {
+    Rover = 0,
+    Drone = 1,
+    Comms = 2,
+}
+
+/// Every action has three components (rover: dx, dy, o; drone: dx, dy, dz; comms: dx, dy, settle).
+pub const ACTION_DIM: usize = 3;
+
+/// Rover and comms sensors: 4 quadrants x 6 channels, then the energy fraction.
+pub const DENSITY_OBS_DIM: usize = 4 * 6 + 1;
+/// Drone camera: a 15 x 15 grid of 2-unit cells centred on the drone.
+pub const DRONE_GRID: usize = 15;
+pub const DRONE_CELL: f32 = 2.0;
+/// Half the side of the drone grid: it covers +-15 units, the footprint at the largest height.
+pub const DRONE_GRID_HALF: f32 = DRONE_GRID as f32 * DRONE_CELL / 2.0;
+/// Drone channels, in observation order.
+pub const DRONE_CHANNELS: usize = 4;
+pub const DRONE_OBS_DIM: usize = DRONE_GRID * DRONE_GRID * DRONE_CHANNELS + 1;
+
+/// Comms radius while moving and once settled.
+pub const COMMS_MOVING_RADIUS: f32 = 5.0;
+pub const COMMS_SETTLED_RADIUS: f32 = 15.0;
+/// A drone at height dz sees a square of half-width `DRONE_FOOTPRINT_PER_HEIGHT * dz`.
+pub const DRONE_FOOTPRINT_PER_HEIGHT: f32 = 5.0;
+
+impl Species {
+    pub const ALL: [Species; 3] = [Species::Rover, Species::Drone, Species::Comms];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Species::Rover => "rover",
+            Species::Drone => "drone",
+            Species::Comms => "comms",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Species> {
+        Species::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// Lower bounds of the three action components; actions are clamped into them.
+    pub fn action_low(self) -> [f32; ACTION_DIM] {
+        match self {
+            Species::Rover => [-2.0, -2.0, 3.0],
+            Species::Drone => [-2.0, -2.0, 1.0],
+            Species::Comms => [-2.0, -2.0, 0.0],
+        }
+    }
+
+    /// Upper bounds of the three action components.
+    pub fn action_high(self) -> [f32; ACTION_DIM] {
+        match self {
+            Species::Rover => [2.0, 2.0, 10.0],
+            Species::Drone => [2.0, 2.0, 3.0],
+            Species::Comms => [2.0, 2.0, 1.0],
+        }
+    }
+
+    /// Length of the observation vector, with or without the trailing own position.
+    pub fn obs_dim(self, observe_position: bool) -> usize {
+        let base = match self {
+            Species::Rover | Species::Comms => DENSITY_OBS_DIM,
+            Species::Drone => DRONE_OBS_DIM,
+        };
+        base + if observe_position { 2 } else { 0 }
+    }
+}
+
+impl std::fmt::Display for Species {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// One value per species, indexed by [`Species`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PerSpecies<T>(pub [T; 3]);
+
+impl<T> PerSpecies<T> {
+    pub fn from_fn(mut f: impl FnMut(Species) -> T) -> Self {
+        PerSpecies([f(Species::Rover), f(Species::Drone), f(Species::Comms)])
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = (Species, &T)> {
+        Species::ALL.into_iter().zip(self.0.iter())
+    }
+}
+
+impl<T> Index<Species> for PerSpecies<T> {
+    type Output = T;
+    fn index(&self, s: Species) -> &T {
+        &self.0[s as usize]
+    }
+}
+
+impl<T> IndexMut<Species> for PerSpecies<T> {
+    fn index_mut(&mut self, s: Species) -> &mut T {
+        &mut self.0[s as usize]
+    }
+}

@@ -1,0 +1,155 @@
+//! `mcaa simulate`: episodes with a built-in team, scored.
+
+use super::stats::MeanStd;
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use env_sim::scripted::{GreedyTeam, OracleTeam, RandomTeam, TeamPolicy, run_episodes};
+use env_sim::{EnvBatch, Scenario, episode_seed};
+use serde::Serialize;
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// A preset (loose, tight-3, tight-5, tight-7, adapt, classic) or a scenario TOML file.
+    #[arg(long)]
+    pub scenario: String,
+    /// Number of episodes.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: u64,
+    /// Run seed: episode i uses seed S + i. Defaults to the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// The built-in team.
+    #[arg(long, value_enum, default_value_t = PolicyKind::Greedy)]
+    pub policy: PolicyKind,
+    /// Stage of a staged scenario (1-based).
+    #[arg(long, default_value_t = 1)]
+    pub stage: usize,
+    /// Print one JSON object on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write every state of every episode as JSON lines.
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
+    /// Episodes stepped together in one batch.
+    #[arg(long, default_value_t = 64)]
+    pub batch: usize,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum PolicyKind {
+    Random,
+    Greedy,
+    Oracle,
+}
+
+#[derive(Serialize)]
+struct Report {
+    scenario: String,
+    stage: usize,
+    stages: usize,
+    policy: PolicyKind,
+    episodes: u64,
+    seed: u64,
+    pois: usize,
+    team_fitness: MeanStd,
+    fraction_visited: MeanStd,
+}
+
+pub fn run(args: SimulateArgs) -> Result<()> {
+    let full = Scenario::load(&args.scenario)?;
+    if args.stage == 0 {
+        bail!("--stage counts from 1");
+    }
+    let scenario = full.stage(args.stage - 1)?;
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    if args.batch == 0 {
+        bail!("--batch must be at least 1");
+    }
+    let seed = args.seed.unwrap_or(scenario.seed);
+    let mut dump = match &args.dump {
+        Some(p) => Some(BufWriter::new(
+            std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
+        )),
+        None => None,
+    };
+
+    let mut fitness = Vec::with_capacity(args.episodes as usize);
+    let mut visited = Vec::with_capacity(args.episodes as usize);
+    let mut first = 0u64;
+    while first < args.episodes {
+        let n = (args.episodes - first).min(args.batch as u64) as usize;
+        let seeds: Vec<u64> = (0..n as u64)
+            .map(|i| episode_seed(seed, first + i))
+            .collect();
+        let mut batch = EnvBatch::uniform(&scenario, scenario.team, n)?;
+        let mut policy: Box<dyn TeamPolicy> = match args.policy {
+            PolicyKind::Random => Box::new(RandomTeam::new(seed.wrapping_add(first))),
+            PolicyKind::Greedy => Box::new(GreedyTeam::new(&scenario)),
+            PolicyKind::Oracle => Box::new(OracleTeam::new()),
+        };
+        let mut io_error = None;
+        run_episodes(&mut batch, policy.as_mut(), &seeds, |b| {
+            if let (Some(w), None) = (dump.as_mut(), &io_error) {
+                for e in 0..b.episodes() {
+                    let state = b.snapshot(e, (first + e as u64) as u32);
+                    let r = serde_json::to_writer(&mut *w, &state)
+                        .map_err(std::io::Error::from)
+                        .and_then(|_| w.write_all(b"\n"));
+                    if let Err(err) = r {
+                        io_error = Some(err);
+                        break;
+                    }
+                }
+            }
+        })?;
+        if let Some(err) = io_error {
+            return Err(err).context("cannot write the dump");
+        }
+        for e in 0..n {
+            let s = batch.episode_score(e);
+            fitness.push(s.team_fitness);
+            visited.push(s.fraction_visited());
+        }
+        first += n as u64;
+    }
+    if let Some(mut w) = dump {
+        w.flush().context("cannot write the dump")?;
+    }
+
+    let report = Report {
+        scenario: full.name.clone(),
+        stage: args.stage,
+        stages: full.stage_count(),
+        policy: args.policy,
+        episodes: args.episodes,
+        seed,
+        pois: scenario.poi_count(),
+        team_fitness: MeanStd::of(&fitness),
+        fraction_visited: MeanStd::of(&visited),
+    };
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "scenario {} (stage {}/{}), policy {}, {} episodes, seeds {}..{}",
+            report.scenario,
+            report.stage,
+            report.stages,
+            args.policy.to_possible_value().unwrap().get_name(),
+            report.episodes,
+            seed,
+            seed.wrapping_add(args.episodes - 1)
+        );
+        println!("team fitness    {}", report.team_fitness);
+        println!(
+            "POIs visited    {}  (fraction of {})",
+            report.fraction_visited, report.pois
+        );
+    }
+    Ok(())
+}

@@ -374,13 +374,19 @@ impl EnvBatch {
 
     fn place(&mut self, e: usize) {
         let p = &self.p;
+        let start = &self.scenario.start;
         let rng = &mut self.rngs[e];
         let (cx, cy, half) = (p.width / 2.0, p.height / 2.0, p.start_square / 2.0);
         for s in Species::ALL {
             let a = &mut self.agents[s];
+            let fixed = start.of(s);
             for i in self.offsets[s][e]..self.offsets[s][e + 1] {
-                a.x[i] = rng.uniform(cx - half, cx + half);
-                a.y[i] = rng.uniform(cy - half, cy + half);
+                if let Some(&[x, y]) = fixed.get(i - self.offsets[s][e]) {
+                    (a.x[i], a.y[i]) = (x, y);
+                } else {
+                    a.x[i] = rng.uniform(cx - half, cx + half);
+                    a.y[i] = rng.uniform(cy - half, cy + half);
+                }
                 a.active[i] = true;
                 a.settled[i] = false;
                 a.energy[i] = p.start_energy[s].unwrap_or(0.0);

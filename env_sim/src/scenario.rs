@@ -51,6 +51,10 @@ pub struct Scenario {
     /// The default team: used by built-in policies, fixed-composition baselines and validation.
     #[serde(default)]
     pub team: TeamSpec,
+    /// Fixed start positions of the first agents of each species; the rest start at random in the
+    /// start square.
+    #[serde(default)]
+    pub start: StartPositions,
     #[serde(default)]
     pub rover: RoverSpec,
     #[serde(default)]
@@ -87,6 +91,27 @@ pub struct TeamSpec {
     pub drones: usize,
     #[serde(default)]
     pub comms: usize,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartPositions {
+    #[serde(default)]
+    pub rovers: Vec<[f32; 2]>,
+    #[serde(default)]
+    pub drones: Vec<[f32; 2]>,
+    #[serde(default)]
+    pub comms: Vec<[f32; 2]>,
+}
+
+impl StartPositions {
+    pub fn of(&self, s: Species) -> &[[f32; 2]] {
+        match s {
+            Species::Rover => &self.rovers,
+            Species::Drone => &self.drones,
+            Species::Comms => &self.comms,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -391,6 +416,21 @@ impl Scenario {
                 "require_comms is true but the default team has no comms station, so no POI can ever be captured".into(),
             );
         }
+        for sp in Species::ALL {
+            let field = match sp {
+                Species::Rover => "start.rovers",
+                Species::Drone => "start.drones",
+                Species::Comms => "start.comms",
+            };
+            for (j, p) in self.start.of(sp).iter().enumerate() {
+                if !self.inside(*p) {
+                    return Err((
+                        format!("{field}[{j}]"),
+                        format!("{p:?} lies outside the {}x{} world", self.world.width, self.world.height),
+                    ));
+                }
+            }
+        }
         for (f, v) in [
             ("rover.start_energy", self.rover.start_energy),
             ("drone.start_energy", self.drone.start_energy),
@@ -437,6 +477,13 @@ impl Scenario {
         Ok(())
     }
 
+    fn inside(&self, p: [f32; 2]) -> bool {
+        p[0].is_finite()
+            && p[1].is_finite()
+            && (0.0..=self.world.width).contains(&p[0])
+            && (0.0..=self.world.height).contains(&p[1])
+    }
+
     fn validate_pois(&self, groups: &[PoiGroup], path: &str) -> Result<(), (String, String)> {
         if groups.iter().map(|g| g.count).sum::<usize>() == 0 {
             return Err((path.into(), "there are no POIs".into()));
@@ -466,11 +513,7 @@ impl Scenario {
                     ));
                 }
                 for (j, p) in ps.iter().enumerate() {
-                    let inside = p[0].is_finite()
-                        && p[1].is_finite()
-                        && (0.0..=self.world.width).contains(&p[0])
-                        && (0.0..=self.world.height).contains(&p[1]);
-                    if !inside {
+                    if !self.inside(*p) {
                         return Err((
                             format!("{path}[{i}].positions[{j}]"),
                             format!(

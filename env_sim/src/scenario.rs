@@ -426,7 +426,10 @@ impl Scenario {
                 if !self.inside(*p) {
                     return Err((
                         format!("{field}[{j}]"),
-                        format!("{p:?} lies outside the {}x{} world", self.world.width, self.world.height),
+                        format!(
+                            "{p:?} lies outside the {}x{} world",
+                            self.world.width, self.world.height
+                        ),
                     ));
                 }
             }

@@ -18,5 +18,8 @@ pub fn one_episode(scenario: &Scenario) -> (EnvBatch, StepOutput, PerSpecies<Vec
 }
 
 pub fn assert_close(got: f32, want: f32, what: &str) {
-    assert!((got - want).abs() <= 1e-5 * want.abs().max(1.0), "{what}: got {got}, want {want}");
+    assert!(
+        (got - want).abs() <= 1e-5 * want.abs().max(1.0),
+        "{what}: got {got}, want {want}"
+    );
 }

@@ -83,7 +83,11 @@ fn rover_observation_densities() {
     assert_close(c[3 * 6 + 3], 0.0, "vanilla out of radius");
     assert_close(c[2 * 6 + 5], 10.0 / 13f32.sqrt(), "detected low-power");
     assert_close(c[24], 1.0, "comms energy is always 1");
-    assert_eq!(c.iter().filter(|&&v| v != 0.0).count(), 3 + 1 + 2, "nothing else sensed");
+    assert_eq!(
+        c.iter().filter(|&&v| v != 0.0).count(),
+        3 + 1 + 2,
+        "nothing else sensed"
+    );
 }
 
 /// The drone camera: channel-major, rows from low y, columns from low x, footprint only.
@@ -153,7 +157,10 @@ fn coupled_capture_and_best_score() {
     let best0 = batch.pois().best[0];
     assert_close(best0, 20.0 / 7.0, "state 0 score");
     let f = batch.individual_fitness(0);
-    assert_eq!(f[ROVER], vec![(20.0f32 / 7.0) as f64, (20.0f32 / 7.0) as f64, 0.0]);
+    assert_eq!(
+        f[ROVER],
+        vec![(20.0f32 / 7.0) as f64, (20.0f32 / 7.0) as f64, 0.0]
+    );
     assert_eq!(f[COMMS], vec![(20.0f32 / 7.0) as f64]);
     // Step 1: rover_0 (0, -2) to d = 1, rover_1 (-2, 0) to d = 2: s = 10 / ((1 + 2) / 2) = 20/3.
     actions[ROVER].copy_from_slice(&[0.0, -2.0, 5.0, -2.0, 0.0, 5.0, 0.0, 0.0, 3.0]);
@@ -161,14 +168,22 @@ fn coupled_capture_and_best_score() {
     assert_close(batch.pois().best[0], 20.0 / 3.0, "state 1 score");
     assert_eq!(batch.pois().best_step[0], 1);
     // Energy of rover_0: 0.5 * 5 + 0.3 * 2 = 3.1 of 150.
-    assert_close(batch.energy_fraction(ROVER, 0), (150.0 - 3.1) / 150.0, "rover energy");
+    assert_close(
+        batch.energy_fraction(ROVER, 0),
+        (150.0 - 3.1) / 150.0,
+        "rover energy",
+    );
     // Step 2: rover_1 walks away (d = 4 again, s = 10 / 2.5 = 4 < 20/3): the best stays, and so
     // does its step and credit.
     actions[ROVER].copy_from_slice(&[0.0, 0.0, 5.0, 2.0, 0.0, 5.0, 0.0, 0.0, 3.0]);
     batch.step(&actions, &mut out);
     assert_close(batch.pois().best[0], 20.0 / 3.0, "best is a running max");
     assert_eq!(batch.pois().best_step[0], 1);
-    assert_close(batch.episode_score(0).team_fitness as f32, 20.0 / 3.0, "team fitness");
+    assert_close(
+        batch.episode_score(0).team_fitness as f32,
+        20.0 / 3.0,
+        "team fitness",
+    );
     assert_eq!(batch.episode_score(0).pois_visited, 1);
 }
 
@@ -187,13 +202,20 @@ fn capture_needs_comms_coverage() {
         "#,
     );
     let (mut batch, mut out, mut actions) = one_episode(&s);
-    assert_eq!(batch.pois().best[0], 0.0, "the comms at 5.1 does not cover it");
+    assert_eq!(
+        batch.pois().best[0],
+        0.0,
+        "the comms at 5.1 does not cover it"
+    );
     // Settling: the station stays where it is on that step and its radius becomes 15.
     actions[COMMS].copy_from_slice(&[2.0, 2.0, 0.5]);
     actions[ROVER].copy_from_slice(&[0.0, 0.0, 3.0]);
     batch.step(&actions, &mut out);
     let c = batch.agents(COMMS);
-    assert_eq!((c.x[0], c.y[0], c.radius[0], c.settled[0]), (20.0, 25.1, 15.0, true));
+    assert_eq!(
+        (c.x[0], c.y[0], c.radius[0], c.settled[0]),
+        (20.0, 25.1, 15.0, true)
+    );
     // Rover at d = 0: s = 10 / max(0, 1) = 10.
     assert_close(batch.pois().best[0], 10.0, "captured once covered");
     // Settled for good: later moves are ignored.
@@ -223,7 +245,11 @@ fn timed_value_decays() {
     actions[ROVER].copy_from_slice(&[0.0, 0.0, 3.0]);
     for t in 1..=40u32 {
         batch.step(&actions, &mut out);
-        assert_eq!(batch.pois().value[0], (30.0 - t as f32).max(0.0), "value on state {t}");
+        assert_eq!(
+            batch.pois().value[0],
+            (30.0 - t as f32).max(0.0),
+            "value on state {t}"
+        );
     }
 }
 

@@ -51,7 +51,12 @@ fn play(
 }
 
 fn scenarios() -> impl Strategy<Value = &'static str> {
-    prop_oneof![Just("loose"), Just("tight-3"), Just("classic"), Just("adapt")]
+    prop_oneof![
+        Just("loose"),
+        Just("tight-3"),
+        Just("classic"),
+        Just("adapt")
+    ]
 }
 
 proptest! {

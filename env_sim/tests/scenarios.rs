@@ -15,13 +15,20 @@ const POI: &str = "[[pois]]\ncount = 2\nvalue = 10.0\n";
 fn every_preset_loads_with_the_spec_numbers() {
     for name in ["loose", "tight-3", "tight-5", "tight-7", "adapt", "classic"] {
         let s = Scenario::load(name).unwrap();
-        assert_eq!((s.world.width, s.world.height, s.steps), (50.0, 50.0, 60), "{name}");
+        assert_eq!(
+            (s.world.width, s.world.height, s.steps),
+            (50.0, 50.0, 60),
+            "{name}"
+        );
         let s0 = s.stage(0).unwrap();
         assert!(s0.poi_count() > 0);
     }
     let loose = Scenario::load("loose").unwrap();
     assert_eq!(loose.poi_count(), 24);
-    assert_eq!((loose.team.rovers, loose.team.drones, loose.team.comms), (10, 6, 4));
+    assert_eq!(
+        (loose.team.rovers, loose.team.drones, loose.team.comms),
+        (10, 6, 4)
+    );
     assert_eq!(loose.obs_dim(Species::Rover), 27);
     assert_eq!(loose.obs_dim(Species::Drone), 903);
     for c in [3, 5, 7] {
@@ -32,7 +39,14 @@ fn every_preset_loads_with_the_spec_numbers() {
     let adapt = Scenario::load("adapt").unwrap();
     assert_eq!(adapt.stage_count(), 3);
     assert_eq!(adapt.stage_length, 30);
-    assert!(adapt.stage(1).unwrap().pois.iter().all(|g| g.low_power && g.coupling == 3));
+    assert!(
+        adapt
+            .stage(1)
+            .unwrap()
+            .pois
+            .iter()
+            .all(|g| g.low_power && g.coupling == 3)
+    );
     assert_eq!(adapt.stage(2).unwrap().poi_count(), 24);
     assert!(adapt.stage(3).is_err());
     let classic = Scenario::load("classic").unwrap();
@@ -52,7 +66,11 @@ fn presets_round_trip_through_toml() {
 
 #[test]
 fn observe_position_false_gives_the_paper_sizes() {
-    let s = Scenario::from_toml(&format!("name = \"p\"\nobserve_position = false\n{POI}"), "p").unwrap();
+    let s = Scenario::from_toml(
+        &format!("name = \"p\"\nobserve_position = false\n{POI}"),
+        "p",
+    )
+    .unwrap();
     assert_eq!(s.obs_dim(Species::Rover), 25);
     assert_eq!(s.obs_dim(Species::Comms), 25);
     assert_eq!(s.obs_dim(Species::Drone), 901);
@@ -70,40 +88,90 @@ fn unknown_field_is_named() {
 #[test]
 fn bad_numbers_are_refused_with_their_field() {
     let cases = [
-        (format!("name = \"x\"\n[world]\nwidth = -50.0\n{POI}"), "world.width", "positive"),
+        (
+            format!("name = \"x\"\n[world]\nwidth = -50.0\n{POI}"),
+            "world.width",
+            "positive",
+        ),
         (format!("name = \"x\"\nsteps = 0\n{POI}"), "steps", "1..="),
-        (format!("name = \"x\"\n[rover]\nstart_energy = 0.0\n{POI}"), "rover.start_energy", "positive"),
-        (format!("name = \"x\"\n[rover]\ninitial_radius = 11.0\n{POI}"), "rover.initial_radius", "[3, 10]"),
-        (format!("name = \"x\"\n[world]\nstart_square = 60.0\n{POI}"), "world.start_square", "smaller"),
-        ("name = \"x\"\n[[pois]]\ncount = 1\nvalue = -1.0\n".into(), "pois[0].value", "positive"),
-        ("name = \"x\"\n[[pois]]\ncount = 1\nvalue = 1.0\ncoupling = 0\n".into(), "pois[0].coupling", "at least 1"),
-        ("name = \"x\"\n[[pois]]\ncount = 2\nvalue = 1.0\npositions = [[1.0, 1.0]]\n".into(), "pois[0].positions", "1 positions"),
-        ("name = \"x\"\n[[pois]]\ncount = 1\nvalue = 1.0\npositions = [[51.0, 1.0]]\n".into(), "pois[0].positions[0]", "outside"),
+        (
+            format!("name = \"x\"\n[rover]\nstart_energy = 0.0\n{POI}"),
+            "rover.start_energy",
+            "positive",
+        ),
+        (
+            format!("name = \"x\"\n[rover]\ninitial_radius = 11.0\n{POI}"),
+            "rover.initial_radius",
+            "[3, 10]",
+        ),
+        (
+            format!("name = \"x\"\n[world]\nstart_square = 60.0\n{POI}"),
+            "world.start_square",
+            "smaller",
+        ),
+        (
+            "name = \"x\"\n[[pois]]\ncount = 1\nvalue = -1.0\n".into(),
+            "pois[0].value",
+            "positive",
+        ),
+        (
+            "name = \"x\"\n[[pois]]\ncount = 1\nvalue = 1.0\ncoupling = 0\n".into(),
+            "pois[0].coupling",
+            "at least 1",
+        ),
+        (
+            "name = \"x\"\n[[pois]]\ncount = 2\nvalue = 1.0\npositions = [[1.0, 1.0]]\n".into(),
+            "pois[0].positions",
+            "1 positions",
+        ),
+        (
+            "name = \"x\"\n[[pois]]\ncount = 1\nvalue = 1.0\npositions = [[51.0, 1.0]]\n".into(),
+            "pois[0].positions[0]",
+            "outside",
+        ),
         ("name = \"x\"\n".into(), "pois", "no POIs"),
-        (format!("name = \"x\"\nstart = {{ rovers = [[-1.0, 0.0]] }}\n{POI}"), "start.rovers[0]", "outside"),
+        (
+            format!("name = \"x\"\nstart = {{ rovers = [[-1.0, 0.0]] }}\n{POI}"),
+            "start.rovers[0]",
+            "outside",
+        ),
     ];
     for (toml, field, reason) in cases {
         let e = refused(&toml);
         assert_eq!(e.field, field, "{e}");
         assert!(e.reason.contains(reason), "{e}");
-        assert!(e.to_string().contains("bad.toml"), "the message names the file: {e}");
+        assert!(
+            e.to_string().contains("bad.toml"),
+            "the message names the file: {e}"
+        );
     }
 }
 
 #[test]
 fn a_default_team_that_can_never_capture_is_refused() {
-    let e = refused("name = \"x\"\n[team]\nrovers = 2\ndrones = 1\ncomms = 1\n[[pois]]\ncount = 1\nvalue = 1.0\ncoupling = 3\n");
+    let e = refused(
+        "name = \"x\"\n[team]\nrovers = 2\ndrones = 1\ncomms = 1\n[[pois]]\ncount = 1\nvalue = 1.0\ncoupling = 3\n",
+    );
     assert_eq!(e.field, "pois[0].coupling");
-    assert!(e.reason.contains("larger than the default team's 2 rovers"), "{e}");
-    let e = refused(&format!("name = \"x\"\n[team]\nrovers = 2\ndrones = 1\ncomms = 0\n{POI}"));
+    assert!(
+        e.reason.contains("larger than the default team's 2 rovers"),
+        "{e}"
+    );
+    let e = refused(&format!(
+        "name = \"x\"\n[team]\nrovers = 2\ndrones = 1\ncomms = 0\n{POI}"
+    ));
     assert_eq!(e.field, "team.comms");
     // Without the comms requirement the same team is fine.
     Scenario::from_toml(
-        &format!("name = \"x\"\nrequire_comms = false\n[team]\nrovers = 2\ndrones = 1\ncomms = 0\n{POI}"),
+        &format!(
+            "name = \"x\"\nrequire_comms = false\n[team]\nrovers = 2\ndrones = 1\ncomms = 0\n{POI}"
+        ),
         "ok",
     )
     .unwrap();
-    let e = refused(&format!("name = \"x\"\n[team]\nrovers = 0\ndrones = 3\ncomms = 1\n{POI}"));
+    let e = refused(&format!(
+        "name = \"x\"\n[team]\nrovers = 0\ndrones = 3\ncomms = 1\n{POI}"
+    ));
     assert_eq!(e.field, "team.rovers");
 }
 
@@ -113,18 +181,27 @@ fn stages_are_checked_each() {
         "name = \"x\"\n[[stages]]\n[[stages.pois]]\ncount = 1\nvalue = 1.0\n[[stages]]\n[[stages.pois]]\ncount = 1\nvalue = 1.0\ncoupling = 99\n",
     );
     assert_eq!(e.field, "stages[1].pois[0].coupling");
-    let e = refused(&format!("name = \"x\"\n{POI}[[stages]]\n[[stages.pois]]\ncount = 1\nvalue = 1.0\n"));
+    let e = refused(&format!(
+        "name = \"x\"\n{POI}[[stages]]\n[[stages.pois]]\ncount = 1\nvalue = 1.0\n"
+    ));
     assert_eq!(e.field, "pois");
 }
 
 #[test]
 fn unknown_names_and_missing_files_are_refused() {
     let e = Scenario::load("no-such-preset").unwrap_err();
-    assert!(e.reason.contains("not a preset") && e.reason.contains("loose"), "{e}");
+    assert!(
+        e.reason.contains("not a preset") && e.reason.contains("loose"),
+        "{e}"
+    );
     let dir = std::env::temp_dir().join(format!("mcaa-scenario-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("broken.toml");
-    std::fs::write(&p, "name = \"x\"\n[[pois]]\ncount = \"many\"\nvalue = 1.0\n").unwrap();
+    std::fs::write(
+        &p,
+        "name = \"x\"\n[[pois]]\ncount = \"many\"\nvalue = 1.0\n",
+    )
+    .unwrap();
     let e = Scenario::load(p.to_str().unwrap()).unwrap_err();
     assert!(e.field.contains("count"), "{e}");
     std::fs::remove_dir_all(&dir).ok();

@@ -1,0 +1,214 @@
+//! `mcaa simulate` from the outside: its report, its refusals, its determinism.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn mcaa(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn report(args: &[&str]) -> Value {
+    let mut all = vec!["simulate", "--json"];
+    all.extend_from_slice(args);
+    let out = mcaa(&all);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn mean(r: &Value, k: &str) -> f64 {
+    r[k]["mean"].as_f64().unwrap()
+}
+
+#[test]
+fn json_report_has_the_figures() {
+    let r = report(&[
+        "--scenario",
+        "loose",
+        "--episodes",
+        "5",
+        "--policy",
+        "greedy",
+        "--seed",
+        "3",
+    ]);
+    assert_eq!(r["scenario"], "loose");
+    assert_eq!(r["episodes"], 5);
+    assert_eq!(r["seed"], 3);
+    assert_eq!(r["pois"], 24);
+    for k in ["team_fitness", "fraction_visited"] {
+        assert!(
+            r[k]["mean"].is_f64() && r[k]["std"].as_f64().unwrap() >= 0.0,
+            "{r}"
+        );
+    }
+    let v = mean(&r, "fraction_visited");
+    assert!((0.0..=1.0).contains(&v));
+}
+
+#[test]
+fn same_seed_same_report_and_batching_does_not_matter() {
+    let a = report(&[
+        "--scenario",
+        "tight-3",
+        "--episodes",
+        "6",
+        "--policy",
+        "random",
+        "--seed",
+        "11",
+        "--batch",
+        "6",
+    ]);
+    let b = report(&[
+        "--scenario",
+        "tight-3",
+        "--episodes",
+        "6",
+        "--policy",
+        "random",
+        "--seed",
+        "11",
+        "--batch",
+        "6",
+    ]);
+    assert_eq!(a, b);
+    let g1 = report(&[
+        "--scenario",
+        "loose",
+        "--episodes",
+        "6",
+        "--policy",
+        "greedy",
+        "--seed",
+        "11",
+        "--batch",
+        "1",
+    ]);
+    let g6 = report(&[
+        "--scenario",
+        "loose",
+        "--episodes",
+        "6",
+        "--policy",
+        "greedy",
+        "--seed",
+        "11",
+        "--batch",
+        "6",
+    ]);
+    assert_eq!(g1, g6, "an episode must not depend on its batch");
+    let c = report(&[
+        "--scenario",
+        "tight-3",
+        "--episodes",
+        "6",
+        "--policy",
+        "random",
+        "--seed",
+        "12",
+    ]);
+    assert_ne!(a["team_fitness"], c["team_fitness"]);
+}
+
+/// The built-in teams frame learning: random < greedy < oracle.
+#[test]
+fn scripted_teams_are_ordered() {
+    for scenario in ["loose", "classic"] {
+        let f = |p: &str| {
+            mean(
+                &report(&["--scenario", scenario, "--episodes", "20", "--policy", p]),
+                "team_fitness",
+            )
+        };
+        let (r, g, o) = (f("random"), f("greedy"), f("oracle"));
+        assert!(
+            r < g && g < o,
+            "{scenario}: random {r}, greedy {g}, oracle {o}"
+        );
+    }
+    let o = report(&[
+        "--scenario",
+        "loose",
+        "--episodes",
+        "20",
+        "--policy",
+        "oracle",
+    ]);
+    assert!(mean(&o, "fraction_visited") > 0.9, "{o}");
+}
+
+#[test]
+fn stages_are_selected() {
+    let s1 = report(&[
+        "--scenario",
+        "adapt",
+        "--episodes",
+        "3",
+        "--policy",
+        "oracle",
+        "--stage",
+        "1",
+    ]);
+    let s2 = report(&[
+        "--scenario",
+        "adapt",
+        "--episodes",
+        "3",
+        "--policy",
+        "oracle",
+        "--stage",
+        "2",
+    ]);
+    assert_eq!(
+        (s1["stage"].as_u64(), s1["stages"].as_u64()),
+        (Some(1), Some(3))
+    );
+    assert_ne!(s1["team_fitness"], s2["team_fitness"]);
+    let out = mcaa(&["simulate", "--scenario", "adapt", "--stage", "4"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("has 3 stages"));
+}
+
+#[test]
+fn bad_input_is_refused_before_any_work() {
+    let dir = std::env::temp_dir().join(format!("mcaa-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "name = \"bad\"\n[world]\nwidth = -1.0\n[[pois]]\ncount = 1\nvalue = 1.0\n",
+    )
+    .unwrap();
+    let dump = dir.join("never.jsonl");
+    let out = mcaa(&[
+        "simulate",
+        "--scenario",
+        bad.to_str().unwrap(),
+        "--dump",
+        dump.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("world.width") && err.contains("positive"),
+        "{err}"
+    );
+    assert!(!dump.exists(), "no work started");
+    for args in [
+        vec!["simulate", "--scenario", "nowhere"],
+        vec!["simulate", "--scenario", "loose", "--episodes", "0"],
+        vec!["simulate", "--scenario", "loose", "--policy", "clever"],
+    ] {
+        let out = mcaa(&args);
+        assert!(!out.status.success(), "{args:?} was accepted");
+        assert!(!out.stderr.is_empty());
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -49,6 +49,8 @@ pub struct Pois {
     pub y: Vec<f32>,
     /// Current value V_k(t).
     pub value: Vec<f32>,
+    /// The value as rovers and comms sense it: V_k(t), or -1 for an undetected low-power POI.
+    pub ground_value: Vec<f32>,
     pub detected: Vec<bool>,
     /// The drone (index within its episode) that first detected it; `NO_AGENT` if none did.
     pub detected_by_drone: Vec<u32>,
@@ -121,13 +123,19 @@ pub struct EnvBatch {
     agents: PerSpecies<Agents>,
     pois: Pois,
     n_pois: usize,
+    /// Sensor channel of each POI: 3 vanilla, 4 timed, 5 low-power.
+    poi_channel: Vec<usize>,
     max_coupling: usize,
+    any_low_power: bool,
     seeds: Vec<u64>,
     rngs: Vec<EpisodeRng>,
     t: u32,
     started: bool,
     /// (distance, rover index) of the rovers covering one POI; reused, never reallocated.
     scratch: Vec<(f32, u32)>,
+    /// Squared distances from each agent of one episode to each POI, row per agent: computed once
+    /// per state and shared by the sensors, the dense reward and the scoring.
+    poi_d2: PerSpecies<Vec<f32>>,
 }
 
 #[inline]
@@ -141,16 +149,16 @@ fn clamp_finite(v: f32, lo: f32, hi: f32) -> f32 {
 /// quadrant counter-clockwise of it; the origin to NE.
 #[inline]
 pub fn quadrant(dx: f32, dy: f32) -> usize {
-    if dx > 0.0 && dy >= 0.0 {
-        0
-    } else if dx <= 0.0 && dy > 0.0 {
-        1
-    } else if dx < 0.0 && dy <= 0.0 {
-        2
-    } else if dx >= 0.0 && dy < 0.0 {
-        3
+    // Branch-free: the quadrant of a sensed entity is unpredictable, a mispredicted branch per
+    // sensed entity was a fifth of the step time. Upper half: dy > 0, or the +x axis and the
+    // origin; there NE unless strictly west or on the +y axis. Lower half: SW when strictly west.
+    let upper = (dy > 0.0) | ((dy == 0.0) & (dx >= 0.0));
+    let east_upper = (dx > 0.0) | ((dx == 0.0) & (dy == 0.0));
+    let west_lower = dx < 0.0;
+    if upper {
+        1 - east_upper as usize
     } else {
-        0
+        3 - west_lower as usize
     }
 }
 
@@ -225,6 +233,7 @@ impl EnvBatch {
             x: vec![0.0; total],
             y: vec![0.0; total],
             value: vec![0.0; total],
+            ground_value: vec![0.0; total],
             detected: vec![false; total],
             detected_by_drone: vec![NO_AGENT; total],
             best: vec![0.0; total],
@@ -233,7 +242,17 @@ impl EnvBatch {
             credit_comms: vec![NO_AGENT; total],
         };
         let max_rovers = teams.iter().map(|t| t.rovers).max().unwrap_or(0);
+        let poi_d2 = PerSpecies::from_fn(|s| {
+            vec![0.0; teams.iter().map(|t| t.count(s)).max().unwrap_or(0) * n_pois]
+        });
+        let poi_channel = pois
+            .spec
+            .iter()
+            .map(|s| if s.low_power { 5 } else if s.timed { 4 } else { 3 })
+            .collect();
         Ok(EnvBatch {
+            any_low_power: pois.spec.iter().any(|s| s.low_power),
+            poi_channel,
             scenario: scenario.clone(),
             p,
             teams,
@@ -247,6 +266,7 @@ impl EnvBatch {
             t: 0,
             started: false,
             scratch: Vec::with_capacity(max_rovers),
+            poi_d2,
         })
     }
 
@@ -341,8 +361,8 @@ impl EnvBatch {
         for e in 0..self.episodes() {
             self.detect(e);
         }
-        self.observe(out);
-        self.score();
+        self.update_ground_values();
+        self.observe_and_score(out);
         Ok(())
     }
 
@@ -368,8 +388,8 @@ impl EnvBatch {
         for e in 0..self.episodes() {
             self.detect(e);
         }
-        self.observe(out);
-        self.score();
+        self.update_ground_values();
+        self.observe_and_score(out);
     }
 
     fn place(&mut self, e: usize) {
@@ -491,9 +511,21 @@ impl EnvBatch {
         }
     }
 
+    fn update_ground_values(&mut self) {
+        let p = &mut self.pois;
+        let n = self.n_pois;
+        for g in 0..p.value.len() {
+            let hidden = p.spec[g % n].low_power && !p.detected[g];
+            p.ground_value[g] = if hidden { -1.0 } else { p.value[g] };
+        }
+    }
+
     /// Drones detect the low-power POIs under their footprints, then each rover in agent order
     /// draws its chance (o / 100) for each undetected one within its radius.
     fn detect(&mut self, e: usize) {
+        if !self.any_low_power {
+            return;
+        }
         let pois = &mut self.pois;
         let drones = &self.agents[Species::Drone];
         let rovers = &self.agents[Species::Rover];
@@ -542,32 +574,58 @@ impl EnvBatch {
         }
     }
 
-    fn observe(&self, out: &mut StepOutput) {
+    fn observe_and_score(&mut self, out: &mut StepOutput) {
         for s in Species::ALL {
             let dim = self.obs_dim(s);
-            let obs = &mut out.obs[s];
-            let rew = &mut out.reward[s];
-            assert_eq!(
-                obs.len(),
-                self.agent_count(s) * dim,
-                "{s} observation buffer length"
-            );
-            assert_eq!(rew.len(), self.agent_count(s), "{s} reward buffer length");
-            for e in 0..self.episodes() {
-                for i in self.range(s, e) {
-                    let row = &mut obs[i * dim..(i + 1) * dim];
-                    match s {
-                        Species::Drone => self.drone_obs(i, e, row),
-                        _ => self.density_obs(s, i, e, row),
-                    }
-                    rew[i] = self.dense_reward(s, i, e);
+            assert_eq!(out.obs[s].len(), self.agent_count(s) * dim, "{s} observation buffer length");
+            assert_eq!(out.reward[s].len(), self.agent_count(s), "{s} reward buffer length");
+        }
+        let mut d2 = std::mem::take(&mut self.poi_d2);
+        for e in 0..self.episodes() {
+            self.fill_poi_d2(e, &mut d2);
+            self.observe_episode(e, &d2, out);
+            self.score_episode(e, &d2);
+        }
+        self.poi_d2 = d2;
+    }
+
+    fn fill_poi_d2(&self, e: usize, d2: &mut PerSpecies<Vec<f32>>) {
+        let n = self.n_pois;
+        let pr = self.poi_range(e);
+        let (px, py) = (&self.pois.x[pr.clone()], &self.pois.y[pr]);
+        for s in Species::ALL {
+            let a = &self.agents[s];
+            let r = self.range(s, e);
+            for (row, i) in d2[s].chunks_exact_mut(n).zip(r) {
+                let (x, y) = (a.x[i], a.y[i]);
+                for ((d, &qx), &qy) in row.iter_mut().zip(px).zip(py) {
+                    let dx = qx - x;
+                    let dy = qy - y;
+                    *d = dx * dx + dy * dy;
                 }
             }
         }
     }
 
+    fn observe_episode(&self, e: usize, d2: &PerSpecies<Vec<f32>>, out: &mut StepOutput) {
+        let n = self.n_pois;
+        for s in Species::ALL {
+            let dim = self.obs_dim(s);
+            let r = self.range(s, e);
+            for i in r.clone() {
+                let row = &d2[s][(i - r.start) * n..(i - r.start + 1) * n];
+                let obs = &mut out.obs[s][i * dim..(i + 1) * dim];
+                match s {
+                    Species::Drone => self.drone_obs(i, e, obs),
+                    _ => self.density_obs(s, i, e, row, obs),
+                }
+                out.reward[s][i] = self.dense_reward(s, i, e, row);
+            }
+        }
+    }
+
     /// Rover and comms sensors: quadrant densities (eq. 4, 5), energy, own position.
-    fn density_obs(&self, s: Species, i: usize, e: usize, out: &mut [f32]) {
+    fn density_obs(&self, s: Species, i: usize, e: usize, poi_d2: &[f32], out: &mut [f32]) {
         out.fill(0.0);
         let me = &self.agents[s];
         if !me.active[i] {
@@ -575,38 +633,29 @@ impl EnvBatch {
         }
         let (x, y, r) = (me.x[i], me.y[i], me.radius[i]);
         let r2 = r * r;
+        let cells: &mut [f32; DENSITY_OBS_DIM - 1] = (&mut out[..DENSITY_OBS_DIM - 1]).try_into().unwrap();
         for (ch, other) in Species::ALL.into_iter().enumerate() {
             let a = &self.agents[other];
-            for j in self.range(other, e) {
-                if (other == s && j == i) || !a.active[j] {
-                    continue;
-                }
-                let dx = a.x[j] - x;
-                let dy = a.y[j] - y;
+            let range = self.range(other, e);
+            let me_here = if other == s { i - range.start } else { usize::MAX };
+            let (xs, ys, active) = (&a.x[range.clone()], &a.y[range.clone()], &a.active[range]);
+            for (j, ((&ax, &ay), &on)) in xs.iter().zip(ys).zip(active).enumerate() {
+                let dx = ax - x;
+                let dy = ay - y;
                 let d2 = dx * dx + dy * dy;
-                if d2 <= r2 {
-                    out[quadrant(dx, dy) * 6 + ch] += 1.0 / d2.sqrt().max(1.0);
+                if d2 <= r2 && on && j != me_here {
+                    cells[quadrant(dx, dy) * 6 + ch] += 1.0 / d2.sqrt().max(1.0);
                 }
             }
         }
+        let pr = self.poi_range(e);
         let pois = &self.pois;
-        for k in self.poi_range(e) {
-            let spec = &pois.spec[k - e * self.n_pois];
-            if spec.low_power && !pois.detected[k] {
-                continue;
-            }
-            let dx = pois.x[k] - x;
-            let dy = pois.y[k] - y;
-            let d2 = dx * dx + dy * dy;
-            if d2 <= r2 {
-                let ch = if spec.low_power {
-                    5
-                } else if spec.timed {
-                    4
-                } else {
-                    3
-                };
-                out[quadrant(dx, dy) * 6 + ch] += pois.value[k] / d2.sqrt().max(1.0);
+        let visible = &pois.ground_value[pr.clone()];
+        for (k, (&d2, &v)) in poi_d2.iter().zip(visible).enumerate() {
+            if d2 <= r2 && v >= 0.0 {
+                let dx = pois.x[pr.start + k] - x;
+                let dy = pois.y[pr.start + k] - y;
+                cells[quadrant(dx, dy) * 6 + self.poi_channel[k]] += v / d2.sqrt().max(1.0);
             }
         }
         out[24] = self.energy_fraction(s, i);
@@ -657,104 +706,86 @@ impl EnvBatch {
     }
 
     /// Eq. 10: the best value-over-distance of any POI with value left.
-    fn dense_reward(&self, s: Species, i: usize, e: usize) -> f32 {
-        let me = &self.agents[s];
-        if !me.active[i] {
+    fn dense_reward(&self, s: Species, i: usize, e: usize, poi_d2: &[f32]) -> f32 {
+        if !self.agents[s].active[i] {
             return 0.0;
         }
-        let (x, y) = (me.x[i], me.y[i]);
+        let pr = self.poi_range(e);
+        // Drones count every POI; ground agents only those they can see (`ground_value` is
+        // negative for an undetected low-power POI, which `max(0)` drops).
+        let values = if s == Species::Drone { &self.pois.value[pr.clone()] } else { &self.pois.ground_value[pr.clone()] };
+        // Maximised in squared form, v^2 / max(d^2, 1), so that the loop has no square root and
+        // no branch and vectorises; one square root at the end.
         let mut best = 0.0f32;
-        for k in self.poi_range(e) {
-            let v = self.pois.value[k];
-            if v <= 0.0 {
-                continue;
-            }
-            if s != Species::Drone
-                && self.pois.spec[k - e * self.n_pois].low_power
-                && !self.pois.detected[k]
-            {
-                continue;
-            }
-            let dx = self.pois.x[k] - x;
-            let dy = self.pois.y[k] - y;
-            best = best.max(v / (dx * dx + dy * dy).sqrt().max(1.0));
+        for (&d2, &v) in poi_d2.iter().zip(values) {
+            let v = v.max(0.0);
+            best = best.max(v * v / d2.max(1.0));
         }
-        best
+        best.sqrt()
     }
 
-    /// Eq. 8 on the current state: each POI's score, and the running best with its credit.
-    fn score(&mut self) {
+    /// Eq. 8 on the current state of episode `e`: each POI's score, and the running best with
+    /// its credit.
+    fn score_episode(&mut self, e: usize, d2: &PerSpecies<Vec<f32>>) {
+        let n = self.n_pois;
         let mc = self.max_coupling;
         let require_comms = self.p.require_comms;
-        let rovers = &self.agents[Species::Rover];
-        let comms = &self.agents[Species::Comms];
+        let rr = self.range(Species::Rover, e);
+        let cr = self.range(Species::Comms, e);
+        let rover_radius = &self.agents[Species::Rover].radius[rr.clone()];
+        let rover_active = &self.agents[Species::Rover].active[rr];
+        let comms_radius = &self.agents[Species::Comms].radius[cr];
+        let (rd2, cd2) = (&d2[Species::Rover], &d2[Species::Comms]);
         let pois = &mut self.pois;
         let scratch = &mut self.scratch;
-        for e in 0..self.teams.len() {
-            let rr = self.offsets[Species::Rover][e]..self.offsets[Species::Rover][e + 1];
-            let cr = self.offsets[Species::Comms][e]..self.offsets[Species::Comms][e + 1];
-            for k in e * self.n_pois..(e + 1) * self.n_pois {
-                let spec = pois.spec[k - e * self.n_pois];
-                let v = pois.value[k];
-                if v <= 0.0 || (spec.low_power && !pois.detected[k]) {
+        for kl in 0..n {
+            let k = e * n + kl;
+            let spec = pois.spec[kl];
+            let v = pois.value[k];
+            if v <= 0.0 || (spec.low_power && !pois.detected[k]) {
+                continue;
+            }
+            let c = spec.coupling as usize;
+            scratch.clear();
+            for (j, (&o, &on)) in rover_radius.iter().zip(rover_active).enumerate() {
+                let dd = rd2[j * n + kl];
+                if dd <= o * o && on {
+                    scratch.push((dd.sqrt(), j as u32));
+                }
+            }
+            if scratch.len() < c {
+                continue;
+            }
+            let mut station = NO_AGENT;
+            if require_comms {
+                let mut best_d2 = f32::INFINITY;
+                for (j, &r) in comms_radius.iter().enumerate() {
+                    let dd = cd2[j * n + kl];
+                    if dd <= r * r && dd < best_d2 {
+                        best_d2 = dd;
+                        station = j as u32;
+                    }
+                }
+                if station == NO_AGENT {
                     continue;
                 }
-                let (px, py) = (pois.x[k], pois.y[k]);
-                let c = spec.coupling as usize;
-                scratch.clear();
-                for j in rr.clone() {
-                    if !rovers.active[j] {
-                        continue;
-                    }
-                    let dx = rovers.x[j] - px;
-                    let dy = rovers.y[j] - py;
-                    let d2 = dx * dx + dy * dy;
-                    let o = rovers.radius[j];
-                    if d2 <= o * o {
-                        scratch.push((d2.sqrt(), (j - rr.start) as u32));
-                    }
-                }
-                if scratch.len() < c {
-                    continue;
-                }
-                let mut station = NO_AGENT;
-                if require_comms {
-                    let mut best_d2 = f32::INFINITY;
-                    for j in cr.clone() {
-                        let dx = comms.x[j] - px;
-                        let dy = comms.y[j] - py;
-                        let d2 = dx * dx + dy * dy;
-                        let r = comms.radius[j];
-                        if d2 <= r * r && d2 < best_d2 {
-                            best_d2 = d2;
-                            station = (j - cr.start) as u32;
-                        }
-                    }
-                    if station == NO_AGENT {
-                        continue;
-                    }
-                }
-                if c == 1 {
-                    let m = scratch
-                        .iter()
-                        .copied()
-                        .reduce(|a, b| if b.0 < a.0 { b } else { a })
-                        .unwrap();
-                    scratch[0] = m;
-                } else {
-                    scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                }
-                let sum: f32 = scratch[..c].iter().map(|(d, _)| d.max(1.0)).sum();
-                let score = v * c as f32 / sum;
-                if score > pois.best[k] {
-                    pois.best[k] = score;
-                    pois.best_step[k] = self.t;
-                    pois.credit_comms[k] = station;
-                    let slots = &mut pois.credit_rovers[k * mc..(k + 1) * mc];
-                    slots.fill(NO_AGENT);
-                    for (slot, (_, j)) in slots.iter_mut().zip(&scratch[..c]) {
-                        *slot = *j;
-                    }
+            }
+            if c == 1 {
+                let m = scratch.iter().copied().reduce(|a, b| if b.0 < a.0 { b } else { a }).unwrap();
+                scratch[0] = m;
+            } else {
+                scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            }
+            let sum: f32 = scratch[..c].iter().map(|(d, _)| d.max(1.0)).sum();
+            let score = v * c as f32 / sum;
+            if score > pois.best[k] {
+                pois.best[k] = score;
+                pois.best_step[k] = self.t;
+                pois.credit_comms[k] = station;
+                let slots = &mut pois.credit_rovers[k * mc..(k + 1) * mc];
+                slots.fill(NO_AGENT);
+                for (slot, (_, j)) in slots.iter_mut().zip(&scratch[..c]) {
+                    *slot = *j;
                 }
             }
         }

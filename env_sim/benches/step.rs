@@ -24,7 +24,9 @@ fn bench_scenario(c: &mut Criterion, name: &str) {
     let seeds: Vec<u64> = (0..EPISODES as u64).collect();
     let agents = team.total() * EPISODES;
     let mut group = c.benchmark_group("env_step");
-    group.throughput(Throughput::Elements((agents as u64) * scenario.steps as u64));
+    group.throughput(Throughput::Elements(
+        (agents as u64) * scenario.steps as u64,
+    ));
     group.bench_function(format!("{name}/{}x{}agents", EPISODES, team.total()), |b| {
         b.iter(|| {
             batch.reset(&seeds, &mut out).unwrap();

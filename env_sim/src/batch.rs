@@ -248,7 +248,15 @@ impl EnvBatch {
         let poi_channel = pois
             .spec
             .iter()
-            .map(|s| if s.low_power { 5 } else if s.timed { 4 } else { 3 })
+            .map(|s| {
+                if s.low_power {
+                    5
+                } else if s.timed {
+                    4
+                } else {
+                    3
+                }
+            })
             .collect();
         Ok(EnvBatch {
             any_low_power: pois.spec.iter().any(|s| s.low_power),
@@ -501,22 +509,31 @@ impl EnvBatch {
     fn update_values(&mut self) {
         let t = self.t as f32;
         let n = self.n_pois;
-        for (g, v) in self.pois.value.iter_mut().enumerate() {
-            let spec = &self.pois.spec[g % n];
-            *v = if spec.timed {
-                (spec.base_value - t).max(0.0)
-            } else {
-                spec.base_value
-            };
+        let spec = &self.pois.spec;
+        for values in self.pois.value.chunks_exact_mut(n) {
+            for (v, spec) in values.iter_mut().zip(spec) {
+                *v = if spec.timed {
+                    (spec.base_value - t).max(0.0)
+                } else {
+                    spec.base_value
+                };
+            }
         }
     }
 
     fn update_ground_values(&mut self) {
         let p = &mut self.pois;
         let n = self.n_pois;
-        for g in 0..p.value.len() {
-            let hidden = p.spec[g % n].low_power && !p.detected[g];
-            p.ground_value[g] = if hidden { -1.0 } else { p.value[g] };
+        for ((ground, value), detected) in p
+            .ground_value
+            .chunks_exact_mut(n)
+            .zip(p.value.chunks_exact(n))
+            .zip(p.detected.chunks_exact(n))
+        {
+            for k in 0..n {
+                let hidden = p.spec[k].low_power && !detected[k];
+                ground[k] = if hidden { -1.0 } else { value[k] };
+            }
         }
     }
 
@@ -577,8 +594,16 @@ impl EnvBatch {
     fn observe_and_score(&mut self, out: &mut StepOutput) {
         for s in Species::ALL {
             let dim = self.obs_dim(s);
-            assert_eq!(out.obs[s].len(), self.agent_count(s) * dim, "{s} observation buffer length");
-            assert_eq!(out.reward[s].len(), self.agent_count(s), "{s} reward buffer length");
+            assert_eq!(
+                out.obs[s].len(),
+                self.agent_count(s) * dim,
+                "{s} observation buffer length"
+            );
+            assert_eq!(
+                out.reward[s].len(),
+                self.agent_count(s),
+                "{s} reward buffer length"
+            );
         }
         let mut d2 = std::mem::take(&mut self.poi_d2);
         for e in 0..self.episodes() {
@@ -633,11 +658,16 @@ impl EnvBatch {
         }
         let (x, y, r) = (me.x[i], me.y[i], me.radius[i]);
         let r2 = r * r;
-        let cells: &mut [f32; DENSITY_OBS_DIM - 1] = (&mut out[..DENSITY_OBS_DIM - 1]).try_into().unwrap();
+        let cells: &mut [f32; DENSITY_OBS_DIM - 1] =
+            (&mut out[..DENSITY_OBS_DIM - 1]).try_into().unwrap();
         for (ch, other) in Species::ALL.into_iter().enumerate() {
             let a = &self.agents[other];
             let range = self.range(other, e);
-            let me_here = if other == s { i - range.start } else { usize::MAX };
+            let me_here = if other == s {
+                i - range.start
+            } else {
+                usize::MAX
+            };
             let (xs, ys, active) = (&a.x[range.clone()], &a.y[range.clone()], &a.active[range]);
             for (j, ((&ax, &ay), &on)) in xs.iter().zip(ys).zip(active).enumerate() {
                 let dx = ax - x;
@@ -713,7 +743,11 @@ impl EnvBatch {
         let pr = self.poi_range(e);
         // Drones count every POI; ground agents only those they can see (`ground_value` is
         // negative for an undetected low-power POI, which `max(0)` drops).
-        let values = if s == Species::Drone { &self.pois.value[pr.clone()] } else { &self.pois.ground_value[pr.clone()] };
+        let values = if s == Species::Drone {
+            &self.pois.value[pr.clone()]
+        } else {
+            &self.pois.ground_value[pr.clone()]
+        };
         // Maximised in squared form, v^2 / max(d^2, 1), so that the loop has no square root and
         // no branch and vectorises; one square root at the end.
         let mut best = 0.0f32;
@@ -771,7 +805,11 @@ impl EnvBatch {
                 }
             }
             if c == 1 {
-                let m = scratch.iter().copied().reduce(|a, b| if b.0 < a.0 { b } else { a }).unwrap();
+                let m = scratch
+                    .iter()
+                    .copied()
+                    .reduce(|a, b| if b.0 < a.0 { b } else { a })
+                    .unwrap();
                 scratch[0] = m;
             } else {
                 scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));

@@ -1,4 +1,16 @@
-//! Neural policies, batched inference, PPO and frozen team bundles (filled by the policies issue).
-//!
-//! This crate is a placeholder in the workspace layout only: it exports nothing yet, so nothing
-//! can mistake it for a working component.
+//! Policies for the asymmetric rover domain: Gaussian MLPs per species, a fast frozen forward
+//! pass for batched rollouts, PPO (the islands' gradient step), weight-space operators for the
+//! evolutionary parts, and frozen team bundles.
+
+pub mod candle_net;
+pub mod mlp;
+pub mod noise;
+pub mod policy;
+pub mod ppo;
+pub mod team;
+
+pub use mlp::{Mlp, Scratch};
+pub use noise::Noise;
+pub use policy::{Critic, Policy, PolicySpec};
+pub use ppo::{PpoConfig, PpoTrainer, UpdateStats, evaluate_dense, island_team};
+pub use team::TeamController;

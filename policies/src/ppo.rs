@@ -1,0 +1,467 @@
+//! PPO on the dense agent reward (eq. 10): the islands' gradient step.
+//!
+//! Rollouts run many copies of the island world at once through `EnvBatch`, with the f32 forward
+//! pass; the update runs on candle (clipped objective, value loss, global gradient-norm clip,
+//! normalised advantages, minibatches, epochs, Adam).
+
+use crate::candle_net::TrainableMlp;
+use crate::mlp::Scratch;
+use crate::noise::Noise;
+use crate::policy::{Critic, Policy, PolicySpec};
+use candle_core::{D, Device, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use env_sim::{ACTION_DIM, EnvBatch, Scenario, Species, TeamSpec};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// PPO hyperparameters; defaults are LEARNER.md's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    pub gamma: f32,
+    pub gae_lambda: f32,
+    pub clip: f32,
+    pub lr: f64,
+    pub epochs: usize,
+    pub minibatch: usize,
+    pub max_grad_norm: f32,
+    pub value_coef: f32,
+    /// Environment copies rolled out together per update (one episode each).
+    pub envs: usize,
+    pub hidden: Vec<usize>,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        PpoConfig {
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            clip: 0.2,
+            lr: 3e-4,
+            epochs: 4,
+            minibatch: 256,
+            max_grad_norm: 0.5,
+            value_coef: 0.5,
+            envs: 8,
+            hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
+        }
+    }
+}
+
+impl PpoConfig {
+    /// (field, reason) of the first bad value.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let unit = |f: &str, v: f32| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err((f.to_string(), format!("{v} is not in [0, 1]")))
+            }
+        };
+        unit("gamma", self.gamma)?;
+        unit("gae_lambda", self.gae_lambda)?;
+        if !(self.clip > 0.0 && self.clip < 1.0) {
+            return Err(("clip".into(), format!("{} is not in (0, 1)", self.clip)));
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return Err(("lr".into(), format!("{} must be positive", self.lr)));
+        }
+        for (f, v) in [
+            ("epochs", self.epochs),
+            ("minibatch", self.minibatch),
+            ("envs", self.envs),
+        ] {
+            if v == 0 {
+                return Err((f.into(), "must be at least 1".into()));
+            }
+        }
+        if !(self.max_grad_norm > 0.0) {
+            return Err(("max_grad_norm".into(), "must be positive".into()));
+        }
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return Err((
+                "hidden".into(),
+                format!("{:?}: needs at least one layer, none empty", self.hidden),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The island world of a species: the scenario's POIs, that species alone, as many agents as it
+/// has in the default team (at least 4).
+pub fn island_team(scenario: &Scenario, s: Species) -> TeamSpec {
+    TeamSpec::only(s, scenario.team.count(s).max(4))
+}
+
+/// What one update did.
+#[derive(Clone, Debug, Serialize)]
+pub struct UpdateStats {
+    pub update: usize,
+    /// Mean dense reward per agent and step of the rollout (sampled actions).
+    pub mean_reward_per_step: f64,
+    pub policy_loss: f64,
+    pub value_loss: f64,
+    pub samples: usize,
+    pub samples_per_second: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PpoError {
+    #[error("PPO config: field `{0}`: {1}")]
+    Config(String, String),
+    #[error(transparent)]
+    Batch(#[from] env_sim::BatchError),
+    #[error("tensor: {0}")]
+    Candle(#[from] candle_core::Error),
+    #[error("policy does not fit the island: {0}")]
+    Spec(String),
+}
+
+/// A PPO learner for one species' policy on its island.
+pub struct PpoTrainer {
+    cfg: PpoConfig,
+    species: Species,
+    policy: Policy,
+    critic: Critic,
+    actor_vars: TrainableMlp,
+    log_std: Var,
+    critic_vars: TrainableMlp,
+    opt: AdamW,
+    noise: Noise,
+    batch: EnvBatch,
+    episode_seed: u64,
+    updates: usize,
+    device: Device,
+    scratch: Scratch,
+}
+
+impl PpoTrainer {
+    /// A fresh policy and critic for species `s` of `scenario`, seeded.
+    pub fn new(
+        scenario: &Scenario,
+        s: Species,
+        cfg: PpoConfig,
+        seed: u64,
+    ) -> Result<PpoTrainer, PpoError> {
+        let mut noise = Noise::new(seed);
+        let spec = PolicySpec::for_scenario(scenario, s, &cfg.hidden);
+        let policy = Policy::new(spec.clone(), &mut noise);
+        let critic = Critic::new(&spec, &mut noise);
+        PpoTrainer::with_policy(scenario, policy, Some(critic), cfg, noise.fork())
+    }
+
+    /// Retrains an existing policy (islands); a fresh critic unless one is given.
+    pub fn with_policy(
+        scenario: &Scenario,
+        policy: Policy,
+        critic: Option<Critic>,
+        cfg: PpoConfig,
+        mut noise: Noise,
+    ) -> Result<PpoTrainer, PpoError> {
+        cfg.validate().map_err(|(f, r)| PpoError::Config(f, r))?;
+        let s = policy.spec.species;
+        let want = PolicySpec::for_scenario(scenario, s, &policy.spec.hidden);
+        if want != policy.spec {
+            return Err(PpoError::Spec(format!(
+                "policy {:?}, island {:?}",
+                policy.spec, want
+            )));
+        }
+        let critic = critic.unwrap_or_else(|| Critic::new(&policy.spec, &mut noise));
+        let device = Device::Cpu;
+        let actor_vars = TrainableMlp::from_mlp(&policy.actor, &device)?;
+        let critic_vars = TrainableMlp::from_mlp(&critic.net, &device)?;
+        let log_std = Var::from_tensor(&Tensor::from_slice(
+            &policy.log_std,
+            policy.spec.act_dim,
+            &device,
+        )?)?;
+        let mut vars = actor_vars.vars();
+        vars.push(log_std.clone());
+        vars.extend(critic_vars.vars());
+        let opt = AdamW::new(
+            vars,
+            ParamsAdamW {
+                lr: cfg.lr,
+                beta1: 0.9,
+                beta2: 0.999,
+                eps: 1e-8,
+                weight_decay: 0.0,
+            },
+        )?;
+        let team = island_team(scenario, s);
+        let batch = EnvBatch::uniform(
+            &scenario
+                .stage(0)
+                .map_err(|e| PpoError::Spec(e.to_string()))?,
+            team,
+            cfg.envs,
+        )?;
+        let episode_seed = (noise.uniform() * 1e9) as u64;
+        Ok(PpoTrainer {
+            cfg,
+            species: s,
+            policy,
+            critic,
+            actor_vars,
+            log_std,
+            critic_vars,
+            opt,
+            noise,
+            batch,
+            episode_seed,
+            updates: 0,
+            device,
+            scratch: Scratch::default(),
+        })
+    }
+
+    pub fn policy(&self) -> &Policy {
+        &self.policy
+    }
+    pub fn critic(&self) -> &Critic {
+        &self.critic
+    }
+    pub fn into_parts(self) -> (Policy, Critic) {
+        (self.policy, self.critic)
+    }
+
+    /// One rollout of `envs` episodes and one optimisation over it.
+    pub fn update(&mut self) -> Result<UpdateStats, PpoError> {
+        let start = Instant::now();
+        let roll = self.rollout()?;
+        let (pl, vl) = self.optimise(&roll)?;
+        self.updates += 1;
+        let samples = roll.returns.len();
+        Ok(UpdateStats {
+            update: self.updates,
+            mean_reward_per_step: roll.mean_reward_per_step,
+            policy_loss: pl,
+            value_loss: vl,
+            samples,
+            samples_per_second: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+        })
+    }
+
+    fn rollout(&mut self) -> Result<Rollout, PpoError> {
+        let s = self.species;
+        let dim = self.batch.obs_dim(s);
+        let rows = self.batch.agent_count(s);
+        let steps = self.batch.scenario().steps as usize;
+        let a = ACTION_DIM;
+        let mut out = self.batch.new_output();
+        let mut actions = self.batch.new_actions();
+        let seeds: Vec<u64> = (0..self.cfg.envs as u64)
+            .map(|i| self.episode_seed + i)
+            .collect();
+        self.episode_seed += self.cfg.envs as u64;
+        self.batch.reset(&seeds, &mut out)?;
+
+        // Per step and row: transformed obs, pre-squash sample, log-prob, value, reward, valid.
+        let mut obs_buf = vec![0.0f32; steps * rows * dim];
+        let mut u_buf = vec![0.0f32; steps * rows * a];
+        let mut logp = vec![0.0f32; steps * rows];
+        let mut value = vec![0.0f32; steps * rows];
+        let mut reward = vec![0.0f32; steps * rows];
+        let mut valid = vec![false; steps * rows];
+        let mut done = vec![false; steps * rows];
+        let std: Vec<f32> = self.policy.log_std.iter().map(|l| l.exp()).collect();
+        let mut mean = [0.0f32; ACTION_DIM];
+        let mut reward_sum = 0.0f64;
+        for t in 0..steps {
+            for r in 0..rows {
+                let k = t * rows + r;
+                let act = &mut actions[s][r * a..(r + 1) * a];
+                if !self.batch.agents(s).active[r] {
+                    act.fill(0.0);
+                    continue;
+                }
+                let o = &out.obs[s][r * dim..(r + 1) * dim];
+                for (dst, &v) in obs_buf[k * dim..(k + 1) * dim].iter_mut().zip(o) {
+                    *dst = v.ln_1p();
+                }
+                self.policy
+                    .actor
+                    .forward_row(o, true, &mut self.scratch, &mut mean);
+                value[k] = self.critic.value(o, &mut self.scratch);
+                let u = &mut u_buf[k * a..(k + 1) * a];
+                for c in 0..a {
+                    u[c] = mean[c] + std[c] * self.noise.normal();
+                }
+                logp[k] = self.policy.log_prob(&mean, u);
+                self.policy.squash(u, act);
+                valid[k] = true;
+            }
+            self.batch.step(&actions, &mut out);
+            for r in 0..rows {
+                let k = t * rows + r;
+                reward[k] = out.reward[s][r];
+                reward_sum += reward[k] as f64;
+                done[k] = t + 1 == steps || !self.batch.agents(s).active[r];
+            }
+        }
+
+        // GAE over each row's trajectory.
+        let (g, l) = (self.cfg.gamma, self.cfg.gae_lambda);
+        let mut adv = vec![0.0f32; steps * rows];
+        for r in 0..rows {
+            let mut running = 0.0f32;
+            for t in (0..steps).rev() {
+                let k = t * rows + r;
+                if !valid[k] {
+                    running = 0.0;
+                    continue;
+                }
+                let next_v = if done[k] { 0.0 } else { value[k + rows] };
+                let delta = reward[k] + g * next_v - value[k];
+                running = delta + if done[k] { 0.0 } else { g * l * running };
+                adv[k] = running;
+            }
+        }
+        let idx: Vec<usize> = (0..steps * rows).filter(|&k| valid[k]).collect();
+        let mut roll = Rollout {
+            obs: Vec::with_capacity(idx.len() * dim),
+            u: Vec::with_capacity(idx.len() * a),
+            logp: Vec::with_capacity(idx.len()),
+            adv: Vec::with_capacity(idx.len()),
+            returns: Vec::with_capacity(idx.len()),
+            dim,
+            mean_reward_per_step: reward_sum / (steps * rows) as f64,
+        };
+        for &k in &idx {
+            roll.obs.extend_from_slice(&obs_buf[k * dim..(k + 1) * dim]);
+            roll.u.extend_from_slice(&u_buf[k * a..(k + 1) * a]);
+            roll.logp.push(logp[k]);
+            roll.adv.push(adv[k]);
+            roll.returns.push(adv[k] + value[k]);
+        }
+        // Advantages normalised over the whole rollout.
+        let n = roll.adv.len().max(1) as f32;
+        let m = roll.adv.iter().sum::<f32>() / n;
+        let sd = (roll.adv.iter().map(|x| (x - m).powi(2)).sum::<f32>() / n).sqrt();
+        for x in roll.adv.iter_mut() {
+            *x = (*x - m) / (sd + 1e-8);
+        }
+        Ok(roll)
+    }
+
+    fn optimise(&mut self, roll: &Rollout) -> Result<(f64, f64), PpoError> {
+        let n = roll.returns.len();
+        if n == 0 {
+            return Ok((0.0, 0.0));
+        }
+        let dev = &self.device;
+        let a = ACTION_DIM;
+        let obs = Tensor::from_slice(&roll.obs, (n, roll.dim), dev)?;
+        let u = Tensor::from_slice(&roll.u, (n, a), dev)?;
+        let old_logp = Tensor::from_slice(&roll.logp, n, dev)?;
+        let adv = Tensor::from_slice(&roll.adv, n, dev)?;
+        let ret = Tensor::from_slice(&roll.returns, n, dev)?;
+        let half_log_tau = 0.5 * std::f64::consts::TAU.ln();
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        let (mut pl_sum, mut vl_sum, mut count) = (0.0f64, 0.0f64, 0usize);
+        let vars: Vec<Var> = {
+            let mut v = self.actor_vars.vars();
+            v.push(self.log_std.clone());
+            v.extend(self.critic_vars.vars());
+            v
+        };
+        for _ in 0..self.cfg.epochs {
+            self.noise.shuffle(&mut order);
+            for mb in order.chunks(self.cfg.minibatch) {
+                let ix = Tensor::from_slice(mb, mb.len(), dev)?;
+                let o = obs.index_select(&ix, 0)?;
+                let uu = u.index_select(&ix, 0)?;
+                let olp = old_logp.index_select(&ix, 0)?;
+                let ad = adv.index_select(&ix, 0)?;
+                let rt = ret.index_select(&ix, 0)?;
+                let mean = self.actor_vars.forward(&o)?;
+                let log_std = self.log_std.as_tensor().unsqueeze(0)?;
+                let z = uu.sub(&mean)?.broadcast_mul(&log_std.neg()?.exp()?)?;
+                let lp = (z.sqr()? * -0.5)?
+                    .broadcast_sub(&log_std)?
+                    .affine(1.0, -half_log_tau)?
+                    .sum(D::Minus1)?;
+                let ratio = lp.sub(&olp)?.exp()?;
+                let clip = self.cfg.clip as f64;
+                let s1 = ratio.mul(&ad)?;
+                let s2 = ratio.clamp(1.0 - clip, 1.0 + clip)?.mul(&ad)?;
+                let policy_loss = s1.minimum(&s2)?.mean_all()?.neg()?;
+                let v = self.critic_vars.forward(&o)?.squeeze(1)?;
+                let value_loss = v.sub(&rt)?.sqr()?.mean_all()?;
+                let loss = (&policy_loss + (&value_loss * self.cfg.value_coef as f64)?)?;
+                let mut grads = loss.backward()?;
+                // Global gradient-norm clip.
+                let mut sq = 0.0f64;
+                for var in &vars {
+                    if let Some(g) = grads.get(var) {
+                        sq += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
+                    }
+                }
+                let norm = sq.sqrt();
+                let max = self.cfg.max_grad_norm as f64;
+                if norm > max {
+                    let scale = max / (norm + 1e-6);
+                    for var in &vars {
+                        if let Some(g) = grads.remove(var) {
+                            grads.insert(var, (g * scale)?);
+                        }
+                    }
+                }
+                self.opt.step(&grads)?;
+                pl_sum += policy_loss.to_scalar::<f32>()? as f64;
+                vl_sum += value_loss.to_scalar::<f32>()? as f64;
+                count += 1;
+            }
+        }
+        self.actor_vars.write_back(&mut self.policy.actor)?;
+        self.critic_vars.write_back(&mut self.critic.net)?;
+        self.policy.log_std = self.log_std.as_tensor().to_vec1()?;
+        Ok((pl_sum / count as f64, vl_sum / count as f64))
+    }
+}
+
+struct Rollout {
+    obs: Vec<f32>,
+    u: Vec<f32>,
+    logp: Vec<f32>,
+    adv: Vec<f32>,
+    returns: Vec<f32>,
+    dim: usize,
+    mean_reward_per_step: f64,
+}
+
+/// Mean dense reward per agent and step of `policy` on its island, with deterministic actions,
+/// over `episodes` episodes from `seed`: the island's "agent reward" of a policy.
+pub fn evaluate_dense(
+    scenario: &Scenario,
+    policy: &Policy,
+    episodes: usize,
+    seed: u64,
+) -> Result<f64, PpoError> {
+    let s = policy.spec.species;
+    let scenario = scenario
+        .stage(0)
+        .map_err(|e| PpoError::Spec(e.to_string()))?;
+    let mut batch = EnvBatch::uniform(&scenario, island_team(&scenario, s), episodes)?;
+    let mut out = batch.new_output();
+    let mut actions = batch.new_actions();
+    let seeds: Vec<u64> = (0..episodes as u64).map(|i| seed + i).collect();
+    batch.reset(&seeds, &mut out)?;
+    let mut scratch = Scratch::default();
+    let dim = batch.obs_dim(s);
+    let rows = batch.agent_count(s);
+    let mut sum = 0.0f64;
+    while !batch.is_done() {
+        policy.act_batch(&out.obs[s], &mut actions[s], &mut scratch);
+        for r in 0..rows {
+            if !batch.agents(s).active[r] {
+                actions[s][r * ACTION_DIM..(r + 1) * ACTION_DIM].fill(0.0);
+            }
+        }
+        batch.step(&actions, &mut out);
+        sum += out.reward[s].iter().map(|&r| r as f64).sum::<f64>();
+    }
+    Ok(sum / (rows * scenario.steps as usize) as f64)
+}

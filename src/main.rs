@@ -19,12 +19,21 @@ struct Cli {
 enum Command {
     /// Run episodes with a built-in team and report team fitness and POIs visited.
     Simulate(cli::simulate::SimulateArgs),
+    /// Train one species' policy with PPO on its dense reward, alone on its island.
+    Ppo(cli::ppo::PpoArgs),
 }
 
 fn main() {
+    // Small networks on two cores: candle's thread pool costs more than it gives (12x slower at
+    // batch 1 here). One thread unless the user asks otherwise; set before any pool starts.
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        // SAFETY: nothing else runs yet, so nothing reads the environment concurrently.
+        unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(args) => cli::simulate::run(args),
+        Command::Ppo(args) => cli::ppo::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -450,7 +450,6 @@ pub fn evaluate_dense(
     let seeds: Vec<u64> = (0..episodes as u64).map(|i| seed + i).collect();
     batch.reset(&seeds, &mut out)?;
     let mut scratch = Scratch::default();
-    let dim = batch.obs_dim(s);
     let rows = batch.agent_count(s);
     let mut sum = 0.0f64;
     while !batch.is_done() {

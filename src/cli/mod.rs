@@ -1,2 +1,4 @@
+pub mod plot;
+pub mod ppo;
 pub mod simulate;
 pub mod stats;

@@ -4,7 +4,8 @@ use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use env_sim::scripted::{GreedyTeam, OracleTeam, RandomTeam, TeamPolicy, run_episodes};
-use env_sim::{EnvBatch, Scenario, episode_seed};
+use env_sim::{EnvBatch, Scenario, TeamSpec, episode_seed};
+use policies::TeamBundle;
 use serde::Serialize;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
@@ -23,6 +24,10 @@ pub struct SimulateArgs {
     /// The built-in team.
     #[arg(long, value_enum, default_value_t = PolicyKind::Greedy)]
     pub policy: PolicyKind,
+    /// A frozen team bundle (safetensors) to run instead of a built-in team; the team
+    /// composition comes from the bundle.
+    #[arg(long, conflicts_with = "policy")]
+    pub bundle: Option<PathBuf>,
     /// Stage of a staged scenario (1-based).
     #[arg(long, default_value_t = 1)]
     pub stage: usize,
@@ -43,6 +48,9 @@ pub enum PolicyKind {
     Random,
     Greedy,
     Oracle,
+    /// Set by `--bundle`, not on the command line.
+    #[value(skip)]
+    Bundle,
 }
 
 #[derive(Serialize)]
@@ -53,6 +61,11 @@ struct Report {
     policy: PolicyKind,
     episodes: u64,
     seed: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    bundle: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    run_id: Option<String>,
+    team: TeamSpec,
     pois: usize,
     team_fitness: MeanStd,
     fraction_visited: MeanStd,
@@ -71,6 +84,20 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         bail!("--batch must be at least 1");
     }
     let seed = args.seed.unwrap_or(scenario.seed);
+    let bundle = match &args.bundle {
+        Some(p) => {
+            let b = TeamBundle::load(p)?;
+            b.check_fits(&scenario)?;
+            Some(b)
+        }
+        None => None,
+    };
+    let team = bundle.as_ref().map(|b| b.team()).unwrap_or(scenario.team);
+    let policy_kind = if bundle.is_some() {
+        PolicyKind::Bundle
+    } else {
+        args.policy
+    };
     let mut dump = match &args.dump {
         Some(p) => Some(BufWriter::new(
             std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
@@ -86,11 +113,12 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         let seeds: Vec<u64> = (0..n as u64)
             .map(|i| episode_seed(seed, first + i))
             .collect();
-        let mut batch = EnvBatch::uniform(&scenario, scenario.team, n)?;
-        let mut policy: Box<dyn TeamPolicy> = match args.policy {
-            PolicyKind::Random => Box::new(RandomTeam::new(seed.wrapping_add(first))),
-            PolicyKind::Greedy => Box::new(GreedyTeam::new(&scenario)),
-            PolicyKind::Oracle => Box::new(OracleTeam::new()),
+        let mut batch = EnvBatch::uniform(&scenario, team, n)?;
+        let mut policy: Box<dyn TeamPolicy> = match (&bundle, args.policy) {
+            (Some(b), _) => Box::new(b.controller(&batch)?),
+            (None, PolicyKind::Random) => Box::new(RandomTeam::new(seed.wrapping_add(first))),
+            (None, PolicyKind::Greedy) => Box::new(GreedyTeam::new(&scenario)),
+            (None, PolicyKind::Oracle | PolicyKind::Bundle) => Box::new(OracleTeam::new()),
         };
         let mut io_error = None;
         run_episodes(&mut batch, policy.as_mut(), &seeds, |b| {
@@ -125,9 +153,12 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         scenario: full.name.clone(),
         stage: args.stage,
         stages: full.stage_count(),
-        policy: args.policy,
+        policy: policy_kind,
         episodes: args.episodes,
         seed,
+        bundle: args.bundle.as_ref().map(|p| p.display().to_string()),
+        run_id: bundle.as_ref().map(|b| b.meta.run_id.clone()),
+        team,
         pois: scenario.poi_count(),
         team_fitness: MeanStd::of(&fitness),
         fraction_visited: MeanStd::of(&visited),
@@ -140,7 +171,15 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             report.scenario,
             report.stage,
             report.stages,
-            args.policy.to_possible_value().unwrap().get_name(),
+            match &args.bundle {
+                Some(p) => format!("bundle {}", p.display()),
+                None => args
+                    .policy
+                    .to_possible_value()
+                    .unwrap()
+                    .get_name()
+                    .to_string(),
+            },
             report.episodes,
             seed,
             seed.wrapping_add(args.episodes - 1)

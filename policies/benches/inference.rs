@@ -1,1 +1,106 @@
-fn main() {}
+//! Inference agent-steps per second per species (a whole mainland generation: 32 teams of
+//! loose's default 10 rovers, 6 drones, 4 comms), the fast f32 path against candle's forward on
+//! the same rows, and PPO samples per second.
+//!
+//! `cargo bench -p policies --bench inference`
+
+use candle_core::{Device, Tensor};
+use criterion::{Criterion, Throughput, criterion_group};
+use env_sim::scripted::{GreedyTeam, TeamPolicy};
+use env_sim::{EnvBatch, Scenario, Species};
+use policies::candle_net::TrainableMlp;
+use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
+use policies::{Noise, Policy, PpoConfig, PpoTrainer, Scratch};
+
+const TEAMS: usize = 32;
+
+/// Observations of a generation, ten steps into a greedy episode (realistic sparsity).
+fn generation_obs(scenario: &Scenario) -> (EnvBatch, env_sim::StepOutput) {
+    let mut batch = EnvBatch::uniform(scenario, scenario.team, TEAMS).unwrap();
+    let mut out = batch.new_output();
+    let mut act = batch.new_actions();
+    let seeds: Vec<u64> = (0..TEAMS as u64).collect();
+    batch.reset(&seeds, &mut out).unwrap();
+    let mut greedy = GreedyTeam::new(scenario);
+    greedy.reset(&batch);
+    for _ in 0..10 {
+        greedy.act(&batch, &out, &mut act);
+        batch.step(&act, &mut out);
+    }
+    (batch, out)
+}
+
+fn inference(c: &mut Criterion) {
+    let scenario = Scenario::load("loose").unwrap();
+    let (batch, out) = generation_obs(&scenario);
+    let mut noise = Noise::new(1);
+    let mut group = c.benchmark_group("inference");
+    for s in Species::ALL {
+        let p = Policy::new(
+            PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN),
+            &mut noise,
+        );
+        let rows = batch.agent_count(s);
+        let obs = out.obs[s].clone();
+        let mut actions = vec![0.0f32; rows * 3];
+        let mut scratch = Scratch::default();
+        group.throughput(Throughput::Elements(rows as u64));
+        group.bench_function(format!("{s}/fast/{rows}rows"), |b| {
+            b.iter(|| {
+                p.act_batch(&obs, &mut actions, &mut scratch);
+                std::hint::black_box(actions[0])
+            })
+        });
+        let net = TrainableMlp::from_mlp(&p.actor, &Device::Cpu).unwrap();
+        let dim = p.spec.obs_dim;
+        group.bench_function(format!("{s}/candle/{rows}rows"), |b| {
+            b.iter(|| {
+                let x: Vec<f32> = obs.iter().map(|v| v.ln_1p()).collect();
+                let t = Tensor::from_slice(&x, (rows, dim), &Device::Cpu).unwrap();
+                let y = net
+                    .forward(&t)
+                    .unwrap()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap();
+                let mut a = [0.0f32; 3];
+                for u in y.chunks(3) {
+                    p.squash(u, &mut a);
+                }
+                std::hint::black_box(a[0])
+            })
+        });
+    }
+    group.finish();
+}
+
+fn ppo(c: &mut Criterion) {
+    let scenario = Scenario::load("loose").unwrap();
+    let mut group = c.benchmark_group("ppo");
+    group.sample_size(10);
+    for s in [Species::Rover, Species::Drone] {
+        let cfg = PpoConfig::default();
+        let mut trainer = PpoTrainer::new(&scenario, s, cfg.clone(), 1).unwrap();
+        let rows = policies::island_team(&scenario, s).total() * cfg.envs;
+        // Agent-steps rolled out per update; inactive agents' steps yield no sample, so this
+        // slightly overstates samples when energy runs out.
+        group.throughput(Throughput::Elements(
+            (rows * scenario.steps as usize) as u64,
+        ));
+        group.bench_function(format!("{s}/update"), |b| {
+            b.iter(|| trainer.update().unwrap().samples)
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, inference, ppo);
+
+fn main() {
+    // One thread, as the `mcaa` binary runs candle (see its main).
+    // SAFETY: set before any thread starts.
+    unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -1,6 +1,26 @@
 //! Policies for the asymmetric rover domain: Gaussian MLPs per species, a fast frozen forward
 //! pass for batched rollouts, PPO (the islands' gradient step), weight-space operators for the
 //! evolutionary parts, and frozen team bundles.
+//!
+//! ```
+//! use env_sim::{Scenario, Species};
+//! use policies::{PpoConfig, PpoTrainer, TeamBundle, evaluate_dense};
+//! use env_sim::PerSpecies;
+//!
+//! let scenario = Scenario::load("loose").unwrap();
+//! let cfg = PpoConfig { envs: 1, ..PpoConfig::default() };
+//! let mut ppo = PpoTrainer::new(&scenario, Species::Comms, cfg, 7).unwrap();
+//! let stats = ppo.update().unwrap();
+//! assert!(stats.samples > 0);
+//! let reward = evaluate_dense(&scenario, ppo.policy(), 2, 100).unwrap();
+//! assert!(reward >= 0.0);
+//!
+//! // Four comms stations sharing the trained policy, as a frozen bundle.
+//! let bundle = TeamBundle::new("loose", "doc", vec![ppo.policy().clone()],
+//!     PerSpecies([vec![], vec![], vec![0; 4]])).unwrap();
+//! let again = TeamBundle::from_bytes(&bundle.to_bytes()).unwrap();
+//! assert_eq!(again.team().comms, 4);
+//! ```
 
 pub mod bundle;
 pub mod candle_net;

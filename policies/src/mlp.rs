@@ -81,14 +81,18 @@ impl Mlp {
     pub fn forward_row(&self, input: &[f32], log1p: bool, scratch: &mut Scratch, out: &mut [f32]) {
         let Scratch { a, b } = scratch;
         a.clear();
-        a.extend(input.iter().map(|&v| if log1p { v.ln_1p() } else { v }));
+        // ln_1p(0) = 0: zeros (most of a drone's camera) skip the libm call.
+        a.extend(
+            input
+                .iter()
+                .map(|&v| if log1p && v != 0.0 { v.ln_1p() } else { v }),
+        );
         let last = self.layers.len() - 1;
         for (l, layer) in self.layers.iter().enumerate() {
             b.clear();
             b.extend_from_slice(&layer.b);
-            for (i, &x) in a.iter().enumerate() {
+            for (&x, row) in a.iter().zip(layer.w.chunks_exact(layer.outputs)) {
                 if x != 0.0 {
-                    let row = &layer.w[i * layer.outputs..(i + 1) * layer.outputs];
                     for (d, &w) in b.iter_mut().zip(row) {
                         *d += x * w;
                     }
@@ -96,7 +100,7 @@ impl Mlp {
             }
             if l != last {
                 for d in b.iter_mut() {
-                    *d = d.tanh();
+                    *d = tanh(*d);
                 }
             }
             std::mem::swap(a, b);
@@ -105,9 +109,56 @@ impl Mlp {
     }
 }
 
+/// tanh as a rational function (the minimax approximation Eigen uses for f32, accurate to a few
+/// ulp), branch-free so that it vectorises: libm's tanh was most of a forward pass. Every build
+/// computes the same bits, since it uses only +, *, / and min/max.
+#[inline]
+pub fn tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.905_311;
+    const A1: f32 = 4.893_524_6e-3;
+    const A3: f32 = 6.372_619_3e-4;
+    const A5: f32 = 1.485_722_4e-5;
+    const A7: f32 = 5.122_297e-8;
+    const A9: f32 = -8.604_671_5e-11;
+    const A11: f32 = 2.000_188e-13;
+    const A13: f32 = -2.760_768_5e-16;
+    const B0: f32 = 4.893_525e-3;
+    const B2: f32 = 2.268_434_6e-3;
+    const B4: f32 = 1.185_347_1e-4;
+    const B6: f32 = 1.198_258_4e-6;
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let mut p = x2 * A13 + A11;
+    p = x2 * p + A9;
+    p = x2 * p + A7;
+    p = x2 * p + A5;
+    p = x2 * p + A3;
+    p = x2 * p + A1;
+    p *= x;
+    let mut q = x2 * B6 + B4;
+    q = x2 * q + B2;
+    q = x2 * q + B0;
+    p / q
+}
+
 /// Reusable buffers of a forward pass.
 #[derive(Clone, Debug, Default)]
 pub struct Scratch {
     a: Vec<f32>,
     b: Vec<f32>,
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn rational_tanh_matches_libm() {
+        let mut worst = 0.0f32;
+        for i in -20_000..=20_000 {
+            let x = i as f32 * 1e-3;
+            worst = worst.max((super::tanh(x) - x.tanh()).abs());
+        }
+        assert!(worst < 5e-7, "worst error {worst}");
+        assert_eq!(super::tanh(100.0), super::tanh(7.905_311));
+        assert!((super::tanh(100.0) - 1.0).abs() < 1e-6);
+    }
 }

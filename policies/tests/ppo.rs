@@ -28,3 +28,59 @@ fn ppo_raises_the_dense_reward_of_loose_rovers() {
         "untrained {before}, trained {after}"
     );
 }
+
+/// The same seed on one thread gives the same weights, bit for bit.
+#[test]
+fn ppo_is_reproducible() {
+    let scenario = Scenario::load("loose").unwrap();
+    let cfg = PpoConfig {
+        envs: 2,
+        ..PpoConfig::default()
+    };
+    let train = |seed| {
+        let mut ppo = PpoTrainer::new(&scenario, Species::Drone, cfg.clone(), seed).unwrap();
+        for _ in 0..2 {
+            ppo.update().unwrap();
+        }
+        ppo.into_parts()
+    };
+    let (a, ca) = train(3);
+    let (b, cb) = train(3);
+    assert_eq!(a, b);
+    assert_eq!(ca, cb);
+    let (c, _) = train(4);
+    assert_ne!(a, c);
+}
+
+#[test]
+fn bad_config_is_refused_with_its_field() {
+    let scenario = Scenario::load("loose").unwrap();
+    for (cfg, field) in [
+        (
+            PpoConfig {
+                gamma: 1.5,
+                ..PpoConfig::default()
+            },
+            "gamma",
+        ),
+        (
+            PpoConfig {
+                minibatch: 0,
+                ..PpoConfig::default()
+            },
+            "minibatch",
+        ),
+        (
+            PpoConfig {
+                hidden: vec![],
+                ..PpoConfig::default()
+            },
+            "hidden",
+        ),
+    ] {
+        let e = PpoTrainer::new(&scenario, Species::Rover, cfg, 1)
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains(field), "{e}");
+    }
+}

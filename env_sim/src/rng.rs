@@ -15,7 +15,7 @@ pub fn splitmix64(state: &mut u64) -> u64 {
 }
 
 /// xoshiro256++ (Blackman and Vigna).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeRng {
     s: [u64; 4],
 }

@@ -4,7 +4,7 @@ use env_sim::rng::EpisodeRng;
 
 /// A seeded stream of standard normal and uniform numbers (Box-Muller on the episode RNG, which
 /// is pinned in `env_sim`, so a seed means the same numbers on every build).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Noise {
     rng: EpisodeRng,
     spare: Option<f32>,

@@ -1,0 +1,81 @@
+//! Team balancing (eq. 1-3): mu = softmax(w), moved by a policy-gradient step on the species'
+//! fitness with an entropy term.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TeamBalance {
+    /// One weight per species (rover, drone, comms); mu = softmax(w). Starts at 0 (uniform).
+    pub w: Vec<f64>,
+}
+
+impl TeamBalance {
+    pub fn uniform(species: usize) -> Self {
+        TeamBalance { w: vec![0.0; species] }
+    }
+
+    pub fn mu(&self) -> Vec<f64> {
+        softmax(&self.w)
+    }
+
+    /// Eq. 3: w <- w + alpha J^T (f - nu log mu), J = diag(mu) - mu mu^T, with f divided by its
+    /// largest magnitude so that alpha means the same in every scenario. Returns the step taken.
+    pub fn update(&mut self, f: &[f64], alpha: f64, nu: f64) -> Vec<f64> {
+        let mu = self.mu();
+        let scale = f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let g: Vec<f64> = f
+            .iter()
+            .zip(&mu)
+            .map(|(fi, m)| if scale > 0.0 { fi / scale } else { 0.0 } - nu * m.ln())
+            .collect();
+        // J is symmetric, so J^T g = J g: (J g)_i = mu_i g_i - mu_i (mu . g).
+        let dot: f64 = mu.iter().zip(&g).map(|(m, x)| m * x).sum();
+        let step: Vec<f64> = mu.iter().zip(&g).map(|(m, x)| alpha * (m * x - m * dot)).collect();
+        for (w, s) in self.w.iter_mut().zip(&step) {
+            *w += s;
+        }
+        step
+    }
+}
+
+pub fn softmax(w: &[f64]) -> Vec<f64> {
+    let max = w.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let e: Vec<f64> = w.iter().map(|x| (x - max).exp()).collect();
+    let sum: f64 = e.iter().sum();
+    e.iter().map(|x| x / sum).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One update by hand. w = (0, 0, 0): mu = (1/3, 1/3, 1/3); f = (6, 3, 0) normalised by 6:
+    /// (1, 0.5, 0); log mu = -ln 3 = -1.098612 each, so g = f' + 0.01 ln 3 = (1.010986,
+    /// 0.510986, 0.010986). mu . g = 0.510986. (J g)_i = mu_i (g_i - 0.510986) =
+    /// (0.166667, 0, -0.166667); times alpha 0.05: (0.0083333, 0, -0.0083333).
+    #[test]
+    fn one_update_by_hand() {
+        let mut b = TeamBalance::uniform(3);
+        let step = b.update(&[6.0, 3.0, 0.0], 0.05, 0.01);
+        let want = [0.05 / 6.0, 0.0, -0.05 / 6.0];
+        for (s, w) in step.iter().zip(want) {
+            assert!((s - w).abs() < 1e-12, "{step:?}");
+        }
+        // The entropy term alone pushes a skewed mu back towards uniform.
+        let mut skewed = TeamBalance { w: vec![2.0, 0.0, 0.0] };
+        let before = skewed.mu()[0];
+        skewed.update(&[0.0, 0.0, 0.0], 0.5, 1.0);
+        assert!(skewed.mu()[0] < before);
+        // The Jacobian's rows sum to zero: the step never changes the sum of w.
+        let s: f64 = b.update(&[1.0, 7.0, 2.0], 0.3, 0.01).iter().sum();
+        assert!(s.abs() < 1e-12);
+    }
+
+    #[test]
+    fn mu_is_a_distribution() {
+        let b = TeamBalance { w: vec![1000.0, -3.0, 2.0] };
+        let mu = b.mu();
+        assert!((mu.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!(mu.iter().all(|m| m.is_finite() && *m >= 0.0));
+    }
+}

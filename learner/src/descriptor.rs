@@ -1,0 +1,83 @@
+//! Island rollouts: a policy's agent reward and its trajectory descriptor.
+//!
+//! Descriptor per step (LEARNER.md), averaged over the island's agents and the episodes:
+//! rovers (o_t, v_t, distance to the closest rover, distance to the closest POI), drones (v_t,
+//! distance to the closest drone, distance to the closest POI, dz_t); concatenated over the
+//! episode (60 x 4 values). Each feature is divided by its range (o by 10, v by 2 sqrt 2, distances
+//! by the world's diagonal, dz by 3) so that no unit dominates the PCA.
+
+use env_sim::{ACTION_DIM, EnvBatch, Scenario, Species};
+use policies::{Policy, Scratch, island_team};
+
+pub const FEATURES: usize = 4;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct IslandEval {
+    /// Mean dense reward per agent and step (deterministic actions).
+    pub reward: f64,
+    pub descriptor: Vec<f32>,
+}
+
+/// Plays `episodes` island episodes of `policy` from `seed`, deterministic actions.
+pub fn island_rollout(scenario: &Scenario, policy: &Policy, episodes: usize, seed: u64) -> IslandEval {
+    let s = policy.spec.species;
+    let team = island_team(scenario, s);
+    let mut batch = EnvBatch::uniform(scenario, team, episodes).expect("a resolved scenario");
+    let mut out = batch.new_output();
+    let mut actions = batch.new_actions();
+    let seeds: Vec<u64> = (0..episodes as u64).map(|i| seed.wrapping_add(i)).collect();
+    batch.reset(&seeds, &mut out).expect("seed count");
+    let steps = scenario.steps as usize;
+    let mut desc = vec![0.0f32; steps * FEATURES];
+    let diag = (scenario.world.width.powi(2) + scenario.world.height.powi(2)).sqrt();
+    let vmax = 2.0 * std::f32::consts::SQRT_2;
+    let rows = batch.agent_count(s);
+    let mut scratch = Scratch::default();
+    let mut reward = 0.0f64;
+    let mut prev_x = batch.agents(s).x.clone();
+    let mut prev_y = batch.agents(s).y.clone();
+    for t in 0..steps {
+        policy.act_batch(&out.obs[s], &mut actions[s], &mut scratch);
+        for r in 0..rows {
+            if !batch.agents(s).active[r] {
+                actions[s][r * ACTION_DIM..(r + 1) * ACTION_DIM].fill(0.0);
+            }
+        }
+        batch.step(&actions, &mut out);
+        reward += out.reward[s].iter().map(|&x| x as f64).sum::<f64>();
+        let a = batch.agents(s);
+        let pois = batch.pois();
+        let f = &mut desc[t * FEATURES..(t + 1) * FEATURES];
+        for e in 0..episodes {
+            let range = batch.range(s, e);
+            for i in range.clone() {
+                let v = ((a.x[i] - prev_x[i]).powi(2) + (a.y[i] - prev_y[i]).powi(2)).sqrt() / vmax;
+                let mate = range
+                    .clone()
+                    .filter(|&j| j != i)
+                    .map(|j| ((a.x[j] - a.x[i]).powi(2) + (a.y[j] - a.y[i]).powi(2)).sqrt())
+                    .fold(diag, f32::min)
+                    / diag;
+                let poi = batch
+                    .poi_range(e)
+                    .map(|k| ((pois.x[k] - a.x[i]).powi(2) + (pois.y[k] - a.y[i]).powi(2)).sqrt())
+                    .fold(diag, f32::min)
+                    / diag;
+                let w = 1.0 / rows as f32;
+                let values = match s {
+                    Species::Rover => [a.radius[i] / 10.0, v, mate, poi],
+                    _ => [v, mate, poi, a.z[i] / 3.0],
+                };
+                for (d, x) in f.iter_mut().zip(values) {
+                    *d += w * x;
+                }
+            }
+        }
+        prev_x.copy_from_slice(&a.x);
+        prev_y.copy_from_slice(&a.y);
+    }
+    IslandEval {
+        reward: reward / (rows * steps) as f64,
+        descriptor: desc,
+    }
+}

@@ -21,6 +21,8 @@ enum Command {
     Simulate(cli::simulate::SimulateArgs),
     /// Train one species' policy with PPO on its dense reward, alone on its island.
     Ppo(cli::ppo::PpoArgs),
+    /// Train a team with MCAA: islands, mainland and team balancing, checkpointed every step.
+    Train(cli::train::TrainArgs),
 }
 
 fn main() {
@@ -34,6 +36,7 @@ fn main() {
     let result = match cli.command {
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Ppo(args) => cli::ppo::run(args),
+        Command::Train(args) => cli::train::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

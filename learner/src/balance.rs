@@ -11,7 +11,9 @@ pub struct TeamBalance {
 
 impl TeamBalance {
     pub fn uniform(species: usize) -> Self {
-        TeamBalance { w: vec![0.0; species] }
+        TeamBalance {
+            w: vec![0.0; species],
+        }
     }
 
     pub fn mu(&self) -> Vec<f64> {
@@ -30,7 +32,11 @@ impl TeamBalance {
             .collect();
         // J is symmetric, so J^T g = J g: (J g)_i = mu_i g_i - mu_i (mu . g).
         let dot: f64 = mu.iter().zip(&g).map(|(m, x)| m * x).sum();
-        let step: Vec<f64> = mu.iter().zip(&g).map(|(m, x)| alpha * (m * x - m * dot)).collect();
+        let step: Vec<f64> = mu
+            .iter()
+            .zip(&g)
+            .map(|(m, x)| alpha * (m * x - m * dot))
+            .collect();
         for (w, s) in self.w.iter_mut().zip(&step) {
             *w += s;
         }
@@ -62,7 +68,9 @@ mod tests {
             assert!((s - w).abs() < 1e-12, "{step:?}");
         }
         // The entropy term alone pushes a skewed mu back towards uniform.
-        let mut skewed = TeamBalance { w: vec![2.0, 0.0, 0.0] };
+        let mut skewed = TeamBalance {
+            w: vec![2.0, 0.0, 0.0],
+        };
         let before = skewed.mu()[0];
         skewed.update(&[0.0, 0.0, 0.0], 0.5, 1.0);
         assert!(skewed.mu()[0] < before);
@@ -73,7 +81,9 @@ mod tests {
 
     #[test]
     fn mu_is_a_distribution() {
-        let b = TeamBalance { w: vec![1000.0, -3.0, 2.0] };
+        let b = TeamBalance {
+            w: vec![1000.0, -3.0, 2.0],
+        };
         let mu = b.mu();
         assert!((mu.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         assert!(mu.iter().all(|m| m.is_finite() && *m >= 0.0));

@@ -92,7 +92,10 @@ impl Default for MainlandConfig {
 
 impl Default for BalanceConfig {
     fn default() -> Self {
-        BalanceConfig { alpha: 0.05, nu: 0.01 }
+        BalanceConfig {
+            alpha: 0.05,
+            nu: 0.01,
+        }
     }
 }
 
@@ -102,7 +105,10 @@ impl Default for TrainConfig {
             islands: IslandConfig::default(),
             mainland: MainlandConfig::default(),
             balance: BalanceConfig::default(),
-            ppo: PpoConfig { envs: 4, ..PpoConfig::default() },
+            ppo: PpoConfig {
+                envs: 4,
+                ..PpoConfig::default()
+            },
         }
     }
 }
@@ -120,10 +126,17 @@ impl TrainConfig {
     pub fn from_toml(text: &str, source_name: &str) -> Result<TrainConfig, ConfigError> {
         let cfg: TrainConfig = toml::from_str(text).map_err(|e| ConfigError {
             source_name: source_name.into(),
-            field: e.span().map(|s| field_at(text, s.start)).unwrap_or_else(|| "(file)".into()),
+            field: e
+                .span()
+                .map(|s| field_at(text, s.start))
+                .unwrap_or_else(|| "(file)".into()),
             reason: e.message().trim().to_string(),
         })?;
-        cfg.validate().map_err(|(field, reason)| ConfigError { source_name: source_name.into(), field, reason })?;
+        cfg.validate().map_err(|(field, reason)| ConfigError {
+            source_name: source_name.into(),
+            field,
+            reason,
+        })?;
         Ok(cfg)
     }
 
@@ -142,7 +155,11 @@ impl TrainConfig {
 
     pub fn validate(&self) -> Result<(), (String, String)> {
         let at_least = |f: &str, v: usize, min: usize| {
-            if v >= min { Ok(()) } else { Err((f.to_string(), format!("{v} must be at least {min}"))) }
+            if v >= min {
+                Ok(())
+            } else {
+                Err((f.to_string(), format!("{v} must be at least {min}")))
+            }
         };
         let i = &self.islands;
         at_least("islands.population", i.population, 1)?;
@@ -151,13 +168,22 @@ impl TrainConfig {
         at_least("islands.eval_episodes", i.eval_episodes, 1)?;
         at_least("islands.max_archive", i.max_archive, i.population)?;
         if !(i.lambda.is_finite() && i.lambda >= 0.0) {
-            return Err(("islands.lambda".into(), format!("{} must be a non-negative number", i.lambda)));
+            return Err((
+                "islands.lambda".into(),
+                format!("{} must be a non-negative number", i.lambda),
+            ));
         }
         if !(0.0..=1.0).contains(&i.mutation_prob) {
-            return Err(("islands.mutation_prob".into(), format!("{} is not in [0, 1]", i.mutation_prob)));
+            return Err((
+                "islands.mutation_prob".into(),
+                format!("{} is not in [0, 1]", i.mutation_prob),
+            ));
         }
         if !(i.mutation_sigma.is_finite() && i.mutation_sigma >= 0.0) {
-            return Err(("islands.mutation_sigma".into(), format!("{} must be non-negative", i.mutation_sigma)));
+            return Err((
+                "islands.mutation_sigma".into(),
+                format!("{} must be non-negative", i.mutation_sigma),
+            ));
         }
         let m = &self.mainland;
         at_least("mainland.teams", m.teams, 2)?;
@@ -166,16 +192,27 @@ impl TrainConfig {
         at_least("mainland.tournament", m.tournament, 1)?;
         at_least("mainland.eval_episodes", m.eval_episodes, 1)?;
         if !(m.elite_fraction > 0.0 && m.elite_fraction < 1.0) {
-            return Err(("mainland.elite_fraction".into(), format!("{} is not in (0, 1)", m.elite_fraction)));
+            return Err((
+                "mainland.elite_fraction".into(),
+                format!("{} is not in (0, 1)", m.elite_fraction),
+            ));
         }
         let b = &self.balance;
         if !(b.alpha.is_finite() && b.alpha >= 0.0) {
-            return Err(("balance.alpha".into(), format!("{} must be non-negative", b.alpha)));
+            return Err((
+                "balance.alpha".into(),
+                format!("{} must be non-negative", b.alpha),
+            ));
         }
         if !(b.nu.is_finite() && b.nu >= 0.0) {
-            return Err(("balance.nu".into(), format!("{} must be non-negative", b.nu)));
+            return Err((
+                "balance.nu".into(),
+                format!("{} must be non-negative", b.nu),
+            ));
         }
-        self.ppo.validate().map_err(|(f, r)| (format!("ppo.{f}"), r))
+        self.ppo
+            .validate()
+            .map_err(|(f, r)| (format!("ppo.{f}"), r))
     }
 }
 
@@ -188,10 +225,15 @@ fn field_at(text: &str, offset: usize) -> String {
         .map(str::trim)
         .find(|l| l.starts_with('['))
         .map(|l| l.trim_matches(|c| c == '[' || c == ']').to_string());
-    let line = text[before.rfind('\n').map(|i| i + 1).unwrap_or(0)..].lines().next().unwrap_or("");
+    let line = text[before.rfind('\n').map(|i| i + 1).unwrap_or(0)..]
+        .lines()
+        .next()
+        .unwrap_or("");
     let key = line.split('=').next().unwrap_or("").trim();
     match table {
-        Some(t) if !key.is_empty() && !key.starts_with('[') => format!("{t}.{key} (line {line_no})"),
+        Some(t) if !key.is_empty() && !key.starts_with('[') => {
+            format!("{t}.{key} (line {line_no})")
+        }
         _ if !key.is_empty() && !key.starts_with('[') => format!("{key} (line {line_no})"),
         Some(t) => format!("{t} (line {line_no})"),
         None => format!("line {line_no}"),

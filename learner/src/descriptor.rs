@@ -19,7 +19,12 @@ pub struct IslandEval {
 }
 
 /// Plays `episodes` island episodes of `policy` from `seed`, deterministic actions.
-pub fn island_rollout(scenario: &Scenario, policy: &Policy, episodes: usize, seed: u64) -> IslandEval {
+pub fn island_rollout(
+    scenario: &Scenario,
+    policy: &Policy,
+    episodes: usize,
+    seed: u64,
+) -> IslandEval {
     let s = policy.spec.species;
     let team = island_team(scenario, s);
     let mut batch = EnvBatch::uniform(scenario, team, episodes).expect("a resolved scenario");

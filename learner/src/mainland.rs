@@ -22,7 +22,11 @@ pub struct TeamSnapshot {
 
 impl TeamSnapshot {
     pub fn team(&self) -> TeamSpec {
-        TeamSpec::new(self.slots[Species::Rover].len(), self.slots[Species::Drone].len(), self.slots[Species::Comms].len())
+        TeamSpec::new(
+            self.slots[Species::Rover].len(),
+            self.slots[Species::Drone].len(),
+            self.slots[Species::Comms].len(),
+        )
     }
 }
 
@@ -67,8 +71,17 @@ fn spec_of(team: &Team) -> TeamSpec {
 
 /// Evaluates every team over `episodes` seeds (the same seeds for every team: common random
 /// numbers make the ranking fairer), all in one batch.
-fn evaluate(scenario: &Scenario, teams: &[Team], pool: &mut Vec<Policy>, episodes: usize, seed: u64) -> Evaluated {
-    let specs: Vec<TeamSpec> = teams.iter().flat_map(|t| std::iter::repeat_n(spec_of(t), episodes)).collect();
+fn evaluate(
+    scenario: &Scenario,
+    teams: &[Team],
+    pool: &mut Vec<Policy>,
+    episodes: usize,
+    seed: u64,
+) -> Evaluated {
+    let specs: Vec<TeamSpec> = teams
+        .iter()
+        .flat_map(|t| std::iter::repeat_n(spec_of(t), episodes))
+        .collect();
     let mut batch = EnvBatch::new(scenario, specs).expect("a resolved scenario");
     let assignment = PerSpecies::from_fn(|s| {
         teams
@@ -80,11 +93,17 @@ fn evaluate(scenario: &Scenario, teams: &[Team], pool: &mut Vec<Policy>, episode
             .collect::<Vec<usize>>()
     });
     let mut controller = TeamController::new(std::mem::take(pool), assignment);
-    let seeds: Vec<u64> = (0..teams.len() * episodes).map(|e| seed + (e % episodes) as u64).collect();
+    let seeds: Vec<u64> = (0..teams.len() * episodes)
+        .map(|e| seed + (e % episodes) as u64)
+        .collect();
     run_episodes(&mut batch, &mut controller, &seeds, |_| {}).expect("seed count");
     *pool = std::mem::take(&mut controller.policies);
     let r = episodes as f64;
-    let mut ev = Evaluated { fitness: Vec::new(), visited: Vec::new(), species: Vec::new() };
+    let mut ev = Evaluated {
+        fitness: Vec::new(),
+        visited: Vec::new(),
+        species: Vec::new(),
+    };
     for n in 0..teams.len() {
         let (mut f, mut v, mut sf) = (0.0, 0.0, [0.0; 3]);
         for e in n * episodes..(n + 1) * episodes {
@@ -178,13 +197,22 @@ pub fn evolve(
             let mut child = teams[sel].clone();
             let i = noise.below(child.len());
             let (s, p) = child[i];
-            let mates: Vec<usize> = elite.iter().filter(|(x, _)| *x == s).map(|&(_, q)| q).collect();
+            let mates: Vec<usize> = elite
+                .iter()
+                .filter(|(x, _)| *x == s)
+                .map(|&(_, q)| q)
+                .collect();
             let mut offspring = if mates.is_empty() {
                 pool[p].clone()
             } else {
                 crossover(&pool[p], &pool[mates[noise.below(mates.len())]], noise)
             };
-            mutate(&mut offspring, cfg.islands.mutation_prob, cfg.islands.mutation_sigma, noise);
+            mutate(
+                &mut offspring,
+                cfg.islands.mutation_prob,
+                cfg.islands.mutation_sigma,
+                noise,
+            );
             pool.push(offspring);
             child[i] = (s, pool.len() - 1);
             next.push(child);
@@ -201,7 +229,14 @@ pub fn evolve(
             species_fitness[k] += sf[k] / teams.len() as f64;
         }
     }
-    let refined = refine(&teams, &order, n_elite, &pool, cfg.islands.population, noise);
+    let refined = refine(
+        &teams,
+        &order,
+        n_elite,
+        &pool,
+        cfg.islands.population,
+        noise,
+    );
     MainlandOutcome {
         best_fitness: ev.fitness[best],
         mean_fitness: ev.fitness.iter().sum::<f64>() / ev.fitness.len() as f64,
@@ -235,12 +270,24 @@ fn snapshot(team: &Team, pool: &[Policy], fitness: f64, visited: f64) -> TeamSna
         };
         slots[s].push(k);
     }
-    TeamSnapshot { fitness, visited, policies, slots }
+    TeamSnapshot {
+        fitness,
+        visited,
+        policies,
+        slots,
+    }
 }
 
 /// The elite teams' policies, best team first, then crossover children of the others' policies,
 /// up to `size` per species.
-fn refine(teams: &[Team], order: &[usize], n_elite: usize, pool: &[Policy], size: usize, noise: &mut Noise) -> PerSpecies<Vec<Policy>> {
+fn refine(
+    teams: &[Team],
+    order: &[usize],
+    n_elite: usize,
+    pool: &[Policy],
+    size: usize,
+    noise: &mut Noise,
+) -> PerSpecies<Vec<Policy>> {
     PerSpecies::from_fn(|s| {
         let mut chosen: Vec<usize> = Vec::new();
         for &t in &order[..n_elite] {

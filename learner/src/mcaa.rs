@@ -87,7 +87,10 @@ impl Mcaa {
         cfg.validate().map_err(|(f, r)| TrainError::Config(f, r))?;
         let mut noise = Noise::new(seed);
         let stage0 = scenario.stage(0)?;
-        let islands = Species::ALL.iter().map(|&s| Island::new(&stage0, s, &cfg, noise.fork())).collect();
+        let islands = Species::ALL
+            .iter()
+            .map(|&s| Island::new(&stage0, s, &cfg, noise.fork()))
+            .collect();
         Ok(Mcaa {
             scenario: scenario.clone(),
             cfg,
@@ -132,10 +135,27 @@ impl Mcaa {
 
         progress(Phase::Mainland);
         let t = Instant::now();
-        let populations = PerSpecies::from_fn(|s| self.islands[s.index()].population().into_iter().cloned().collect::<Vec<Policy>>());
+        let populations = PerSpecies::from_fn(|s| {
+            self.islands[s.index()]
+                .population()
+                .into_iter()
+                .cloned()
+                .collect::<Vec<Policy>>()
+        });
         let mu = self.mu();
-        let out = evolve(&scenario, &populations, &mu, &self.cfg, &mut self.noise, &mut self.mainland_seed);
-        self.balance.update(&out.species_fitness, self.cfg.balance.alpha, self.cfg.balance.nu);
+        let out = evolve(
+            &scenario,
+            &populations,
+            &mu,
+            &self.cfg,
+            &mut self.noise,
+            &mut self.mainland_seed,
+        );
+        self.balance.update(
+            &out.species_fitness,
+            self.cfg.balance.alpha,
+            self.cfg.balance.nu,
+        );
         let mainland_seconds = t.elapsed().as_secs_f64();
 
         progress(Phase::Refine);
@@ -149,7 +169,11 @@ impl Mcaa {
         }
         let refine_seconds = t.elapsed().as_secs_f64();
 
-        if self.best.as_ref().is_none_or(|b| out.best_team.fitness > b.fitness) {
+        if self
+            .best
+            .as_ref()
+            .is_none_or(|b| out.best_team.fitness > b.fitness)
+        {
             self.best = Some(out.best_team);
         }
         self.iteration += 1;
@@ -188,7 +212,12 @@ impl Mcaa {
     /// The best team found so far, frozen.
     pub fn best_bundle(&self) -> Result<Option<TeamBundle>, TrainError> {
         let Some(b) = &self.best else { return Ok(None) };
-        Ok(Some(TeamBundle::new(&self.scenario.name, &self.run_id, b.policies.clone(), b.slots.clone())?))
+        Ok(Some(TeamBundle::new(
+            &self.scenario.name,
+            &self.run_id,
+            b.policies.clone(),
+            b.slots.clone(),
+        )?))
     }
 
     /// Writes the whole state atomically: a temporary file, flushed, then renamed over the old.
@@ -209,6 +238,7 @@ impl Mcaa {
     pub fn load_checkpoint(path: &Path) -> Result<Mcaa, TrainError> {
         let err = |e: String| TrainError::Checkpoint(path.display().to_string(), e);
         let f = std::fs::File::open(path).map_err(|e| err(e.to_string()))?;
-        serde_json::from_reader(std::io::BufReader::new(f)).map_err(|e| err(format!("unreadable: {e}")))
+        serde_json::from_reader(std::io::BufReader::new(f))
+            .map_err(|e| err(format!("unreadable: {e}")))
     }
 }

@@ -2,3 +2,4 @@ pub mod plot;
 pub mod ppo;
 pub mod simulate;
 pub mod stats;
+pub mod train;

@@ -1,0 +1,86 @@
+//! Training configs: the spec's defaults, a TOML round trip, and refusals naming the field.
+
+use learner::TrainConfig;
+
+#[test]
+fn defaults_are_the_specs() {
+    let c = TrainConfig::default();
+    assert_eq!(c.islands.population, 16);
+    assert_eq!(c.islands.pca_components, 4);
+    assert_eq!(
+        (c.islands.mutation_prob, c.islands.mutation_sigma),
+        (0.1, 0.1)
+    );
+    assert_eq!(
+        (
+            c.mainland.teams,
+            c.mainland.team_size,
+            c.mainland.generations
+        ),
+        (32, 20, 10)
+    );
+    assert_eq!(
+        (
+            c.mainland.elite_fraction,
+            c.mainland.tournament,
+            c.mainland.eval_episodes
+        ),
+        (0.2, 3, 3)
+    );
+    assert_eq!((c.balance.alpha, c.balance.nu), (0.05, 0.01));
+    assert_eq!(
+        (c.ppo.gamma, c.ppo.gae_lambda, c.ppo.clip, c.ppo.lr),
+        (0.99, 0.95, 0.2, 3e-4)
+    );
+    assert_eq!(
+        (c.ppo.epochs, c.ppo.minibatch, c.ppo.max_grad_norm),
+        (4, 256, 0.5)
+    );
+    assert_eq!(c.ppo.hidden, vec![64, 64]);
+    c.validate().unwrap();
+}
+
+#[test]
+fn toml_round_trips_and_partial_files_keep_defaults() {
+    let c = TrainConfig::default();
+    assert_eq!(TrainConfig::from_toml(&c.to_toml(), "x").unwrap(), c);
+    let p = TrainConfig::from_toml("[mainland]\ngenerations = 3\n", "p").unwrap();
+    assert_eq!(p.mainland.generations, 3);
+    assert_eq!(p.islands, c.islands);
+}
+
+fn refused(text: &str) -> String {
+    TrainConfig::from_toml(text, "bad.toml")
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn bad_configs_are_refused_with_the_field_and_the_reason() {
+    let e = refused("[islands]\nlambda = -1.0\n");
+    assert!(
+        e.contains("bad.toml") && e.contains("islands.lambda") && e.contains("non-negative"),
+        "{e}"
+    );
+    let e = refused("[mainland]\nelite_fraction = 1.0\n");
+    assert!(
+        e.contains("mainland.elite_fraction") && e.contains("(0, 1)"),
+        "{e}"
+    );
+    let e = refused("[mainland]\nteams = 1\n");
+    assert!(
+        e.contains("mainland.teams") && e.contains("at least 2"),
+        "{e}"
+    );
+    let e = refused("[ppo]\nclip = 2.0\n");
+    assert!(e.contains("ppo.clip"), "{e}");
+    let e = refused("[islands]\npopulaton = 3\n");
+    assert!(
+        e.contains("islands.populaton") && e.contains("unknown field"),
+        "{e}"
+    );
+    let e = refused("[balance]\nalpha = \"fast\"\n");
+    assert!(e.contains("balance.alpha"), "{e}");
+    let e = refused("[islands]\npopulation = 20\nmax_archive = 10\n");
+    assert!(e.contains("islands.max_archive"), "{e}");
+}

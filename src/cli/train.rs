@@ -1,0 +1,334 @@
+//! `mcaa train`: the whole MCAA loop, one ecological step at a time, with metrics, plots, an
+//! atomic checkpoint after every step and the best team as a frozen bundle.
+
+use super::plot::{Series, line_chart};
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use env_sim::Scenario;
+use indicatif::{ProgressBar, ProgressStyle};
+use learner::{Mcaa, Metrics, Phase, TrainConfig};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// A preset or a scenario TOML file.
+    #[arg(long)]
+    pub scenario: String,
+    /// A training config TOML file (LEARNER.md's hyperparameters); defaults where absent.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output directory: metrics.csv, metrics.jsonl, *.png, checkpoint.json, team.safetensors.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Ecological steps to run in total (counting those of a resumed run).
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Wall-clock budget of this invocation: no step starts that would, at the pace of the last
+    /// one, end after it.
+    #[arg(long)]
+    pub minutes: Option<f64>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Continue from DIR/checkpoint.json (scenario, config and seed come from it).
+    #[arg(long)]
+    pub resume: bool,
+    /// A staged scenario's stages switch every N ecological steps (default: its `stage_length`).
+    #[arg(long)]
+    pub stage_length: Option<u32>,
+}
+
+/// What `mcaa train` writes, by name.
+pub const CHECKPOINT: &str = "checkpoint.json";
+pub const BUNDLE: &str = "team.safetensors";
+
+pub fn run(args: TrainArgs) -> Result<()> {
+    if args.iterations.is_none() && args.minutes.is_none() {
+        bail!("give --iterations N, --minutes M or both: training needs a budget");
+    }
+    if args.iterations == Some(0) {
+        bail!("--iterations must be at least 1");
+    }
+    if let Some(m) = args.minutes
+        && !(m.is_finite() && m > 0.0)
+    {
+        bail!("--minutes must be a positive number, not {m}");
+    }
+    let checkpoint = args.out.join(CHECKPOINT);
+    let mut run = if args.resume {
+        let run = Mcaa::load_checkpoint(&checkpoint).with_context(
+            || "--resume needs the checkpoint of an earlier `mcaa train --out` here",
+        )?;
+        let asked = Scenario::load(&args.scenario)?;
+        if asked.name != run.scenario.name {
+            bail!(
+                "--resume: the checkpoint trains scenario `{}`, not `{}`",
+                run.scenario.name,
+                asked.name
+            );
+        }
+        if let Some(path) = &args.config {
+            let cfg = TrainConfig::load(path)?;
+            if cfg != run.cfg {
+                bail!(
+                    "--resume: {} differs from the checkpoint's config; a run keeps its config",
+                    path.display()
+                );
+            }
+        }
+        eprintln!(
+            "resuming {} at ecological step {} ({:.0} s trained)",
+            checkpoint.display(),
+            run.iteration,
+            run.elapsed
+        );
+        run
+    } else {
+        if checkpoint.exists() {
+            bail!(
+                "{} holds a run already: pass --resume to continue it, or choose another --out",
+                checkpoint.display()
+            );
+        }
+        let mut scenario = Scenario::load(&args.scenario)?;
+        if let Some(k) = args.stage_length {
+            if k == 0 {
+                bail!("--stage-length must be at least 1");
+            }
+            scenario.stage_length = k;
+        }
+        let cfg = match &args.config {
+            Some(path) => TrainConfig::load(path)?,
+            None => TrainConfig::default(),
+        };
+        std::fs::create_dir_all(&args.out)
+            .with_context(|| format!("cannot create {}", args.out.display()))?;
+        std::fs::write(args.out.join("config.toml"), cfg.to_toml())?;
+        Mcaa::new(&scenario, cfg, args.seed)?
+    };
+    std::fs::create_dir_all(&args.out)?;
+
+    let target = args.iterations.unwrap_or(usize::MAX);
+    let budget = args.minutes.map(|m| m * 60.0);
+    let started = Instant::now();
+    let bar = match args.iterations {
+        Some(n) => ProgressBar::new(n as u64),
+        None => ProgressBar::new_spinner(),
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {pos}/{len} steps, {elapsed} elapsed, eta {eta} | {msg}",
+        )
+        .unwrap()
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("mcaa train {}", run.scenario.name));
+    bar.set_position(run.iteration as u64);
+    let mut last_step = 0.0f64;
+    let mut summary = String::from("no step ran");
+    while run.iteration < target {
+        let spent = started.elapsed().as_secs_f64();
+        if let Some(b) = budget
+            && spent + last_step > b
+        {
+            break;
+        }
+        let t = Instant::now();
+        let step_no = run.iteration + 1;
+        let m = run.step(|phase| {
+            let what = match phase {
+                Phase::Island(s) => format!("island {s}"),
+                Phase::Mainland => "mainland".into(),
+                Phase::Refine => "refinement".into(),
+            };
+            bar.set_message(format!("step {step_no}: {what}"));
+        })?;
+        last_step = t.elapsed().as_secs_f64();
+        run.save_checkpoint(&checkpoint)?;
+        write_outputs(&run, &args.out)?;
+        summary = format!(
+            "step {}: best {:.1}, mean {:.1}, visited {:.0}%, mu r/d/c {:.2}/{:.2}/{:.2}, {:.0} s",
+            m.iteration,
+            m.best_team_fitness,
+            m.mean_team_fitness,
+            100.0 * m.pois_visited,
+            m.mu_rover,
+            m.mu_drone,
+            m.mu_comms,
+            last_step
+        );
+        bar.set_message(summary.clone());
+        bar.inc(1);
+        bar.println(&summary);
+    }
+    bar.finish_and_clear();
+    let best = run.best.as_ref().map(|b| b.fitness).unwrap_or(0.0);
+    println!("{summary}");
+    println!(
+        "{} ecological steps, {:.0} s trained; best team fitness {best:.1} (mainland evaluation); wrote {}",
+        run.iteration,
+        run.elapsed,
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// Metrics, plots and the bundle, rewritten whole from the run's history so that they always agree
+/// with the checkpoint (a resumed run never duplicates or loses rows).
+fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
+    let h = &run.history;
+    let mut csv = Vec::new();
+    writeln!(csv, "{}", CSV_HEADER.join(","))?;
+    for m in h {
+        writeln!(csv, "{}", csv_row(m))?;
+    }
+    write_atomic(&out.join("metrics.csv"), &csv)?;
+    let mut jsonl = Vec::new();
+    for m in h {
+        serde_json::to_writer(&mut jsonl, m)?;
+        jsonl.push(b'\n');
+    }
+    write_atomic(&out.join("metrics.jsonl"), &jsonl)?;
+    if let Some(bundle) = run.best_bundle()? {
+        bundle.save(&out.join(BUNDLE))?;
+    }
+
+    let xs = |f: fn(&Metrics) -> f64| -> Vec<(f64, f64)> {
+        h.iter().map(|m| (m.iteration as f64, f(m))).collect()
+    };
+    let name = &run.scenario.name;
+    line_chart(
+        &out.join("fitness.png"),
+        &format!("MCAA on {name}: team fitness (eq. 9)"),
+        "ecological step",
+        "team fitness",
+        &[
+            Series {
+                name: "best team",
+                points: xs(|m| m.best_team_fitness),
+            },
+            Series {
+                name: "mean team",
+                points: xs(|m| m.mean_team_fitness),
+            },
+        ],
+    )?;
+    line_chart(
+        &out.join("visited.png"),
+        &format!("MCAA on {name}: POIs visited by the best team"),
+        "ecological step",
+        "fraction of POIs visited",
+        &[Series {
+            name: "best team",
+            points: xs(|m| m.pois_visited),
+        }],
+    )?;
+    line_chart(
+        &out.join("mu.png"),
+        &format!("MCAA on {name}: team composition mu (eq. 3)"),
+        "ecological step",
+        "mu",
+        &[
+            Series {
+                name: "rover",
+                points: xs(|m| m.mu_rover),
+            },
+            Series {
+                name: "drone",
+                points: xs(|m| m.mu_drone),
+            },
+            Series {
+                name: "comms",
+                points: xs(|m| m.mu_comms),
+            },
+        ],
+    )?;
+    line_chart(
+        &out.join("archive.png"),
+        &format!("MCAA on {name}: island archives"),
+        "ecological step",
+        "policies / occupied cells",
+        &[
+            Series {
+                name: "rover archive",
+                points: xs(|m| m.archive_rover as f64),
+            },
+            Series {
+                name: "drone archive",
+                points: xs(|m| m.archive_drone as f64),
+            },
+            Series {
+                name: "rover coverage",
+                points: xs(|m| m.coverage_rover as f64),
+            },
+            Series {
+                name: "drone coverage",
+                points: xs(|m| m.coverage_drone as f64),
+            },
+        ],
+    )?;
+    Ok(())
+}
+
+const CSV_HEADER: [&str; 23] = [
+    "iteration",
+    "stage",
+    "best_team_fitness",
+    "mean_team_fitness",
+    "pois_visited",
+    "mu_rover",
+    "mu_drone",
+    "mu_comms",
+    "archive_rover",
+    "archive_drone",
+    "archive_comms",
+    "coverage_rover",
+    "coverage_drone",
+    "species_fitness_rover",
+    "species_fitness_drone",
+    "species_fitness_comms",
+    "first_generation_best",
+    "last_generation_best",
+    "island_seconds",
+    "mainland_seconds",
+    "refine_seconds",
+    "step_seconds",
+    "seconds",
+];
+
+fn csv_row(m: &Metrics) -> String {
+    let step = m.island_seconds + m.mainland_seconds + m.refine_seconds;
+    let cells: [String; 23] = [
+        m.iteration.to_string(),
+        m.stage.to_string(),
+        m.best_team_fitness.to_string(),
+        m.mean_team_fitness.to_string(),
+        m.pois_visited.to_string(),
+        m.mu_rover.to_string(),
+        m.mu_drone.to_string(),
+        m.mu_comms.to_string(),
+        m.archive_rover.to_string(),
+        m.archive_drone.to_string(),
+        m.archive_comms.to_string(),
+        m.coverage_rover.to_string(),
+        m.coverage_drone.to_string(),
+        m.species_fitness_rover.to_string(),
+        m.species_fitness_drone.to_string(),
+        m.species_fitness_comms.to_string(),
+        m.first_generation_best.to_string(),
+        m.last_generation_best.to_string(),
+        format!("{:.3}", m.island_seconds),
+        format!("{:.3}", m.mainland_seconds),
+        format!("{:.3}", m.refine_seconds),
+        format!("{step:.3}"),
+        format!("{:.3}", m.seconds),
+    ];
+    cells.join(",")
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+}

@@ -55,6 +55,7 @@ fn learned(row: &Value) -> Value {
         "island_seconds",
         "mainland_seconds",
         "refine_seconds",
+        "pca_seconds",
         "seconds",
     ] {
         r.as_object_mut().unwrap().remove(k);
@@ -175,7 +176,7 @@ fn a_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupted_on
     assert_eq!(csv.lines().count(), done + 3, "header and one row per step");
     assert!(
         csv.starts_with(
-            "iteration,stage,best_team_fitness,mean_team_fitness,pois_visited,mu_rover"
+            "iteration,stage,best_team_fitness,mean_team_fitness,pois_visited,validation_fitness,validation_visited,mu_rover"
         )
     );
 

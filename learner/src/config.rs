@@ -50,6 +50,10 @@ pub struct MainlandConfig {
     pub tournament: usize,
     /// Episodes R (seeds) over which a team's fitness is averaged.
     pub eval_episodes: usize,
+    /// Held-out episodes (fixed seeds, never trained on) on which each step's best team is
+    /// re-scored; the exported team is the best by this score. Not in the paper: the mainland's
+    /// own best is the maximum of |T| noisy R-episode scores, which overstates it.
+    pub validation_episodes: usize,
 }
 
 /// Team balancing, eq. 3.
@@ -86,6 +90,7 @@ impl Default for MainlandConfig {
             elite_fraction: 0.2,
             tournament: 3,
             eval_episodes: 3,
+            validation_episodes: 16,
         }
     }
 }
@@ -191,6 +196,7 @@ impl TrainConfig {
         at_least("mainland.generations", m.generations, 1)?;
         at_least("mainland.tournament", m.tournament, 1)?;
         at_least("mainland.eval_episodes", m.eval_episodes, 1)?;
+        at_least("mainland.validation_episodes", m.validation_episodes, 1)?;
         if !(m.elite_fraction > 0.0 && m.elite_fraction < 1.0) {
             return Err((
                 "mainland.elite_fraction".into(),

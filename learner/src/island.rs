@@ -105,7 +105,7 @@ impl Island {
             critic: None,
             eval_seed: 1 << 32,
         };
-        island.replace_population(scenario, policies, &cfg.islands);
+        let _ = island.replace_population(scenario, policies, &cfg.islands);
         island
     }
 
@@ -121,13 +121,14 @@ impl Island {
     }
 
     /// Behaviour refinement: the mainland's policies become the population; the PCA is refitted
-    /// on their trajectories and the archive re-projected.
+    /// on their trajectories and the archive re-projected. Returns the seconds spent on the PCA
+    /// (fit and re-projection); the rest is rollouts.
     pub fn replace_population(
         &mut self,
         scenario: &Scenario,
         mut policies: Vec<Policy>,
         cfg: &IslandConfig,
-    ) {
+    ) -> f64 {
         // Comms keep one policy (no QD): the best team's, which comes first.
         if self.species == Species::Comms {
             policies.truncate(1);
@@ -136,10 +137,12 @@ impl Island {
             .into_iter()
             .map(|p| self.evaluate(scenario, p, cfg))
             .collect();
+        let t = std::time::Instant::now();
         let rows: Vec<Vec<f32>> = entries.iter().map(|e| e.descriptor.clone()).collect();
         self.pca = Pca::fit(&rows, cfg.pca_components);
         self.archive = Archive { entries };
         self.archive.reproject(&self.pca);
+        t.elapsed().as_secs_f64()
     }
 
     /// J QD iterations (the ask/tell loop); comms, which do no QD, get J x K PPO updates of their

@@ -21,6 +21,17 @@ pub struct TeamSnapshot {
 }
 
 impl TeamSnapshot {
+    /// Team fitness and fraction of POIs visited, averaged over `episodes` seeds from `seed`.
+    pub fn evaluate(&self, scenario: &Scenario, episodes: usize, seed: u64) -> (f64, f64) {
+        let mut team: Team = Vec::new();
+        for s in Species::ALL {
+            team.extend(self.slots[s].iter().map(|&p| (s, p)));
+        }
+        let mut pool = self.policies.clone();
+        let ev = evaluate(scenario, &[team], &mut pool, episodes, seed);
+        (ev.fitness[0], ev.visited[0])
+    }
+
     pub fn team(&self) -> TeamSpec {
         TeamSpec::new(
             self.slots[Species::Rover].len(),

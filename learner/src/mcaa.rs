@@ -21,6 +21,9 @@ pub struct Metrics {
     pub mean_team_fitness: f64,
     /// Fraction of POIs the step's best team visited.
     pub pois_visited: f64,
+    /// The step's best team re-scored on held-out seeds (never trained on).
+    pub validation_fitness: f64,
+    pub validation_visited: f64,
     pub mu_rover: f64,
     pub mu_drone: f64,
     pub mu_comms: f64,
@@ -37,8 +40,10 @@ pub struct Metrics {
     pub last_generation_best: f64,
     pub island_seconds: f64,
     pub mainland_seconds: f64,
-    /// PCA refits and re-projection after refinement (island evaluations included).
+    /// Refinement: the returned policies' island rollouts and the PCA refits.
     pub refine_seconds: f64,
+    /// The part of `refine_seconds` spent fitting PCAs and re-projecting archives.
+    pub pca_seconds: f64,
     /// Wall-clock seconds since the run started, across resumes.
     pub seconds: f64,
 }
@@ -65,6 +70,17 @@ pub enum TrainError {
     Config(String, String),
 }
 
+/// Seeds of the held-out validation episodes: far from every training seed (islands count from
+/// 2^32, the mainland from 2^48, PPO draws its own).
+pub const VALIDATION_SEED: u64 = 0xA11D_0000_0000_0000;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct BestTeam {
+    pub team: TeamSnapshot,
+    /// Team fitness on the validation episodes.
+    pub validation: f64,
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Mcaa {
     pub scenario: Scenario,
@@ -75,8 +91,8 @@ pub struct Mcaa {
     pub islands: Vec<Island>,
     pub noise: Noise,
     pub mainland_seed: u64,
-    /// The best team found so far (by its mainland evaluation).
-    pub best: Option<TeamSnapshot>,
+    /// The best team found so far in the current stage, by its held-out score.
+    pub best: Option<BestTeam>,
     pub history: Vec<Metrics>,
     pub elapsed: f64,
     pub run_id: String,
@@ -161,20 +177,32 @@ impl Mcaa {
         progress(Phase::Refine);
         let t = Instant::now();
         let mut refined = out.refined;
+        let mut pca_seconds = 0.0;
         for island in &mut self.islands {
             let back = std::mem::take(&mut refined[island.species]);
             if !back.is_empty() {
-                island.replace_population(&scenario, back, &self.cfg.islands);
+                pca_seconds += island.replace_population(&scenario, back, &self.cfg.islands);
             }
         }
         let refine_seconds = t.elapsed().as_secs_f64();
 
-        if self
-            .best
-            .as_ref()
-            .is_none_or(|b| out.best_team.fitness > b.fitness)
+        let (validation_fitness, validation_visited) = out.best_team.evaluate(
+            &scenario,
+            self.cfg.mainland.validation_episodes,
+            VALIDATION_SEED,
+        );
+        // A new stage is a new problem: the exported team is the best of the current stage.
+        let new_stage = self.history.last().is_some_and(|m| m.stage != stage + 1);
+        if new_stage
+            || self
+                .best
+                .as_ref()
+                .is_none_or(|b| validation_fitness > b.validation)
         {
-            self.best = Some(out.best_team);
+            self.best = Some(BestTeam {
+                team: out.best_team,
+                validation: validation_fitness,
+            });
         }
         self.iteration += 1;
         self.elapsed += start.elapsed().as_secs_f64();
@@ -187,6 +215,8 @@ impl Mcaa {
             best_team_fitness: out.best_fitness,
             mean_team_fitness: out.mean_fitness,
             pois_visited: out.best_visited,
+            validation_fitness,
+            validation_visited,
             mu_rover: mu[0],
             mu_drone: mu[1],
             mu_comms: mu[2],
@@ -203,6 +233,7 @@ impl Mcaa {
             island_seconds,
             mainland_seconds,
             refine_seconds,
+            pca_seconds,
             seconds: self.elapsed,
         };
         self.history.push(m.clone());
@@ -215,8 +246,8 @@ impl Mcaa {
         Ok(Some(TeamBundle::new(
             &self.scenario.name,
             &self.run_id,
-            b.policies.clone(),
-            b.slots.clone(),
+            b.team.policies.clone(),
+            b.team.slots.clone(),
         )?))
     }
 

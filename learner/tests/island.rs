@@ -71,6 +71,6 @@ fn qd_iterations_account_for_every_candidate_and_comms_keep_one_policy() {
     assert_eq!(comms.archive.len(), 1);
     assert_ne!(comms.archive.entries[0].policy, before, "PPO changed it");
     let pop: Vec<_> = (0..5).map(|_| before.clone()).collect();
-    comms.replace_population(&scenario, pop, &cfg.islands);
+    let _ = comms.replace_population(&scenario, pop, &cfg.islands);
     assert_eq!(comms.archive.len(), 1, "refinement keeps one comms policy");
 }

@@ -10,6 +10,7 @@ fn without_clock(mut m: Metrics) -> Metrics {
     m.island_seconds = 0.0;
     m.mainland_seconds = 0.0;
     m.refine_seconds = 0.0;
+    m.pca_seconds = 0.0;
     m.seconds = 0.0;
     m
 }

@@ -148,11 +148,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
         run.save_checkpoint(&checkpoint)?;
         write_outputs(&run, &args.out)?;
         summary = format!(
-            "step {}: best {:.1}, mean {:.1}, visited {:.0}%, mu r/d/c {:.2}/{:.2}/{:.2}, {:.0} s",
+            "step {}: best {:.1} (held-out {:.1}, {:.0}% visited), mean {:.1}, mu r/d/c {:.2}/{:.2}/{:.2}, {:.0} s",
             m.iteration,
             m.best_team_fitness,
+            m.validation_fitness,
+            100.0 * m.validation_visited,
             m.mean_team_fitness,
-            100.0 * m.pois_visited,
             m.mu_rover,
             m.mu_drone,
             m.mu_comms,
@@ -163,10 +164,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
         bar.println(&summary);
     }
     bar.finish_and_clear();
-    let best = run.best.as_ref().map(|b| b.fitness).unwrap_or(0.0);
+    let best = run.best.as_ref().map(|b| b.validation).unwrap_or(0.0);
     println!("{summary}");
     println!(
-        "{} ecological steps, {:.0} s trained; best team fitness {best:.1} (mainland evaluation); wrote {}",
+        "{} ecological steps, {:.0} s trained; exported team's fitness on held-out seeds {best:.1}; wrote {}",
         run.iteration,
         run.elapsed,
         args.out.display()
@@ -205,12 +206,16 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
         "team fitness",
         &[
             Series {
-                name: "best team",
+                name: "best team (mainland)",
                 points: xs(|m| m.best_team_fitness),
             },
             Series {
                 name: "mean team",
                 points: xs(|m| m.mean_team_fitness),
+            },
+            Series {
+                name: "best team on held-out seeds",
+                points: xs(|m| m.validation_fitness),
             },
         ],
     )?;
@@ -219,10 +224,16 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
         &format!("MCAA on {name}: POIs visited by the best team"),
         "ecological step",
         "fraction of POIs visited",
-        &[Series {
-            name: "best team",
-            points: xs(|m| m.pois_visited),
-        }],
+        &[
+            Series {
+                name: "best team (mainland)",
+                points: xs(|m| m.pois_visited),
+            },
+            Series {
+                name: "best team on held-out seeds",
+                points: xs(|m| m.validation_visited),
+            },
+        ],
     )?;
     line_chart(
         &out.join("mu.png"),
@@ -271,12 +282,14 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
     Ok(())
 }
 
-const CSV_HEADER: [&str; 23] = [
+const CSV_HEADER: [&str; 26] = [
     "iteration",
     "stage",
     "best_team_fitness",
     "mean_team_fitness",
     "pois_visited",
+    "validation_fitness",
+    "validation_visited",
     "mu_rover",
     "mu_drone",
     "mu_comms",
@@ -293,18 +306,21 @@ const CSV_HEADER: [&str; 23] = [
     "island_seconds",
     "mainland_seconds",
     "refine_seconds",
+    "pca_seconds",
     "step_seconds",
     "seconds",
 ];
 
 fn csv_row(m: &Metrics) -> String {
     let step = m.island_seconds + m.mainland_seconds + m.refine_seconds;
-    let cells: [String; 23] = [
+    let cells: [String; 26] = [
         m.iteration.to_string(),
         m.stage.to_string(),
         m.best_team_fitness.to_string(),
         m.mean_team_fitness.to_string(),
         m.pois_visited.to_string(),
+        m.validation_fitness.to_string(),
+        m.validation_visited.to_string(),
         m.mu_rover.to_string(),
         m.mu_drone.to_string(),
         m.mu_comms.to_string(),
@@ -321,6 +337,7 @@ fn csv_row(m: &Metrics) -> String {
         format!("{:.3}", m.island_seconds),
         format!("{:.3}", m.mainland_seconds),
         format!("{:.3}", m.refine_seconds),
+        format!("{:.4}", m.pca_seconds),
         format!("{step:.3}"),
         format!("{:.3}", m.seconds),
     ];

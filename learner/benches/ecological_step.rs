@@ -1,0 +1,85 @@
+//! Wall time of one ecological step with the spec's default config, and where it goes.
+//!
+//! `cargo bench -p learner --bench ecological_step [-- SCENARIO STEPS]` (default: loose 3). One
+//! thread, as `mcaa train` runs.
+
+use env_sim::Scenario;
+use learner::pca::Pca;
+use learner::{Mcaa, TrainConfig};
+use std::time::Instant;
+
+fn main() {
+    // SAFETY: set before any thread starts.
+    unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+    // `cargo test --all-targets` runs bench binaries without `--bench`: nothing to measure then.
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("ecological_step: run with `cargo bench -p learner --bench ecological_step`");
+        return;
+    }
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let name = args.first().map(String::as_str).unwrap_or("loose");
+    let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(3);
+    let scenario = Scenario::load(name).expect("a scenario");
+    let cfg = TrainConfig::default();
+
+    let t = Instant::now();
+    let mut run = Mcaa::new(&scenario, cfg.clone(), 1).unwrap();
+    let setup = t.elapsed().as_secs_f64();
+    let mut rows = Vec::new();
+    for _ in 0..steps {
+        rows.push(run.step(|_| {}).unwrap());
+    }
+    let mean =
+        |f: &dyn Fn(&learner::Metrics) -> f64| rows.iter().map(f).sum::<f64>() / rows.len() as f64;
+    let islands = mean(&|m| m.island_seconds);
+    let mainland = mean(&|m| m.mainland_seconds);
+    let refine = mean(&|m| m.refine_seconds - m.pca_seconds);
+    let pca = mean(&|m| m.pca_seconds);
+    let total = islands + mainland + refine + pca;
+    println!(
+        "ecological step on `{name}`, default config, mean of {steps} steps (setup {setup:.2} s):"
+    );
+    println!("  {:<34} {:>8} {:>7}", "phase", "seconds", "share");
+    for (what, s) in [
+        ("islands (QD: mutate, PPO, rollouts)", islands),
+        ("mainland (G generations of |T| teams)", mainland),
+        ("refinement rollouts", refine),
+        ("PCA refit and re-projection", pca),
+        ("total", total),
+    ] {
+        println!("  {what:<34} {s:>8.3} {:>6.1}%", 100.0 * s / total);
+    }
+    let m = &cfg.mainland;
+    let agent_steps =
+        (m.teams * m.eval_episodes * m.generations * m.team_size) as f64 * scenario.steps as f64;
+    println!(
+        "  mainland: {:.2}M agent-steps/s (policy inference, simulation and scoring)",
+        agent_steps / mainland / 1e6
+    );
+
+    // The PCA alone, on an island's worth of descriptors.
+    let d = scenario.steps as usize * learner::descriptor::FEATURES;
+    let rows: Vec<Vec<f32>> = (0..cfg.islands.population)
+        .map(|i| {
+            (0..d)
+                .map(|j| ((i * 31 + j * 7) % 13) as f32 / 13.0)
+                .collect()
+        })
+        .collect();
+    let n = 200;
+    let t = Instant::now();
+    for _ in 0..n {
+        std::hint::black_box(Pca::fit(
+            std::hint::black_box(&rows),
+            cfg.islands.pca_components,
+        ));
+    }
+    println!(
+        "  PCA fit of {} x {d} descriptors: {:.3} ms",
+        rows.len(),
+        t.elapsed().as_secs_f64() / n as f64 * 1e3
+    );
+}

@@ -42,7 +42,7 @@ fn main() {
     println!(
         "ecological step on `{name}`, default config, mean of {steps} steps (setup {setup:.2} s):"
     );
-    println!("  {:<34} {:>8} {:>7}", "phase", "seconds", "share");
+    println!("  {:<40} {:>8} {:>7}", "phase", "seconds", "share");
     for (what, s) in [
         ("islands (QD: mutate, PPO, rollouts)", islands),
         ("mainland (G generations of |T| teams)", mainland),
@@ -50,7 +50,7 @@ fn main() {
         ("PCA refit and re-projection", pca),
         ("total", total),
     ] {
-        println!("  {what:<34} {s:>8.3} {:>6.1}%", 100.0 * s / total);
+        println!("  {what:<40} {s:>8.3} {:>6.1}%", 100.0 * s / total);
     }
     let m = &cfg.mainland;
     let agent_steps =

@@ -2,14 +2,23 @@
 //! quality-diversity in a PCA behaviour space), the mainland evolves teams on the team fitness,
 //! and mu, the team composition, follows the species' contributions (eq. 1-3).
 //!
-//! ```no_run
+//! One ecological step on a deliberately tiny budget (the defaults are LEARNER.md's):
+//!
+//! ```
 //! use env_sim::Scenario;
 //! use learner::{Mcaa, TrainConfig};
 //!
 //! let scenario = Scenario::load("loose").unwrap();
-//! let mut run = Mcaa::new(&scenario, TrainConfig::default(), 1).unwrap();
-//! let m = run.step(|_| {}).unwrap();
-//! println!("best team fitness {}, mu {:?}", m.best_team_fitness, run.mu());
+//! let mut cfg = TrainConfig::default();
+//! (cfg.islands.population, cfg.islands.qd_iterations, cfg.islands.ppo_updates) = (2, 1, 1);
+//! (cfg.mainland.teams, cfg.mainland.team_size, cfg.mainland.generations) = (4, 6, 2);
+//! (cfg.ppo.envs, cfg.ppo.hidden) = (1, vec![8, 8]);
+//! let mut run = Mcaa::new(&scenario, cfg, 1).unwrap();
+//! let m = run.step(|_phase| {}).unwrap();
+//! assert!(m.best_team_fitness >= m.mean_team_fitness);
+//! assert!((run.mu().iter().sum::<f64>() - 1.0).abs() < 1e-12);
+//! let bundle = run.best_bundle().unwrap().expect("a best team after a step");
+//! bundle.check_fits(&scenario).unwrap();
 //! ```
 
 pub mod archive;

@@ -198,6 +198,10 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
     let xs = |f: fn(&Metrics) -> f64| -> Vec<(f64, f64)> {
         h.iter().map(|m| (m.iteration as f64, f(m))).collect()
     };
+    // mu starts uniform (w = 0) before the first step.
+    let mu_from_start = |f: fn(&Metrics) -> f64| -> Vec<(f64, f64)> {
+        std::iter::once((0.0, 1.0 / 3.0)).chain(xs(f)).collect()
+    };
     let name = &run.scenario.name;
     line_chart(
         &out.join("fitness.png"),
@@ -237,21 +241,28 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
     )?;
     line_chart(
         &out.join("mu.png"),
-        &format!("MCAA on {name}: team composition mu (eq. 3)"),
+        &if run.scenario.is_staged() {
+            format!(
+                "MCAA on {name}: mu (eq. 3), stage switch every {} steps",
+                run.scenario.stage_length
+            )
+        } else {
+            format!("MCAA on {name}: team composition mu (eq. 3)")
+        },
         "ecological step",
         "mu",
         &[
             Series {
                 name: "rover",
-                points: xs(|m| m.mu_rover),
+                points: mu_from_start(|m| m.mu_rover),
             },
             Series {
                 name: "drone",
-                points: xs(|m| m.mu_drone),
+                points: mu_from_start(|m| m.mu_drone),
             },
             Series {
                 name: "comms",
-                points: xs(|m| m.mu_comms),
+                points: mu_from_start(|m| m.mu_comms),
             },
         ],
     )?;

@@ -4,8 +4,10 @@
 use super::plot::{Series, line_chart};
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use env_sim::Scenario;
+use env_sim::scripted::{GreedyTeam, run_episodes};
+use env_sim::{EnvBatch, Scenario};
 use indicatif::{ProgressBar, ProgressStyle};
+use learner::mcaa::VALIDATION_SEED;
 use learner::{Mcaa, Metrics, Phase, TrainConfig};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -203,6 +205,22 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
         std::iter::once((0.0, 1.0 / 3.0)).chain(xs(f)).collect()
     };
     let name = &run.scenario.name;
+    // The bar to beat: the scripted greedy team (the scenario's default team) on the same
+    // held-out seeds as the exported team, per stage.
+    let mut greedy: Vec<(usize, (f64, f64))> = Vec::new();
+    for m in h {
+        if !greedy.iter().any(|(s, _)| *s == m.stage) {
+            greedy.push((m.stage, greedy_reference(run, m.stage - 1)?));
+        }
+    }
+    let reference = |pick: fn(&(f64, f64)) -> f64| -> Vec<(f64, f64)> {
+        h.iter()
+            .map(|m| {
+                let g = &greedy.iter().find(|(s, _)| *s == m.stage).unwrap().1;
+                (m.iteration as f64, pick(g))
+            })
+            .collect()
+    };
     line_chart(
         &out.join("fitness.png"),
         &format!("MCAA on {name}: team fitness (eq. 9)"),
@@ -221,6 +239,10 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
                 name: "best team on held-out seeds",
                 points: xs(|m| m.validation_fitness),
             },
+            Series {
+                name: "scripted greedy team, same seeds",
+                points: reference(|g| g.0),
+            },
         ],
     )?;
     line_chart(
@@ -236,6 +258,10 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
             Series {
                 name: "best team on held-out seeds",
                 points: xs(|m| m.validation_visited),
+            },
+            Series {
+                name: "scripted greedy team, same seeds",
+                points: reference(|g| g.1),
             },
         ],
     )?;
@@ -291,6 +317,22 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
         ],
     )?;
     Ok(())
+}
+
+/// Mean team fitness and fraction visited of the scripted greedy team on the validation seeds.
+fn greedy_reference(run: &Mcaa, stage: usize) -> Result<(f64, f64)> {
+    let scenario = run.scenario.stage(stage)?;
+    let n = run.cfg.mainland.validation_episodes;
+    let mut batch = EnvBatch::uniform(&scenario, scenario.team, n)?;
+    let seeds: Vec<u64> = (0..n as u64).map(|i| VALIDATION_SEED + i).collect();
+    run_episodes(&mut batch, &mut GreedyTeam::new(&scenario), &seeds, |_| {})?;
+    let (mut f, mut v) = (0.0, 0.0);
+    for e in 0..n {
+        let s = batch.episode_score(e);
+        f += s.team_fitness / n as f64;
+        v += s.fraction_visited() / n as f64;
+    }
+    Ok((f, v))
 }
 
 const CSV_HEADER: [&str; 26] = [

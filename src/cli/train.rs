@@ -166,6 +166,11 @@ pub fn run(args: TrainArgs) -> Result<()> {
         bar.println(&summary);
     }
     bar.finish_and_clear();
+    // Also when no step ran (a resumed run already at its target): the outputs are rewritten
+    // from the checkpoint, so a newer `mcaa` redraws an older run's plots.
+    if !run.history.is_empty() {
+        write_outputs(&run, &args.out)?;
+    }
     let best = run.best.as_ref().map(|b| b.validation).unwrap_or(0.0);
     println!("{summary}");
     println!(

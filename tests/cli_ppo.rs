@@ -2,21 +2,9 @@
 //! refuses bad ones.
 
 use serde_json::Value;
-use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn mcaa(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mcaa-cli-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+mod common;
+use common::{mcaa, temp_dir};
 
 #[test]
 fn ppo_writes_curve_plot_and_a_bundle_that_simulate_runs() {

@@ -1,14 +1,9 @@
 //! `mcaa simulate` from the outside: its report, its refusals, its determinism.
 
 use serde_json::Value;
-use std::process::{Command, Output};
 
-fn mcaa(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+mod common;
+use common::mcaa;
 
 fn report(args: &[&str]) -> Value {
     let mut all = vec!["simulate", "--json"];

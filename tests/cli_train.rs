@@ -1,9 +1,12 @@
 //! `mcaa train` end to end: outputs, a SIGKILL after a checkpoint and `--resume`, refusals.
 
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+
+mod common;
+use common::{mcaa, temp_dir};
 
 const TINY: &str = r#"
 [islands]
@@ -25,20 +28,6 @@ epochs = 2
 minibatch = 128
 hidden = [16, 16]
 "#;
-
-fn mcaa(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mcaa-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn rows(dir: &Path) -> Vec<Value> {
     std::fs::read_to_string(dir.join("metrics.jsonl"))
@@ -200,7 +189,29 @@ fn a_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupted_on
         sim["team_fitness"]["mean"].as_f64().unwrap() >= 0.0,
         "{sim}"
     );
+    // The run is loose's: resuming it as another scenario is refused.
+    let err = refused("tight-3", &run, &["--iterations", "99", "--resume"]);
+    assert!(err.contains("trains scenario `loose`"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `mcaa train --scenario S --out OUT EXTRA...`, expected to be refused: its stderr.
+fn refused(scenario: &str, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "train",
+        "--scenario",
+        scenario,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = mcaa(&args);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{args:?} must be refused with exit code 2"
+    );
+    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 #[test]
@@ -209,93 +220,31 @@ fn train_refuses_bad_input_before_any_work_and_never_overwrites_a_run() {
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[mainland]\ntournament = 0\n").unwrap();
     let out = dir.join("run");
-    let o = mcaa(&[
-        "train",
-        "--scenario",
+    let one = ["--iterations", "1"];
+    let err = refused(
         "loose",
-        "--config",
-        bad.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--iterations",
-        "1",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
+        &out,
+        &["--config", bad.to_str().unwrap(), "--iterations", "1"],
+    );
     assert!(
         err.contains("mainland.tournament") && err.contains("at least 1"),
         "{err}"
     );
     assert!(!out.join("checkpoint.json").exists());
+    assert!(refused("loose", &out, &[]).contains("budget"));
+    assert!(refused("nowhere", &out, &one).contains("nowhere"));
+    let err = refused("loose", &out, &["--iterations", "1", "--resume"]);
+    assert!(err.contains("checkpoint"), "{err}");
 
-    let o = mcaa(&[
-        "train",
-        "--scenario",
-        "loose",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("budget"));
-
-    let o = mcaa(&[
-        "train",
-        "--scenario",
-        "nowhere",
-        "--out",
-        out.to_str().unwrap(),
-        "--iterations",
-        "1",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("nowhere"));
-
-    let o = mcaa(&[
-        "train",
-        "--scenario",
-        "loose",
-        "--out",
-        out.to_str().unwrap(),
-        "--iterations",
-        "1",
-        "--resume",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("checkpoint"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-
-    // A run that exists is neither overwritten nor resumed on another scenario.
+    // A run that exists is neither overwritten nor resumed when its checkpoint is damaged.
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("checkpoint.json"), b"precious").unwrap();
-    let o = mcaa(&[
-        "train",
-        "--scenario",
-        "loose",
-        "--out",
-        out.to_str().unwrap(),
-        "--iterations",
-        "1",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    assert!(refused("loose", &out, &one).contains("--resume"));
     assert_eq!(
         std::fs::read(out.join("checkpoint.json")).unwrap(),
         b"precious"
     );
-    let o = mcaa(&[
-        "train",
-        "--scenario",
-        "loose",
-        "--out",
-        out.to_str().unwrap(),
-        "--iterations",
-        "1",
-        "--resume",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("unreadable"));
+    let err = refused("loose", &out, &["--iterations", "1", "--resume"]);
+    assert!(err.contains("unreadable"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

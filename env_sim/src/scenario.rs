@@ -532,8 +532,9 @@ impl Scenario {
     }
 }
 
-/// Names the TOML key around a byte offset, for parse errors that only carry a span.
-fn toml_field_at(text: &str, offset: usize) -> String {
+/// Names the TOML key around a byte offset (`table.key (line N)`), for parse errors that only
+/// carry a span. Shared with the learner's training config.
+pub fn toml_field_at(text: &str, offset: usize) -> String {
     let before = &text[..offset.min(text.len())];
     let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
     let line_end = text[line_start..]

@@ -133,7 +133,7 @@ impl TrainConfig {
             source_name: source_name.into(),
             field: e
                 .span()
-                .map(|s| field_at(text, s.start))
+                .map(|s| env_sim::scenario::toml_field_at(text, s.start))
                 .unwrap_or_else(|| "(file)".into()),
             reason: e.message().trim().to_string(),
         })?;
@@ -219,29 +219,5 @@ impl TrainConfig {
         self.ppo
             .validate()
             .map_err(|(f, r)| (format!("ppo.{f}"), r))
-    }
-}
-
-fn field_at(text: &str, offset: usize) -> String {
-    let before = &text[..offset.min(text.len())];
-    let line_no = before.matches('\n').count() + 1;
-    let table = before
-        .lines()
-        .rev()
-        .map(str::trim)
-        .find(|l| l.starts_with('['))
-        .map(|l| l.trim_matches(|c| c == '[' || c == ']').to_string());
-    let line = text[before.rfind('\n').map(|i| i + 1).unwrap_or(0)..]
-        .lines()
-        .next()
-        .unwrap_or("");
-    let key = line.split('=').next().unwrap_or("").trim();
-    match table {
-        Some(t) if !key.is_empty() && !key.starts_with('[') => {
-            format!("{t}.{key} (line {line_no})")
-        }
-        _ if !key.is_empty() && !key.starts_with('[') => format!("{key} (line {line_no})"),
-        Some(t) => format!("{t} (line {line_no})"),
-        None => format!("line {line_no}"),
     }
 }

@@ -27,9 +27,11 @@ pub struct Metrics {
     pub mu_rover: f64,
     pub mu_drone: f64,
     pub mu_comms: f64,
+    /// Archive sizes after the step's QD iterations (P plus what QD added).
     pub archive_rover: usize,
     pub archive_drone: usize,
     pub archive_comms: usize,
+    /// Behaviour-space coverage then: occupied cells of side lambda in the first two components.
     pub coverage_rover: usize,
     pub coverage_drone: usize,
     pub species_fitness_rover: f64,
@@ -148,6 +150,13 @@ impl Mcaa {
             reports.push(island.qd_iterations(&scenario, &self.cfg)?);
         }
         let island_seconds = start.elapsed().as_secs_f64();
+        // The archives as QD left them: refinement replaces them by the mainland's P policies.
+        let lambda = self.cfg.islands.lambda;
+        let archive: Vec<(usize, usize)> = self
+            .islands
+            .iter()
+            .map(|i| (i.archive.len(), i.archive.coverage(lambda)))
+            .collect();
 
         progress(Phase::Mainland);
         let t = Instant::now();
@@ -207,8 +216,6 @@ impl Mcaa {
         self.iteration += 1;
         self.elapsed += start.elapsed().as_secs_f64();
         let mu = self.mu();
-        let isl = |s: Species| &self.islands[s.index()];
-        let lambda = self.cfg.islands.lambda;
         let m = Metrics {
             iteration: self.iteration,
             stage: stage + 1,
@@ -220,11 +227,11 @@ impl Mcaa {
             mu_rover: mu[0],
             mu_drone: mu[1],
             mu_comms: mu[2],
-            archive_rover: isl(Species::Rover).archive.len(),
-            archive_drone: isl(Species::Drone).archive.len(),
-            archive_comms: isl(Species::Comms).archive.len(),
-            coverage_rover: isl(Species::Rover).archive.coverage(lambda),
-            coverage_drone: isl(Species::Drone).archive.coverage(lambda),
+            archive_rover: archive[0].0,
+            archive_drone: archive[1].0,
+            archive_comms: archive[2].0,
+            coverage_rover: archive[0].1,
+            coverage_drone: archive[1].1,
             species_fitness_rover: out.species_fitness[0],
             species_fitness_drone: out.species_fitness[1],
             species_fitness_comms: out.species_fitness[2],

@@ -33,6 +33,14 @@ fn the_loop_runs_and_the_mainland_improves_on_its_first_step() {
         m.last_generation_best
     );
     assert!((m.mu_rover + m.mu_drone + m.mu_comms - 1.0).abs() < 1e-12);
+    let c = common::tiny();
+    let (p, j) = (c.islands.population, c.islands.qd_iterations);
+    assert!(
+        (p..=p + j).contains(&m.archive_rover) && (p..=p + j).contains(&m.archive_drone),
+        "{m:?}"
+    );
+    assert_eq!(m.archive_comms, 1, "comms keep one policy");
+    assert!(m.coverage_rover >= 1 && m.coverage_rover <= m.archive_rover);
     assert!(m.pois_visited > 0.0 && m.pois_visited <= 1.0);
     assert_eq!(m.best_team_fitness, m.last_generation_best);
     assert!(m.mean_team_fitness <= m.best_team_fitness);

@@ -189,6 +189,19 @@ fn a_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupted_on
         sim["team_fitness"]["mean"].as_f64().unwrap() >= 0.0,
         "{sim}"
     );
+    // A run keeps its seed and stage length.
+    let err = refused(
+        "loose",
+        &run,
+        &["--iterations", "99", "--resume", "--seed", "8"],
+    );
+    assert!(err.contains("seed 7"), "{err}");
+    let err = refused(
+        "loose",
+        &run,
+        &["--iterations", "99", "--resume", "--stage-length", "4"],
+    );
+    assert!(err.contains("stages last"), "{err}");
     // The run is loose's: resuming it as another scenario is refused.
     let err = refused("tight-3", &run, &["--iterations", "99", "--resume"]);
     assert!(err.contains("trains scenario `loose`"), "{err}");

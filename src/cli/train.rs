@@ -31,8 +31,9 @@ pub struct TrainArgs {
     /// one, end after it.
     #[arg(long)]
     pub minutes: Option<f64>,
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Seed of the whole run (default 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Continue from DIR/checkpoint.json (scenario, config and seed come from it).
     #[arg(long)]
     pub resume: bool,
@@ -68,6 +69,22 @@ pub fn run(args: TrainArgs) -> Result<()> {
                 "--resume: the checkpoint trains scenario `{}`, not `{}`",
                 run.scenario.name,
                 asked.name
+            );
+        }
+        if let Some(seed) = args.seed
+            && seed != run.seed
+        {
+            bail!(
+                "--resume: the checkpoint's run has seed {}, not {seed}",
+                run.seed
+            );
+        }
+        if let Some(k) = args.stage_length
+            && k != run.scenario.stage_length
+        {
+            bail!(
+                "--resume: the checkpoint's stages last {} steps, not {k}",
+                run.scenario.stage_length
             );
         }
         if let Some(path) = &args.config {
@@ -107,7 +124,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("cannot create {}", args.out.display()))?;
         std::fs::write(args.out.join("config.toml"), cfg.to_toml())?;
-        Mcaa::new(&scenario, cfg, args.seed)?
+        Mcaa::new(&scenario, cfg, args.seed.unwrap_or(0))?
     };
     std::fs::create_dir_all(&args.out)?;
 

@@ -84,3 +84,17 @@ fn bad_configs_are_refused_with_the_field_and_the_reason() {
     let e = refused("[islands]\npopulation = 20\nmax_archive = 10\n");
     assert!(e.contains("islands.max_archive"), "{e}");
 }
+
+#[test]
+fn the_shipped_configs_load() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            TrainConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            n += 1;
+        }
+    }
+    assert!(n >= 3, "configs/ holds the adapt and loose configs");
+}

@@ -110,7 +110,7 @@ fn a_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupted_on
         "--resume",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stderr).contains(&format!("resuming")));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("resuming"));
     let after = rows(&run);
     let iterations: Vec<u64> = after
         .iter()

@@ -368,7 +368,8 @@ fn the_checker_catches_broken_dumps() {
     let r = &PRESETS[0];
     let episode = dump(r.name, "oracle", 1, &dir).remove(0);
     check_episode(r, &episode).unwrap();
-    let breakers: [(&str, fn(&mut Vec<Value>)); 6] = [
+    type Breaker = (&'static str, fn(&mut Vec<Value>));
+    let breakers: [Breaker; 6] = [
         ("best score inflated", |s| {
             let v = s[30]["pois"][0]["best_score"].as_f64().unwrap();
             s[30]["pois"][0]["best_score"] = (v + 1.0).into();

@@ -360,9 +360,9 @@ impl EnvBatch {
         }
         self.t = 0;
         self.started = true;
-        for e in 0..self.episodes() {
-            self.seeds[e] = seeds[e];
-            self.rngs[e] = EpisodeRng::new(seeds[e]);
+        for (e, &seed) in seeds.iter().enumerate().take(self.episodes()) {
+            self.seeds[e] = seed;
+            self.rngs[e] = EpisodeRng::new(seed);
             self.place(e);
         }
         self.update_values();

@@ -122,8 +122,8 @@ fn evaluate(
             f += sc.team_fitness / r;
             v += sc.fraction_visited() / r;
             let s = batch.species_fitness(e);
-            for k in 0..3 {
-                sf[k] += s.0[k] / r;
+            for (acc, x) in sf.iter_mut().zip(s.0) {
+                *acc += x / r;
             }
         }
         ev.fitness.push(f);

@@ -178,6 +178,8 @@ impl TeamBundle {
                     spec.actor_sizes()
                 ));
             }
+            // `!(l < h)` rather than `l >= h`: a NaN bound is refused too.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
             if spec.low.iter().zip(&spec.high).any(|(l, h)| !(l < h)) {
                 return invalid(format!(
                     "policy {p}: action ranges {:?} to {:?}",

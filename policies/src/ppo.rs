@@ -75,6 +75,8 @@ impl PpoConfig {
                 return Err((f.into(), "must be at least 1".into()));
             }
         }
+        // Written so that NaN is refused too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(self.max_grad_norm > 0.0) {
             return Err(("max_grad_norm".into(), "must be positive".into()));
         }

@@ -11,7 +11,7 @@ pub struct RandomTeam {
 impl RandomTeam {
     pub fn new(seed: u64) -> Self {
         RandomTeam {
-            rng: EpisodeRng::new(seed ^ 0x5EED_0F_4A4D),
+            rng: EpisodeRng::new(seed ^ 0x005E_ED0F_4A4D),
         }
     }
 }

@@ -25,6 +25,12 @@ pub struct Series<'a> {
     pub points: Vec<(f64, f64)>,
 }
 
+impl<'a> Series<'a> {
+    pub fn new(name: &'a str, points: Vec<(f64, f64)>) -> Self {
+        Series { name, points }
+    }
+}
+
 const COLOURS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),

@@ -249,22 +249,10 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
         "ecological step",
         "team fitness",
         &[
-            Series {
-                name: "best team (mainland)",
-                points: xs(|m| m.best_team_fitness),
-            },
-            Series {
-                name: "mean team",
-                points: xs(|m| m.mean_team_fitness),
-            },
-            Series {
-                name: "best team on held-out seeds",
-                points: xs(|m| m.validation_fitness),
-            },
-            Series {
-                name: "scripted greedy team, same seeds",
-                points: reference(|g| g.0),
-            },
+            Series::new("best team (mainland)", xs(|m| m.best_team_fitness)),
+            Series::new("mean team", xs(|m| m.mean_team_fitness)),
+            Series::new("best team on held-out seeds", xs(|m| m.validation_fitness)),
+            Series::new("scripted greedy team, same seeds", reference(|g| g.0)),
         ],
     )?;
     line_chart(
@@ -273,18 +261,9 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
         "ecological step",
         "fraction of POIs visited",
         &[
-            Series {
-                name: "best team (mainland)",
-                points: xs(|m| m.pois_visited),
-            },
-            Series {
-                name: "best team on held-out seeds",
-                points: xs(|m| m.validation_visited),
-            },
-            Series {
-                name: "scripted greedy team, same seeds",
-                points: reference(|g| g.1),
-            },
+            Series::new("best team (mainland)", xs(|m| m.pois_visited)),
+            Series::new("best team on held-out seeds", xs(|m| m.validation_visited)),
+            Series::new("scripted greedy team, same seeds", reference(|g| g.1)),
         ],
     )?;
     line_chart(
@@ -300,18 +279,9 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
         "ecological step",
         "mu",
         &[
-            Series {
-                name: "rover",
-                points: mu_from_start(|m| m.mu_rover),
-            },
-            Series {
-                name: "drone",
-                points: mu_from_start(|m| m.mu_drone),
-            },
-            Series {
-                name: "comms",
-                points: mu_from_start(|m| m.mu_comms),
-            },
+            Series::new("rover", mu_from_start(|m| m.mu_rover)),
+            Series::new("drone", mu_from_start(|m| m.mu_drone)),
+            Series::new("comms", mu_from_start(|m| m.mu_comms)),
         ],
     )?;
     line_chart(
@@ -320,22 +290,10 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
         "ecological step",
         "policies / occupied cells",
         &[
-            Series {
-                name: "rover archive",
-                points: xs(|m| m.archive_rover as f64),
-            },
-            Series {
-                name: "drone archive",
-                points: xs(|m| m.archive_drone as f64),
-            },
-            Series {
-                name: "rover coverage",
-                points: xs(|m| m.coverage_rover as f64),
-            },
-            Series {
-                name: "drone coverage",
-                points: xs(|m| m.coverage_drone as f64),
-            },
+            Series::new("rover archive", xs(|m| m.archive_rover as f64)),
+            Series::new("drone archive", xs(|m| m.archive_drone as f64)),
+            Series::new("rover coverage", xs(|m| m.coverage_rover as f64)),
+            Series::new("drone coverage", xs(|m| m.coverage_drone as f64)),
         ],
     )?;
     Ok(())

@@ -5,6 +5,7 @@
 //! all episodes as one contiguous matrix. Episodes may have different team compositions (the
 //! mainland evaluates sampled teams together); all share the scenario and step in lockstep.
 
+use crate::reward::RewardKind;
 use crate::rng::EpisodeRng;
 use crate::scenario::{Scenario, TeamSpec};
 use crate::species::*;
@@ -69,7 +70,8 @@ pub struct Pois {
 pub struct StepOutput {
     /// `obs[s]` holds `agents(s) x obs_dim(s)` values.
     pub obs: PerSpecies<Vec<f32>>,
-    /// `reward[s]` holds the dense reward (eq. 10) of each agent on the new state.
+    /// `reward[s]` holds the reward of each agent on the new state: eq. 10's dense reward, or
+    /// the credited increments (see [`RewardKind`]).
     pub reward: PerSpecies<Vec<f32>>,
 }
 
@@ -136,6 +138,11 @@ pub struct EnvBatch {
     /// Squared distances from each agent of one episode to each POI, row per agent: computed once
     /// per state and shared by the sensors, the dense reward and the scoring.
     poi_d2: PerSpecies<Vec<f32>>,
+    reward_kind: RewardKind,
+    /// The increment reward's memory of the previous state: POIs' running best and first
+    /// detecting drone, for the whole batch.
+    prev_best: Vec<f32>,
+    prev_drone: Vec<u32>,
 }
 
 #[inline]
@@ -275,7 +282,19 @@ impl EnvBatch {
             started: false,
             scratch: Vec::with_capacity(max_rovers),
             poi_d2,
+            reward_kind: RewardKind::Dense,
+            prev_best: vec![0.0; total],
+            prev_drone: vec![NO_AGENT; total],
         })
+    }
+
+    /// Which reward the steps write (default: eq. 10's dense reward).
+    pub fn set_reward(&mut self, kind: RewardKind) {
+        self.reward_kind = kind;
+    }
+
+    pub fn reward_kind(&self) -> RewardKind {
+        self.reward_kind
     }
 
     /// `n` episodes of the same team.
@@ -360,6 +379,8 @@ impl EnvBatch {
         }
         self.t = 0;
         self.started = true;
+        self.prev_best.fill(0.0);
+        self.prev_drone.fill(NO_AGENT);
         for (e, &seed) in seeds.iter().enumerate().take(self.episodes()) {
             self.seeds[e] = seed;
             self.rngs[e] = EpisodeRng::new(seed);
@@ -483,9 +504,9 @@ impl EnvBatch {
                     Species::Rover | Species::Drone => {
                         let (radius, cost) = if s == Species::Rover {
                             let o = fixed_radius.unwrap_or(u);
-                            (o, 0.5 * o + 0.3 * v)
+                            (o, s.energy_cost(o, v))
                         } else {
-                            (DRONE_FOOTPRINT_PER_HEIGHT * u, 0.4 * u + 0.3 * v)
+                            (DRONE_FOOTPRINT_PER_HEIGHT * u, s.energy_cost(u, v))
                         };
                         if e0.is_some() {
                             if a.energy[i] < cost {
@@ -606,10 +627,18 @@ impl EnvBatch {
             );
         }
         let mut d2 = std::mem::take(&mut self.poi_d2);
+        let increment = self.reward_kind == RewardKind::Increment;
         for e in 0..self.episodes() {
             self.fill_poi_d2(e, &mut d2);
             self.observe_episode(e, &d2, out);
             self.score_episode(e, &d2);
+            if increment {
+                let pr = self.poi_range(e);
+                self.increment_reward(e, &self.prev_best[pr.clone()], &self.prev_drone[pr.clone()], &d2, out);
+                let (best, drone) = (&self.pois.best[pr.clone()], &self.pois.detected_by_drone[pr.clone()]);
+                self.prev_best[pr.clone()].copy_from_slice(best);
+                self.prev_drone[pr].copy_from_slice(drone);
+            }
         }
         self.poi_d2 = d2;
     }

@@ -27,6 +27,7 @@
 //! ```
 
 pub mod batch;
+pub mod reward;
 pub mod rng;
 pub mod scenario;
 pub mod scripted;
@@ -34,6 +35,7 @@ pub mod snapshot;
 pub mod species;
 
 pub use batch::{BatchError, EnvBatch, EpisodeScore, NO_AGENT, StepOutput};
+pub use reward::RewardKind;
 pub use scenario::{PoiGroup, Scenario, ScenarioError, TeamSpec};
 pub use snapshot::{AgentState, EnvState, PoiState};
 pub use species::{ACTION_DIM, PerSpecies, Species};

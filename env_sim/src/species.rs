@@ -69,6 +69,31 @@ impl Species {
         }
     }
 
+    /// Energy an action costs per step: rover 0.5 o + 0.3 v, drone 0.4 dz + 0.3 v (`setting` is
+    /// the radius o or the height dz, `speed` v the length of the clamped move); comms nothing.
+    pub fn energy_cost(self, setting: f32, speed: f32) -> f32 {
+        match self {
+            Species::Rover => 0.5 * setting + 0.3 * speed,
+            Species::Drone => 0.4 * setting + 0.3 * speed,
+            Species::Comms => 0.0,
+        }
+    }
+
+    /// The largest radius (rover) or height (drone) an agent can hold at full speed for `steps`
+    /// steps on `start_energy`, clamped into the action's range: the setting that lasts the
+    /// episode. `None` for comms or unlimited energy.
+    pub fn sustainable_setting(self, start_energy: Option<f32>, steps: u32) -> Option<f32> {
+        let e0 = start_energy?;
+        if self == Species::Comms {
+            return None;
+        }
+        let full_speed = 2.0 * std::f32::consts::SQRT_2;
+        let move_cost = self.energy_cost(0.0, full_speed);
+        let per_unit = self.energy_cost(1.0, 0.0);
+        let s = (e0 / steps.max(1) as f32 - move_cost) / per_unit;
+        Some(s.clamp(self.action_low()[2], self.action_high()[2]))
+    }
+
     /// Length of the observation vector, with or without the trailing own position.
     pub fn obs_dim(self, observe_position: bool) -> usize {
         let base = match self {

@@ -10,7 +10,7 @@ use env_sim::scripted::{GreedyTeam, TeamPolicy};
 use env_sim::{EnvBatch, Scenario, Species};
 use policies::candle_net::TrainableMlp;
 use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
-use policies::{Noise, Policy, PpoConfig, PpoTrainer, Scratch};
+use policies::{Noise, Policy, PpoConfig, PpoTrainer, Scratch, TeamController};
 
 const TEAMS: usize = 32;
 
@@ -75,6 +75,61 @@ fn inference(c: &mut Criterion) {
     group.finish();
 }
 
+/// A mainland generation as the mainland runs it: 16 policies per species shared among the rows
+/// (each team draws its slots from the islands), the previous one-row axpy kernel against rows
+/// grouped by policy through the blocked kernel (`TeamController`).
+fn mainland_rows(c: &mut Criterion) {
+    let scenario = Scenario::load("loose").unwrap();
+    let (batch, out) = generation_obs(&scenario);
+    let mut noise = Noise::new(2);
+    let mut group = c.benchmark_group("mainland");
+    let policies: Vec<Policy> = Species::ALL
+        .iter()
+        .flat_map(|&s| {
+            let spec = PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN)
+                .with_features(policies::Features::Log1pSensors);
+            (0..16).map(move |_| spec.clone()).collect::<Vec<_>>()
+        })
+        .map(|spec| Policy::new(spec, &mut noise))
+        .collect();
+    let assignment = env_sim::PerSpecies::from_fn(|s| {
+        (0..batch.agent_count(s))
+            .map(|_| s.index() * 16 + noise.below(16))
+            .collect::<Vec<usize>>()
+    });
+    let rows: usize = Species::ALL.iter().map(|&s| batch.agent_count(s)).sum();
+    group.throughput(Throughput::Elements(rows as u64));
+    let mut actions = batch.new_actions();
+    group.bench_function(format!("axpy-per-row/{rows}rows"), |b| {
+        let mut scratch = Scratch::default();
+        b.iter(|| {
+            for s in Species::ALL {
+                let dim = batch.obs_dim(s);
+                for (r, &p) in assignment[s].iter().enumerate() {
+                    let pol = &policies[p];
+                    let mut u = [0.0f32; 3];
+                    pol.actor.forward_row_axpy(
+                        &out.obs[s][r * dim..(r + 1) * dim],
+                        pol.spec.input_map(),
+                        &mut scratch,
+                        &mut u,
+                    );
+                    pol.squash(&u, &mut actions[s][r * 3..(r + 1) * 3]);
+                }
+            }
+            std::hint::black_box(actions[Species::Rover][0])
+        })
+    });
+    let mut controller = TeamController::new(policies.clone(), assignment.clone());
+    group.bench_function(format!("blocked-by-policy/{rows}rows"), |b| {
+        b.iter(|| {
+            controller.act(&batch, &out, &mut actions);
+            std::hint::black_box(actions[Species::Rover][0])
+        })
+    });
+    group.finish();
+}
+
 fn ppo(c: &mut Criterion) {
     let scenario = Scenario::load("loose").unwrap();
     let mut group = c.benchmark_group("ppo");
@@ -91,11 +146,25 @@ fn ppo(c: &mut Criterion) {
         group.bench_function(format!("{s}/update"), |b| {
             b.iter(|| trainer.update().unwrap().samples)
         });
+        // Where an update goes: the share of candle's optimisation (forward, backward, AdamW
+        // over 4 epochs of minibatches) against the rollout.
+        let (mut roll, mut opt) = (0.0, 0.0);
+        for _ in 0..5 {
+            let st = trainer.update().unwrap();
+            roll += st.rollout_seconds;
+            opt += st.optimise_seconds;
+        }
+        println!(
+            "ppo/{s}: rollout {:.1} ms, optimisation {:.1} ms per update ({:.0} % optimisation)",
+            roll / 5.0 * 1e3,
+            opt / 5.0 * 1e3,
+            100.0 * opt / (roll + opt)
+        );
     }
     group.finish();
 }
 
-criterion_group!(benches, inference, ppo);
+criterion_group!(benches, inference, mainland_rows, ppo);
 
 fn main() {
     // One thread, as the `mcaa` binary runs candle (see its main).

@@ -106,7 +106,7 @@ impl TeamBundle {
                 .iter()
                 .map(|p| PolicyMeta {
                     spec: p.spec.clone(),
-                    input_transform: "log1p".into(),
+                    input_transform: p.spec.features.name().into(),
                     squash: "tanh".into(),
                     activation: "tanh".into(),
                 })
@@ -150,14 +150,11 @@ impl TeamBundle {
         }
         for (p, pm) in m.policies.iter().enumerate() {
             let spec = &pm.spec;
-            if (
-                pm.input_transform.as_str(),
-                pm.squash.as_str(),
-                pm.activation.as_str(),
-            ) != ("log1p", "tanh", "tanh")
+            if crate::mlp::Features::from_name(&pm.input_transform) != Some(spec.features)
+                || (pm.squash.as_str(), pm.activation.as_str()) != ("tanh", "tanh")
             {
                 return invalid(format!(
-                    "policy {p}: transform {} / squash {} / activation {} are not the ones this build runs (log1p / tanh / tanh)",
+                    "policy {p}: transform {} / squash {} / activation {} are not the ones this build runs (log1p or log1p-sensors, as `features` says / tanh / tanh)",
                     pm.input_transform, pm.squash, pm.activation
                 ));
             }

@@ -32,8 +32,8 @@ pub mod ppo;
 pub mod team;
 
 pub use bundle::{BundleError, TeamBundle};
-pub use mlp::{Mlp, Scratch};
+pub use mlp::{Features, InputMap, Mlp, Scratch};
 pub use noise::Noise;
-pub use policy::{Critic, Policy, PolicySpec};
-pub use ppo::{PpoConfig, PpoTrainer, UpdateStats, evaluate_dense, island_team};
+pub use policy::{Critic, ObsLengthError, Policy, PolicySpec};
+pub use ppo::{Partners, PpoConfig, PpoTrainer, UpdateStats, evaluate_dense, island_team};
 pub use team::TeamController;

@@ -77,16 +77,50 @@ impl Mlp {
             .flat_map(|l| l.w.iter().chain(l.b.iter()))
     }
 
-    /// The forward pass of one row; `input` goes through `log(1 + x)` first when `log1p`.
-    pub fn forward_row(&self, input: &[f32], log1p: bool, scratch: &mut Scratch, out: &mut [f32]) {
-        let Scratch { a, b } = scratch;
+    /// The forward pass of one row (raw observation in, `map` turns it into network inputs).
+    pub fn forward_row(&self, input: &[f32], map: InputMap, scratch: &mut Scratch, out: &mut [f32]) {
+        self.forward_rows(input, map, scratch, out);
+    }
+
+    /// The forward pass of many rows (`input` row-major, `out` likewise).
+    ///
+    /// Rows go through in blocks of [`BLOCK`], and within a block each weight is loaded once for
+    /// every row: the register-blocked kernel below. Each output of each row is still
+    /// `b + x_0 w_0 + x_1 w_1 + ...` summed in increasing input order with zero inputs skipped,
+    /// the same operations on the same values whatever the block or batch, so a row's result is
+    /// bit-identical to running it alone (batch size 1 on a robot, any size in the mainland).
+    pub fn forward_rows(&self, input: &[f32], map: InputMap, scratch: &mut Scratch, out: &mut [f32]) {
+        let d = self.input_dim();
+        let o = self.output_dim();
+        assert_eq!(input.len() % d, 0, "input is not whole rows of {d}");
+        let rows = input.len() / d;
+        assert_eq!(out.len(), rows * o, "output is not {rows} rows of {o}");
+        let Scratch { a, b, .. } = scratch;
         a.clear();
-        // ln_1p(0) = 0: zeros (most of a drone's camera) skip the libm call.
-        a.extend(
-            input
-                .iter()
-                .map(|&v| if log1p && v != 0.0 { v.ln_1p() } else { v }),
-        );
+        a.extend(input.chunks_exact(d).flat_map(|row| {
+            row.iter().enumerate().map(|(i, &v)| map.apply(i, v))
+        }));
+        let last = self.layers.len() - 1;
+        for (l, layer) in self.layers.iter().enumerate() {
+            b.clear();
+            b.resize(rows * layer.outputs, 0.0);
+            kernel::dense(layer, a, rows, b);
+            if l != last {
+                kernel::tanh_all(b);
+            }
+            std::mem::swap(a, b);
+        }
+        out.copy_from_slice(a);
+    }
+}
+
+impl Mlp {
+    /// The previous kernel, one row at a time with an axpy per non-zero input: kept as the
+    /// reference the blocked kernel is tested and benchmarked against.
+    pub fn forward_row_axpy(&self, input: &[f32], map: InputMap, scratch: &mut Scratch, out: &mut [f32]) {
+        let Scratch { a, b, .. } = scratch;
+        a.clear();
+        a.extend(input.iter().enumerate().map(|(i, &v)| map.apply(i, v)));
         let last = self.layers.len() - 1;
         for (l, layer) in self.layers.iter().enumerate() {
             b.clear();
@@ -106,6 +140,200 @@ impl Mlp {
             std::mem::swap(a, b);
         }
         out.copy_from_slice(a);
+    }
+}
+
+/// How raw observations become network inputs (a fixed map, part of a policy's interface: a
+/// bundle names it, and a frozen policy needs no running statistics).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Features {
+    /// `log(1 + x)` on every value, the first version. The energy fraction and the own position
+    /// (both in [0, 1]) then span only 0.69 against sensor densities up to ~3.4 after the log, so
+    /// a fresh network barely sees where it is or how much energy it has left.
+    #[default]
+    Log1p,
+    /// `log(1 + x)` on the sensor channels (densities and camera counts, heavy-tailed), and
+    /// `2x - 1` on the energy fraction and own position: state the network can read on the same
+    /// span as its sensors.
+    Log1pSensors,
+}
+
+impl Features {
+    /// The name a bundle records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Features::Log1p => "log1p",
+            Features::Log1pSensors => "log1p-sensors",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Features> {
+        [Features::Log1p, Features::Log1pSensors]
+            .into_iter()
+            .find(|f| f.name() == name)
+    }
+}
+
+/// [`Features`] resolved for one observation layout: values before `sensors` are sensor
+/// channels, the rest (energy, then position) is state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct InputMap {
+    pub sensors: usize,
+    pub features: Features,
+}
+
+impl InputMap {
+    /// Values passed through unchanged (tests, critics fed already-mapped inputs).
+    pub const IDENTITY: InputMap = InputMap {
+        sensors: 0,
+        features: Features::Log1pSensors,
+    };
+
+    #[inline]
+    pub fn apply(self, i: usize, v: f32) -> f32 {
+        if i >= self.sensors && self.features == Features::Log1pSensors {
+            if self.sensors == 0 { v } else { 2.0 * v - 1.0 }
+        } else if v != 0.0 {
+            // ln_1p(0) = 0: zeros (most of a drone's camera) skip the libm call.
+            v.ln_1p()
+        } else {
+            v
+        }
+    }
+}
+
+/// Rows per register block: 4 rows x 8 outputs of accumulators fit the 16 vector registers of
+/// x86-64 with room for the weights.
+pub const BLOCK: usize = 4;
+
+mod kernel {
+    use super::Layer;
+
+    /// Inputs wider than this are treated as sparse (the drone camera): each row walks only its
+    /// non-zero inputs. Both paths perform the same additions in the same order.
+    const SPARSE_INPUTS: usize = 256;
+    const LANES: usize = 8;
+
+    /// `y = x W + b` for `rows` rows, dispatched to an AVX2 build of the same code where the CPU
+    /// has it. No FMA: a fused multiply-add rounds once where mul + add rounds twice, which would
+    /// make results depend on the CPU; plain mul and add give the same bits on every x86-64.
+    pub fn dense(layer: &Layer, x: &[f32], rows: usize, y: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { dense_avx2(layer, x, rows, y) };
+            }
+        }
+        dense_generic(layer, x, rows, y)
+    }
+
+    pub fn tanh_all(y: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: as above.
+                return unsafe { tanh_avx2(y) };
+            }
+        }
+        tanh_generic(y)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn dense_avx2(layer: &Layer, x: &[f32], rows: usize, y: &mut [f32]) {
+        dense_generic(layer, x, rows, y)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn tanh_avx2(y: &mut [f32]) {
+        tanh_generic(y)
+    }
+
+    #[inline(always)]
+    fn tanh_generic(y: &mut [f32]) {
+        for v in y.iter_mut() {
+            *v = super::tanh(*v);
+        }
+    }
+
+    #[inline(always)]
+    fn dense_generic(layer: &Layer, x: &[f32], rows: usize, y: &mut [f32]) {
+        let (n_in, n_out) = (layer.inputs, layer.outputs);
+        if n_in > SPARSE_INPUTS {
+            for (xr, yr) in x.chunks_exact(n_in).zip(y.chunks_exact_mut(n_out)).take(rows) {
+                sparse_row(layer, xr, yr);
+            }
+            return;
+        }
+        let full = rows / super::BLOCK * super::BLOCK;
+        let mut r = 0;
+        while r < full {
+            block::<{ super::BLOCK }>(layer, &x[r * n_in..], &mut y[r * n_out..]);
+            r += super::BLOCK;
+        }
+        while r < rows {
+            block::<1>(layer, &x[r * n_in..], &mut y[r * n_out..]);
+            r += 1;
+        }
+    }
+
+    /// R rows at once: for each run of 8 outputs, R x 8 accumulators stay in registers while the
+    /// inputs stream past, each weight vector loaded once for all R rows.
+    #[inline(always)]
+    fn block<const R: usize>(layer: &Layer, x: &[f32], y: &mut [f32]) {
+        let (n_in, n_out) = (layer.inputs, layer.outputs);
+        let mut c0 = 0;
+        while c0 + LANES <= n_out {
+            let mut acc = [[0.0f32; LANES]; R];
+            for a in acc.iter_mut() {
+                a.copy_from_slice(&layer.b[c0..c0 + LANES]);
+            }
+            for i in 0..n_in {
+                let w: &[f32; LANES] = layer.w[i * n_out + c0..i * n_out + c0 + LANES]
+                    .try_into()
+                    .unwrap();
+                for (r, a) in acc.iter_mut().enumerate() {
+                    let xv = x[r * n_in + i];
+                    if xv != 0.0 {
+                        for j in 0..LANES {
+                            a[j] += xv * w[j];
+                        }
+                    }
+                }
+            }
+            for (r, a) in acc.iter().enumerate() {
+                y[r * n_out + c0..r * n_out + c0 + LANES].copy_from_slice(a);
+            }
+            c0 += LANES;
+        }
+        // The last few outputs (an action head of 3, a value of 1), one at a time.
+        for c in c0..n_out {
+            for r in 0..R {
+                let mut acc = layer.b[c];
+                for i in 0..n_in {
+                    let xv = x[r * n_in + i];
+                    if xv != 0.0 {
+                        acc += xv * layer.w[i * n_out + c];
+                    }
+                }
+                y[r * n_out + c] = acc;
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn sparse_row(layer: &Layer, x: &[f32], y: &mut [f32]) {
+        y.copy_from_slice(&layer.b);
+        for (&xv, w) in x.iter().zip(layer.w.chunks_exact(layer.outputs)) {
+            if xv != 0.0 {
+                for (d, &wv) in y.iter_mut().zip(w) {
+                    *d += xv * wv;
+                }
+            }
+        }
     }
 }
 
@@ -146,6 +374,7 @@ pub fn tanh(x: f32) -> f32 {
 pub struct Scratch {
     a: Vec<f32>,
     b: Vec<f32>,
+    pub(crate) means: Vec<f32>,
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! The Gaussian MLP policy of one species, and its critic.
 
-use crate::mlp::{Mlp, Scratch};
+use crate::mlp::{Features, InputMap, Mlp, Scratch};
 use crate::noise::Noise;
 use env_sim::{ACTION_DIM, Scenario, Species};
 use serde::{Deserialize, Serialize};
@@ -16,6 +16,10 @@ pub struct PolicySpec {
     /// Action ranges the squashed Gaussian maps into.
     pub low: Vec<f32>,
     pub high: Vec<f32>,
+    /// How observations become network inputs (absent in checkpoints of the first version,
+    /// which all used `log1p`).
+    #[serde(default)]
+    pub features: Features,
 }
 
 /// LEARNER.md: two hidden layers of 64.
@@ -34,6 +38,24 @@ impl PolicySpec {
             hidden: hidden.to_vec(),
             low: s.action_low().to_vec(),
             high: s.action_high().to_vec(),
+            features: Features::default(),
+        }
+    }
+
+    pub fn with_features(mut self, features: Features) -> PolicySpec {
+        self.features = features;
+        self
+    }
+
+    /// The input map of this observation layout: sensor channels, then energy and position.
+    pub fn input_map(&self) -> InputMap {
+        let sensors = match self.species {
+            Species::Drone => env_sim::species::DRONE_OBS_DIM - 1,
+            Species::Rover | Species::Comms => env_sim::species::DENSITY_OBS_DIM - 1,
+        };
+        InputMap {
+            sensors: sensors.min(self.obs_dim),
+            features: self.features,
         }
     }
 
@@ -52,9 +74,9 @@ impl PolicySpec {
     }
 }
 
-/// A squashed Gaussian policy: u ~ N(mlp(log(1 + obs)), exp(log_std)), action = low + (high - low)
-/// (tanh(u) + 1) / 2. The observation transform is fixed (all observations are >= 0 and the POI
-/// densities reach 30), so a frozen policy needs no running statistics.
+/// A squashed Gaussian policy: u ~ N(mlp(features(obs)), exp(log_std)), action = low + (high -
+/// low) (tanh(u) + 1) / 2. The feature map is fixed ([`Features`]: all observations are >= 0 and
+/// the POI densities reach 30), so a frozen policy needs no running statistics.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Policy {
     pub spec: PolicySpec,
@@ -84,20 +106,37 @@ impl Policy {
 
     /// The Gaussian mean (pre-squash) of each row of `obs`.
     pub fn mean_batch(&self, obs: &[f32], means: &mut [f32], scratch: &mut Scratch) {
-        let (d, a) = (self.spec.obs_dim, self.spec.act_dim);
-        for (row, m) in obs.chunks_exact(d).zip(means.chunks_exact_mut(a)) {
-            self.actor.forward_row(row, true, scratch, m);
-        }
+        self.actor
+            .forward_rows(obs, self.spec.input_map(), scratch, means);
     }
 
-    /// Deterministic actions (the squashed mean), for evaluation and deployment.
+    /// Deterministic actions (the squashed mean) of each row of `obs`, for evaluation and
+    /// deployment. A row's action is bit-identical whatever else shares the batch.
     pub fn act_batch(&self, obs: &[f32], actions: &mut [f32], scratch: &mut Scratch) {
-        let (d, a) = (self.spec.obs_dim, self.spec.act_dim);
-        let mut u = [0.0f32; 8];
-        for (row, act) in obs.chunks_exact(d).zip(actions.chunks_exact_mut(a)) {
-            self.actor.forward_row(row, true, scratch, &mut u[..a]);
-            self.squash(&u[..a], act);
+        let a = self.spec.act_dim;
+        let mut means = std::mem::take(&mut scratch.means);
+        means.clear();
+        means.resize(actions.len(), 0.0);
+        self.mean_batch(obs, &mut means, scratch);
+        for (u, act) in means.chunks_exact(a).zip(actions.chunks_exact_mut(a)) {
+            self.squash(u, act);
         }
+        scratch.means = means;
+    }
+
+    /// The deterministic action of one observation, refusing one of the wrong length rather
+    /// than acting on part of it: the entry point of an agent on a robot.
+    pub fn act(&self, obs: &[f32], scratch: &mut Scratch) -> Result<Vec<f32>, ObsLengthError> {
+        if obs.len() != self.spec.obs_dim {
+            return Err(ObsLengthError {
+                species: self.spec.species,
+                expected: self.spec.obs_dim,
+                got: obs.len(),
+            });
+        }
+        let mut action = vec![0.0; self.spec.act_dim];
+        self.act_batch(obs, &mut action, scratch);
+        Ok(action)
     }
 
     /// log N(u; mean, exp(log_std)) summed over the action components.
@@ -111,22 +150,67 @@ impl Policy {
     }
 }
 
+/// An observation of the wrong length for a policy.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("a {species} observation has {expected} values, got {got}")]
+pub struct ObsLengthError {
+    pub species: Species,
+    pub expected: usize,
+    pub got: usize,
+}
+
 /// The value function of PPO: same body, one output.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Critic {
     pub net: Mlp,
+    /// Running standard deviation of the discounted return, which rewards are divided by when
+    /// PPO scales rewards (0: not measured yet). It lives with the critic because the critic's
+    /// targets are in its units, and both carry over from one island candidate to the next.
+    #[serde(default)]
+    pub reward_scale: f32,
 }
 
 impl Critic {
     pub fn new(spec: &PolicySpec, noise: &mut Noise) -> Critic {
         Critic {
             net: Mlp::new(&spec.critic_sizes(), 1.0, noise),
+            reward_scale: 0.0,
         }
     }
 
-    pub fn value(&self, obs: &[f32], scratch: &mut Scratch) -> f32 {
-        let mut v = [0.0f32];
-        self.net.forward_row(obs, true, scratch, &mut v);
-        v[0]
+    /// Folds one rollout's discounted returns (rewards step-major, `rows` per step, `valid`
+    /// marking live samples) into the running scale and returns it (at least 1e-3).
+    pub fn update_reward_scale(&mut self, reward: &[f32], valid: &[bool], rows: usize, gamma: f32) -> f32 {
+        let steps = reward.len() / rows.max(1);
+        let (mut n, mut sum, mut sq) = (0.0f64, 0.0f64, 0.0f64);
+        for r in 0..rows {
+            let mut g = 0.0f64;
+            for t in (0..steps).rev() {
+                let k = t * rows + r;
+                if !valid[k] {
+                    g = 0.0;
+                    continue;
+                }
+                g = reward[k] as f64 + gamma as f64 * g;
+                n += 1.0;
+                sum += g;
+                sq += g * g;
+            }
+        }
+        if n > 0.0 {
+            let var = (sq / n - (sum / n).powi(2)).max(0.0);
+            let sd = var.sqrt() as f32;
+            self.reward_scale = if self.reward_scale > 0.0 {
+                0.9 * self.reward_scale + 0.1 * sd
+            } else {
+                sd
+            };
+        }
+        self.reward_scale.max(1e-3)
+    }
+
+    /// Values of each row of `obs`, with the policy's input map.
+    pub fn values(&self, obs: &[f32], map: InputMap, scratch: &mut Scratch, out: &mut [f32]) {
+        self.net.forward_rows(obs, map, scratch, out);
     }
 }

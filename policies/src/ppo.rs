@@ -10,7 +10,8 @@ use crate::noise::Noise;
 use crate::policy::{Critic, Policy, PolicySpec};
 use candle_core::{D, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
-use env_sim::{ACTION_DIM, EnvBatch, Scenario, Species, TeamSpec};
+use crate::team::TeamController;
+use env_sim::{ACTION_DIM, EnvBatch, PerSpecies, RewardKind, Scenario, Species, TeamSpec};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -26,6 +27,16 @@ pub struct PpoConfig {
     pub minibatch: usize,
     pub max_grad_norm: f32,
     pub value_coef: f32,
+    /// How observations become network inputs (new policies; a retrained one keeps its own).
+    pub features: crate::mlp::Features,
+    /// Rewards divided by a running estimate of the standard deviation of the discounted
+    /// return before GAE, so that the value loss and the learning rate mean the same on every
+    /// species and scenario (dense rewards reach 30 per step on timed POIs). Not in the paper.
+    pub scale_rewards: bool,
+    /// The reward trained on: `dense` (eq. 10, the paper's) or `increment` (the team-fitness
+    /// gains credited to the agents that earned them; see `env_sim::RewardKind`). Under
+    /// `increment` the island world captures without comms (rovers are alone there).
+    pub reward: RewardKind,
     /// Environment copies rolled out together per update (one episode each).
     pub envs: usize,
     pub hidden: Vec<usize>,
@@ -42,7 +53,12 @@ impl Default for PpoConfig {
             minibatch: 256,
             max_grad_norm: 0.5,
             value_coef: 0.5,
-            envs: 8,
+            features: crate::mlp::Features::Log1pSensors,
+            scale_rewards: true,
+            reward: RewardKind::Increment,
+            // LEARNER.md's islands: 4 copies per update. One default for every reader: a
+            // training config's `[ppo]` table takes its missing fields from here.
+            envs: 4,
             hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
         }
     }
@@ -106,6 +122,9 @@ pub struct UpdateStats {
     pub value_loss: f64,
     pub samples: usize,
     pub samples_per_second: f64,
+    /// Where the update's time went: simulating and acting, then candle's optimisation.
+    pub rollout_seconds: f64,
+    pub optimise_seconds: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -120,6 +139,57 @@ pub enum PpoError {
     Spec(String),
 }
 
+/// Fixed teammates on an island: the other species of a team, driven by frozen policies, so a
+/// species can learn in the world its team will make (beyond the paper, whose islands hold one
+/// species alone).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Partners {
+    pub policies: Vec<Policy>,
+    /// For each species, the policy index of each slot, in agent order. The trained species'
+    /// own slots are not used.
+    pub slots: PerSpecies<Vec<usize>>,
+}
+
+/// `episodes` copies of species `s`'s island world (the scenario's first stage) writing
+/// `reward`: the species alone, as many as the scenario's default team has (at least 4), with
+/// `partners`' other species beside it when given. Under the increment reward a world without
+/// comms captures without them: a rover island alone has none, and what a rover's capture is
+/// worth to a team is then the mainland's question.
+pub fn island_batch(
+    scenario: &Scenario,
+    s: Species,
+    reward: RewardKind,
+    episodes: usize,
+    partners: Option<&Partners>,
+) -> Result<(EnvBatch, Option<TeamController>), PpoError> {
+    let mut world = scenario
+        .stage(0)
+        .map_err(|e| PpoError::Spec(e.to_string()))?;
+    let own = island_team(&world, s).count(s);
+    let count = |x: Species| match partners {
+        _ if x == s => own,
+        Some(p) => p.slots[x].len(),
+        None => 0,
+    };
+    let team = TeamSpec::new(count(Species::Rover), count(Species::Drone), count(Species::Comms));
+    if reward == RewardKind::Increment && team.comms == 0 {
+        world.require_comms = false;
+    }
+    let mut batch = EnvBatch::uniform(&world, team, episodes)?;
+    batch.set_reward(reward);
+    let controller = partners.map(|p| {
+        let assignment = PerSpecies::from_fn(|x| {
+            if x == s {
+                Vec::new()
+            } else {
+                (0..episodes).flat_map(|_| p.slots[x].iter().copied()).collect()
+            }
+        });
+        TeamController::new(p.policies.clone(), assignment)
+    });
+    Ok((batch, controller))
+}
+
 /// A PPO learner for one species' policy on its island.
 pub struct PpoTrainer {
     cfg: PpoConfig,
@@ -132,6 +202,8 @@ pub struct PpoTrainer {
     opt: AdamW,
     noise: Noise,
     batch: EnvBatch,
+    /// The island's fixed teammates, if any.
+    partners: Option<TeamController>,
     episode_seed: u64,
     updates: usize,
     device: Device,
@@ -147,7 +219,7 @@ impl PpoTrainer {
         seed: u64,
     ) -> Result<PpoTrainer, PpoError> {
         let mut noise = Noise::new(seed);
-        let spec = PolicySpec::for_scenario(scenario, s, &cfg.hidden);
+        let spec = PolicySpec::for_scenario(scenario, s, &cfg.hidden).with_features(cfg.features);
         let policy = Policy::new(spec.clone(), &mut noise);
         let critic = Critic::new(&spec, &mut noise);
         PpoTrainer::with_policy(scenario, policy, Some(critic), cfg, noise.fork())
@@ -159,11 +231,24 @@ impl PpoTrainer {
         policy: Policy,
         critic: Option<Critic>,
         cfg: PpoConfig,
+        noise: Noise,
+    ) -> Result<PpoTrainer, PpoError> {
+        PpoTrainer::with_partners(scenario, policy, critic, None, cfg, noise)
+    }
+
+    /// As [`PpoTrainer::with_policy`], on an island where `partners` drive the other species.
+    pub fn with_partners(
+        scenario: &Scenario,
+        policy: Policy,
+        critic: Option<Critic>,
+        partners: Option<&Partners>,
+        cfg: PpoConfig,
         mut noise: Noise,
     ) -> Result<PpoTrainer, PpoError> {
         cfg.validate().map_err(|(f, r)| PpoError::Config(f, r))?;
         let s = policy.spec.species;
-        let want = PolicySpec::for_scenario(scenario, s, &policy.spec.hidden);
+        let want = PolicySpec::for_scenario(scenario, s, &policy.spec.hidden)
+            .with_features(policy.spec.features);
         if want != policy.spec {
             return Err(PpoError::Spec(format!(
                 "policy {:?}, island {:?}",
@@ -192,14 +277,7 @@ impl PpoTrainer {
                 weight_decay: 0.0,
             },
         )?;
-        let team = island_team(scenario, s);
-        let batch = EnvBatch::uniform(
-            &scenario
-                .stage(0)
-                .map_err(|e| PpoError::Spec(e.to_string()))?,
-            team,
-            cfg.envs,
-        )?;
+        let (batch, partners) = island_batch(scenario, s, cfg.reward, cfg.envs, partners)?;
         let episode_seed = (noise.uniform() * 1e9) as u64;
         Ok(PpoTrainer {
             cfg,
@@ -212,6 +290,7 @@ impl PpoTrainer {
             opt,
             noise,
             batch,
+            partners,
             episode_seed,
             updates: 0,
             device,
@@ -233,7 +312,9 @@ impl PpoTrainer {
     pub fn update(&mut self) -> Result<UpdateStats, PpoError> {
         let start = Instant::now();
         let roll = self.rollout()?;
+        let rollout_seconds = start.elapsed().as_secs_f64();
         let (pl, vl) = self.optimise(&roll)?;
+        let optimise_seconds = start.elapsed().as_secs_f64() - rollout_seconds;
         self.updates += 1;
         let samples = roll.returns.len();
         Ok(UpdateStats {
@@ -243,6 +324,8 @@ impl PpoTrainer {
             value_loss: vl,
             samples,
             samples_per_second: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+            rollout_seconds,
+            optimise_seconds,
         })
     }
 
@@ -269,31 +352,50 @@ impl PpoTrainer {
         let mut valid = vec![false; steps * rows];
         let mut done = vec![false; steps * rows];
         let std: Vec<f32> = self.policy.log_std.iter().map(|l| l.exp()).collect();
-        let mut mean = [0.0f32; ACTION_DIM];
+        let map = self.policy.spec.input_map();
+        let mut live: Vec<usize> = Vec::with_capacity(rows);
+        let mut live_obs: Vec<f32> = Vec::with_capacity(rows * dim);
+        let mut means: Vec<f32> = Vec::with_capacity(rows * a);
+        let mut values: Vec<f32> = Vec::with_capacity(rows);
         let mut reward_sum = 0.0f64;
         for t in 0..steps {
+            live.clear();
+            live_obs.clear();
             for r in 0..rows {
+                if self.batch.agents(s).active[r] {
+                    live.push(r);
+                    live_obs.extend_from_slice(&out.obs[s][r * dim..(r + 1) * dim]);
+                } else {
+                    actions[s][r * a..(r + 1) * a].fill(0.0);
+                }
+            }
+            // Every live row through the actor and the critic at once; the noise is drawn row
+            // by row in agent order, as before.
+            means.resize(live.len() * a, 0.0);
+            values.resize(live.len(), 0.0);
+            self.policy
+                .actor
+                .forward_rows(&live_obs, map, &mut self.scratch, &mut means);
+            self.critic
+                .values(&live_obs, map, &mut self.scratch, &mut values);
+            for (j, &r) in live.iter().enumerate() {
                 let k = t * rows + r;
-                let act = &mut actions[s][r * a..(r + 1) * a];
-                if !self.batch.agents(s).active[r] {
-                    act.fill(0.0);
-                    continue;
+                let o = &live_obs[j * dim..(j + 1) * dim];
+                for (i, (dst, &v)) in obs_buf[k * dim..(k + 1) * dim].iter_mut().zip(o).enumerate() {
+                    *dst = map.apply(i, v);
                 }
-                let o = &out.obs[s][r * dim..(r + 1) * dim];
-                for (dst, &v) in obs_buf[k * dim..(k + 1) * dim].iter_mut().zip(o) {
-                    *dst = v.ln_1p();
-                }
-                self.policy
-                    .actor
-                    .forward_row(o, true, &mut self.scratch, &mut mean);
-                value[k] = self.critic.value(o, &mut self.scratch);
+                value[k] = values[j];
+                let mean = &means[j * a..(j + 1) * a];
                 let u = &mut u_buf[k * a..(k + 1) * a];
                 for c in 0..a {
                     u[c] = mean[c] + std[c] * self.noise.normal();
                 }
-                logp[k] = self.policy.log_prob(&mean, u);
-                self.policy.squash(u, act);
+                logp[k] = self.policy.log_prob(mean, u);
+                self.policy.squash(u, &mut actions[s][r * a..(r + 1) * a]);
                 valid[k] = true;
+            }
+            if let Some(p) = &mut self.partners {
+                p.act(&self.batch, &out, &mut actions);
             }
             self.batch.step(&actions, &mut out);
             for r in 0..rows {
@@ -301,6 +403,12 @@ impl PpoTrainer {
                 reward[k] = out.reward[s][r];
                 reward_sum += reward[k] as f64;
                 done[k] = t + 1 == steps || !self.batch.agents(s).active[r];
+            }
+        }
+        if self.cfg.scale_rewards {
+            let scale = self.critic.update_reward_scale(&reward, &valid, rows, self.cfg.gamma);
+            for x in reward.iter_mut() {
+                *x /= scale;
             }
         }
 
@@ -434,19 +542,26 @@ struct Rollout {
     mean_reward_per_step: f64,
 }
 
-/// Mean dense reward per agent and step of `policy` on its island, with deterministic actions,
-/// over `episodes` episodes from `seed`: the island's "agent reward" of a policy.
+/// Mean reward (`reward`) per agent and step of `policy` on its island, with deterministic
+/// actions, over `episodes` episodes from `seed`: the island's "agent reward" of a policy.
 pub fn evaluate_dense(
     scenario: &Scenario,
     policy: &Policy,
     episodes: usize,
     seed: u64,
 ) -> Result<f64, PpoError> {
+    evaluate_reward(scenario, policy, RewardKind::Dense, episodes, seed)
+}
+
+pub fn evaluate_reward(
+    scenario: &Scenario,
+    policy: &Policy,
+    reward: RewardKind,
+    episodes: usize,
+    seed: u64,
+) -> Result<f64, PpoError> {
     let s = policy.spec.species;
-    let scenario = scenario
-        .stage(0)
-        .map_err(|e| PpoError::Spec(e.to_string()))?;
-    let mut batch = EnvBatch::uniform(&scenario, island_team(&scenario, s), episodes)?;
+    let (mut batch, _) = island_batch(scenario, s, reward, episodes, None)?;
     let mut out = batch.new_output();
     let mut actions = batch.new_actions();
     let seeds: Vec<u64> = (0..episodes as u64).map(|i| seed + i).collect();
@@ -464,5 +579,5 @@ pub fn evaluate_dense(
         batch.step(&actions, &mut out);
         sum += out.reward[s].iter().map(|&r| r as f64).sum::<f64>();
     }
-    Ok(sum / (rows * scenario.steps as usize) as f64)
+    Ok(sum / (rows * batch.scenario().steps as usize) as f64)
 }

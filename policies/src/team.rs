@@ -12,6 +12,10 @@ pub struct TeamController {
     /// For each species, the policy index of each agent row of the batch.
     pub assignment: PerSpecies<Vec<usize>>,
     scratch: Scratch,
+    /// Per policy, the live rows of the species being acted for; gathered inputs and outputs.
+    groups: Vec<Vec<usize>>,
+    obs: Vec<f32>,
+    act: Vec<f32>,
 }
 
 impl TeamController {
@@ -27,22 +31,47 @@ impl TeamController {
             policies,
             assignment,
             scratch: Scratch::default(),
+            groups: Vec::new(),
+            obs: Vec::new(),
+            act: Vec::new(),
         }
     }
 
     /// Actions of every row from its own observation alone: a row's action is the same whatever
-    /// else is in the batch.
+    /// else is in the batch. Rows are grouped by policy, so that each policy's forward pass runs
+    /// over all its rows at once in the blocked kernel.
     pub fn act(&mut self, batch: &EnvBatch, out: &StepOutput, actions: &mut PerSpecies<Vec<f32>>) {
+        let groups = &mut self.groups;
+        if groups.len() != self.policies.len() {
+            groups.resize_with(self.policies.len(), Vec::new);
+        }
         for s in Species::ALL {
             let dim = batch.obs_dim(s);
+            for g in groups.iter_mut() {
+                g.clear();
+            }
             for (row, &p) in self.assignment[s].iter().enumerate() {
-                let policy = &self.policies[p];
-                let obs = &out.obs[s][row * dim..(row + 1) * dim];
-                let act = &mut actions[s][row * ACTION_DIM..(row + 1) * ACTION_DIM];
                 if batch.agents(s).active[row] {
-                    policy.act_batch(obs, act, &mut self.scratch);
+                    groups[p].push(row);
                 } else {
-                    act.fill(0.0);
+                    actions[s][row * ACTION_DIM..(row + 1) * ACTION_DIM].fill(0.0);
+                }
+            }
+            for (p, rows) in groups.iter().enumerate() {
+                if rows.is_empty() {
+                    continue;
+                }
+                self.obs.clear();
+                for &row in rows {
+                    self.obs
+                        .extend_from_slice(&out.obs[s][row * dim..(row + 1) * dim]);
+                }
+                self.act.clear();
+                self.act.resize(rows.len() * ACTION_DIM, 0.0);
+                self.policies[p].act_batch(&self.obs, &mut self.act, &mut self.scratch);
+                for (j, &row) in rows.iter().enumerate() {
+                    actions[s][row * ACTION_DIM..(row + 1) * ACTION_DIM]
+                        .copy_from_slice(&self.act[j * ACTION_DIM..(j + 1) * ACTION_DIM]);
                 }
             }
         }

@@ -45,6 +45,7 @@ fn learned(row: &Value) -> Value {
         "mainland_seconds",
         "refine_seconds",
         "pca_seconds",
+        "step_seconds",
         "seconds",
     ] {
         r.as_object_mut().unwrap().remove(k);
@@ -165,29 +166,34 @@ fn a_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupted_on
     assert_eq!(csv.lines().count(), done + 3, "header and one row per step");
     assert!(
         csv.starts_with(
-            "iteration,stage,best_team_fitness,mean_team_fitness,pois_visited,validation_fitness,validation_visited,mu_rover"
+            "iteration,stage,best_team_fitness,mean_team_fitness,pois_visited,validation_fitness,validation_visited,export_fitness,export_visited,mu_rover"
         )
     );
 
-    // The bundle plays: its team fitness is the mainland's figure on other seeds, so only its
-    // validity and the team size are checked here.
+    // The bundle is the team the run scored for export: replayed on the export episodes it
+    // gives the checkpoint's figure.
+    let ckpt: Value =
+        serde_json::from_slice(&std::fs::read(run.join("checkpoint.json")).unwrap()).unwrap();
+    let export = ckpt["best"]["export"].as_f64().unwrap();
+    let episodes = ckpt["cfg"]["mainland"]["export_episodes"].as_u64().unwrap();
     let o = mcaa(&[
         "simulate",
         "--scenario",
         "loose",
         "--episodes",
-        "4",
+        &episodes.to_string(),
         "--seed",
-        "99",
+        &learner::mcaa::EXPORT_SEED.to_string(),
         "--bundle",
         run.join("team.safetensors").to_str().unwrap(),
         "--json",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let sim: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let replayed = sim["team_fitness"]["mean"].as_f64().unwrap();
     assert!(
-        sim["team_fitness"]["mean"].as_f64().unwrap() >= 0.0,
-        "{sim}"
+        export > 0.0 && (replayed - export).abs() < 1e-6 * export,
+        "bundle replays {replayed}, checkpoint says {export}"
     );
     // A run keeps its seed and stage length.
     let err = refused(

@@ -1,7 +1,8 @@
 //! Wall time of one ecological step with the spec's default config, and where it goes.
 //!
-//! `cargo bench -p learner --bench ecological_step [-- SCENARIO STEPS]` (default: loose 3). One
-//! thread, as `mcaa train` runs.
+//! `cargo bench -p learner --bench ecological_step [-- SCENARIO STEPS]` (default: loose 3). The
+//! same steps on 1 thread and on every available core, whose results are identical: the ratio of
+//! their times is what the threads buy.
 
 use env_sim::Scenario;
 use learner::pca::Pca;
@@ -25,32 +26,48 @@ fn main() {
     let scenario = Scenario::load(name).expect("a scenario");
     let cfg = TrainConfig::default();
 
-    let t = Instant::now();
-    let mut run = Mcaa::new(&scenario, cfg.clone(), 1).unwrap();
-    let setup = t.elapsed().as_secs_f64();
-    let mut rows = Vec::new();
-    for _ in 0..steps {
-        rows.push(run.step(|_| {}).unwrap());
+    let cores = learner::parallel::available_threads();
+    let mut per_threads = Vec::new();
+    let mut thread_counts = vec![1];
+    if cores > 1 {
+        thread_counts.push(cores);
     }
-    let mean =
-        |f: &dyn Fn(&learner::Metrics) -> f64| rows.iter().map(f).sum::<f64>() / rows.len() as f64;
-    let islands = mean(&|m| m.island_seconds);
-    let mainland = mean(&|m| m.mainland_seconds);
-    let refine = mean(&|m| m.refine_seconds - m.pca_seconds);
-    let pca = mean(&|m| m.pca_seconds);
-    let total = islands + mainland + refine + pca;
-    println!(
-        "ecological step on `{name}`, default config, mean of {steps} steps (setup {setup:.2} s):"
-    );
-    println!("  {:<40} {:>8} {:>7}", "phase", "seconds", "share");
-    for (what, s) in [
-        ("islands (QD: mutate, PPO, rollouts)", islands),
-        ("mainland (G generations of |T| teams)", mainland),
-        ("refinement rollouts", refine),
-        ("PCA refit and re-projection", pca),
-        ("total", total),
-    ] {
-        println!("  {what:<40} {s:>8.3} {:>6.1}%", 100.0 * s / total);
+    let mut mainland = 0.0;
+    for &threads in &thread_counts {
+        let t = Instant::now();
+        let mut run = Mcaa::new(&scenario, cfg.clone(), 1, threads).unwrap();
+        let setup = t.elapsed().as_secs_f64();
+        let rows = (0..steps).map(|_| run.step(|_| {}).unwrap()).collect::<Vec<_>>();
+        let mean = |f: &dyn Fn(&learner::Metrics) -> f64| {
+            rows.iter().map(f).sum::<f64>() / rows.len() as f64
+        };
+        let islands = mean(&|m| m.island_seconds);
+        mainland = mean(&|m| m.mainland_seconds);
+        let refine = mean(&|m| m.refine_seconds - m.pca_seconds);
+        let pca = mean(&|m| m.pca_seconds);
+        let total = mean(&|m| m.step_seconds);
+        let other = total - islands - mainland - refine - pca;
+        println!(
+            "ecological step on `{name}`, default config, {threads} thread(s), mean of {steps} steps (setup {setup:.2} s):"
+        );
+        println!("  {:<40} {:>8} {:>7}", "phase", "seconds", "share");
+        for (what, s) in [
+            ("islands (QD: mutate, PPO, rollouts)", islands),
+            ("mainland (G generations of |T| teams)", mainland),
+            ("refinement rollouts", refine),
+            ("PCA refit and re-projection", pca),
+            ("validation and export scoring", other),
+            ("total", total),
+        ] {
+            println!("  {what:<40} {s:>8.3} {:>6.1}%", 100.0 * s / total);
+        }
+        per_threads.push((threads, total, rows.last().unwrap().validation_fitness));
+    }
+    if let [(1, one, v1), (n, many, vn)] = per_threads[..] {
+        println!(
+            "  {n} threads: {:.2}x the speed of 1 thread (same results: held-out {v1:.3} and {vn:.3})",
+            one / many
+        );
     }
     let m = &cfg.mainland;
     let agent_steps =

@@ -22,6 +22,12 @@ pub struct IslandConfig {
     pub qd_iterations: usize,
     /// PPO updates K of each QD iteration's retraining.
     pub ppo_updates: usize,
+    /// K for comms candidates when comms search by QD. PPO on a station's dense reward learns
+    /// within about 20 updates to settle on its first step, wherever it stands (settling
+    /// triples the radius at once; moving out first pays only later), and K updates per
+    /// candidate pull every comms policy there; at 0 the comms population varies by mutation
+    /// alone, as in MAP-Elites, and keeps stations that move before they settle.
+    pub comms_ppo_updates: usize,
     /// Archive insertion: a policy farther than lambda from its nearest neighbour is added.
     pub lambda: f32,
     /// PCA components of the behaviour space.
@@ -33,6 +39,26 @@ pub struct IslandConfig {
     pub eval_episodes: usize,
     /// The archive keeps at most this many policies (the lowest agent reward goes first).
     pub max_archive: usize,
+    /// Comms islands search like the others (a population of P policies, QD on the descriptor
+    /// (v, closest station, closest POI, settled)), so that a team can hold stations that go to
+    /// different places. `false` is the paper's single comms policy trained by PPO alone.
+    pub comms_qd: bool,
+    /// Initial pre-squash mean of a new comms policy's settle output. At 0 (the paper's
+    /// networks) settle starts at the 0.5 threshold and stations settle within their first
+    /// steps; at -0.75 a station starts moving (deterministic settle 0.18) while PPO's sampled
+    /// settle (std 0.6 before the squash) crosses the threshold on about one step in ten, so
+    /// training still sees stations settle at many times and places. Measured on loose (40
+    /// ecological steps, held-out fitness on 100 unseen seeds): -0.75 119, 0 108, -1.5 89.
+    pub settle_bias: f32,
+    /// New rover and drone policies start at the radius or height that lasts the episode at
+    /// full speed (`Species::sustainable_setting`: loose rovers 3.3, drones 2.0) instead of the
+    /// middle of the range (the paper's networks: rovers 6.5, which runs a rover dry by step 34).
+    pub sustainable_start: bool,
+    /// Islands train beside partners: the other species of the mainland's last best team,
+    /// frozen, so that rovers learn to capture where that team's stations cover and stations
+    /// to cover where its rovers capture (cooperative coevolution's "best collaborator"). The
+    /// paper's islands (`false`) hold one species alone.
+    pub partners: bool,
 }
 
 /// The slow ecological time scale.
@@ -54,6 +80,44 @@ pub struct MainlandConfig {
     /// re-scored; the exported team is the best by this score. Not in the paper: the mainland's
     /// own best is the maximum of |T| noisy R-episode scores, which overstates it.
     pub validation_episodes: usize,
+    /// How the mainland makes a child team: `swap` (LEARNER.md: a whole policy of an elite team
+    /// replaces one of the same species in the selected team) or `neuron` (the first version:
+    /// a neuron-wise mix of the two policies' weights).
+    pub crossover: Crossover,
+    /// Elite teams survive from one ecological step to the next with the episodes they have
+    /// been scored on, and are ranked on the mean over all of them. `false` is the paper's
+    /// mainland, which samples every team afresh each ecological step.
+    pub keep_elites: bool,
+    /// Probability that a child's mutated slot takes a random policy of its species from the
+    /// island instead of Gaussian noise: how the islands' latest PPO-trained policies reach the
+    /// teams the mainland has already assembled. 0 is the paper's mainland, where island
+    /// policies enter only through the teams sampled at the start of an ecological step.
+    pub island_migration: f32,
+    /// Teams of each step (the last generation's best first) re-scored on the validation
+    /// episodes as candidates for export.
+    pub export_candidates: usize,
+    /// Fresh episodes (seeds used for nothing else) on which a validated candidate that enters
+    /// the run's best few is scored again; the exported team is the best by this score, so its
+    /// figure is not the maximum of the very scores it was chosen on.
+    pub export_episodes: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Crossover {
+    Swap,
+    Neuron,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SpeciesFitness {
+    /// Eq. 1-2 as written: the species' summed credit, averaged over the teams.
+    Credit,
+    /// The team fitness averaged over the members of the species (sum over teams of n_i phi
+    /// over sum of n_i): with slots drawn from mu, J^T f is the exact gradient of the expected
+    /// team fitness, so a species rises when teams with more of it score more.
+    Team,
 }
 
 /// Team balancing, eq. 3.
@@ -63,6 +127,7 @@ pub struct BalanceConfig {
     pub alpha: f64,
     /// Entropy weight nu (ref).
     pub nu: f64,
+    pub species_fitness: SpeciesFitness,
 }
 
 impl Default for IslandConfig {
@@ -71,12 +136,17 @@ impl Default for IslandConfig {
             population: 16,
             qd_iterations: 4,
             ppo_updates: 3,
+            comms_ppo_updates: 3,
             lambda: 0.1,
             pca_components: 4,
             mutation_prob: 0.1,
             mutation_sigma: 0.1,
             eval_episodes: 2,
             max_archive: 64,
+            comms_qd: true,
+            settle_bias: -0.75,
+            sustainable_start: true,
+            partners: true,
         }
     }
 }
@@ -91,6 +161,11 @@ impl Default for MainlandConfig {
             tournament: 3,
             eval_episodes: 3,
             validation_episodes: 16,
+            crossover: Crossover::Swap,
+            keep_elites: true,
+            island_migration: 0.0,
+            export_candidates: 3,
+            export_episodes: 64,
         }
     }
 }
@@ -100,6 +175,7 @@ impl Default for BalanceConfig {
         BalanceConfig {
             alpha: 0.05,
             nu: 0.01,
+            species_fitness: SpeciesFitness::Team,
         }
     }
 }
@@ -110,10 +186,7 @@ impl Default for TrainConfig {
             islands: IslandConfig::default(),
             mainland: MainlandConfig::default(),
             balance: BalanceConfig::default(),
-            ppo: PpoConfig {
-                envs: 4,
-                ..PpoConfig::default()
-            },
+            ppo: PpoConfig::default(),
         }
     }
 }
@@ -128,6 +201,24 @@ pub struct ConfigError {
 }
 
 impl TrainConfig {
+    /// The paper's algorithm as LEARNER.md states it, every option beyond it turned off: one
+    /// comms policy starting at the settle threshold, features `log1p` on everything, unscaled
+    /// PPO rewards, teams drawn afresh each ecological step, species fitness by credit.
+    pub fn paper() -> TrainConfig {
+        let mut cfg = TrainConfig::default();
+        cfg.islands.comms_qd = false;
+        cfg.islands.settle_bias = 0.0;
+        cfg.islands.partners = false;
+        cfg.islands.sustainable_start = false;
+        cfg.mainland.keep_elites = false;
+        cfg.mainland.island_migration = 0.0;
+        cfg.balance.species_fitness = SpeciesFitness::Credit;
+        cfg.ppo.features = policies::Features::Log1p;
+        cfg.ppo.scale_rewards = false;
+        cfg.ppo.reward = env_sim::RewardKind::Dense;
+        cfg
+    }
+
     pub fn from_toml(text: &str, source_name: &str) -> Result<TrainConfig, ConfigError> {
         let cfg: TrainConfig = toml::from_str(text).map_err(|e| ConfigError {
             source_name: source_name.into(),
@@ -197,6 +288,20 @@ impl TrainConfig {
         at_least("mainland.tournament", m.tournament, 1)?;
         at_least("mainland.eval_episodes", m.eval_episodes, 1)?;
         at_least("mainland.validation_episodes", m.validation_episodes, 1)?;
+        at_least("mainland.export_candidates", m.export_candidates, 1)?;
+        at_least("mainland.export_episodes", m.export_episodes, 1)?;
+        if !(0.0..=1.0).contains(&m.island_migration) {
+            return Err((
+                "mainland.island_migration".into(),
+                format!("{} is not in [0, 1]", m.island_migration),
+            ));
+        }
+        if !i.settle_bias.is_finite() {
+            return Err((
+                "islands.settle_bias".into(),
+                format!("{} must be a finite number", i.settle_bias),
+            ));
+        }
         if !(m.elite_fraction > 0.0 && m.elite_fraction < 1.0) {
             return Err((
                 "mainland.elite_fraction".into(),

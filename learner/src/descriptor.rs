@@ -2,12 +2,15 @@
 //!
 //! Descriptor per step (LEARNER.md), averaged over the island's agents and the episodes:
 //! rovers (o_t, v_t, distance to the closest rover, distance to the closest POI), drones (v_t,
-//! distance to the closest drone, distance to the closest POI, dz_t); concatenated over the
+//! distance to the closest drone, distance to the closest POI, dz_t); comms, when they search
+//! like the others (beyond the paper), (v_t, distance to the closest station, distance to the
+//! closest POI, settled_t); concatenated over the
 //! episode (60 x 4 values). Each feature is divided by its range (o by 10, v by 2 sqrt 2, distances
 //! by the world's diagonal, dz by 3) so that no unit dominates the PCA.
 
-use env_sim::{ACTION_DIM, EnvBatch, Scenario, Species};
-use policies::{Policy, Scratch, island_team};
+use env_sim::{ACTION_DIM, Scenario, Species};
+use env_sim::RewardKind;
+use policies::{Partners, Policy, Scratch};
 
 pub const FEATURES: usize = 4;
 
@@ -18,16 +21,20 @@ pub struct IslandEval {
     pub descriptor: Vec<f32>,
 }
 
-/// Plays `episodes` island episodes of `policy` from `seed`, deterministic actions.
+/// Plays `episodes` island episodes of `policy` from `seed`, deterministic actions; its agent
+/// reward is measured in `reward`, the reward the island trains on.
 pub fn island_rollout(
     scenario: &Scenario,
     policy: &Policy,
+    reward: RewardKind,
+    partners: Option<&Partners>,
     episodes: usize,
     seed: u64,
 ) -> IslandEval {
     let s = policy.spec.species;
-    let team = island_team(scenario, s);
-    let mut batch = EnvBatch::uniform(scenario, team, episodes).expect("a resolved scenario");
+    let (mut batch, mut partners) =
+        policies::ppo::island_batch(scenario, s, reward, episodes, partners)
+            .expect("a resolved scenario");
     let mut out = batch.new_output();
     let mut actions = batch.new_actions();
     let seeds: Vec<u64> = (0..episodes as u64).map(|i| seed.wrapping_add(i)).collect();
@@ -47,6 +54,9 @@ pub fn island_rollout(
             if !batch.agents(s).active[r] {
                 actions[s][r * ACTION_DIM..(r + 1) * ACTION_DIM].fill(0.0);
             }
+        }
+        if let Some(p) = &mut partners {
+            p.act(&batch, &out, &mut actions);
         }
         batch.step(&actions, &mut out);
         reward += out.reward[s].iter().map(|&x| x as f64).sum::<f64>();
@@ -71,7 +81,8 @@ pub fn island_rollout(
                 let w = 1.0 / rows as f32;
                 let values = match s {
                     Species::Rover => [a.radius[i] / 10.0, v, mate, poi],
-                    _ => [v, mate, poi, a.z[i] / 3.0],
+                    Species::Drone => [v, mate, poi, a.z[i] / 3.0],
+                    Species::Comms => [v, mate, poi, a.settled[i] as u8 as f32],
                 };
                 for (d, x) in f.iter_mut().zip(values) {
                     *d += w * x;

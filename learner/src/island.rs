@@ -4,30 +4,32 @@
 
 use crate::archive::{Archive, Entry, Insert};
 use crate::config::{IslandConfig, TrainConfig};
+use crate::parallel::par_map;
 use crate::descriptor::island_rollout;
 use crate::pca::Pca;
 use env_sim::{Scenario, Species};
 use policies::operators::mutate;
 use policies::policy::PolicySpec;
-use policies::{Critic, Noise, Policy, PpoConfig, PpoTrainer};
+use policies::{Critic, Noise, Partners, Policy, PpoTrainer};
 use serde::{Deserialize, Serialize};
 
-/// Proposes new policies: a random archived one, mutated, retrained with PPO on the dense reward.
+/// Proposes new policies: a random archived one, mutated; [`Candidate::train`] retrains it with
+/// PPO on the dense reward and rolls it out.
 pub struct Emitter<'a> {
     pub cfg: &'a IslandConfig,
-    pub ppo: &'a PpoConfig,
 }
 
 impl Emitter<'_> {
-    /// `critic` is the island's value function: shared by every candidate, so that K updates
-    /// start from a trained baseline instead of a random one, and carried on to the next ask.
+    /// One candidate from `archive`; it trains later (on any thread) from a copy of the island's
+    /// critic, with noise forked here, so its result depends only on what this call drew.
     pub fn ask(
         &self,
-        scenario: &Scenario,
         archive: &Archive,
-        critic: &mut Option<Critic>,
+        critic: &Option<Critic>,
         noise: &mut Noise,
-    ) -> Result<Policy, policies::ppo::PpoError> {
+        eval_seed: u64,
+        updates: usize,
+    ) -> Candidate {
         let parent = &archive.entries[noise.below(archive.len())].policy;
         let mut child = parent.clone();
         mutate(
@@ -36,33 +38,78 @@ impl Emitter<'_> {
             self.cfg.mutation_sigma,
             noise,
         );
-        train(
-            scenario,
-            child,
-            critic,
-            self.ppo,
-            self.cfg.ppo_updates,
-            noise,
-        )
+        Candidate {
+            policy: child,
+            critic: critic.clone(),
+            noise: noise.fork(),
+            eval_seed,
+            updates,
+        }
     }
 }
 
-fn train(
-    scenario: &Scenario,
-    policy: Policy,
-    critic: &mut Option<Critic>,
-    ppo: &PpoConfig,
-    updates: usize,
-    noise: &mut Noise,
-) -> Result<Policy, policies::ppo::PpoError> {
-    let mut trainer =
-        PpoTrainer::with_policy(scenario, policy, critic.take(), ppo.clone(), noise.fork())?;
-    for _ in 0..updates {
-        trainer.update()?;
+/// A policy to retrain and evaluate: everything it needs, so that candidates train in parallel.
+pub struct Candidate {
+    pub policy: Policy,
+    pub critic: Option<Critic>,
+    pub noise: Noise,
+    pub eval_seed: u64,
+    pub updates: usize,
+}
+
+/// A trained, evaluated candidate and the critic its training left.
+pub struct Trained {
+    pub entry: Entry,
+    pub critic: Critic,
+}
+
+impl Candidate {
+    /// PPO on the island world, beside `partners` when given, then the evaluation rollouts.
+    pub fn train(
+        self,
+        scenario: &Scenario,
+        cfg: &TrainConfig,
+        partners: Option<&Partners>,
+    ) -> Result<Trained, policies::ppo::PpoError> {
+        let (policy, critic) = if self.updates == 0 {
+            // Mutation alone: no trainer (the critic passes through, or a fresh one).
+            let mut noise = self.noise;
+            let critic = self
+                .critic
+                .unwrap_or_else(|| Critic::new(&self.policy.spec, &mut noise));
+            (self.policy, critic)
+        } else {
+            let mut trainer = PpoTrainer::with_partners(
+                scenario,
+                self.policy,
+                self.critic,
+                partners,
+                cfg.ppo.clone(),
+                self.noise,
+            )?;
+            for _ in 0..self.updates {
+                trainer.update()?;
+            }
+            trainer.into_parts()
+        };
+        let ev = island_rollout(
+            scenario,
+            &policy,
+            cfg.ppo.reward,
+            partners,
+            cfg.islands.eval_episodes,
+            self.eval_seed,
+        );
+        Ok(Trained {
+            entry: Entry {
+                bc: Vec::new(),
+                descriptor: ev.descriptor,
+                reward: ev.reward,
+                policy,
+            },
+            critic,
+        })
     }
-    let (policy, trained) = trainer.into_parts();
-    *critic = Some(trained);
-    Ok(policy)
 }
 
 /// What one ecological step's QD iterations did on an island.
@@ -86,16 +133,37 @@ pub struct Island {
 }
 
 impl Island {
-    /// P fresh policies, evaluated, a PCA fitted on their trajectories.
-    pub fn new(scenario: &Scenario, s: Species, cfg: &TrainConfig, mut noise: Noise) -> Island {
-        let n = if s == Species::Comms {
-            1
-        } else {
-            cfg.islands.population
-        };
-        let spec = PolicySpec::for_scenario(scenario, s, &cfg.ppo.hidden);
+    /// P fresh policies (one for comms without QD), evaluated, a PCA fitted on their
+    /// trajectories.
+    pub fn new(
+        scenario: &Scenario,
+        s: Species,
+        cfg: &TrainConfig,
+        mut noise: Noise,
+        threads: usize,
+    ) -> Island {
+        let single = s == Species::Comms && !cfg.islands.comms_qd;
+        let n = if single { 1 } else { cfg.islands.population };
+        let spec = PolicySpec::for_scenario(scenario, s, &cfg.ppo.hidden)
+            .with_features(cfg.ppo.features);
         let policies: Vec<Policy> = (0..n)
-            .map(|_| Policy::new(spec.clone(), &mut noise))
+            .map(|_| {
+                let mut p = Policy::new(spec.clone(), &mut noise);
+                let head = p.actor.layers.last_mut().expect("an output layer");
+                if s == Species::Comms {
+                    head.b[2] = cfg.islands.settle_bias;
+                }
+                if cfg.islands.sustainable_start
+                    && let Some(x) = s.sustainable_setting(scenario.start_energy(s), scenario.steps)
+                {
+                    // The pre-squash value u whose squashed action is x: x = lo + (hi - lo)
+                    // (tanh(u) + 1) / 2.
+                    let (lo, hi) = (spec.low[2], spec.high[2]);
+                    let t = (2.0 * (x - lo) / (hi - lo) - 1.0).clamp(-0.999, 0.999);
+                    head.b[2] = t.atanh();
+                }
+                p
+            })
             .collect();
         let mut island = Island {
             species: s,
@@ -105,78 +173,105 @@ impl Island {
             critic: None,
             eval_seed: 1 << 32,
         };
-        let _ = island.replace_population(scenario, policies, &cfg.islands);
+        let _ = island.replace_population(scenario, policies, cfg, None, threads);
         island
     }
 
-    fn evaluate(&mut self, scenario: &Scenario, policy: Policy, cfg: &IslandConfig) -> Entry {
-        let ev = island_rollout(scenario, &policy, cfg.eval_episodes, self.eval_seed);
-        self.eval_seed += cfg.eval_episodes as u64;
-        Entry {
-            bc: self.pca.project(&ev.descriptor),
-            descriptor: ev.descriptor,
-            reward: ev.reward,
-            policy,
-        }
+    /// Whether this island keeps a single policy trained by PPO alone (the paper's comms).
+    fn single(&self, cfg: &TrainConfig) -> bool {
+        self.species == Species::Comms && !cfg.islands.comms_qd
     }
 
     /// Behaviour refinement: the mainland's policies become the population; the PCA is refitted
     /// on their trajectories and the archive re-projected. Returns the seconds spent on the PCA
-    /// (fit and re-projection); the rest is rollouts.
+    /// (fit and re-projection); the rest is rollouts, spread over `threads`.
     pub fn replace_population(
         &mut self,
         scenario: &Scenario,
         mut policies: Vec<Policy>,
-        cfg: &IslandConfig,
+        cfg: &TrainConfig,
+        partners: Option<&Partners>,
+        threads: usize,
     ) -> f64 {
-        // Comms keep one policy (no QD): the best team's, which comes first.
-        if self.species == Species::Comms {
+        // A single-policy island keeps the best team's, which comes first.
+        if self.single(cfg) {
             policies.truncate(1);
         }
-        let entries: Vec<Entry> = policies
+        let episodes = cfg.islands.eval_episodes;
+        let jobs: Vec<(Policy, u64)> = policies
             .into_iter()
-            .map(|p| self.evaluate(scenario, p, cfg))
+            .map(|p| {
+                let seed = self.eval_seed;
+                self.eval_seed += episodes as u64;
+                (p, seed)
+            })
             .collect();
+        let mut entries: Vec<Entry> = par_map(threads, jobs, |(policy, seed)| {
+            let ev = island_rollout(scenario, &policy, cfg.ppo.reward, partners, episodes, seed);
+            Entry {
+                bc: Vec::new(),
+                descriptor: ev.descriptor,
+                reward: ev.reward,
+                policy,
+            }
+        });
         let t = std::time::Instant::now();
         let rows: Vec<Vec<f32>> = entries.iter().map(|e| e.descriptor.clone()).collect();
-        self.pca = Pca::fit(&rows, cfg.pca_components);
+        self.pca = Pca::fit(&rows, cfg.islands.pca_components);
+        for e in &mut entries {
+            e.bc = self.pca.project(&e.descriptor);
+        }
         self.archive = Archive { entries };
         self.archive.reproject(&self.pca);
         t.elapsed().as_secs_f64()
     }
 
-    /// J QD iterations (the ask/tell loop); comms, which do no QD, get J x K PPO updates of their
-    /// one policy instead.
-    pub fn qd_iterations(
-        &mut self,
-        scenario: &Scenario,
-        cfg: &TrainConfig,
-    ) -> Result<QdReport, policies::ppo::PpoError> {
-        let mut report = QdReport::default();
-        if self.species == Species::Comms {
-            let updates = cfg.islands.qd_iterations * cfg.islands.ppo_updates;
-            let policy = self.archive.entries[0].policy.clone();
-            let trained = train(
-                scenario,
-                policy,
-                &mut self.critic,
-                &cfg.ppo,
-                updates,
-                &mut self.noise,
-            )?;
-            let entry = self.evaluate(scenario, trained, &cfg.islands);
-            self.archive.entries[0] = entry;
-            report.replaced = 1;
-            return Ok(report);
+    /// The ask of one ecological step's J QD iterations, all at once (pyribs' batch ask): J
+    /// candidates, or for a single-policy island its one policy with J x K PPO updates.
+    pub fn ask(&mut self, cfg: &TrainConfig) -> Vec<Candidate> {
+        let i = &cfg.islands;
+        if self.single(cfg) {
+            let seed = self.eval_seed;
+            self.eval_seed += i.eval_episodes as u64;
+            return vec![Candidate {
+                policy: self.archive.entries[0].policy.clone(),
+                critic: self.critic.clone(),
+                noise: self.noise.fork(),
+                eval_seed: seed,
+                updates: i.qd_iterations * i.ppo_updates,
+            }];
         }
-        let emitter = Emitter {
-            cfg: &cfg.islands,
-            ppo: &cfg.ppo,
+        let emitter = Emitter { cfg: i };
+        let updates = if self.species == Species::Comms {
+            i.comms_ppo_updates
+        } else {
+            i.ppo_updates
         };
-        for _ in 0..cfg.islands.qd_iterations {
-            let candidate =
-                emitter.ask(scenario, &self.archive, &mut self.critic, &mut self.noise)?;
-            let entry = self.evaluate(scenario, candidate, &cfg.islands);
+        (0..i.qd_iterations)
+            .map(|_| {
+                let seed = self.eval_seed;
+                self.eval_seed += i.eval_episodes as u64;
+                emitter.ask(&self.archive, &self.critic, &mut self.noise, seed, updates)
+            })
+            .collect()
+    }
+
+    /// The tell: candidates inserted in the order they were asked. The island keeps the critic
+    /// of the candidate with the highest agent reward (the first on a tie).
+    pub fn tell(&mut self, trained: Vec<Trained>, cfg: &TrainConfig) -> QdReport {
+        let mut report = QdReport::default();
+        let mut best: Option<(f64, Critic)> = None;
+        for t in trained {
+            if best.as_ref().is_none_or(|(r, _)| t.entry.reward > *r) {
+                best = Some((t.entry.reward, t.critic));
+            }
+            let mut entry = t.entry;
+            entry.bc = self.pca.project(&entry.descriptor);
+            if self.single(cfg) {
+                self.archive.entries[0] = entry;
+                report.replaced += 1;
+                continue;
+            }
             match self
                 .archive
                 .insert(entry, cfg.islands.lambda, cfg.islands.max_archive)
@@ -186,7 +281,24 @@ impl Island {
                 Insert::Rejected => report.rejected += 1,
             }
         }
-        Ok(report)
+        if let Some((_, c)) = best {
+            self.critic = Some(c);
+        }
+        report
+    }
+
+    /// J QD iterations on this island alone: ask, train each candidate, tell.
+    pub fn qd_iterations(
+        &mut self,
+        scenario: &Scenario,
+        cfg: &TrainConfig,
+        threads: usize,
+    ) -> Result<QdReport, policies::ppo::PpoError> {
+        let candidates = self.ask(cfg);
+        let trained = par_map(threads, candidates, |c| c.train(scenario, cfg, None))
+            .into_iter()
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(self.tell(trained, cfg))
     }
 
     pub fn population(&self) -> Vec<&Policy> {

@@ -13,9 +13,9 @@
 //! (cfg.islands.population, cfg.islands.qd_iterations, cfg.islands.ppo_updates) = (2, 1, 1);
 //! (cfg.mainland.teams, cfg.mainland.team_size, cfg.mainland.generations) = (4, 6, 2);
 //! (cfg.ppo.envs, cfg.ppo.hidden) = (1, vec![8, 8]);
-//! let mut run = Mcaa::new(&scenario, cfg, 1).unwrap();
+//! let mut run = Mcaa::new(&scenario, cfg, 1, 2).unwrap(); // seed 1, two threads
 //! let m = run.step(|_phase| {}).unwrap();
-//! assert!(m.best_team_fitness >= m.mean_team_fitness);
+//! assert_eq!((m.iteration, run.iteration), (1, 1));
 //! assert!((run.mu().iter().sum::<f64>() - 1.0).abs() < 1e-12);
 //! let bundle = run.best_bundle().unwrap().expect("a best team after a step");
 //! bundle.check_fits(&scenario).unwrap();
@@ -28,6 +28,7 @@ pub mod descriptor;
 pub mod island;
 pub mod mainland;
 pub mod mcaa;
+pub mod parallel;
 pub mod pca;
 
 pub use balance::TeamBalance;

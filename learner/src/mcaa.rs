@@ -2,11 +2,12 @@
 //! time, with metrics and atomic checkpoints.
 
 use crate::balance::TeamBalance;
-use crate::config::TrainConfig;
+use crate::config::{SpeciesFitness, TrainConfig};
 use crate::island::{Island, QdReport};
-use crate::mainland::{TeamSnapshot, evolve};
+use crate::mainland::{KeptTeam, TeamSnapshot, evolve};
+use crate::parallel::{available_threads, par_map};
 use env_sim::{PerSpecies, Scenario, Species};
-use policies::{Noise, Policy, TeamBundle};
+use policies::{Noise, Partners, Policy, TeamBundle};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
@@ -24,6 +25,9 @@ pub struct Metrics {
     /// The step's best team re-scored on held-out seeds (never trained on).
     pub validation_fitness: f64,
     pub validation_visited: f64,
+    /// The team exported so far, scored on the fresh export episodes.
+    pub export_fitness: f64,
+    pub export_visited: f64,
     pub mu_rover: f64,
     pub mu_drone: f64,
     pub mu_comms: f64,
@@ -34,6 +38,14 @@ pub struct Metrics {
     /// Behaviour-space coverage then: occupied cells of side lambda in the first two components.
     pub coverage_rover: usize,
     pub coverage_drone: usize,
+    /// The best agent reward (mean reward per agent and step on the island, in the reward the
+    /// islands train on) in each archive after QD: what the islands' learning reaches.
+    #[serde(default)]
+    pub island_reward_rover: f64,
+    #[serde(default)]
+    pub island_reward_drone: f64,
+    #[serde(default)]
+    pub island_reward_comms: f64,
     pub species_fitness_rover: f64,
     pub species_fitness_drone: f64,
     pub species_fitness_comms: f64,
@@ -46,6 +58,9 @@ pub struct Metrics {
     pub refine_seconds: f64,
     /// The part of `refine_seconds` spent fitting PCAs and re-projecting archives.
     pub pca_seconds: f64,
+    /// The whole ecological step, validation and export scoring included.
+    #[serde(default)]
+    pub step_seconds: f64,
     /// Wall-clock seconds since the run started, across resumes.
     pub seconds: f64,
 }
@@ -75,16 +90,37 @@ pub enum TrainError {
 /// Seeds of the held-out validation episodes: far from every training seed (islands count from
 /// 2^32, the mainland from 2^48, PPO draws its own).
 pub const VALIDATION_SEED: u64 = 0xA11D_0000_0000_0000;
+/// Seeds of the export episodes, on which only the run's few best validated teams are scored.
+pub const EXPORT_SEED: u64 = 0xE8B0_0000_0000_0000;
+/// How many of the best validated teams compete for export.
+pub const LEADERS: usize = 4;
+
+/// The checkpoint format this build writes and reads. Version 2 added the options beyond the
+/// paper; a version-1 checkpoint would resume under their new defaults, a different algorithm
+/// from the one it started with, so it is refused.
+pub const CHECKPOINT_VERSION: u32 = 2;
+
+fn first_checkpoint_version() -> u32 {
+    1
+}
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BestTeam {
     pub team: TeamSnapshot,
     /// Team fitness on the validation episodes.
     pub validation: f64,
+    /// Team fitness and POIs visited on the export episodes.
+    #[serde(default)]
+    pub export: f64,
+    #[serde(default)]
+    pub export_visited: f64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Mcaa {
+    /// [`CHECKPOINT_VERSION`] when written; absent in the first version's checkpoints.
+    #[serde(default = "first_checkpoint_version")]
+    pub format_version: u32,
     pub scenario: Scenario,
     pub cfg: TrainConfig,
     pub seed: u64,
@@ -93,23 +129,35 @@ pub struct Mcaa {
     pub islands: Vec<Island>,
     pub noise: Noise,
     pub mainland_seed: u64,
-    /// The best team found so far in the current stage, by its held-out score.
+    /// The team to export: of the current stage's best few by validation (`leaders`), the best
+    /// on the export episodes.
     pub best: Option<BestTeam>,
+    #[serde(default)]
+    pub leaders: Vec<BestTeam>,
+    /// Elite teams carried to the next ecological step.
+    #[serde(default)]
+    pub kept: Vec<KeptTeam>,
+    /// The last step's best team, whose other species partner each island (`islands.partners`).
+    #[serde(default)]
+    pub partners: Option<TeamSnapshot>,
+    /// Threads to compute on; results do not depend on it, so it is not part of the state.
+    #[serde(skip, default = "available_threads")]
+    pub threads: usize,
     pub history: Vec<Metrics>,
     pub elapsed: f64,
     pub run_id: String,
 }
 
 impl Mcaa {
-    pub fn new(scenario: &Scenario, cfg: TrainConfig, seed: u64) -> Result<Mcaa, TrainError> {
+    /// A fresh run on `threads` threads (results are the same for any count).
+    pub fn new(scenario: &Scenario, cfg: TrainConfig, seed: u64, threads: usize) -> Result<Mcaa, TrainError> {
         cfg.validate().map_err(|(f, r)| TrainError::Config(f, r))?;
         let mut noise = Noise::new(seed);
         let stage0 = scenario.stage(0)?;
-        let islands = Species::ALL
-            .iter()
-            .map(|&s| Island::new(&stage0, s, &cfg, noise.fork()))
-            .collect();
+        let forks: Vec<(Species, Noise)> = Species::ALL.iter().map(|&s| (s, noise.fork())).collect();
+        let islands = par_map(threads, forks, |(s, n)| Island::new(&stage0, s, &cfg, n, 1));
         Ok(Mcaa {
+            format_version: CHECKPOINT_VERSION,
             scenario: scenario.clone(),
             cfg,
             seed,
@@ -119,6 +167,10 @@ impl Mcaa {
             noise,
             mainland_seed: 1 << 48,
             best: None,
+            leaders: Vec::new(),
+            kept: Vec::new(),
+            partners: None,
+            threads: threads.max(1),
             history: Vec::new(),
             elapsed: 0.0,
             run_id: format!("mcaa-{}-seed{seed}", scenario.name),
@@ -144,10 +196,31 @@ impl Mcaa {
         let start = Instant::now();
         let stage = self.stage_index();
         let scenario = self.scenario.stage(stage)?;
-        let mut reports: Vec<QdReport> = Vec::new();
-        for island in &mut self.islands {
+        // Every island's candidates of this step, trained together on the threads.
+        let threads = self.threads.max(1);
+        let mut jobs = Vec::new();
+        for (i, island) in self.islands.iter_mut().enumerate() {
             progress(Phase::Island(island.species));
-            reports.push(island.qd_iterations(&scenario, &self.cfg)?);
+            jobs.extend(island.ask(&self.cfg).into_iter().map(|c| (i, c)));
+        }
+        let cfg = &self.cfg;
+        let partners: Option<Partners> = self
+            .partners
+            .as_ref()
+            .filter(|_| cfg.islands.partners)
+            .map(|t| Partners {
+                policies: t.policies.clone(),
+                slots: t.slots.clone(),
+            });
+        let partners = partners.as_ref();
+        let trained = par_map(threads, jobs, |(i, c)| (i, c.train(&scenario, cfg, partners)));
+        let mut per_island: Vec<Vec<_>> = (0..self.islands.len()).map(|_| Vec::new()).collect();
+        for (i, t) in trained {
+            per_island[i].push(t?);
+        }
+        let mut reports: Vec<QdReport> = Vec::new();
+        for (island, t) in self.islands.iter_mut().zip(per_island) {
+            reports.push(island.tell(t, &self.cfg));
         }
         let island_seconds = start.elapsed().as_secs_f64();
         // The archives as QD left them: refinement replaces them by the mainland's P policies.
@@ -156,6 +229,11 @@ impl Mcaa {
             .islands
             .iter()
             .map(|i| (i.archive.len(), i.archive.coverage(lambda)))
+            .collect();
+        let island_reward: Vec<f64> = self
+            .islands
+            .iter()
+            .map(|i| i.archive.entries.iter().map(|e| e.reward).fold(0.0, f64::max))
             .collect();
 
         progress(Phase::Mainland);
@@ -171,16 +249,29 @@ impl Mcaa {
         let out = evolve(
             &scenario,
             &populations,
+            std::mem::take(&mut self.kept),
             &mu,
             &self.cfg,
             &mut self.noise,
             &mut self.mainland_seed,
+            threads,
         );
-        self.balance.update(
-            &out.species_fitness,
-            self.cfg.balance.alpha,
-            self.cfg.balance.nu,
-        );
+        self.kept = out.kept;
+        let b = &self.cfg.balance;
+        match b.species_fitness {
+            SpeciesFitness::Credit => {
+                self.balance.update(&out.species_fitness, b.alpha, b.nu);
+            }
+            SpeciesFitness::Team => {
+                self.balance.update_standardised(
+                    &out.species_fitness,
+                    out.balance_mean,
+                    out.balance_sd,
+                    b.alpha,
+                    b.nu,
+                );
+            }
+        }
         let mainland_seconds = t.elapsed().as_secs_f64();
 
         progress(Phase::Refine);
@@ -190,31 +281,56 @@ impl Mcaa {
         for island in &mut self.islands {
             let back = std::mem::take(&mut refined[island.species]);
             if !back.is_empty() {
-                pca_seconds += island.replace_population(&scenario, back, &self.cfg.islands);
+                pca_seconds +=
+                    island.replace_population(&scenario, back, &self.cfg, partners, threads);
             }
         }
         let refine_seconds = t.elapsed().as_secs_f64();
 
-        let (validation_fitness, validation_visited) = out.best_team.evaluate(
-            &scenario,
-            self.cfg.mainland.validation_episodes,
-            VALIDATION_SEED,
-        );
         // A new stage is a new problem: the exported team is the best of the current stage.
         let new_stage = self.history.last().is_some_and(|m| m.stage != stage + 1);
-        if new_stage
-            || self
-                .best
-                .as_ref()
-                .is_none_or(|b| validation_fitness > b.validation)
-        {
-            self.best = Some(BestTeam {
-                team: out.best_team,
-                validation: validation_fitness,
-            });
+        if new_stage {
+            self.leaders.clear();
+            self.best = None;
         }
+        let m = &self.cfg.mainland;
+        let validated: Vec<(TeamSnapshot, (f64, f64))> = out
+            .candidates
+            .into_iter()
+            .map(|team| {
+                let v = team.evaluate(&scenario, m.validation_episodes, VALIDATION_SEED, threads);
+                (team, v)
+            })
+            .collect();
+        let (validation_fitness, validation_visited) = validated[0].1;
+        self.partners = Some(validated[0].0.clone());
+        for (team, (v, _)) in validated {
+            let worst = self.leaders.iter().map(|l| l.validation).fold(f64::INFINITY, f64::min);
+            if self.leaders.len() == LEADERS && v <= worst {
+                continue;
+            }
+            let (export, export_visited) =
+                team.evaluate(&scenario, m.export_episodes, EXPORT_SEED, threads);
+            self.leaders.push(BestTeam {
+                team,
+                validation: v,
+                export,
+                export_visited,
+            });
+            self.leaders
+                .sort_by(|a, b| b.validation.total_cmp(&a.validation));
+            self.leaders.truncate(LEADERS);
+        }
+        self.best = self
+            .leaders
+            .iter()
+            .max_by(|a, b| a.export.total_cmp(&b.export).then(b.validation.total_cmp(&a.validation)))
+            .cloned();
+        let (export_fitness, export_visited) =
+            self.best.as_ref().map_or((0.0, 0.0), |b| (b.export, b.export_visited));
         self.iteration += 1;
-        self.elapsed += start.elapsed().as_secs_f64();
+        let step_seconds = start.elapsed().as_secs_f64();
+        self.elapsed += step_seconds;
         let mu = self.mu();
         let m = Metrics {
             iteration: self.iteration,
@@ -224,6 +340,8 @@ impl Mcaa {
             pois_visited: out.best_visited,
             validation_fitness,
             validation_visited,
+            export_fitness,
+            export_visited,
             mu_rover: mu[0],
             mu_drone: mu[1],
             mu_comms: mu[2],
@@ -232,6 +350,9 @@ impl Mcaa {
             archive_comms: archive[2].0,
             coverage_rover: archive[0].1,
             coverage_drone: archive[1].1,
+            island_reward_rover: island_reward[0],
+            island_reward_drone: island_reward[1],
+            island_reward_comms: island_reward[2],
             species_fitness_rover: out.species_fitness[0],
             species_fitness_drone: out.species_fitness[1],
             species_fitness_comms: out.species_fitness[2],
@@ -241,6 +362,7 @@ impl Mcaa {
             mainland_seconds,
             refine_seconds,
             pca_seconds,
+            step_seconds,
             seconds: self.elapsed,
         };
         self.history.push(m.clone());
@@ -276,7 +398,14 @@ impl Mcaa {
     pub fn load_checkpoint(path: &Path) -> Result<Mcaa, TrainError> {
         let err = |e: String| TrainError::Checkpoint(path.display().to_string(), e);
         let f = std::fs::File::open(path).map_err(|e| err(e.to_string()))?;
-        serde_json::from_reader(std::io::BufReader::new(f))
-            .map_err(|e| err(format!("unreadable: {e}")))
+        let run: Mcaa = serde_json::from_reader(std::io::BufReader::new(f))
+            .map_err(|e| err(format!("unreadable: {e}")))?;
+        if run.format_version != CHECKPOINT_VERSION {
+            return Err(err(format!(
+                "checkpoint format {} was written by another mcaa version (this one reads {CHECKPOINT_VERSION}): start a new run",
+                run.format_version
+            )));
+        }
+        Ok(run)
     }
 }

@@ -13,6 +13,7 @@ fn entry(bc: [f32; 2], reward: f64) -> Entry {
         hidden: vec![2],
         low: vec![-1.0; 2],
         high: vec![1.0; 2],
+        features: Default::default(),
     };
     Entry {
         policy: Policy::new(spec, &mut Noise::new(1)),

@@ -97,4 +97,9 @@ fn the_shipped_configs_load() {
         }
     }
     assert!(n >= 3, "configs/ holds the adapt and loose configs");
+    assert_eq!(
+        TrainConfig::load(&dir.join("paper.toml")).unwrap(),
+        TrainConfig::paper(),
+        "configs/paper.toml is the paper's configuration"
+    );
 }

@@ -5,34 +5,36 @@ mod common;
 use env_sim::{Scenario, Species};
 use learner::archive::Archive;
 use learner::island::{Emitter, Island};
-use policies::Noise;
+use policies::{Noise, Scratch};
 
 #[test]
 fn emitter_proposes_a_retrained_variant_of_an_archived_policy() {
     let scenario = Scenario::load("loose").unwrap();
     let cfg = common::tiny();
-    let island = Island::new(&scenario, Species::Rover, &cfg, Noise::new(3));
+    let island = Island::new(&scenario, Species::Rover, &cfg, Noise::new(3), 1);
     let archive: &Archive = &island.archive;
-    let emitter = Emitter {
-        cfg: &cfg.islands,
-        ppo: &cfg.ppo,
+    let emitter = Emitter { cfg: &cfg.islands };
+    let ask = || {
+        emitter
+            .ask(archive, &None, &mut Noise::new(9), 77, 1)
+            .train(&scenario, &cfg, None)
+            .unwrap()
     };
-    let a = emitter
-        .ask(&scenario, archive, &mut None, &mut Noise::new(9))
-        .unwrap();
-    let b = emitter
-        .ask(&scenario, archive, &mut None, &mut Noise::new(9))
-        .unwrap();
-    assert_eq!(a, b, "the same noise proposes the same policy");
-    assert_eq!(a.spec, archive.entries[0].policy.spec);
-    assert!(archive.policies().all(|p| *p != a), "the proposal is new");
+    let (a, b) = (ask(), ask());
+    assert_eq!(a.entry.policy, b.entry.policy, "the same noise proposes the same policy");
+    assert_eq!(a.entry.descriptor, b.entry.descriptor);
+    assert_eq!(a.entry.policy.spec, archive.entries[0].policy.spec);
+    assert!(
+        archive.policies().all(|p| *p != a.entry.policy),
+        "the proposal is new"
+    );
 }
 
 #[test]
 fn island_starts_with_its_population_in_a_fitted_behaviour_space() {
     let scenario = Scenario::load("loose").unwrap();
     let cfg = common::tiny();
-    let island = Island::new(&scenario, Species::Drone, &cfg, Noise::new(4));
+    let island = Island::new(&scenario, Species::Drone, &cfg, Noise::new(4), 2);
     assert_eq!(island.archive.len(), cfg.islands.population);
     assert_eq!(
         island.pca.components.len(),
@@ -56,21 +58,59 @@ fn island_starts_with_its_population_in_a_fitted_behaviour_space() {
 }
 
 #[test]
-fn qd_iterations_account_for_every_candidate_and_comms_keep_one_policy() {
+fn qd_iterations_account_for_every_candidate() {
     let scenario = Scenario::load("loose").unwrap();
     let cfg = common::tiny();
-    let mut rovers = Island::new(&scenario, Species::Rover, &cfg, Noise::new(5));
-    let r = rovers.qd_iterations(&scenario, &cfg).unwrap();
+    let mut rovers = Island::new(&scenario, Species::Rover, &cfg, Noise::new(5), 1);
+    let r = rovers.qd_iterations(&scenario, &cfg, 2).unwrap();
     assert_eq!(r.added + r.replaced + r.rejected, cfg.islands.qd_iterations);
     assert_eq!(rovers.archive.len(), cfg.islands.population + r.added);
+    assert!(rovers.critic.is_some(), "the island keeps a trained critic");
+}
 
-    let mut comms = Island::new(&scenario, Species::Comms, &cfg, Noise::new(6));
-    assert_eq!(comms.archive.len(), 1);
-    let before = comms.archive.entries[0].policy.clone();
-    comms.qd_iterations(&scenario, &cfg).unwrap();
-    assert_eq!(comms.archive.len(), 1);
-    assert_ne!(comms.archive.entries[0].policy, before, "PPO changed it");
+/// The comms island is a population searched like the others by default, and the paper's single
+/// policy one option away; refinement keeps one policy for the latter.
+#[test]
+fn comms_are_a_population_or_the_papers_single_policy() {
+    let scenario = Scenario::load("loose").unwrap();
+    let cfg = common::tiny();
+    let mut comms = Island::new(&scenario, Species::Comms, &cfg, Noise::new(6), 1);
+    assert_eq!(comms.archive.len(), cfg.islands.population);
+    let distinct = comms.archive.entries.windows(2).all(|w| w[0].policy != w[1].policy);
+    assert!(distinct, "every station policy is its own");
+    let r = comms.qd_iterations(&scenario, &cfg, 1).unwrap();
+    assert_eq!(r.added + r.replaced + r.rejected, cfg.islands.qd_iterations);
+
+    let mut single_cfg = cfg.clone();
+    single_cfg.islands.comms_qd = false;
+    let mut one = Island::new(&scenario, Species::Comms, &single_cfg, Noise::new(6), 1);
+    assert_eq!(one.archive.len(), 1);
+    let before = one.archive.entries[0].policy.clone();
+    let r = one.qd_iterations(&scenario, &single_cfg, 1).unwrap();
+    assert_eq!((r.replaced, r.added), (1, 0), "PPO retrains the one policy in place");
+    assert_eq!(one.archive.len(), 1);
+    assert_ne!(one.archive.entries[0].policy, before, "PPO changed it");
     let pop: Vec<_> = (0..5).map(|_| before.clone()).collect();
-    let _ = comms.replace_population(&scenario, pop, &cfg.islands);
-    assert_eq!(comms.archive.len(), 1, "refinement keeps one comms policy");
+    let _ = one.replace_population(&scenario, pop, &single_cfg, None, 1);
+    assert_eq!(one.archive.len(), 1, "refinement keeps one comms policy");
+}
+
+/// New stations start moving: the settle output starts at `settle_bias` before the squash, so
+/// at -1.5 a fresh station settles with 0.5 (tanh(-1.5) + 1) = 0.047 (the threshold is 0.5),
+/// and at the paper's 0 right at the threshold.
+#[test]
+fn fresh_comms_start_away_from_the_settle_threshold() {
+    let scenario = Scenario::load("loose").unwrap();
+    for (bias, want) in [(-1.5f32, 0.5 * ((-1.5f32).tanh() + 1.0)), (0.0, 0.5)] {
+        let mut cfg = common::tiny();
+        cfg.islands.settle_bias = bias;
+        let island = Island::new(&scenario, Species::Comms, &cfg, Noise::new(7), 1);
+        let mut scratch = Scratch::default();
+        for e in &island.archive.entries {
+            let obs = vec![0.3f32; e.policy.spec.obs_dim];
+            let a = e.policy.act(&obs, &mut scratch).unwrap();
+            // The rest of the head starts 100x smaller than its bias (last layer scaled 0.01).
+            assert!((a[2] - want).abs() < 0.05, "settle {} for bias {bias}", a[2]);
+        }
+    }
 }

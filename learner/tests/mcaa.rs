@@ -11,6 +11,7 @@ fn without_clock(mut m: Metrics) -> Metrics {
     m.mainland_seconds = 0.0;
     m.refine_seconds = 0.0;
     m.pca_seconds = 0.0;
+    m.step_seconds = 0.0;
     m.seconds = 0.0;
     m
 }
@@ -18,7 +19,7 @@ fn without_clock(mut m: Metrics) -> Metrics {
 #[test]
 fn the_loop_runs_and_the_mainland_improves_on_its_first_step() {
     let scenario = Scenario::load("loose").unwrap();
-    let mut run = Mcaa::new(&scenario, common::tiny(), 11).unwrap();
+    let mut run = Mcaa::new(&scenario, common::tiny(), 11, 2).unwrap();
     let mut phases = Vec::new();
     let m = run.step(|p| phases.push(p)).unwrap();
     assert_eq!(
@@ -39,11 +40,11 @@ fn the_loop_runs_and_the_mainland_improves_on_its_first_step() {
         (p..=p + j).contains(&m.archive_rover) && (p..=p + j).contains(&m.archive_drone),
         "{m:?}"
     );
-    assert_eq!(m.archive_comms, 1, "comms keep one policy");
+    assert!((p..=p + j).contains(&m.archive_comms), "comms search like the others");
     assert!(m.coverage_rover >= 1 && m.coverage_rover <= m.archive_rover);
     assert!(m.pois_visited > 0.0 && m.pois_visited <= 1.0);
     assert_eq!(m.best_team_fitness, m.last_generation_best);
-    assert!(m.mean_team_fitness <= m.best_team_fitness);
+    assert!(m.export_fitness > 0.0 && m.export_visited > 0.0);
     let bundle = run
         .best_bundle()
         .unwrap()
@@ -56,7 +57,7 @@ fn the_loop_runs_and_the_mainland_improves_on_its_first_step() {
 #[test]
 fn a_seed_fixes_the_run_and_a_checkpoint_resumes_it_bit_for_bit() {
     let scenario = Scenario::load("loose").unwrap();
-    let mut a = Mcaa::new(&scenario, common::tiny(), 2).unwrap();
+    let mut a = Mcaa::new(&scenario, common::tiny(), 2, 1).unwrap();
     let a1 = a.step(|_| {}).unwrap();
     let dir = std::env::temp_dir().join(format!("mcaa-learner-ckpt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -64,7 +65,7 @@ fn a_seed_fixes_the_run_and_a_checkpoint_resumes_it_bit_for_bit() {
     a.save_checkpoint(&path).unwrap();
     let a2 = a.step(|_| {}).unwrap();
 
-    let mut b = Mcaa::new(&scenario, common::tiny(), 2).unwrap();
+    let mut b = Mcaa::new(&scenario, common::tiny(), 2, 1).unwrap();
     assert_eq!(
         without_clock(b.step(|_| {}).unwrap()),
         without_clock(a1.clone())
@@ -80,7 +81,7 @@ fn a_seed_fixes_the_run_and_a_checkpoint_resumes_it_bit_for_bit() {
         a.best_bundle().unwrap().unwrap().to_bytes()
     );
 
-    let mut other = Mcaa::new(&scenario, common::tiny(), 3).unwrap();
+    let mut other = Mcaa::new(&scenario, common::tiny(), 3, 2).unwrap();
     assert_ne!(
         without_clock(other.step(|_| {}).unwrap()).best_team_fitness,
         a1.best_team_fitness,
@@ -100,6 +101,13 @@ fn a_damaged_checkpoint_is_refused_with_its_path() {
         e.contains("checkpoint.json") && e.contains("unreadable"),
         "{e}"
     );
+    // A checkpoint of another format version is refused, not resumed under other rules.
+    let scenario = Scenario::load("loose").unwrap();
+    let mut old = Mcaa::new(&scenario, common::tiny(), 1, 1).unwrap();
+    old.format_version = 1;
+    old.save_checkpoint(&path).unwrap();
+    let e = Mcaa::load_checkpoint(&path).unwrap_err().to_string();
+    assert!(e.contains("checkpoint format 1") && e.contains("new run"), "{e}");
     let e = Mcaa::load_checkpoint(&dir.join("missing.json"))
         .unwrap_err()
         .to_string();
@@ -111,7 +119,7 @@ fn a_damaged_checkpoint_is_refused_with_its_path() {
 fn staged_scenarios_switch_stage_every_stage_length_steps_and_hold_the_last() {
     let mut scenario = Scenario::load("adapt").unwrap();
     scenario.stage_length = 2;
-    let mut run = Mcaa::new(&scenario, common::tiny(), 1).unwrap();
+    let mut run = Mcaa::new(&scenario, common::tiny(), 1, 1).unwrap();
     let stages: Vec<usize> = (0..8)
         .map(|i| {
             run.iteration = i;
@@ -119,4 +127,25 @@ fn staged_scenarios_switch_stage_every_stage_length_steps_and_hold_the_last() {
         })
         .collect();
     assert_eq!(stages, vec![0, 0, 1, 1, 2, 2, 2, 2]);
+}
+
+/// Two ecological steps on 1, 2 and 3 threads: the same metrics, bundle and checkpoint.
+#[test]
+fn a_run_is_the_same_on_any_number_of_threads() {
+    let scenario = Scenario::load("loose").unwrap();
+    let run = |threads| {
+        let mut r = Mcaa::new(&scenario, common::tiny(), 5, threads).unwrap();
+        let ms: Vec<Metrics> = (0..2).map(|_| without_clock(r.step(|_| {}).unwrap())).collect();
+        r.elapsed = 0.0;
+        r.history.clear();
+        let state = serde_json::to_string(&r).unwrap();
+        (ms, r.best_bundle().unwrap().unwrap().to_bytes(), state)
+    };
+    let one = run(1);
+    let two = run(2);
+    assert_eq!(one.0, two.0, "metrics");
+    assert!(one.1 == two.1, "bundles differ");
+    assert!(one.2 == two.2, "checkpoints differ");
+    let three = run(3);
+    assert!(one.2 == three.2, "checkpoints differ at 3 threads");
 }

@@ -40,6 +40,10 @@ pub struct TrainArgs {
     /// A staged scenario's stages switch every N ecological steps (default: its `stage_length`).
     #[arg(long)]
     pub stage_length: Option<u32>,
+    /// Threads to train on (default: the available cores). A run's results are the same for
+    /// any count; only its speed changes.
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// What `mcaa train` writes, by name.
@@ -58,6 +62,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
     {
         bail!("--minutes must be a positive number, not {m}");
     }
+    if args.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    let threads = args.threads.unwrap_or_else(learner::parallel::available_threads);
     let checkpoint = args.out.join(CHECKPOINT);
     let mut run = if args.resume {
         let run = Mcaa::load_checkpoint(&checkpoint).with_context(
@@ -124,8 +132,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("cannot create {}", args.out.display()))?;
         std::fs::write(args.out.join("config.toml"), cfg.to_toml())?;
-        Mcaa::new(&scenario, cfg, args.seed.unwrap_or(0))?
+        Mcaa::new(&scenario, cfg, args.seed.unwrap_or(0), threads)?
     };
+    run.threads = threads;
     std::fs::create_dir_all(&args.out)?;
 
     let target = args.iterations.unwrap_or(usize::MAX);
@@ -167,11 +176,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
         run.save_checkpoint(&checkpoint)?;
         write_outputs(&run, &args.out)?;
         summary = format!(
-            "step {}: best {:.1} (held-out {:.1}, {:.0}% visited), mean {:.1}, mu r/d/c {:.2}/{:.2}/{:.2}, {:.0} s",
+            "step {}: best {:.1} (held-out {:.1}, {:.0}% visited; export {:.1}), mean {:.1}, mu r/d/c {:.2}/{:.2}/{:.2}, {:.0} s",
             m.iteration,
             m.best_team_fitness,
             m.validation_fitness,
             100.0 * m.validation_visited,
+            m.export_fitness,
             m.mean_team_fitness,
             m.mu_rover,
             m.mu_drone,
@@ -188,12 +198,17 @@ pub fn run(args: TrainArgs) -> Result<()> {
     if !run.history.is_empty() {
         write_outputs(&run, &args.out)?;
     }
-    let best = run.best.as_ref().map(|b| b.validation).unwrap_or(0.0);
+    let (best, visited) = run
+        .best
+        .as_ref()
+        .map_or((0.0, 0.0), |b| (b.export, b.export_visited));
     println!("{summary}");
     println!(
-        "{} ecological steps, {:.0} s trained; exported team's fitness on held-out seeds {best:.1}; wrote {}",
+        "{} ecological steps, {:.0} s trained; exported team on {} fresh held-out episodes: fitness {best:.1}, {:.0}% of POIs visited; wrote {}",
         run.iteration,
         run.elapsed,
+        run.cfg.mainland.export_episodes,
+        visited * 100.0,
         args.out.display()
     );
     Ok(())
@@ -204,9 +219,14 @@ pub fn run(args: TrainArgs) -> Result<()> {
 fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
     let h = &run.history;
     let mut csv = Vec::new();
-    writeln!(csv, "{}", CSV_HEADER.join(","))?;
-    for m in h {
-        writeln!(csv, "{}", csv_row(m))?;
+    for (i, m) in h.iter().enumerate() {
+        let cols = csv_columns(m);
+        if i == 0 {
+            let header: Vec<&str> = cols.iter().map(|(k, _)| k.as_str()).collect();
+            writeln!(csv, "{}", header.join(","))?;
+        }
+        let cells: Vec<&str> = cols.iter().map(|(_, v)| v.as_str()).collect();
+        writeln!(csv, "{}", cells.join(","))?;
     }
     write_atomic(&out.join("metrics.csv"), &csv)?;
     let mut jsonl = Vec::new();
@@ -252,7 +272,8 @@ fn write_outputs(run: &Mcaa, out: &Path) -> Result<()> {
             Series::new("best team (mainland)", xs(|m| m.best_team_fitness)),
             Series::new("mean team", xs(|m| m.mean_team_fitness)),
             Series::new("best team on held-out seeds", xs(|m| m.validation_fitness)),
-            Series::new("scripted greedy team, same seeds", reference(|g| g.0)),
+            Series::new("exported team on export seeds", xs(|m| m.export_fitness)),
+            Series::new("scripted greedy team, held-out seeds", reference(|g| g.0)),
         ],
     )?;
     line_chart(
@@ -315,66 +336,21 @@ fn greedy_reference(run: &Mcaa, stage: usize) -> Result<(f64, f64)> {
     Ok((f, v))
 }
 
-const CSV_HEADER: [&str; 26] = [
-    "iteration",
-    "stage",
-    "best_team_fitness",
-    "mean_team_fitness",
-    "pois_visited",
-    "validation_fitness",
-    "validation_visited",
-    "mu_rover",
-    "mu_drone",
-    "mu_comms",
-    "archive_rover",
-    "archive_drone",
-    "archive_comms",
-    "coverage_rover",
-    "coverage_drone",
-    "species_fitness_rover",
-    "species_fitness_drone",
-    "species_fitness_comms",
-    "first_generation_best",
-    "last_generation_best",
-    "island_seconds",
-    "mainland_seconds",
-    "refine_seconds",
-    "pca_seconds",
-    "step_seconds",
-    "seconds",
-];
-
-fn csv_row(m: &Metrics) -> String {
-    let step = m.island_seconds + m.mainland_seconds + m.refine_seconds;
-    let cells: [String; 26] = [
-        m.iteration.to_string(),
-        m.stage.to_string(),
-        m.best_team_fitness.to_string(),
-        m.mean_team_fitness.to_string(),
-        m.pois_visited.to_string(),
-        m.validation_fitness.to_string(),
-        m.validation_visited.to_string(),
-        m.mu_rover.to_string(),
-        m.mu_drone.to_string(),
-        m.mu_comms.to_string(),
-        m.archive_rover.to_string(),
-        m.archive_drone.to_string(),
-        m.archive_comms.to_string(),
-        m.coverage_rover.to_string(),
-        m.coverage_drone.to_string(),
-        m.species_fitness_rover.to_string(),
-        m.species_fitness_drone.to_string(),
-        m.species_fitness_comms.to_string(),
-        m.first_generation_best.to_string(),
-        m.last_generation_best.to_string(),
-        format!("{:.3}", m.island_seconds),
-        format!("{:.3}", m.mainland_seconds),
-        format!("{:.3}", m.refine_seconds),
-        format!("{:.4}", m.pca_seconds),
-        format!("{step:.3}"),
-        format!("{:.3}", m.seconds),
-    ];
-    cells.join(",")
+/// The columns of `metrics.csv`: the fields of [`Metrics`] in declaration order, so that the
+/// CSV, the JSON lines and the type cannot disagree.
+fn csv_columns(m: &Metrics) -> Vec<(String, String)> {
+    let serde_json::Value::Object(map) = serde_json::to_value(m).expect("metrics serialise") else {
+        unreachable!("metrics are a struct")
+    };
+    map.into_iter()
+        .map(|(k, v)| {
+            let cell = match v {
+                serde_json::Value::Number(n) => n.to_string(),
+                other => other.to_string(),
+            };
+            (k, cell)
+        })
+        .collect()
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

@@ -3,8 +3,9 @@
 //! Weights are stored input-major (`w[i * out + o]`), so a forward pass is a sequence of axpy
 //! updates over the outputs, one per non-zero input. Drone observations are mostly zeros (a
 //! sparse camera image), so skipping zero inputs is exact (they add +0) and cuts the first layer
-//! to the few cells that see something. Every row is computed alone, in a fixed order: an agent's
-//! action never depends on how many rows share the batch.
+//! to the few cells that see something. Rows go through a register-blocked kernel, but every
+//! output of every row is summed in the same fixed order as a row alone: an agent's action never
+//! depends on how many rows share the batch, nor on the thread that computed it.
 
 use serde::{Deserialize, Serialize};
 
@@ -75,11 +76,6 @@ impl Mlp {
         self.layers
             .iter()
             .flat_map(|l| l.w.iter().chain(l.b.iter()))
-    }
-
-    /// The forward pass of one row (raw observation in, `map` turns it into network inputs).
-    pub fn forward_row(&self, input: &[f32], map: InputMap, scratch: &mut Scratch, out: &mut [f32]) {
-        self.forward_rows(input, map, scratch, out);
     }
 
     /// The forward pass of many rows (`input` row-major, `out` likewise).
@@ -184,16 +180,11 @@ pub struct InputMap {
 }
 
 impl InputMap {
-    /// Values passed through unchanged (tests, critics fed already-mapped inputs).
-    pub const IDENTITY: InputMap = InputMap {
-        sensors: 0,
-        features: Features::Log1pSensors,
-    };
-
+    /// The network input of observation value `v` at index `i`.
     #[inline]
     pub fn apply(self, i: usize, v: f32) -> f32 {
         if i >= self.sensors && self.features == Features::Log1pSensors {
-            if self.sensors == 0 { v } else { 2.0 * v - 1.0 }
+            2.0 * v - 1.0
         } else if v != 0.0 {
             // ln_1p(0) = 0: zeros (most of a drone's camera) skip the libm call.
             v.ln_1p()

@@ -634,8 +634,17 @@ impl EnvBatch {
             self.score_episode(e, &d2);
             if increment {
                 let pr = self.poi_range(e);
-                self.increment_reward(e, &self.prev_best[pr.clone()], &self.prev_drone[pr.clone()], &d2, out);
-                let (best, drone) = (&self.pois.best[pr.clone()], &self.pois.detected_by_drone[pr.clone()]);
+                self.increment_reward(
+                    e,
+                    &self.prev_best[pr.clone()],
+                    &self.prev_drone[pr.clone()],
+                    &d2,
+                    out,
+                );
+                let (best, drone) = (
+                    &self.pois.best[pr.clone()],
+                    &self.pois.detected_by_drone[pr.clone()],
+                );
                 self.prev_best[pr.clone()].copy_from_slice(best);
                 self.prev_drone[pr].copy_from_slice(drone);
             }

@@ -93,7 +93,10 @@ fn drone_detection_and_comms_coverage_by_hand() {
     // by it. State 1: the timed POI is worth 29, all station 0's; (11, 13) shared.
     act[COMMS][3..].copy_from_slice(&[2.0, 0.0, 0.0]);
     batch.step(&act, &mut out);
-    assert_eq!(out.reward[DRONE][0], 0.0, "no second payment for the same POI");
+    assert_eq!(
+        out.reward[DRONE][0], 0.0,
+        "no second payment for the same POI"
+    );
     assert_close(out.reward[COMMS][0], 29.0 + 5.0, "station 0 on state 1");
     assert_close(out.reward[COMMS][1], 5.0, "station 1 on state 1");
 }
@@ -116,7 +119,10 @@ fn rover_increments_add_up_to_the_team_fitness() {
         let mut paid = vec![0.0f64; n];
         let add = |batch: &EnvBatch, out: &env_sim::StepOutput, paid: &mut Vec<f64>| {
             for (e, p) in paid.iter_mut().enumerate() {
-                *p += batch.range(ROVER, e).map(|i| out.reward[ROVER][i] as f64).sum::<f64>();
+                *p += batch
+                    .range(ROVER, e)
+                    .map(|i| out.reward[ROVER][i] as f64)
+                    .sum::<f64>();
             }
         };
         add(&batch, &out, &mut paid);
@@ -166,5 +172,9 @@ fn gains_go_to_every_credited_agent() {
     assert_close(out.reward[ROVER][0], 5.0, "rover");
     assert_close(out.reward[COMMS][1], 5.0, "covering station");
     assert_eq!(out.reward[COMMS][0], 0.0, "station out of range");
-    assert_close(out.reward[DRONE][0], 10.0 + 5.0, "drone: detection and credited gain");
+    assert_close(
+        out.reward[DRONE][0],
+        10.0 + 5.0,
+        "drone: detection and credited gain",
+    );
 }

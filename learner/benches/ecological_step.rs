@@ -37,7 +37,9 @@ fn main() {
         let t = Instant::now();
         let mut run = Mcaa::new(&scenario, cfg.clone(), 1, threads).unwrap();
         let setup = t.elapsed().as_secs_f64();
-        let rows = (0..steps).map(|_| run.step(|_| {}).unwrap()).collect::<Vec<_>>();
+        let rows = (0..steps)
+            .map(|_| run.step(|_| {}).unwrap())
+            .collect::<Vec<_>>();
         let mean = |f: &dyn Fn(&learner::Metrics) -> f64| {
             rows.iter().map(f).sum::<f64>() / rows.len() as f64
         };

@@ -115,7 +115,11 @@ mod tests {
     fn standardised_update_by_hand() {
         let mut b = TeamBalance::uniform(3);
         let step = b.update_standardised(&[8.0, 10.0, 5.5], 7.0, 2.0, 0.1, 0.0);
-        let want = [0.1 / 3.0 * 0.083333333, 0.1 / 3.0 * 1.083333333, -0.1 / 3.0 * 1.166666667];
+        let want = [
+            0.1 / 3.0 * 0.083333333,
+            0.1 / 3.0 * 1.083333333,
+            -0.1 / 3.0 * 1.166666667,
+        ];
         for (s, w) in step.iter().zip(want) {
             assert!((s - w).abs() < 1e-9, "{step:?}");
         }
@@ -127,7 +131,10 @@ mod tests {
         }
         // No spread, no information: no step.
         let mut d = TeamBalance::uniform(3);
-        assert_eq!(d.update_standardised(&[1.0, 2.0, 3.0], 2.0, 0.0, 0.1, 0.0), vec![0.0; 3]);
+        assert_eq!(
+            d.update_standardised(&[1.0, 2.0, 3.0], 2.0, 0.0, 0.1, 0.0),
+            vec![0.0; 3]
+        );
     }
 
     #[test]

@@ -8,8 +8,8 @@
 //! episode (60 x 4 values). Each feature is divided by its range (o by 10, v by 2 sqrt 2, distances
 //! by the world's diagonal, dz by 3) so that no unit dominates the PCA.
 
-use env_sim::{ACTION_DIM, Scenario, Species};
 use env_sim::RewardKind;
+use env_sim::{ACTION_DIM, Scenario, Species};
 use policies::{Partners, Policy, Scratch};
 
 pub const FEATURES: usize = 4;

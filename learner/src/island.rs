@@ -4,8 +4,8 @@
 
 use crate::archive::{Archive, Entry, Insert};
 use crate::config::{IslandConfig, TrainConfig};
-use crate::parallel::par_map;
 use crate::descriptor::island_rollout;
+use crate::parallel::par_map;
 use crate::pca::Pca;
 use env_sim::{Scenario, Species};
 use policies::operators::mutate;
@@ -144,8 +144,8 @@ impl Island {
     ) -> Island {
         let single = s == Species::Comms && !cfg.islands.comms_qd;
         let n = if single { 1 } else { cfg.islands.population };
-        let spec = PolicySpec::for_scenario(scenario, s, &cfg.ppo.hidden)
-            .with_features(cfg.ppo.features);
+        let spec =
+            PolicySpec::for_scenario(scenario, s, &cfg.ppo.hidden).with_features(cfg.ppo.features);
         let policies: Vec<Policy> = (0..n)
             .map(|_| {
                 let mut p = Policy::new(spec.clone(), &mut noise);

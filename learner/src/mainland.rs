@@ -25,7 +25,13 @@ impl TeamSnapshot {
     /// Team fitness and fraction of POIs visited, averaged over `episodes` seeds from `seed`,
     /// the episodes spread over `threads` (each episode's score kept apart and summed in order,
     /// so the result is the same for any thread count).
-    pub fn evaluate(&self, scenario: &Scenario, episodes: usize, seed: u64, threads: usize) -> (f64, f64) {
+    pub fn evaluate(
+        &self,
+        scenario: &Scenario,
+        episodes: usize,
+        seed: u64,
+        threads: usize,
+    ) -> (f64, f64) {
         let mut team: Team = Vec::new();
         for s in Species::ALL {
             team.extend(self.slots[s].iter().map(|&p| (s, p)));
@@ -37,7 +43,13 @@ impl TeamSnapshot {
             chunk
                 .iter()
                 .map(|&sd| {
-                    let ev = evaluate_slice(scenario, std::slice::from_ref(&team), &self.policies, 1, sd);
+                    let ev = evaluate_slice(
+                        scenario,
+                        std::slice::from_ref(&team),
+                        &self.policies,
+                        1,
+                        sd,
+                    );
                     (ev.fitness[0], ev.visited[0])
                 })
                 .collect::<Vec<_>>()
@@ -146,7 +158,11 @@ fn evaluate(
     seed: u64,
     threads: usize,
 ) -> Evaluated {
-    let slices = if threads <= 1 { 1 } else { (threads * 2).min(teams.len()) };
+    let slices = if threads <= 1 {
+        1
+    } else {
+        (threads * 2).min(teams.len())
+    };
     let per = teams.len().div_ceil(slices.max(1)).max(1);
     let chunks: Vec<&[Team]> = teams.chunks(per).collect();
     let parts = par_map(threads, chunks, |chunk| {
@@ -281,7 +297,11 @@ pub fn species_fitness(
             // A species in no team carries no information: it sees the mean team.
             let mean = team_fitness.iter().sum::<f64>() / team_fitness.len().max(1) as f64;
             for k in 0..3 {
-                f[k] = if members[k] > 0.0 { f[k] / members[k] } else { mean };
+                f[k] = if members[k] > 0.0 {
+                    f[k] / members[k]
+                } else {
+                    mean
+                };
             }
         }
     }
@@ -437,7 +457,14 @@ pub fn evolve(
                 .max_by(|&a, &b| ranking[a].total_cmp(&ranking[b]).then(b.cmp(&a)))
                 .unwrap();
             let elite = teams[order[noise.below(n_elite)]].clone();
-            next.push(offspring(&teams[sel], &elite, &mut pool, populations, cfg, noise));
+            next.push(offspring(
+                &teams[sel],
+                &elite,
+                &mut pool,
+                populations,
+                cfg,
+                noise,
+            ));
             next_scores.push(Score::default());
         }
         teams = next;
@@ -453,7 +480,12 @@ pub fn evolve(
     let (species_fitness, balance_mean, balance_sd) = match cfg.balance.species_fitness {
         // Eq. 1-2 as written: the last generation's credit.
         SpeciesFitness::Credit => (
-            species_fitness(SpeciesFitness::Credit, &compositions, &ev.fitness, &ev.species),
+            species_fitness(
+                SpeciesFitness::Credit,
+                &compositions,
+                &ev.fitness,
+                &ev.species,
+            ),
             0.0,
             0.0,
         ),
@@ -480,7 +512,10 @@ pub fn evolve(
         order[..n_elite]
             .iter()
             .map(|&n| KeptTeam {
-                members: teams[n].iter().map(|&(s, p)| (s, pool[p].clone())).collect(),
+                members: teams[n]
+                    .iter()
+                    .map(|&(s, p)| (s, pool[p].clone()))
+                    .collect(),
                 score: scores[n],
             })
             .collect()
@@ -605,7 +640,11 @@ mod tests {
             (s, pool.len() - 1)
         };
         // The selected team: 2 rovers, 1 comms; the elite: 1 rover, 1 drone, 2 comms.
-        let selected = vec![make(Species::Rover), make(Species::Rover), make(Species::Comms)];
+        let selected = vec![
+            make(Species::Rover),
+            make(Species::Rover),
+            make(Species::Comms),
+        ];
         let elite = vec![
             make(Species::Rover),
             make(Species::Drone),
@@ -626,9 +665,20 @@ mod tests {
         let mut swaps = 0;
         for seed in 0..200 {
             let mut pool = pool0.clone();
-            let child = offspring(&selected, &elite, &mut pool, &PerSpecies::default(), &cfg, &mut Noise::new(seed));
+            let child = offspring(
+                &selected,
+                &elite,
+                &mut pool,
+                &PerSpecies::default(),
+                &cfg,
+                &mut Noise::new(seed),
+            );
             assert_eq!(child.len(), selected.len());
-            assert_eq!(pool.len(), pool0.len() + 1, "one new policy: the mutated one");
+            assert_eq!(
+                pool.len(),
+                pool0.len() + 1,
+                "one new policy: the mutated one"
+            );
             let mutated = pool.len() - 1;
             let mut from_elite = 0;
             for (slot, (&(s, p), &(s0, p0))) in child.iter().zip(&selected).enumerate() {
@@ -659,13 +709,23 @@ mod tests {
         let (pool0, selected, elite) = pool();
         let scenario = Scenario::load("loose").unwrap();
         let islands = PerSpecies::from_fn(|s| {
-            vec![Policy::new(PolicySpec::for_scenario(&scenario, s, &[4]), &mut Noise::new(50 + s.index() as u64))]
+            vec![Policy::new(
+                PolicySpec::for_scenario(&scenario, s, &[4]),
+                &mut Noise::new(50 + s.index() as u64),
+            )]
         });
         let mut cfg = TrainConfig::default();
         cfg.mainland.island_migration = 1.0;
         for seed in 0..20 {
             let mut pool = pool0.clone();
-            let child = offspring(&selected, &elite, &mut pool, &islands, &cfg, &mut Noise::new(seed));
+            let child = offspring(
+                &selected,
+                &elite,
+                &mut pool,
+                &islands,
+                &cfg,
+                &mut Noise::new(seed),
+            );
             let (s, p) = *child.iter().find(|&&(_, p)| p == pool.len() - 1).unwrap();
             assert_eq!(pool[p], islands[s][0], "the island's policy, unmutated");
         }
@@ -678,8 +738,19 @@ mod tests {
         let mut cfg = TrainConfig::default();
         cfg.mainland.crossover = Crossover::Neuron;
         let mut pool = pool0.clone();
-        let child = offspring(&selected, &elite, &mut pool, &PerSpecies::default(), &cfg, &mut Noise::new(3));
-        assert_eq!(pool.len(), pool0.len() + 2, "a mixed policy and a mutated one");
+        let child = offspring(
+            &selected,
+            &elite,
+            &mut pool,
+            &PerSpecies::default(),
+            &cfg,
+            &mut Noise::new(3),
+        );
+        assert_eq!(
+            pool.len(),
+            pool0.len() + 2,
+            "a mixed policy and a mutated one"
+        );
         assert!(child.iter().any(|&(_, p)| p >= pool0.len()));
     }
 }

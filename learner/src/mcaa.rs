@@ -150,11 +150,17 @@ pub struct Mcaa {
 
 impl Mcaa {
     /// A fresh run on `threads` threads (results are the same for any count).
-    pub fn new(scenario: &Scenario, cfg: TrainConfig, seed: u64, threads: usize) -> Result<Mcaa, TrainError> {
+    pub fn new(
+        scenario: &Scenario,
+        cfg: TrainConfig,
+        seed: u64,
+        threads: usize,
+    ) -> Result<Mcaa, TrainError> {
         cfg.validate().map_err(|(f, r)| TrainError::Config(f, r))?;
         let mut noise = Noise::new(seed);
         let stage0 = scenario.stage(0)?;
-        let forks: Vec<(Species, Noise)> = Species::ALL.iter().map(|&s| (s, noise.fork())).collect();
+        let forks: Vec<(Species, Noise)> =
+            Species::ALL.iter().map(|&s| (s, noise.fork())).collect();
         let islands = par_map(threads, forks, |(s, n)| Island::new(&stage0, s, &cfg, n, 1));
         Ok(Mcaa {
             format_version: CHECKPOINT_VERSION,
@@ -213,7 +219,9 @@ impl Mcaa {
                 slots: t.slots.clone(),
             });
         let partners = partners.as_ref();
-        let trained = par_map(threads, jobs, |(i, c)| (i, c.train(&scenario, cfg, partners)));
+        let trained = par_map(threads, jobs, |(i, c)| {
+            (i, c.train(&scenario, cfg, partners))
+        });
         let mut per_island: Vec<Vec<_>> = (0..self.islands.len()).map(|_| Vec::new()).collect();
         for (i, t) in trained {
             per_island[i].push(t?);
@@ -233,7 +241,13 @@ impl Mcaa {
         let island_reward: Vec<f64> = self
             .islands
             .iter()
-            .map(|i| i.archive.entries.iter().map(|e| e.reward).fold(0.0, f64::max))
+            .map(|i| {
+                i.archive
+                    .entries
+                    .iter()
+                    .map(|e| e.reward)
+                    .fold(0.0, f64::max)
+            })
             .collect();
 
         progress(Phase::Mainland);
@@ -305,7 +319,11 @@ impl Mcaa {
         let (validation_fitness, validation_visited) = validated[0].1;
         self.partners = Some(validated[0].0.clone());
         for (team, (v, _)) in validated {
-            let worst = self.leaders.iter().map(|l| l.validation).fold(f64::INFINITY, f64::min);
+            let worst = self
+                .leaders
+                .iter()
+                .map(|l| l.validation)
+                .fold(f64::INFINITY, f64::min);
             if self.leaders.len() == LEADERS && v <= worst {
                 continue;
             }
@@ -324,10 +342,16 @@ impl Mcaa {
         self.best = self
             .leaders
             .iter()
-            .max_by(|a, b| a.export.total_cmp(&b.export).then(b.validation.total_cmp(&a.validation)))
+            .max_by(|a, b| {
+                a.export
+                    .total_cmp(&b.export)
+                    .then(b.validation.total_cmp(&a.validation))
+            })
             .cloned();
-        let (export_fitness, export_visited) =
-            self.best.as_ref().map_or((0.0, 0.0), |b| (b.export, b.export_visited));
+        let (export_fitness, export_visited) = self
+            .best
+            .as_ref()
+            .map_or((0.0, 0.0), |b| (b.export, b.export_visited));
         self.iteration += 1;
         let step_seconds = start.elapsed().as_secs_f64();
         self.elapsed += step_seconds;

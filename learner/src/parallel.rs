@@ -1,8 +1,8 @@
 //! Work spread over threads without changing results: items are mapped by index and gathered in
 //! order, so what a run computes never depends on how many threads computed it.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The threads to use when the user does not say: the cores this process may run on.
 pub fn available_threads() -> usize {

@@ -21,7 +21,10 @@ fn emitter_proposes_a_retrained_variant_of_an_archived_policy() {
             .unwrap()
     };
     let (a, b) = (ask(), ask());
-    assert_eq!(a.entry.policy, b.entry.policy, "the same noise proposes the same policy");
+    assert_eq!(
+        a.entry.policy, b.entry.policy,
+        "the same noise proposes the same policy"
+    );
     assert_eq!(a.entry.descriptor, b.entry.descriptor);
     assert_eq!(a.entry.policy.spec, archive.entries[0].policy.spec);
     assert!(
@@ -76,7 +79,11 @@ fn comms_are_a_population_or_the_papers_single_policy() {
     let cfg = common::tiny();
     let mut comms = Island::new(&scenario, Species::Comms, &cfg, Noise::new(6), 1);
     assert_eq!(comms.archive.len(), cfg.islands.population);
-    let distinct = comms.archive.entries.windows(2).all(|w| w[0].policy != w[1].policy);
+    let distinct = comms
+        .archive
+        .entries
+        .windows(2)
+        .all(|w| w[0].policy != w[1].policy);
     assert!(distinct, "every station policy is its own");
     let r = comms.qd_iterations(&scenario, &cfg, 1).unwrap();
     assert_eq!(r.added + r.replaced + r.rejected, cfg.islands.qd_iterations);
@@ -87,7 +94,11 @@ fn comms_are_a_population_or_the_papers_single_policy() {
     assert_eq!(one.archive.len(), 1);
     let before = one.archive.entries[0].policy.clone();
     let r = one.qd_iterations(&scenario, &single_cfg, 1).unwrap();
-    assert_eq!((r.replaced, r.added), (1, 0), "PPO retrains the one policy in place");
+    assert_eq!(
+        (r.replaced, r.added),
+        (1, 0),
+        "PPO retrains the one policy in place"
+    );
     assert_eq!(one.archive.len(), 1);
     assert_ne!(one.archive.entries[0].policy, before, "PPO changed it");
     let pop: Vec<_> = (0..5).map(|_| before.clone()).collect();
@@ -110,7 +121,11 @@ fn fresh_comms_start_away_from_the_settle_threshold() {
             let obs = vec![0.3f32; e.policy.spec.obs_dim];
             let a = e.policy.act(&obs, &mut scratch).unwrap();
             // The rest of the head starts 100x smaller than its bias (last layer scaled 0.01).
-            assert!((a[2] - want).abs() < 0.05, "settle {} for bias {bias}", a[2]);
+            assert!(
+                (a[2] - want).abs() < 0.05,
+                "settle {} for bias {bias}",
+                a[2]
+            );
         }
     }
 }

@@ -54,7 +54,11 @@ fn the_papers_mainland_rescored_on_the_last_generations_seeds_gives_its_figure()
         assert!(out.refined[s].len() <= cfg.islands.population);
     }
     // Candidates come best first.
-    assert!(out.candidates.windows(2).all(|w| w[0].fitness >= w[1].fitness));
+    assert!(
+        out.candidates
+            .windows(2)
+            .all(|w| w[0].fitness >= w[1].fitness)
+    );
 }
 
 #[test]
@@ -63,7 +67,16 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
     let cfg = common::tiny();
     let pops = populations(&scenario, 3, &cfg.ppo.hidden);
     let (mut noise, mut seed) = (Noise::new(8), 500);
-    let first = evolve(&scenario, &pops, Vec::new(), &[1.0 / 3.0; 3], &cfg, &mut noise, &mut seed, 1);
+    let first = evolve(
+        &scenario,
+        &pops,
+        Vec::new(),
+        &[1.0 / 3.0; 3],
+        &cfg,
+        &mut noise,
+        &mut seed,
+        1,
+    );
     let m = &cfg.mainland;
     let n_elite = (m.elite_fraction * m.teams as f32).round() as usize;
     assert_eq!(first.kept.len(), n_elite);
@@ -76,10 +89,22 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
         k.score.fitness_sum = 1e9;
         k.score.episodes = 1;
     }
-    let second = evolve(&scenario, &pops, kept.clone(), &[1.0 / 3.0; 3], &cfg, &mut noise, &mut seed, 1);
+    let second = evolve(
+        &scenario,
+        &pops,
+        kept.clone(),
+        &[1.0 / 3.0; 3],
+        &cfg,
+        &mut noise,
+        &mut seed,
+        1,
+    );
     assert_eq!(second.kept.len(), n_elite);
     for k in &second.kept {
-        assert!(kept.iter().any(|old| old.members == k.members), "a carried elite was lost");
+        assert!(
+            kept.iter().any(|old| old.members == k.members),
+            "a carried elite was lost"
+        );
         assert_eq!(k.score.episodes, 1 + m.generations * m.eval_episodes);
     }
 }
@@ -122,8 +147,23 @@ fn the_mainland_is_the_same_on_any_number_of_threads() {
     let pops = populations(&scenario, 3, &cfg.ppo.hidden);
     let run = |threads| {
         let mut seed = 40;
-        let out = evolve(&scenario, &pops, Vec::new(), &[0.5, 0.2, 0.3], &cfg, &mut Noise::new(3), &mut seed, threads);
-        (out.generation_best, out.candidates, out.kept, out.species_fitness, seed)
+        let out = evolve(
+            &scenario,
+            &pops,
+            Vec::new(),
+            &[0.5, 0.2, 0.3],
+            &cfg,
+            &mut Noise::new(3),
+            &mut seed,
+            threads,
+        );
+        (
+            out.generation_best,
+            out.candidates,
+            out.kept,
+            out.species_fitness,
+            seed,
+        )
     };
     let one = run(1);
     assert_eq!(one, run(2));

@@ -40,7 +40,10 @@ fn the_loop_runs_and_the_mainland_improves_on_its_first_step() {
         (p..=p + j).contains(&m.archive_rover) && (p..=p + j).contains(&m.archive_drone),
         "{m:?}"
     );
-    assert!((p..=p + j).contains(&m.archive_comms), "comms search like the others");
+    assert!(
+        (p..=p + j).contains(&m.archive_comms),
+        "comms search like the others"
+    );
     assert!(m.coverage_rover >= 1 && m.coverage_rover <= m.archive_rover);
     assert!(m.pois_visited > 0.0 && m.pois_visited <= 1.0);
     assert_eq!(m.best_team_fitness, m.last_generation_best);
@@ -107,7 +110,10 @@ fn a_damaged_checkpoint_is_refused_with_its_path() {
     old.format_version = 1;
     old.save_checkpoint(&path).unwrap();
     let e = Mcaa::load_checkpoint(&path).unwrap_err().to_string();
-    assert!(e.contains("checkpoint format 1") && e.contains("new run"), "{e}");
+    assert!(
+        e.contains("checkpoint format 1") && e.contains("new run"),
+        "{e}"
+    );
     let e = Mcaa::load_checkpoint(&dir.join("missing.json"))
         .unwrap_err()
         .to_string();
@@ -135,7 +141,9 @@ fn a_run_is_the_same_on_any_number_of_threads() {
     let scenario = Scenario::load("loose").unwrap();
     let run = |threads| {
         let mut r = Mcaa::new(&scenario, common::tiny(), 5, threads).unwrap();
-        let ms: Vec<Metrics> = (0..2).map(|_| without_clock(r.step(|_| {}).unwrap())).collect();
+        let ms: Vec<Metrics> = (0..2)
+            .map(|_| without_clock(r.step(|_| {}).unwrap()))
+            .collect();
         r.elapsed = 0.0;
         r.history.clear();
         let state = serde_json::to_string(&r).unwrap();

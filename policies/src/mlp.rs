@@ -85,7 +85,13 @@ impl Mlp {
     /// `b + x_0 w_0 + x_1 w_1 + ...` summed in increasing input order with zero inputs skipped,
     /// the same operations on the same values whatever the block or batch, so a row's result is
     /// bit-identical to running it alone (batch size 1 on a robot, any size in the mainland).
-    pub fn forward_rows(&self, input: &[f32], map: InputMap, scratch: &mut Scratch, out: &mut [f32]) {
+    pub fn forward_rows(
+        &self,
+        input: &[f32],
+        map: InputMap,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) {
         let d = self.input_dim();
         let o = self.output_dim();
         assert_eq!(input.len() % d, 0, "input is not whole rows of {d}");
@@ -93,9 +99,11 @@ impl Mlp {
         assert_eq!(out.len(), rows * o, "output is not {rows} rows of {o}");
         let Scratch { a, b, .. } = scratch;
         a.clear();
-        a.extend(input.chunks_exact(d).flat_map(|row| {
-            row.iter().enumerate().map(|(i, &v)| map.apply(i, v))
-        }));
+        a.extend(
+            input
+                .chunks_exact(d)
+                .flat_map(|row| row.iter().enumerate().map(|(i, &v)| map.apply(i, v))),
+        );
         let last = self.layers.len() - 1;
         for (l, layer) in self.layers.iter().enumerate() {
             b.clear();
@@ -113,7 +121,13 @@ impl Mlp {
 impl Mlp {
     /// The previous kernel, one row at a time with an axpy per non-zero input: kept as the
     /// reference the blocked kernel is tested and benchmarked against.
-    pub fn forward_row_axpy(&self, input: &[f32], map: InputMap, scratch: &mut Scratch, out: &mut [f32]) {
+    pub fn forward_row_axpy(
+        &self,
+        input: &[f32],
+        map: InputMap,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) {
         let Scratch { a, b, .. } = scratch;
         a.clear();
         a.extend(input.iter().enumerate().map(|(i, &v)| map.apply(i, v)));
@@ -254,7 +268,11 @@ mod kernel {
     fn dense_generic(layer: &Layer, x: &[f32], rows: usize, y: &mut [f32]) {
         let (n_in, n_out) = (layer.inputs, layer.outputs);
         if n_in > SPARSE_INPUTS {
-            for (xr, yr) in x.chunks_exact(n_in).zip(y.chunks_exact_mut(n_out)).take(rows) {
+            for (xr, yr) in x
+                .chunks_exact(n_in)
+                .zip(y.chunks_exact_mut(n_out))
+                .take(rows)
+            {
                 sparse_row(layer, xr, yr);
             }
             return;

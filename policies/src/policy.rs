@@ -180,7 +180,13 @@ impl Critic {
 
     /// Folds one rollout's discounted returns (rewards step-major, `rows` per step, `valid`
     /// marking live samples) into the running scale and returns it (at least 1e-3).
-    pub fn update_reward_scale(&mut self, reward: &[f32], valid: &[bool], rows: usize, gamma: f32) -> f32 {
+    pub fn update_reward_scale(
+        &mut self,
+        reward: &[f32],
+        valid: &[bool],
+        rows: usize,
+        gamma: f32,
+    ) -> f32 {
         let steps = reward.len() / rows.max(1);
         let (mut n, mut sum, mut sq) = (0.0f64, 0.0f64, 0.0f64);
         for r in 0..rows {

@@ -8,9 +8,9 @@ use crate::candle_net::TrainableMlp;
 use crate::mlp::Scratch;
 use crate::noise::Noise;
 use crate::policy::{Critic, Policy, PolicySpec};
+use crate::team::TeamController;
 use candle_core::{D, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
-use crate::team::TeamController;
 use env_sim::{ACTION_DIM, EnvBatch, PerSpecies, RewardKind, Scenario, Species, TeamSpec};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -171,7 +171,11 @@ pub fn island_batch(
         Some(p) => p.slots[x].len(),
         None => 0,
     };
-    let team = TeamSpec::new(count(Species::Rover), count(Species::Drone), count(Species::Comms));
+    let team = TeamSpec::new(
+        count(Species::Rover),
+        count(Species::Drone),
+        count(Species::Comms),
+    );
     if reward == RewardKind::Increment && team.comms == 0 {
         world.require_comms = false;
     }
@@ -182,7 +186,9 @@ pub fn island_batch(
             if x == s {
                 Vec::new()
             } else {
-                (0..episodes).flat_map(|_| p.slots[x].iter().copied()).collect()
+                (0..episodes)
+                    .flat_map(|_| p.slots[x].iter().copied())
+                    .collect()
             }
         });
         TeamController::new(p.policies.clone(), assignment)
@@ -381,7 +387,11 @@ impl PpoTrainer {
             for (j, &r) in live.iter().enumerate() {
                 let k = t * rows + r;
                 let o = &live_obs[j * dim..(j + 1) * dim];
-                for (i, (dst, &v)) in obs_buf[k * dim..(k + 1) * dim].iter_mut().zip(o).enumerate() {
+                for (i, (dst, &v)) in obs_buf[k * dim..(k + 1) * dim]
+                    .iter_mut()
+                    .zip(o)
+                    .enumerate()
+                {
                     *dst = map.apply(i, v);
                 }
                 value[k] = values[j];
@@ -406,7 +416,9 @@ impl PpoTrainer {
             }
         }
         if self.cfg.scale_rewards {
-            let scale = self.critic.update_reward_scale(&reward, &valid, rows, self.cfg.gamma);
+            let scale = self
+                .critic
+                .update_reward_scale(&reward, &valid, rows, self.cfg.gamma);
             for x in reward.iter_mut() {
                 *x /= scale;
             }

@@ -65,7 +65,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
     if args.threads == Some(0) {
         bail!("--threads must be at least 1");
     }
-    let threads = args.threads.unwrap_or_else(learner::parallel::available_threads);
+    let threads = args
+        .threads
+        .unwrap_or_else(learner::parallel::available_threads);
     let checkpoint = args.out.join(CHECKPOINT);
     let mut run = if args.resume {
         let run = Mcaa::load_checkpoint(&checkpoint).with_context(

@@ -10,20 +10,26 @@
 //! use env_sim::{EnvBatch, Scenario, Species};
 //!
 //! let scenario = Scenario::load("loose").unwrap();
-//! let mut batch = EnvBatch::uniform(&scenario, scenario.team, 4).unwrap();
-//! let mut out = batch.new_output();
-//! let mut actions = batch.new_actions();
-//! batch.reset(&[1, 2, 3, 4], &mut out).unwrap();
-//! assert_eq!(out.obs[Species::Rover].len(), 4 * 10 * 27);
-//! while !batch.is_done() {
-//!     // Every rover heads north-east with its smallest radius.
-//!     for a in actions[Species::Rover].chunks_mut(3) {
-//!         a.copy_from_slice(&[1.0, 1.0, 3.0]);
+//! // Every rover heads north-east with its smallest radius, on four seeds.
+//! let play = |seeds: &[u64]| {
+//!     let mut batch = EnvBatch::uniform(&scenario, scenario.team, seeds.len()).unwrap();
+//!     let mut out = batch.new_output();
+//!     let mut actions = batch.new_actions();
+//!     batch.reset(seeds, &mut out).unwrap();
+//!     assert_eq!(out.obs[Species::Rover].len(), seeds.len() * 10 * 27);
+//!     while !batch.is_done() {
+//!         for a in actions[Species::Rover].chunks_mut(3) {
+//!             a.copy_from_slice(&[1.0, 1.0, 3.0]);
+//!         }
+//!         batch.step(&actions, &mut out);
 //!     }
-//!     batch.step(&actions, &mut out);
-//! }
-//! let score = batch.episode_score(0);
-//! assert!(score.team_fitness >= 0.0 && score.pois_visited <= 24);
+//!     (0..seeds.len()).map(|e| batch.episode_score(e)).collect::<Vec<_>>()
+//! };
+//! let scores = play(&[1, 2, 3, 4]);
+//! // An episode is a pure function of (scenario, seed, actions), whatever its batch.
+//! assert_eq!(play(&[3])[0], scores[2]);
+//! // Team fitness is the sum of the POIs' best scores; a visited POI scored above 0.
+//! assert!(scores.iter().all(|s| (s.team_fitness > 0.0) == (s.pois_visited > 0)));
 //! ```
 
 pub mod batch;

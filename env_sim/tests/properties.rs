@@ -1,10 +1,30 @@
 //! Properties that hold for any seed and any actions, however wild.
 
-use env_sim::{EnvBatch, EnvState, PerSpecies, Scenario, Species, TeamSpec};
+use env_sim::{EnvBatch, EnvState, Scenario, Species, TeamSpec};
 use proptest::prelude::*;
 
 fn preset(name: &str) -> Scenario {
+    if name == "ring" {
+        return ring();
+    }
     Scenario::load(name).unwrap().stage(0).unwrap()
+}
+
+/// Low-power POIs in a ring just outside the start square: rovers' detection draws happen on
+/// most steps, so the per-episode RNG is exercised.
+fn ring() -> Scenario {
+    let positions: Vec<String> = (0..12)
+        .map(|k| {
+            let a = k as f32 * std::f32::consts::TAU / 12.0;
+            format!("[{}, {}]", 25.0 + 7.5 * a.cos(), 25.0 + 7.5 * a.sin())
+        })
+        .collect();
+    let text = format!(
+        "name = \"ring\"\nteam = {{ rovers = 6, drones = 1, comms = 2 }}\n\
+         [[pois]]\ncount = 12\nvalue = 10.0\nlow_power = true\npositions = [{}]\n",
+        positions.join(", ")
+    );
+    Scenario::from_toml(&text, "ring").unwrap()
 }
 
 /// Actions far outside the ranges, and non-finite ones, must be handled like clamped ones.
@@ -55,7 +75,8 @@ fn scenarios() -> impl Strategy<Value = &'static str> {
         Just("loose"),
         Just("tight-3"),
         Just("classic"),
-        Just("adapt")
+        Just("adapt"),
+        Just("ring")
     ]
 }
 
@@ -101,7 +122,7 @@ proptest! {
                     }
                 }
             }
-            assert!(st.team_fitness >= 0.0);
+            assert_eq!(st.team_fitness, st.pois.iter().map(|p| p.best_score as f64).sum::<f64>());
             // Inactive agents earn nothing and sense nothing.
             for sp in Species::ALL {
                 let dim = b.obs_dim(sp);
@@ -118,31 +139,50 @@ proptest! {
     }
 
     /// The same scenario, seed and actions give the same bytes; and an episode does not depend on
-    /// which other episodes share its batch (a DDS run of one episode equals the batched run).
+    /// which other episodes share its batch, nor on its place in it (a DDS run of one episode
+    /// equals the batched run): every species' observations and rewards, the state and the credit,
+    /// bit for bit.
     #[test]
     fn deterministic_and_independent_of_the_batch(
         name in scenarios(),
         seed in any::<u64>(),
         actions in prop::collection::vec(-3.0f32..11.0, 1..32),
+        place in 0usize..3,
+        others in prop::collection::vec((0usize..6, 0usize..4, 0usize..4, any::<u64>()), 2),
     ) {
         let s = preset(name);
-        let states = |teams: Vec<TeamSpec>, seeds: &[u64]| {
-            let mut v = Vec::new();
-            play(&s, teams, seeds, &actions, |b, out| {
-                v.push((serde_json::to_string(&b.snapshot(0, 0)).unwrap(), out.obs[Species::Rover][..b.obs_dim(Species::Rover)].to_vec()));
+        // Everything episode `e` shows on each state, floats as bits.
+        let trace = |teams: Vec<TeamSpec>, seeds: &[u64], e: usize| {
+            let mut v: Vec<(String, Vec<u32>)> = Vec::new();
+            let b = play(&s, teams, seeds, &actions, |b, out| {
+                let mut bits = Vec::new();
+                for sp in Species::ALL {
+                    let dim = b.obs_dim(sp);
+                    let r = b.range(sp, e);
+                    bits.extend(out.obs[sp][r.start * dim..r.end * dim].iter().map(|x| x.to_bits()));
+                    bits.extend(out.reward[sp][r].iter().map(|x| x.to_bits()));
+                }
+                v.push((serde_json::to_string(&b.snapshot(e, 0)).unwrap(), bits));
             });
-            v
+            let credit = b.individual_fitness(e);
+            (v, format!("{credit:?}"))
         };
-        let a = states(vec![s.team], &[seed]);
-        let b = states(vec![s.team], &[seed]);
-        let first_difference = |x: &[(String, Vec<f32>)], y: &[(String, Vec<f32>)]| {
+        let a = trace(vec![s.team], &[seed], 0);
+        let b = trace(vec![s.team], &[seed], 0);
+        let first_difference = |x: &[(String, Vec<u32>)], y: &[(String, Vec<u32>)]| {
             x.iter().zip(y).position(|(p, q)| p != q)
         };
-        prop_assert_eq!(a.len(), b.len());
-        prop_assert_eq!(first_difference(&a, &b), None, "same inputs, different states");
-        // The same episode beside another one, of another team and seed.
-        let c = states(vec![s.team, TeamSpec::new(3, 1, 2)], &[seed, seed.wrapping_add(99)]);
-        prop_assert_eq!(first_difference(&a, &c), None, "the batch changed the episode");
+        prop_assert_eq!(a.0.len(), b.0.len());
+        prop_assert_eq!(first_difference(&a.0, &b.0), None, "same inputs, different states");
+        prop_assert_eq!(&a.1, &b.1);
+        // The same episode at `place` among others of other teams and seeds.
+        let mut teams: Vec<TeamSpec> = others.iter().map(|&(r, d, c, _)| TeamSpec::new(r + 1, d, c)).collect();
+        let mut seeds: Vec<u64> = others.iter().map(|o| o.3).collect();
+        teams.insert(place, s.team);
+        seeds.insert(place, seed);
+        let c = trace(teams, &seeds, place);
+        prop_assert_eq!(first_difference(&a.0, &c.0), None, "the batch changed the episode");
+        prop_assert_eq!(&a.1, &c.1, "the batch changed the credit");
     }
 }
 
@@ -169,5 +209,4 @@ fn different_seeds_place_differently() {
             assert!((a.x[i] - 25.0).abs() <= 5.0 && (a.y[i] - 25.0).abs() <= 5.0);
         }
     }
-    let _ = PerSpecies::from_fn(|s| s.name());
 }

@@ -11,9 +11,13 @@
 //! let cfg = PpoConfig { envs: 1, ..PpoConfig::default() };
 //! let mut ppo = PpoTrainer::new(&scenario, Species::Comms, cfg, 7).unwrap();
 //! let stats = ppo.update().unwrap();
-//! assert!(stats.samples > 0);
+//! // One environment, the 4 comms stations of loose's team, 60 steps.
+//! assert_eq!(stats.samples, 4 * 60);
+//! // The dense reward (eq. 10) is positive while any POI has value left, and a pure function
+//! // of policy and seeds.
 //! let reward = evaluate_dense(&scenario, ppo.policy(), 2, 100).unwrap();
-//! assert!(reward >= 0.0);
+//! assert!(reward > 0.0);
+//! assert_eq!(reward, evaluate_dense(&scenario, ppo.policy(), 2, 100).unwrap());
 //!
 //! // Four comms stations sharing the trained policy, as a frozen bundle.
 //! let bundle = TeamBundle::new("loose", "doc", vec![ppo.policy().clone()],

@@ -3,8 +3,10 @@
 use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use env_sim::scripted::{GreedyTeam, OracleTeam, RandomTeam, TeamPolicy, run_episodes};
-use env_sim::{EnvBatch, Scenario, TeamSpec, episode_seed};
+use env_sim::scripted::{
+    GreedyTeam, OracleTeam, PlayedState, RandomTeam, TeamPolicy, run_episodes_with,
+};
+use env_sim::{EnvBatch, EnvState, Scenario, Species, TeamSpec, episode_seed};
 use policies::TeamBundle;
 use serde::Serialize;
 use std::io::{BufWriter, Write};
@@ -34,7 +36,9 @@ pub struct SimulateArgs {
     /// Print one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Write every state of every episode as JSON lines.
+    /// Write every state of every episode as JSON lines: the `EnvState` fields, then per agent
+    /// (in the order of `agents`) the action that produced the state (`actions`, absent on state
+    /// 0), the dense reward on it (`reward`) and the credit earned so far (`credit`).
     #[arg(long)]
     pub dump: Option<PathBuf>,
     /// Episodes stepped together in one batch.
@@ -69,6 +73,41 @@ struct Report {
     pois: usize,
     team_fitness: MeanStd,
     fraction_visited: MeanStd,
+}
+
+/// One line of `--dump`: a state, and what a checker needs to replay the step that produced it.
+#[derive(Serialize)]
+struct DumpLine {
+    #[serde(flatten)]
+    state: EnvState,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    actions: Option<Vec<[f32; 3]>>,
+    reward: Vec<f32>,
+    credit: Vec<f64>,
+}
+
+impl DumpLine {
+    fn of(played: &PlayedState<'_>, e: usize, episode: u32) -> DumpLine {
+        let b = played.batch;
+        let credit = b.individual_fitness(e);
+        let mut line = DumpLine {
+            state: b.snapshot(e, episode),
+            actions: played.actions.map(|_| Vec::new()),
+            reward: Vec::new(),
+            credit: Vec::new(),
+        };
+        for s in Species::ALL {
+            let r = b.range(s, e);
+            for i in r.clone() {
+                if let (Some(all), Some(a)) = (played.actions, line.actions.as_mut()) {
+                    a.push(all[s][i * 3..i * 3 + 3].try_into().unwrap());
+                }
+                line.reward.push(played.out.reward[s][i]);
+                line.credit.push(credit[s][i - r.start]);
+            }
+        }
+        line
+    }
 }
 
 pub fn run(args: SimulateArgs) -> Result<()> {
@@ -121,11 +160,11 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             (None, PolicyKind::Oracle | PolicyKind::Bundle) => Box::new(OracleTeam::new()),
         };
         let mut io_error = None;
-        run_episodes(&mut batch, policy.as_mut(), &seeds, |b| {
+        run_episodes_with(&mut batch, policy.as_mut(), &seeds, |played| {
             if let (Some(w), None) = (dump.as_mut(), &io_error) {
-                for e in 0..b.episodes() {
-                    let state = b.snapshot(e, (first + e as u64) as u32);
-                    let r = serde_json::to_writer(&mut *w, &state)
+                for e in 0..played.batch.episodes() {
+                    let line = DumpLine::of(&played, e, (first + e as u64) as u32);
+                    let r = serde_json::to_writer(&mut *w, &line)
                         .map_err(std::io::Error::from)
                         .and_then(|_| w.write_all(b"\n"));
                     if let Err(err) = r {

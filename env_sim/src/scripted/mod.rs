@@ -52,15 +52,44 @@ pub fn run_episodes(
     seeds: &[u64],
     mut on_state: impl FnMut(&EnvBatch),
 ) -> Result<(), crate::batch::BatchError> {
+    run_episodes_with(batch, policy, seeds, |step| on_state(step.batch))
+}
+
+/// One state of a played episode as [`run_episodes_with`] shows it.
+pub struct PlayedState<'a> {
+    pub batch: &'a EnvBatch,
+    /// Observations and dense rewards of this state.
+    pub out: &'a StepOutput,
+    /// The actions, as the policy wrote them (before clamping), that produced this state; `None`
+    /// on state 0.
+    pub actions: Option<&'a PerSpecies<Vec<f32>>>,
+}
+
+/// [`run_episodes`] that also shows each state's outputs and the actions that led to it, for
+/// dumps that a checker can replay rule by rule.
+pub fn run_episodes_with(
+    batch: &mut EnvBatch,
+    policy: &mut dyn TeamPolicy,
+    seeds: &[u64],
+    mut on_state: impl FnMut(PlayedState<'_>),
+) -> Result<(), crate::batch::BatchError> {
     let mut out = batch.new_output();
     let mut actions = batch.new_actions();
     batch.reset(seeds, &mut out)?;
     policy.reset(batch);
-    on_state(batch);
+    on_state(PlayedState {
+        batch,
+        out: &out,
+        actions: None,
+    });
     while !batch.is_done() {
         policy.act(batch, &out, &mut actions);
         batch.step(&actions, &mut out);
-        on_state(batch);
+        on_state(PlayedState {
+            batch,
+            out: &out,
+            actions: Some(&actions),
+        });
     }
     Ok(())
 }

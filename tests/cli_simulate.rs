@@ -23,6 +23,8 @@ fn mean(r: &Value, k: &str) -> f64 {
 
 #[test]
 fn json_report_has_the_figures() {
+    let dir = common::temp_dir("sim-figures");
+    let dump = dir.join("dump.jsonl");
     let r = report(&[
         "--scenario",
         "loose",
@@ -32,19 +34,39 @@ fn json_report_has_the_figures() {
         "greedy",
         "--seed",
         "3",
+        "--dump",
+        dump.to_str().unwrap(),
     ]);
     assert_eq!(r["scenario"], "loose");
     assert_eq!(r["episodes"], 5);
     assert_eq!(r["seed"], 3);
     assert_eq!(r["pois"], 24);
-    for k in ["team_fitness", "fraction_visited"] {
-        assert!(
-            r[k]["mean"].is_f64() && r[k]["std"].as_f64().unwrap() >= 0.0,
-            "{r}"
-        );
+    assert_eq!(r["team"], serde_json::json!({"rovers": 10, "drones": 6, "comms": 4}));
+    // Mean and sample standard deviation (n - 1) of each episode's final state, recomputed.
+    let text = std::fs::read_to_string(&dump).unwrap();
+    let last: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .filter(|v| v["step"] == 60)
+        .collect();
+    assert_eq!(last.len(), 5);
+    let fitness: Vec<f64> = last.iter().map(|v| v["team_fitness"].as_f64().unwrap()).collect();
+    let visited: Vec<f64> = last
+        .iter()
+        .map(|v| {
+            let pois = v["pois"].as_array().unwrap();
+            pois.iter().filter(|p| p["best_score"].as_f64().unwrap() > 0.0).count() as f64
+                / pois.len() as f64
+        })
+        .collect();
+    for (k, xs) in [("team_fitness", fitness), ("fraction_visited", visited)] {
+        let m = xs.iter().sum::<f64>() / 5.0;
+        let sd = (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 4.0).sqrt();
+        assert!((mean(&r, k) - m).abs() < 1e-9 * m.max(1.0), "{k} mean: {r}");
+        assert!((r[k]["std"].as_f64().unwrap() - sd).abs() < 1e-9 * sd.max(1.0), "{k} sd: {r}");
+        assert!(sd > 0.0, "five greedy episodes on different seeds score differently");
     }
-    let v = mean(&r, "fraction_visited");
-    assert!((0.0..=1.0).contains(&v));
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -34,7 +34,8 @@ jobs_run=()
 for s in "${seeds[@]}"; do
   for n in "${names[@]}"; do
     dir="$out/$n-seed$s"
-    [ -f "$dir/team.safetensors" ] && continue
+    # A finished run's log ends with its summary; a bundle alone may be from a run cut short.
+    grep -q "ecological steps, " "$dir.log" 2>/dev/null && continue
     rm -rf "$dir"
     "$bin" train --scenario loose --config "$out/configs/$n.toml" --out "$dir" --minutes "$minutes" --seed "$s" --threads 1 > "$dir.log" 2>&1 &
     jobs_run+=($!)

@@ -9,5 +9,9 @@ if ! command -v cargo >/dev/null; then
   exit 1
 fi
 
+# candle's thread pool on one thread, as the binary runs it for small batches: the tests then
+# exercise the configuration users run (and two test binaries never fight over the cores).
+export RAYON_NUM_THREADS=1
+
 cargo test --workspace --all-targets --profile ci
 cargo test --workspace --doc --profile ci

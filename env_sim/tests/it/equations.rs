@@ -1,7 +1,7 @@
 //! Every equation of ENVIRONMENT.md on a world laid out by hand, with the arithmetic in comments.
 
-mod common;
-use common::*;
+
+use crate::common::*;
 use env_sim::{Species, batch::quadrant};
 
 const ROVER: Species = Species::Rover;

@@ -1,0 +1,6 @@
+//! policies' integration tests, one binary (one link) for all: bundles, the forward kernel
+//! against candle, PPO.
+
+mod bundle;
+mod forward;
+mod ppo;

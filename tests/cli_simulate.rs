@@ -41,7 +41,10 @@ fn json_report_has_the_figures() {
     assert_eq!(r["episodes"], 5);
     assert_eq!(r["seed"], 3);
     assert_eq!(r["pois"], 24);
-    assert_eq!(r["team"], serde_json::json!({"rovers": 10, "drones": 6, "comms": 4}));
+    assert_eq!(
+        r["team"],
+        serde_json::json!({"rovers": 10, "drones": 6, "comms": 4})
+    );
     // Mean and sample standard deviation (n - 1) of each episode's final state, recomputed.
     let text = std::fs::read_to_string(&dump).unwrap();
     let last: Vec<Value> = text
@@ -50,12 +53,17 @@ fn json_report_has_the_figures() {
         .filter(|v| v["step"] == 60)
         .collect();
     assert_eq!(last.len(), 5);
-    let fitness: Vec<f64> = last.iter().map(|v| v["team_fitness"].as_f64().unwrap()).collect();
+    let fitness: Vec<f64> = last
+        .iter()
+        .map(|v| v["team_fitness"].as_f64().unwrap())
+        .collect();
     let visited: Vec<f64> = last
         .iter()
         .map(|v| {
             let pois = v["pois"].as_array().unwrap();
-            pois.iter().filter(|p| p["best_score"].as_f64().unwrap() > 0.0).count() as f64
+            pois.iter()
+                .filter(|p| p["best_score"].as_f64().unwrap() > 0.0)
+                .count() as f64
                 / pois.len() as f64
         })
         .collect();
@@ -63,8 +71,14 @@ fn json_report_has_the_figures() {
         let m = xs.iter().sum::<f64>() / 5.0;
         let sd = (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 4.0).sqrt();
         assert!((mean(&r, k) - m).abs() < 1e-9 * m.max(1.0), "{k} mean: {r}");
-        assert!((r[k]["std"].as_f64().unwrap() - sd).abs() < 1e-9 * sd.max(1.0), "{k} sd: {r}");
-        assert!(sd > 0.0, "five greedy episodes on different seeds score differently");
+        assert!(
+            (r[k]["std"].as_f64().unwrap() - sd).abs() < 1e-9 * sd.max(1.0),
+            "{k} sd: {r}"
+        );
+        assert!(
+            sd > 0.0,
+            "five greedy episodes on different seeds score differently"
+        );
     }
     std::fs::remove_dir_all(&dir).ok();
 }

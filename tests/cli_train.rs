@@ -1,5 +1,7 @@
-//! `mcaa train` end to end: outputs, a SIGKILL after a checkpoint and `--resume`, refusals.
+//! `mcaa train` end to end: outputs, a run killed (from outside, and inside its checkpoint
+//! write) and `--resume`d to the same end as an uninterrupted run, refusals.
 
+use learner::{Mcaa, TrainConfig};
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -53,34 +55,92 @@ fn learned(row: &Value) -> Value {
     r
 }
 
+/// Steps of every run compared with the uninterrupted reference.
+const TARGET: usize = 3;
+
+/// `mcaa train` of TINY on loose with seed 7 for `iterations` steps into `out`.
+fn train(cfg: &Path, out: &Path, iterations: usize) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mcaa"));
+    c.args(["train", "--scenario", "loose", "--config"])
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .args(["--iterations", &iterations.to_string(), "--seed", "7"]);
+    c
+}
+
+/// `mcaa train --resume` of the run in `out` to TARGET steps.
+fn resume(out: &Path) {
+    let o = mcaa(&[
+        "train",
+        "--scenario",
+        "loose",
+        "--out",
+        out.to_str().unwrap(),
+        "--iterations",
+        &TARGET.to_string(),
+        "--resume",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("resuming"));
+}
+
+/// A checkpoint without its wall-clock figures: the state a seeded run must reproduce.
+fn state(run: &Path) -> Value {
+    let mut ckpt: Value =
+        serde_json::from_slice(&std::fs::read(run.join("checkpoint.json")).unwrap()).unwrap();
+    ckpt.as_object_mut().unwrap().remove("elapsed");
+    let history: Vec<Value> = ckpt["history"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(learned)
+        .collect();
+    ckpt["history"] = Value::Array(history);
+    ckpt
+}
+
+/// An interrupted run, resumed, ended exactly as the uninterrupted one: every learned metric,
+/// the whole checkpointed state bar clocks, the bundle byte for byte, no temporary file left.
+fn assert_ends_as(run: &Path, reference: &Path, what: &str) {
+    let got: Vec<Value> = rows(run).iter().map(learned).collect();
+    let want: Vec<Value> = rows(reference).iter().map(learned).collect();
+    assert_eq!(got.len(), TARGET, "{what}: no step lost or repeated");
+    assert!(got == want, "{what}: the resumed run learnt otherwise");
+    assert!(state(run) == state(reference), "{what}: another state");
+    assert!(
+        std::fs::read(run.join("team.safetensors")).unwrap()
+            == std::fs::read(reference.join("team.safetensors")).unwrap(),
+        "{what}: another bundle"
+    );
+    assert!(!run.join("checkpoint.json.tmp").exists(), "{what}");
+}
+
+/// A run is killed at five points, each resumed (or, with nothing to resume, restarted) to
+/// TARGET steps, and each must end exactly as one uninterrupted run: by SIGKILL from outside
+/// (in practice mid-step), and through the `MCAA_FAULT_CHECKPOINT` hook inside the atomic
+/// checkpoint write itself, where an outside kill almost never lands: half the temporary file
+/// written (of the first checkpoint, and of the second), the temporary file complete but not
+/// renamed, and the new checkpoint renamed but the metrics not yet written. After each crash
+/// the run directory holds no checkpoint or the previous complete one, never a damaged one.
 #[test]
-fn a_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupted_one() {
+fn a_run_killed_anywhere_even_inside_a_checkpoint_write_resumes_as_if_never_interrupted() {
     let dir = temp_dir("train-kill");
     let cfg = dir.join("tiny.toml");
     std::fs::write(&cfg, TINY).unwrap();
-    let run = dir.join("run");
-    let (cfg_s, run_s) = (cfg.to_str().unwrap(), run.to_str().unwrap());
+    let reference = dir.join("straight");
+    let o = train(&cfg, &reference, TARGET).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
-    let mut child = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "train",
-            "--scenario",
-            "loose",
-            "--config",
-            cfg_s,
-            "--out",
-            run_s,
-            "--iterations",
-            "1000",
-            "--seed",
-            "7",
-        ])
+    // SIGKILL from outside, once a first step is on disk.
+    let run = dir.join("run");
+    let mut child = train(&cfg, &run, 1000)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let deadline = Instant::now() + Duration::from_secs(120);
-    while rows(&run).len() < 2 {
+    while rows(&run).is_empty() {
         assert!(
             Instant::now() < deadline,
             "no checkpoint within two minutes"
@@ -91,89 +151,117 @@ fn a_killed_run_resumes_from_its_last_checkpoint_and_matches_an_uninterrupted_on
     child.kill().unwrap(); // SIGKILL: no chance to clean up
     child.wait().unwrap();
     let before = rows(&run);
-    let ckpt: Value =
-        serde_json::from_slice(&std::fs::read(run.join("checkpoint.json")).unwrap()).unwrap();
-    let done = ckpt["iteration"].as_u64().unwrap() as usize;
+    let done = Mcaa::load_checkpoint(&run.join("checkpoint.json"))
+        .unwrap()
+        .iteration;
     assert!(
         done >= before.len(),
         "the checkpoint is written before the metrics"
     );
-
-    let target = (done + 2).to_string();
-    let o = mcaa(&[
-        "train",
-        "--scenario",
-        "loose",
-        "--out",
-        run_s,
-        "--iterations",
-        &target,
-        "--resume",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("resuming"));
+    assert!(done < TARGET, "the kill came after {done} steps");
+    resume(&run);
     let after = rows(&run);
-    let iterations: Vec<u64> = after
-        .iter()
-        .map(|r| r["iteration"].as_u64().unwrap())
-        .collect();
-    assert_eq!(
-        iterations,
-        (1..=done as u64 + 2).collect::<Vec<_>>(),
-        "no step lost or repeated"
-    );
     for (a, b) in before.iter().zip(&after) {
         assert_eq!(a, b, "rows written before the kill stand");
     }
+    assert_ends_as(&run, &reference, "SIGKILL");
 
-    let straight = dir.join("straight");
-    let o = mcaa(&[
-        "train",
-        "--scenario",
-        "loose",
-        "--config",
-        cfg_s,
-        "--out",
-        straight.to_str().unwrap(),
-        "--iterations",
-        &target,
-        "--seed",
-        "7",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let want: Vec<Value> = rows(&straight).iter().map(learned).collect();
-    let got: Vec<Value> = after.iter().map(learned).collect();
-    assert_eq!(
-        got, want,
-        "kill + resume learns exactly what an uninterrupted run learns"
-    );
-    assert_eq!(
-        std::fs::read(run.join("team.safetensors")).unwrap(),
-        std::fs::read(straight.join("team.safetensors")).unwrap()
-    );
-
-    for f in [
-        "metrics.csv",
-        "fitness.png",
-        "visited.png",
-        "mu.png",
-        "archive.png",
-        "config.toml",
+    // Inside the checkpoint write: (point, which checkpoint of the run).
+    for (point, n) in [
+        ("partial", 1),
+        ("partial", 2),
+        ("before-rename", 2),
+        ("after-rename", 2),
     ] {
-        assert!(std::fs::metadata(run.join(f)).unwrap().len() > 0, "{f}");
+        let what = format!("{point}:{n}");
+        let out = dir.join(what.replace(':', "-"));
+        let o = train(&cfg, &out, TARGET)
+            .env(learner::mcaa::FAULT_CHECKPOINT, &what)
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            None,
+            "{what}: the hook must crash the run: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        // Step n's outputs follow its checkpoint, so they never got written.
+        let kept = rows(&out);
+        assert_eq!(kept.len(), n - 1, "{what}: metrics rows");
+        let ckpt = out.join("checkpoint.json");
+        let tmp = out.join("checkpoint.json.tmp");
+        let renamed = point == "after-rename";
+        let steps_on_disk = if renamed { n } else { n - 1 };
+        if steps_on_disk == 0 {
+            assert!(!ckpt.exists(), "{what}: a checkpoint before the first one");
+        } else {
+            let c = Mcaa::load_checkpoint(&ckpt)
+                .unwrap_or_else(|e| panic!("{what}: the checkpoint left is damaged: {e}"));
+            assert_eq!(c.iteration, steps_on_disk, "{what}: the checkpoint left");
+        }
+        match point {
+            "partial" => assert!(
+                Mcaa::load_checkpoint(&tmp).is_err(),
+                "{what}: the crash came after the whole temporary file"
+            ),
+            "before-rename" => assert_eq!(
+                Mcaa::load_checkpoint(&tmp).unwrap().iteration,
+                n,
+                "{what}: the temporary file is the complete new checkpoint"
+            ),
+            _ => assert!(!tmp.exists(), "{what}: renamed"),
+        }
+        if steps_on_disk == 0 {
+            // Nothing to resume: refused, and a new run starts over the debris.
+            let err = refused("loose", &out, &["--iterations", "3", "--resume"]);
+            assert!(err.contains("checkpoint"), "{what}: {err}");
+            let o = train(&cfg, &out, TARGET).output().unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        } else {
+            resume(&out);
+            let after = rows(&out);
+            assert!(kept.iter().zip(&after).all(|(a, b)| a == b), "{what}");
+        }
+        assert_ends_as(&out, &reference, &what);
     }
+
+    // The outputs of the resumed run: metrics.csv is metrics.jsonl cell for cell, and both are
+    // the checkpoint's history.
     let csv = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
-    assert_eq!(csv.lines().count(), done + 3, "header and one row per step");
-    assert!(
-        csv.starts_with(
-            "iteration,stage,best_team_fitness,mean_team_fitness,pois_visited,validation_fitness,validation_visited,export_fitness,export_visited,mu_rover"
-        )
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), TARGET + 1, "header and one row per step");
+    let jsonl = rows(&run);
+    let keys: Vec<&str> = jsonl[0]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    assert_eq!(lines[0].split(',').collect::<Vec<_>>(), keys);
+    for (line, row) in lines[1..].iter().zip(&jsonl) {
+        for (cell, key) in line.split(',').zip(&keys) {
+            assert_eq!(
+                cell.parse::<f64>().unwrap(),
+                row[key].as_f64().unwrap(),
+                "{key} in {line}"
+            );
+        }
+    }
+    let ckpt: Value =
+        serde_json::from_slice(&std::fs::read(run.join("checkpoint.json")).unwrap()).unwrap();
+    assert_eq!(ckpt["history"], Value::Array(jsonl));
+    for f in ["fitness.png", "visited.png", "mu.png", "archive.png"] {
+        let png = std::fs::read(run.join(f)).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{f}");
+    }
+    assert_eq!(
+        TrainConfig::load(&run.join("config.toml")).unwrap(),
+        TrainConfig::from_toml(TINY, "tiny.toml").unwrap(),
+        "config.toml is the run's config"
     );
 
     // The bundle is the team the run scored for export: replayed on the export episodes it
     // gives the checkpoint's figure.
-    let ckpt: Value =
-        serde_json::from_slice(&std::fs::read(run.join("checkpoint.json")).unwrap()).unwrap();
     let export = ckpt["best"]["export"].as_f64().unwrap();
     let episodes = ckpt["cfg"]["mainland"]["export_episodes"].as_u64().unwrap();
     let o = mcaa(&[

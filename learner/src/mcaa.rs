@@ -104,6 +104,56 @@ fn first_checkpoint_version() -> u32 {
     1
 }
 
+/// Test hook, the name of an environment variable: `MCAA_FAULT_CHECKPOINT=POINT[:N]` makes this
+/// process's Nth [`Mcaa::save_checkpoint`] (default the first) simulate a crash at POINT, by
+/// `std::process::abort` (no unwinding, nothing cleaned up, as a SIGKILL or a power cut would):
+///
+/// - `partial`: half the temporary file written, the checkpoint not yet replaced;
+/// - `before-rename`: the temporary file complete and synced, not yet renamed;
+/// - `after-rename`: the new checkpoint in place, nothing after it (metrics, bundle) written.
+///
+/// A kill from outside almost never lands inside the write; the command-line tests land it at
+/// each of these points and check the run resumes as if nothing had happened. Unset, it costs
+/// nothing; an unknown POINT is refused, so that a misspelt hook cannot pass for a survived crash.
+pub const FAULT_CHECKPOINT: &str = "MCAA_FAULT_CHECKPOINT";
+
+/// Where [`FAULT_CHECKPOINT`] crashes a checkpoint write.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum CheckpointFault {
+    Partial,
+    BeforeRename,
+    AfterRename,
+}
+
+/// Checkpoint writes of this process so far, to find the Nth.
+static CHECKPOINT_WRITES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+impl CheckpointFault {
+    /// The fault this write is to simulate, if [`FAULT_CHECKPOINT`] names it. Counts the write.
+    fn from_env() -> Result<Option<CheckpointFault>, String> {
+        let nth = CHECKPOINT_WRITES.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+        let Ok(value) = std::env::var(FAULT_CHECKPOINT) else {
+            return Ok(None);
+        };
+        let refused = || {
+            format!(
+                "{FAULT_CHECKPOINT}={value}: expected partial, before-rename or after-rename, optionally :N"
+            )
+        };
+        let (point, at) = match value.split_once(':') {
+            Some((p, n)) => (p, n.parse::<usize>().map_err(|_| refused())?),
+            None => (value.as_str(), 1),
+        };
+        let fault = match point {
+            "partial" => CheckpointFault::Partial,
+            "before-rename" => CheckpointFault::BeforeRename,
+            "after-rename" => CheckpointFault::AfterRename,
+            _ => return Err(refused()),
+        };
+        Ok((nth == at).then_some(fault))
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BestTeam {
     pub team: TeamSnapshot,
@@ -404,19 +454,51 @@ impl Mcaa {
         )?))
     }
 
-    /// Writes the whole state atomically: a temporary file, flushed, then renamed over the old.
+    /// Writes the whole state atomically: a temporary file, flushed and synced, then renamed over
+    /// the old, so that a crash at any point leaves the last complete checkpoint (or none).
+    ///
+    /// The bytes are read back before anything is written, and must serialise again to
+    /// themselves: the state resumes bit for bit (serde_json's `float_roundtrip` parses every
+    /// f32 and f64 back to its own bits). A state that would not load as itself is refused here,
+    /// the last good checkpoint left in place, rather than found out at `--resume`: chiefly a
+    /// NaN or infinite float, for which JSON has no number (serde_json writes `null`, which no
+    /// float field reads back).
+    ///
+    /// Test hook: [`FAULT_CHECKPOINT`] simulates a crash inside this write.
     pub fn save_checkpoint(&self, path: &Path) -> Result<(), TrainError> {
+        use std::io::Write;
         let err = |e: String| TrainError::Checkpoint(path.display().to_string(), e);
+        let fault = CheckpointFault::from_env().map_err(err)?;
+        let bytes = serde_json::to_vec(self).map_err(|e| err(e.to_string()))?;
+        let back: Mcaa = serde_json::from_slice(&bytes).map_err(|e| {
+            err(format!(
+                "the state would not read back ({e}): a NaN or infinite number? Not written"
+            ))
+        })?;
+        if serde_json::to_vec(&back).map_err(|e| err(e.to_string()))? != bytes {
+            return Err(err(
+                "the state does not read back as itself: not written".into()
+            ));
+        }
         let tmp = path.with_extension("json.tmp");
         {
-            use std::io::Write;
-            let f = std::fs::File::create(&tmp).map_err(|e| err(e.to_string()))?;
-            let mut w = std::io::BufWriter::new(f);
-            serde_json::to_writer(&mut w, self).map_err(|e| err(e.to_string()))?;
-            w.flush().map_err(|e| err(e.to_string()))?;
-            w.get_ref().sync_all().map_err(|e| err(e.to_string()))?;
+            let mut f = std::fs::File::create(&tmp).map_err(|e| err(e.to_string()))?;
+            if fault == Some(CheckpointFault::Partial) {
+                let _ = f.write_all(&bytes[..bytes.len() / 2]);
+                let _ = f.sync_all();
+                std::process::abort();
+            }
+            f.write_all(&bytes).map_err(|e| err(e.to_string()))?;
+            f.sync_all().map_err(|e| err(e.to_string()))?;
         }
-        std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))
+        if fault == Some(CheckpointFault::BeforeRename) {
+            std::process::abort();
+        }
+        std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))?;
+        if fault == Some(CheckpointFault::AfterRename) {
+            std::process::abort();
+        }
+        Ok(())
     }
 
     pub fn load_checkpoint(path: &Path) -> Result<Mcaa, TrainError> {

@@ -5,7 +5,8 @@ mod common;
 use env_sim::{Scenario, Species};
 use learner::archive::Archive;
 use learner::island::{Emitter, Island};
-use policies::{Noise, Scratch};
+use policies::policy::PolicySpec;
+use policies::{Noise, Policy, PpoConfig, PpoTrainer, Scratch};
 
 #[test]
 fn emitter_proposes_a_retrained_variant_of_an_archived_policy() {
@@ -128,4 +129,48 @@ fn fresh_comms_start_away_from_the_settle_threshold() {
             );
         }
     }
+}
+
+/// A scenario whose default team has fewer comms stations than an island needs.
+const TWO_COMMS: &str = r#"
+name = "two-comms"
+[team]
+rovers = 10
+drones = 6
+comms = 2
+[[pois]]
+count = 4
+value = 10.0
+"#;
+
+/// LEARNER.md: an island trains PPO on "as many agents as the species has in the scenario's
+/// default team, at least 4". The island world (where candidates train and are evaluated) holds
+/// 10 rovers and 6 drones as the team does, and 4 stations for the team's 2; and PPO learns from
+/// all 4: stations spend no energy, so each of them is a sample at every step of every episode.
+#[test]
+fn an_island_holds_its_species_count_of_the_default_team_and_at_least_four() {
+    let scenario = Scenario::from_toml(TWO_COMMS, "two-comms.toml").unwrap();
+    let cfg = PpoConfig {
+        envs: 3,
+        ..common::tiny().ppo
+    };
+    for (s, want) in [
+        (Species::Rover, 10),
+        (Species::Drone, 6),
+        (Species::Comms, 4),
+    ] {
+        let (batch, _) =
+            policies::ppo::island_batch(&scenario, s, cfg.reward, cfg.envs, None).unwrap();
+        assert_eq!(batch.agent_count(s), cfg.envs * want, "{s} island");
+        for other in Species::ALL.into_iter().filter(|&x| x != s) {
+            assert_eq!(batch.agent_count(other), 0, "{other} on the {s} island");
+        }
+    }
+    let spec = PolicySpec::for_scenario(&scenario, Species::Comms, &cfg.hidden)
+        .with_features(cfg.features);
+    let policy = Policy::new(spec, &mut Noise::new(1));
+    let mut ppo =
+        PpoTrainer::with_policy(&scenario, policy, None, cfg.clone(), Noise::new(2)).unwrap();
+    let stats = ppo.update().unwrap();
+    assert_eq!(stats.samples, cfg.envs * 4 * scenario.steps as usize);
 }

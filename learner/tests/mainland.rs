@@ -5,7 +5,7 @@
 mod common;
 
 use env_sim::{PerSpecies, Scenario, Species};
-use learner::mainland::evolve;
+use learner::mainland::{KeptTeam, TeamSnapshot, evolve};
 use policies::policy::PolicySpec;
 use policies::{Noise, Policy};
 
@@ -23,6 +23,8 @@ fn the_papers_mainland_rescored_on_the_last_generations_seeds_gives_its_figure()
     let scenario = Scenario::load("loose").unwrap();
     let mut cfg = common::tiny();
     cfg.mainland.keep_elites = false;
+    // Every team of the last generation a candidate, so that all of them can be re-scored.
+    cfg.mainland.export_candidates = cfg.mainland.teams;
     let pops = populations(&scenario, 3, &cfg.ppo.hidden);
     let mut seed = 1000;
     let out = evolve(
@@ -45,20 +47,52 @@ fn the_papers_mainland_rescored_on_the_last_generations_seeds_gives_its_figure()
     assert_eq!(out.best_fitness, *out.generation_best.last().unwrap());
     assert!(out.kept.is_empty(), "the paper's mainland keeps nothing");
     let last_seed = seed - m.eval_episodes as u64;
+    // Every team of the last generation, re-scored on its seeds, gives its figures; the best
+    // is the outcome's best, the mean of all the outcome's mean.
+    assert_eq!(out.candidates.len(), m.teams);
+    let mut total = 0.0;
+    for c in &out.candidates {
+        let (f, v) = c.evaluate(&scenario, m.eval_episodes, last_seed, 3);
+        assert!((f - c.fitness).abs() < 1e-9 && (v - c.visited).abs() < 1e-9);
+        assert_eq!(c.team().total(), m.team_size);
+        total += f;
+    }
+    let mean = total / m.teams as f64;
+    assert!(
+        (mean - out.mean_fitness).abs() < 1e-9,
+        "re-scored mean {mean}, outcome {}",
+        out.mean_fitness
+    );
     let best = &out.candidates[0];
-    let (f, v) = best.evaluate(&scenario, m.eval_episodes, last_seed, 3);
-    assert!((f - best.fitness).abs() < 1e-9 && (v - best.visited).abs() < 1e-9);
     assert_eq!(best.fitness, out.best_fitness);
-    assert_eq!(best.team().total(), m.team_size);
+    assert!(out.mean_fitness < out.best_fitness, "the teams differ");
+    // Refinement sends each island its population: the elites' policies, then crossovers of
+    // the other teams' (every species is in some team of 10 drawn uniformly).
     for s in Species::ALL {
-        assert!(out.refined[s].len() <= cfg.islands.population);
+        assert_eq!(out.refined[s].len(), cfg.islands.population, "{s}");
     }
     // Candidates come best first.
     assert!(
         out.candidates
             .windows(2)
-            .all(|w| w[0].fitness >= w[1].fitness)
+            .all(|w| w[0].fitness >= w[1].fitness),
+        "{:?}",
+        out.candidates.iter().map(|c| c.fitness).collect::<Vec<_>>()
     );
+}
+
+/// A kept team as a snapshot, to be re-scored: each member its own policy.
+fn snapshot(k: &KeptTeam) -> TeamSnapshot {
+    let mut slots = PerSpecies::from_fn(|_| Vec::new());
+    for (i, (s, _)) in k.members.iter().enumerate() {
+        slots[*s].push(i);
+    }
+    TeamSnapshot {
+        fitness: k.score.fitness(),
+        visited: k.score.visited(),
+        policies: k.members.iter().map(|(_, p)| p.clone()).collect(),
+        slots,
+    }
 }
 
 #[test]
@@ -80,15 +114,37 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
     let m = &cfg.mainland;
     let n_elite = (m.elite_fraction * m.teams as f32).round() as usize;
     assert_eq!(first.kept.len(), n_elite);
-    // The best elite has been scored in at least its last generation.
-    assert!(first.kept[0].score.episodes >= m.eval_episodes);
+    // An elite has been scored in each generation it lived, the last k of the G, on their
+    // seeds, which follow each other: its score is a fresh evaluation of its members on
+    // exactly those k x R episodes.
+    for (n, k) in first.kept.iter().enumerate() {
+        let episodes = k.score.episodes;
+        assert!(
+            episodes % m.eval_episodes == 0
+                && (1..=m.generations * m.eval_episodes).contains(&episodes),
+            "elite {n}: {episodes} episodes"
+        );
+        let (f, v) = snapshot(k).evaluate(&scenario, episodes, seed - episodes as u64, 2);
+        assert!(
+            (f - k.score.fitness()).abs() < 1e-9 && (v - k.score.visited()).abs() < 1e-9,
+            "elite {n}: re-scored ({f}, {v}), kept {:?}",
+            k.score
+        );
+    }
+    assert!(
+        first.kept[0].score.fitness() >= first.kept[n_elite - 1].score.fitness(),
+        "best first"
+    );
     // Carry the elites with a score no new team can reach: they stay elites for the whole next
-    // step, re-scored every generation, and come out with G x R more episodes.
+    // step, re-scored every generation, and come out with G x R more episodes, the step's
+    // G x R seeds in a row, whose fresh evaluation their scores add.
     let mut kept = first.kept.clone();
     for k in &mut kept {
         k.score.fitness_sum = 1e9;
+        k.score.visited_sum = 0.0;
         k.score.episodes = 1;
     }
+    let step_seed = seed;
     let second = evolve(
         &scenario,
         &pops,
@@ -105,7 +161,15 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
             kept.iter().any(|old| old.members == k.members),
             "a carried elite was lost"
         );
-        assert_eq!(k.score.episodes, 1 + m.generations * m.eval_episodes);
+        let episodes = m.generations * m.eval_episodes;
+        assert_eq!(k.score.episodes, 1 + episodes);
+        let (f, v) = snapshot(k).evaluate(&scenario, episodes, step_seed, 2);
+        let added = (k.score.fitness_sum - 1e9) / episodes as f64;
+        assert!(
+            (f - added).abs() < 1e-6 && (v - k.score.visited_sum / episodes as f64).abs() < 1e-9,
+            "re-scored ({f}, {v}), accumulated {:?}",
+            k.score
+        );
     }
 }
 

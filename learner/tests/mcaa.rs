@@ -3,8 +3,12 @@
 
 mod common;
 
-use env_sim::Scenario;
-use learner::{Mcaa, Metrics};
+use env_sim::scripted::run_episodes;
+use env_sim::{EnvBatch, Scenario};
+use learner::config::SpeciesFitness;
+use learner::mcaa::EXPORT_SEED;
+use learner::{Mcaa, Metrics, TeamBalance};
+use policies::TeamBundle;
 
 fn without_clock(mut m: Metrics) -> Metrics {
     m.island_seconds = 0.0;
@@ -16,10 +20,34 @@ fn without_clock(mut m: Metrics) -> Metrics {
     m
 }
 
+/// The exported bundle played through its own controller on the export episodes: mean team
+/// fitness and fraction of POIs visited, by a path that shares nothing with the mainland's
+/// scoring but the simulator.
+fn replay(bundle: &TeamBundle, scenario: &Scenario, episodes: usize) -> (f64, f64) {
+    let mut batch = EnvBatch::uniform(scenario, bundle.team(), episodes).unwrap();
+    let mut controller = bundle.controller(&batch).unwrap();
+    let seeds: Vec<u64> = (0..episodes as u64).map(|i| EXPORT_SEED + i).collect();
+    run_episodes(&mut batch, &mut controller, &seeds, |_| {}).unwrap();
+    let (mut f, mut v) = (0.0, 0.0);
+    for e in 0..episodes {
+        let sc = batch.episode_score(e);
+        f += sc.team_fitness;
+        v += sc.fraction_visited();
+    }
+    (f / episodes as f64, v / episodes as f64)
+}
+
 #[test]
 fn the_loop_runs_and_the_mainland_improves_on_its_first_step() {
     let scenario = Scenario::load("loose").unwrap();
-    let mut run = Mcaa::new(&scenario, common::tiny(), 11, 2).unwrap();
+    let cfg = common::tiny();
+    let mut run = Mcaa::new(&scenario, cfg.clone(), 11, 2).unwrap();
+    // The step's QD, redone on a copy of the islands through the island's own scheduler (on
+    // the first step no island has partners yet): what the metrics must report of the archives.
+    let mut islands = run.islands.clone();
+    for island in &mut islands {
+        island.qd_iterations(&scenario, &cfg, 1).unwrap();
+    }
     let mut phases = Vec::new();
     let m = run.step(|p| phases.push(p)).unwrap();
     assert_eq!(
@@ -33,28 +61,92 @@ fn the_loop_runs_and_the_mainland_improves_on_its_first_step() {
         m.first_generation_best,
         m.last_generation_best
     );
-    assert!((m.mu_rover + m.mu_drone + m.mu_comms - 1.0).abs() < 1e-12);
-    let c = common::tiny();
-    let (p, j) = (c.islands.population, c.islands.qd_iterations);
-    assert!(
-        (p..=p + j).contains(&m.archive_rover) && (p..=p + j).contains(&m.archive_drone),
-        "{m:?}"
+    assert_eq!([m.mu_rover, m.mu_drone, m.mu_comms], run.mu()[..]);
+    let best_reward = |i: usize| {
+        islands[i]
+            .archive
+            .entries
+            .iter()
+            .map(|e| e.reward)
+            .fold(f64::MIN, f64::max)
+    };
+    let lambda = cfg.islands.lambda;
+    assert_eq!(
+        [m.archive_rover, m.archive_drone, m.archive_comms],
+        [0, 1, 2].map(|i| islands[i].archive.len())
     );
-    assert!(
-        (p..=p + j).contains(&m.archive_comms),
-        "comms search like the others"
+    assert_eq!(
+        [m.coverage_rover, m.coverage_drone],
+        [0, 1].map(|i| islands[i].archive.coverage(lambda))
     );
-    assert!(m.coverage_rover >= 1 && m.coverage_rover <= m.archive_rover);
-    assert!(m.pois_visited > 0.0 && m.pois_visited <= 1.0);
+    assert_eq!(
+        [
+            m.island_reward_rover,
+            m.island_reward_drone,
+            m.island_reward_comms
+        ],
+        [0, 1, 2].map(best_reward)
+    );
+    let (p, j) = (cfg.islands.population, cfg.islands.qd_iterations);
+    assert!(
+        (p..=p + j).contains(&m.archive_rover) && (p..=p + j).contains(&m.archive_comms),
+        "comms search like the others: {m:?}"
+    );
     assert_eq!(m.best_team_fitness, m.last_generation_best);
-    assert!(m.export_fitness > 0.0 && m.export_visited > 0.0);
+    // Random teams differ: the generation's mean lies strictly below its best.
+    assert!(
+        m.mean_team_fitness < m.best_team_fitness,
+        "mean {} best {}",
+        m.mean_team_fitness,
+        m.best_team_fitness
+    );
+    // The step's best team, kept to partner the islands, is what the metrics describe.
+    let partners = run.partners.as_ref().expect("the step's best team");
+    assert_eq!(
+        (partners.fitness, partners.visited),
+        (m.best_team_fitness, m.pois_visited)
+    );
     let bundle = run
         .best_bundle()
         .unwrap()
         .expect("a best team after one step");
-    let cfg = common::tiny();
     assert_eq!(bundle.meta.slots.len(), cfg.mainland.team_size);
     bundle.check_fits(&scenario).unwrap();
+    // The bundle is the exported team: replayed on the export episodes it gives their figures.
+    let (f, v) = replay(&bundle, &scenario, cfg.mainland.export_episodes);
+    assert!(m.export_fitness > 0.0, "{m:?}");
+    assert!(
+        (f - m.export_fitness).abs() < 1e-9 * m.export_fitness
+            && (v - m.export_visited).abs() < 1e-9,
+        "replayed ({f}, {v}), metrics say ({}, {})",
+        m.export_fitness,
+        m.export_visited
+    );
+}
+
+/// Eq. 3 as the step applies it: under "credit" species fitness the metrics hold everything
+/// the update needs, so mu after the first step is one update from uniform on the reported
+/// species fitness; and it has moved, so the check can tell the update from none.
+#[test]
+fn mu_takes_one_eq_3_step_on_the_reported_species_fitness() {
+    let scenario = Scenario::load("loose").unwrap();
+    let mut cfg = common::tiny();
+    cfg.balance.species_fitness = SpeciesFitness::Credit;
+    let mut run = Mcaa::new(&scenario, cfg.clone(), 11, 2).unwrap();
+    let m = run.step(|_| {}).unwrap();
+    let f = [
+        m.species_fitness_rover,
+        m.species_fitness_drone,
+        m.species_fitness_comms,
+    ];
+    let mut want = TeamBalance::uniform(3);
+    want.update(&f, cfg.balance.alpha, cfg.balance.nu);
+    assert_eq!(run.balance, want);
+    assert_eq!([m.mu_rover, m.mu_drone, m.mu_comms], want.mu()[..]);
+    assert!(
+        want.mu().iter().any(|&x| (x - 1.0 / 3.0).abs() > 1e-6),
+        "mu moved: {f:?}"
+    );
 }
 
 #[test]
@@ -156,4 +248,182 @@ fn a_run_is_the_same_on_any_number_of_threads() {
     assert!(one.2 == two.2, "checkpoints differ");
     let three = run(3);
     assert!(one.2 == three.2, "checkpoints differ at 3 threads");
+}
+
+/// f32 values JSON makes hard: shortest forms that are not exact, the extremes, subnormals (the
+/// smallest, the largest, 1e-38), signed zeros, neighbours of 1, 2^24 and the next float.
+const AWKWARD_F32: [f32; 15] = [
+    0.1,
+    -0.1,
+    1.0 / 3.0,
+    1e-38,
+    f32::MIN_POSITIVE,
+    1.0 + f32::EPSILON,
+    1.0 - f32::EPSILON / 2.0,
+    f32::MAX,
+    f32::MIN,
+    -0.0,
+    0.0,
+    16_777_216.0,
+    16_777_218.0,
+    // The smallest and the largest subnormal.
+    f32::from_bits(1),
+    f32::from_bits(0x007f_ffff),
+];
+
+/// The same for f64, with values whose shortest forms are known to trip fast float parsers
+/// (1e23, the neighbourhood of the smallest normal), 2^53 and the next float.
+const AWKWARD_F64: [f64; 15] = [
+    0.1,
+    0.1 + 0.2,
+    1.0 / 3.0,
+    1e23,
+    2.225_073_858_507_201e-308,
+    f64::MIN_POSITIVE,
+    f64::MAX,
+    f64::MIN,
+    -0.0,
+    9_007_199_254_740_992.0,
+    9_007_199_254_740_994.0,
+    1.0 + f64::EPSILON,
+    f64::from_bits(1),
+    f64::from_bits(0x000f_ffff_ffff_ffff),
+    123_456_789.123_456_79,
+];
+
+/// Bit patterns from SplitMix64: finite floats of every exponent and mantissa.
+fn random_bits(seed: u64) -> impl Iterator<Item = u64> {
+    let mut x = seed;
+    std::iter::repeat_with(move || {
+        x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = x;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    })
+}
+
+/// Every actor weight of every archived policy, in order.
+fn weights(run: &mut Mcaa) -> impl Iterator<Item = &mut f32> {
+    run.islands.iter_mut().flat_map(|i| {
+        i.archive
+            .entries
+            .iter_mut()
+            .flat_map(|e| e.policy.actor.params_mut())
+    })
+}
+
+/// The f64 fields of a metrics row, in declaration order.
+fn floats_of(m: &Metrics) -> Vec<f64> {
+    let serde_json::Value::Object(map) = serde_json::to_value(m).unwrap() else {
+        unreachable!()
+    };
+    map.values()
+        .filter(|v| v.is_f64())
+        .map(|v| v.as_f64().unwrap())
+        .collect()
+}
+
+/// A metrics row whose f64 fields take the next values of `xs`.
+fn with_floats(m: &Metrics, xs: &mut impl Iterator<Item = f64>) -> Metrics {
+    let mut v = serde_json::to_value(m).unwrap();
+    for field in v.as_object_mut().unwrap().values_mut() {
+        if field.is_f64() {
+            *field = serde_json::json!(xs.next().unwrap());
+        }
+    }
+    serde_json::from_value(v).unwrap()
+}
+
+/// A resumed run continues bit for bit only if every float of the checkpoint comes back with
+/// its own bits. Policy weights (f32) and metrics (f64) are set to awkward values and to
+/// thousands of random finite bit patterns; saved, loaded and saved again, the file is the same
+/// bytes and every value the same bits (-0.0 stays -0.0).
+#[test]
+fn every_float_of_a_checkpoint_survives_bit_for_bit() {
+    let scenario = Scenario::load("loose").unwrap();
+    let mut run = Mcaa::new(&scenario, common::tiny(), 4, 1).unwrap();
+    let row = run.step(|_| {}).unwrap();
+    let f32s: Vec<f32> = AWKWARD_F32
+        .into_iter()
+        .chain(
+            random_bits(1)
+                .map(|b| f32::from_bits(b as u32))
+                .filter(|x| x.is_finite()),
+        )
+        .take(weights(&mut run).count())
+        .collect();
+    assert!(f32s.len() > 5000, "{} weights", f32s.len());
+    for (w, &x) in weights(&mut run).zip(&f32s) {
+        *w = x;
+    }
+    let mut f64s = AWKWARD_F64
+        .into_iter()
+        .chain(random_bits(2).map(f64::from_bits).filter(|x| x.is_finite()));
+    let rows: Vec<Metrics> = (0..400).map(|_| with_floats(&row, &mut f64s)).collect();
+    run.history.extend(rows.iter().cloned());
+    run.elapsed = 1e-300;
+
+    let dir = std::env::temp_dir().join(format!("mcaa-learner-floats-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (first, second) = (dir.join("a.json"), dir.join("b.json"));
+    run.save_checkpoint(&first).unwrap();
+    let mut back = Mcaa::load_checkpoint(&first).unwrap();
+    back.save_checkpoint(&second).unwrap();
+    assert!(
+        std::fs::read(&first).unwrap() == std::fs::read(&second).unwrap(),
+        "saved again, the checkpoint changed"
+    );
+    let bits32 = |xs: &mut dyn Iterator<Item = f32>| xs.map(f32::to_bits).collect::<Vec<_>>();
+    assert_eq!(
+        bits32(&mut weights(&mut back).map(|w| *w)),
+        bits32(&mut f32s.iter().copied())
+    );
+    let bits64 = |ms: &[Metrics]| {
+        ms.iter()
+            .flat_map(floats_of)
+            .map(f64::to_bits)
+            .collect::<Vec<_>>()
+    };
+    let loaded = &back.history[back.history.len() - rows.len()..];
+    assert!(bits64(&rows).len() > 5000);
+    assert_eq!(bits64(loaded), bits64(&rows));
+    assert_eq!(back.elapsed.to_bits(), 1e-300f64.to_bits());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// JSON has no NaN or infinity (serde_json writes `null`, which reads back as no float): a
+/// state holding one is refused before anything is written, and the last good checkpoint
+/// stays as it was.
+#[test]
+fn a_state_with_a_nan_or_an_infinity_is_refused_and_the_last_checkpoint_kept() {
+    let scenario = Scenario::load("loose").unwrap();
+    let run = Mcaa::new(&scenario, common::tiny(), 4, 1).unwrap();
+    let dir = std::env::temp_dir().join(format!("mcaa-learner-nan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.json");
+    run.save_checkpoint(&path).unwrap();
+    let good = std::fs::read(&path).unwrap();
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let mut broken = run.clone();
+        *weights(&mut broken).nth(7).unwrap() = bad;
+        let e = broken.save_checkpoint(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("checkpoint.json") && e.contains("NaN or infinite"),
+            "{bad}: {e}"
+        );
+    }
+    let mut broken = run.clone();
+    broken.elapsed = f64::NAN;
+    assert!(broken.save_checkpoint(&path).is_err());
+    assert!(
+        std::fs::read(&path).unwrap() == good,
+        "the good checkpoint changed"
+    );
+    assert!(
+        !path.with_extension("json.tmp").exists(),
+        "nothing was written"
+    );
+    Mcaa::load_checkpoint(&path).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
 }

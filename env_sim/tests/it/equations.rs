@@ -1,6 +1,5 @@
 //! Every equation of ENVIRONMENT.md on a world laid out by hand, with the arithmetic in comments.
 
-
 use crate::common::*;
 use env_sim::{Species, batch::quadrant};
 

@@ -1,7 +1,6 @@
 //! The increment reward (beyond the paper): worked by hand on laid-out worlds, and its defining
 //! property over whole episodes: a rover's rewards add up to what its captures add to the team.
 
-
 use crate::common::*;
 use env_sim::scripted::{RandomTeam, TeamPolicy};
 use env_sim::{EnvBatch, RewardKind, Scenario, Species, TeamSpec};

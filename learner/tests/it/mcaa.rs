@@ -1,7 +1,7 @@
 //! The whole loop on a tiny budget: it runs, the mainland improves the best team within the first
 //! ecological step, it is deterministic, and a checkpoint resumes it exactly.
 
-mod common;
+use crate::common;
 
 use env_sim::scripted::run_episodes;
 use env_sim::{EnvBatch, Scenario};

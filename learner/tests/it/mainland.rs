@@ -2,7 +2,7 @@
 //! scored, elites carry over with their episodes, and refinement sends back at most a population
 //! per species.
 
-mod common;
+use crate::common;
 
 use env_sim::{PerSpecies, Scenario, Species};
 use learner::mainland::{KeptTeam, TeamSnapshot, evolve};

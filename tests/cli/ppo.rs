@@ -5,7 +5,7 @@ use env_sim::{Scenario, Species};
 use policies::{PpoConfig, PpoTrainer};
 use serde_json::Value;
 
-mod common;
+use crate::common;
 use common::{mcaa, temp_dir};
 
 #[test]

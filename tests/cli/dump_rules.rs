@@ -8,7 +8,7 @@
 //! region) and which rover detected a low-power POI (a draw of the simulator's RNG; checked to be
 //! possible on each state, and checked in aggregate against the o / 100 chance).
 
-mod common;
+use crate::common;
 
 use common::{mcaa, temp_dir};
 use serde_json::Value;

@@ -1,6 +1,6 @@
 //! The emitter and the island's scheduler alone.
 
-mod common;
+use crate::common;
 
 use env_sim::{Scenario, Species};
 use learner::archive::Archive;

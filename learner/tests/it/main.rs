@@ -1,0 +1,9 @@
+//! learner's integration tests, one binary (one link) for all: the archive, the config, the
+//! islands, the mainland, the whole loop.
+
+mod archive;
+mod common;
+mod config;
+mod island;
+mod mainland;
+mod mcaa;

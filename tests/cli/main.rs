@@ -1,0 +1,8 @@
+//! The `mcaa` binary from the outside, one test binary (one link) for all: `simulate` and its
+//! dump replayed rule by rule, `ppo`, `train` (killed anywhere and resumed).
+
+mod common;
+mod dump_rules;
+mod ppo;
+mod simulate;
+mod train;

@@ -23,6 +23,11 @@ enum Command {
     Ppo(cli::ppo::PpoArgs),
     /// Train a team with MCAA: islands, mainland and team balancing, checkpointed every step.
     Train(cli::train::TrainArgs),
+    /// Run a bundle's team over ROS 2 (DDS, localhost): the simulator node here, the agents as
+    /// processes; report as `simulate` does.
+    Launch(cli::launch::LaunchArgs),
+    /// Serve one slot of a bundle (or every slot: the team host) as ROS 2 agent nodes.
+    Agent(nodes::agent_cli::AgentArgs),
 }
 
 fn main() {
@@ -33,10 +38,13 @@ fn main() {
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
     }
     let cli = Cli::parse();
+    nodes::agent_cli::init_logging();
     let result = match cli.command {
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Ppo(args) => cli::ppo::run(args),
         Command::Train(args) => cli::train::run(args),
+        Command::Launch(args) => cli::launch::run(args),
+        Command::Agent(args) => nodes::agent_cli::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

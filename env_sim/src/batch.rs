@@ -806,7 +806,9 @@ impl EnvBatch {
         let cr = self.range(Species::Comms, e);
         let rover_radius = &self.agents[Species::Rover].radius[rr.clone()];
         let rover_active = &self.agents[Species::Rover].active[rr];
-        let comms_radius = &self.agents[Species::Comms].radius[cr];
+        let comms_radius = &self.agents[Species::Comms].radius[cr.clone()];
+        // Stations never run dry, but one lost to the simulator (`deactivate`) covers nothing.
+        let comms_active = &self.agents[Species::Comms].active[cr];
         let (rd2, cd2) = (&d2[Species::Rover], &d2[Species::Comms]);
         let pois = &mut self.pois;
         let scratch = &mut self.scratch;
@@ -831,9 +833,9 @@ impl EnvBatch {
             let mut station = NO_AGENT;
             if require_comms {
                 let mut best_d2 = f32::INFINITY;
-                for (j, &r) in comms_radius.iter().enumerate() {
+                for (j, (&r, &on)) in comms_radius.iter().zip(comms_active).enumerate() {
                     let dd = cd2[j * n + kl];
-                    if dd <= r * r && dd < best_d2 {
+                    if on && dd <= r * r && dd < best_d2 {
                         best_d2 = dd;
                         station = j as u32;
                     }
@@ -865,6 +867,13 @@ impl EnvBatch {
                 }
             }
         }
+    }
+
+    /// Marks agent `i` (batch-wide index) of species `s` inactive for the rest of its episode,
+    /// as if its energy had run out: a robot lost to the simulator (a node that stopped
+    /// answering) counts for nothing from the next step on.
+    pub fn deactivate(&mut self, s: Species, i: usize) {
+        self.agents[s].active[i] = false;
     }
 
     /// Team fitness (eq. 8) and POIs visited of episode `e` so far.

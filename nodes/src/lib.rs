@@ -1,4 +1,50 @@
-//! The ROS 2 nodes: simulator, agents, learner (filled by the ROS nodes issue).
+//! The ROS 2 nodes of mcaa, on ros2-client and rustdds: the simulator ([`SimulatorNode`],
+//! `env_sim` behind the topics of the ROS interface, in lockstep), agents ([`AgentHost`], one
+//! slot of a bundle or the whole team, each slot its own node), and the learner's progress
+//! publisher ([`ProgressPublisher`]).
 //!
-//! This crate is a placeholder in the workspace layout only: it exports nothing yet, so nothing
-//! can mistake it for a working component.
+//! Nodes live on a DDS participant ([`DdsSettings::context`]), on `ROS_DOMAIN_ID` and, unless
+//! `ROS_AUTOMATIC_DISCOVERY_RANGE` asks for more, on localhost only. RustDDS does not match a
+//! reader with a writer of the same participant: the simulator and agents that share a process
+//! each take a participant of their own.
+//!
+//! ```no_run
+//! use nodes::{AgentHost, AgentTimeouts, DdsSettings, Lockstep, SimulatorNode};
+//! use std::sync::{Arc, atomic::AtomicBool};
+//!
+//! let settings = DdsSettings::from_env().unwrap();
+//! let bundle = policies::TeamBundle::load("team.safetensors".as_ref()).unwrap();
+//! let scenario = env_sim::Scenario::load("loose").unwrap();
+//! let stop = Arc::new(AtomicBool::new(false));
+//! // The team, every slot its own node, on a thread of its own...
+//! let mut host = AgentHost::new(&settings.context().unwrap(), &bundle, &[]).unwrap();
+//! let s = stop.clone();
+//! std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
+//! // ...and the simulator, in lockstep with them.
+//! let ctx = settings.context().unwrap();
+//! let mut sim = SimulatorNode::new(&ctx, &scenario, bundle.team(), Lockstep::default()).unwrap();
+//! let score = sim.run_episode(7, &stop, |_| {}).unwrap();
+//! println!("team fitness {}", score.team_fitness);
+//! ```
+
+pub mod agent;
+pub mod agent_cli;
+pub mod context;
+pub mod markers;
+pub mod progress;
+pub mod sim;
+pub mod topics;
+
+pub use agent::{AgentError, AgentExit, AgentHost, AgentTimeouts};
+pub use context::{ContextError, DdsSettings, DiscoveryRange};
+pub use progress::ProgressPublisher;
+pub use sim::{Lockstep, PublishedState, SimError, SimulatorNode};
+
+/// A flag set on SIGINT or SIGTERM, for loops that stop cleanly.
+pub fn stop_on_signals() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s = stop.clone();
+    // Only one handler per process: a second call keeps the first (and its flag).
+    let _ = ctrlc::set_handler(move || s.store(true, std::sync::atomic::Ordering::Relaxed));
+    stop
+}

@@ -2,6 +2,10 @@
 //! pass for batched rollouts, PPO (the islands' gradient step), weight-space operators for the
 //! evolutionary parts, and frozen team bundles.
 //!
+//! Training (PPO on candle) is the default feature `train`; without it (`default-features =
+//! false`) the crate is inference only, with no candle in the build: what a robot's agent node
+//! needs.
+//!
 //! ```
 //! use env_sim::{Scenario, Species};
 //! use policies::{PpoConfig, PpoTrainer, TeamBundle, evaluate_dense};
@@ -27,11 +31,13 @@
 //! ```
 
 pub mod bundle;
+#[cfg(feature = "train")]
 pub mod candle_net;
 pub mod mlp;
 pub mod noise;
 pub mod operators;
 pub mod policy;
+#[cfg(feature = "train")]
 pub mod ppo;
 pub mod team;
 
@@ -39,5 +45,6 @@ pub use bundle::{BundleError, TeamBundle};
 pub use mlp::{Features, InputMap, Mlp, Scratch};
 pub use noise::Noise;
 pub use policy::{Critic, ObsLengthError, Policy, PolicySpec};
+#[cfg(feature = "train")]
 pub use ppo::{Partners, PpoConfig, PpoTrainer, UpdateStats, evaluate_dense, island_team};
 pub use team::TeamController;

@@ -1,3 +1,4 @@
+pub mod launch;
 pub mod plot;
 pub mod ppo;
 pub mod simulate;

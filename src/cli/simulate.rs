@@ -57,33 +57,59 @@ pub enum PolicyKind {
     Bundle,
 }
 
+/// What `simulate` (and `launch`, over DDS) reports.
 #[derive(Serialize)]
-struct Report {
-    scenario: String,
-    stage: usize,
-    stages: usize,
-    policy: PolicyKind,
-    episodes: u64,
-    seed: u64,
+pub(crate) struct Report {
+    pub scenario: String,
+    pub stage: usize,
+    pub stages: usize,
+    pub policy: PolicyKind,
+    pub episodes: u64,
+    pub seed: u64,
     #[serde(skip_serializing_if = "Option::is_none")]
-    bundle: Option<String>,
+    pub bundle: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    run_id: Option<String>,
-    team: TeamSpec,
-    pois: usize,
-    team_fitness: MeanStd,
-    fraction_visited: MeanStd,
+    pub run_id: Option<String>,
+    pub team: TeamSpec,
+    pub pois: usize,
+    pub team_fitness: MeanStd,
+    pub fraction_visited: MeanStd,
+}
+
+impl Report {
+    /// One JSON object, or the table a person reads.
+    pub fn print(&self, json: bool, label: &str) -> Result<()> {
+        if json {
+            println!("{}", serde_json::to_string(self)?);
+            return Ok(());
+        }
+        println!(
+            "scenario {} (stage {}/{}), policy {label}, {} episodes, seeds {}..{}",
+            self.scenario,
+            self.stage,
+            self.stages,
+            self.episodes,
+            self.seed,
+            self.seed.wrapping_add(self.episodes - 1)
+        );
+        println!("team fitness    {}", self.team_fitness);
+        println!(
+            "POIs visited    {}  (fraction of {})",
+            self.fraction_visited, self.pois
+        );
+        Ok(())
+    }
 }
 
 /// One line of `--dump`: a state, and what a checker needs to replay the step that produced it.
 #[derive(Serialize)]
-struct DumpLine {
+pub(crate) struct DumpLine {
     #[serde(flatten)]
-    state: EnvState,
+    pub state: EnvState,
     #[serde(skip_serializing_if = "Option::is_none")]
-    actions: Option<Vec<[f32; 3]>>,
-    reward: Vec<f32>,
-    credit: Vec<f64>,
+    pub actions: Option<Vec<[f32; 3]>>,
+    pub reward: Vec<f32>,
+    pub credit: Vec<f64>,
 }
 
 impl DumpLine {
@@ -202,32 +228,15 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         team_fitness: MeanStd::of(&fitness),
         fraction_visited: MeanStd::of(&visited),
     };
-    if args.json {
-        println!("{}", serde_json::to_string(&report)?);
-    } else {
-        println!(
-            "scenario {} (stage {}/{}), policy {}, {} episodes, seeds {}..{}",
-            report.scenario,
-            report.stage,
-            report.stages,
-            match &args.bundle {
-                Some(p) => format!("bundle {}", p.display()),
-                None => args
-                    .policy
-                    .to_possible_value()
-                    .unwrap()
-                    .get_name()
-                    .to_string(),
-            },
-            report.episodes,
-            seed,
-            seed.wrapping_add(args.episodes - 1)
-        );
-        println!("team fitness    {}", report.team_fitness);
-        println!(
-            "POIs visited    {}  (fraction of {})",
-            report.fraction_visited, report.pois
-        );
-    }
+    let label = match &args.bundle {
+        Some(p) => format!("bundle {}", p.display()),
+        None => args
+            .policy
+            .to_possible_value()
+            .unwrap()
+            .get_name()
+            .to_string(),
+    };
+    report.print(args.json, &label)?;
     Ok(())
 }

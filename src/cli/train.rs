@@ -44,6 +44,10 @@ pub struct TrainArgs {
     /// any count; only its speed changes.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Publish `/learner/progress` (mcaa_msgs/TrainingProgress) after every ecological step, on
+    /// `ROS_DOMAIN_ID` (localhost unless `ROS_AUTOMATIC_DISCOVERY_RANGE` says otherwise).
+    #[arg(long)]
+    pub ros: bool,
 }
 
 /// What `mcaa train` writes, by name.
@@ -155,6 +159,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
     );
     bar.set_prefix(format!("mcaa train {}", run.scenario.name));
     bar.set_position(run.iteration as u64);
+    let progress = if args.ros {
+        let ctx = nodes::DdsSettings::from_env()?.context()?;
+        Some((nodes::ProgressPublisher::new(&ctx)?, ctx))
+    } else {
+        None
+    };
     let mut last_step = 0.0f64;
     let mut summary = String::from("no step ran");
     while run.iteration < target {
@@ -177,6 +187,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
         last_step = t.elapsed().as_secs_f64();
         run.save_checkpoint(&checkpoint)?;
         write_outputs(&run, &args.out)?;
+        if let Some((p, _)) = &progress {
+            p.publish(progress_msg(&m));
+        }
         summary = format!(
             "step {}: best {:.1} (held-out {:.1}, {:.0}% visited; export {:.1}), mean {:.1}, mu r/d/c {:.2}/{:.2}/{:.2}, {:.0} s",
             m.iteration,
@@ -336,6 +349,32 @@ fn greedy_reference(run: &Mcaa, stage: usize) -> Result<(f64, f64)> {
         v += s.fraction_visited() / n as f64;
     }
     Ok((f, v))
+}
+
+/// `/learner/progress` of one step's metrics, stamped with the wall clock.
+fn progress_msg(m: &Metrics) -> msgs::mcaa_msgs::TrainingProgress {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    msgs::mcaa_msgs::TrainingProgress {
+        header: msgs::std_msgs::Header {
+            stamp: msgs::builtin_interfaces::Time {
+                sec: now.as_secs().min(i32::MAX as u64) as i32,
+                nanosec: now.subsec_nanos(),
+            },
+            frame_id: String::new(),
+        },
+        iteration: m.iteration as u32,
+        species: vec!["rover".into(), "drone".into(), "comms".into()],
+        mu: vec![m.mu_rover as f32, m.mu_drone as f32, m.mu_comms as f32],
+        archive_sizes: vec![
+            m.archive_rover as u32,
+            m.archive_drone as u32,
+            m.archive_comms as u32,
+        ],
+        best_team_fitness: m.best_team_fitness,
+        mean_team_fitness: m.mean_team_fitness,
+    }
 }
 
 /// The columns of `metrics.csv`: the fields of [`Metrics`] in declaration order, so that the

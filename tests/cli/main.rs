@@ -3,6 +3,8 @@
 
 mod common;
 mod dump_rules;
+mod launch;
 mod ppo;
+mod python_peer;
 mod simulate;
 mod train;

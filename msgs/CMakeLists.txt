@@ -1,0 +1,22 @@
+# colcon builds this directory as the ROS 2 package mcaa_msgs, so rclpy and rclcpp nodes get the
+# same types the Rust nodes put on the wire. Cargo ignores this file.
+cmake_minimum_required(VERSION 3.8)
+project(mcaa_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/AgentObservation.msg"
+  "msg/AgentAction.msg"
+  "msg/AgentState.msg"
+  "msg/PoiState.msg"
+  "msg/EnvState.msg"
+  "msg/TrainingProgress.msg"
+  DEPENDENCIES builtin_interfaces std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,45 @@
+//! CDR as ROS 2 puts it on the wire and in bags: a 4-byte encapsulation header (`00 01 00 00`,
+//! little-endian CDR), then the fields in `.msg` order, each aligned to its size from the start
+//! of the payload.
+
+use byteorder::{BigEndian, LittleEndian};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+/// The encapsulation header of little-endian plain CDR.
+pub const CDR_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
+
+#[derive(Debug, thiserror::Error)]
+pub enum CdrError {
+    #[error("{0} bytes is shorter than the 4-byte CDR header")]
+    TooShort(usize),
+    #[error("unknown CDR encapsulation {0:02x} {1:02x} (only plain CDR, 00 00 or 00 01, is read)")]
+    Encapsulation(u8, u8),
+    #[error("bad CDR payload: {0}")]
+    Payload(String),
+}
+
+/// The message as a CDR payload with its header.
+pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, CdrError> {
+    let mut out = CDR_LE.to_vec();
+    let body = cdr_encoding::to_vec::<T, LittleEndian>(msg)
+        .map_err(|e| CdrError::Payload(e.to_string()))?;
+    out.extend_from_slice(&body);
+    Ok(out)
+}
+
+/// A message from a CDR payload with its header, big- or little-endian; any bytes give a message
+/// or an error, never a panic.
+pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CdrError> {
+    if bytes.len() < 4 {
+        return Err(CdrError::TooShort(bytes.len()));
+    }
+    let body = &bytes[4..];
+    let r = match (bytes[0], bytes[1]) {
+        (0x00, 0x01) => cdr_encoding::from_bytes::<T, LittleEndian>(body),
+        (0x00, 0x00) => cdr_encoding::from_bytes::<T, BigEndian>(body),
+        (a, b) => return Err(CdrError::Encapsulation(a, b)),
+    };
+    r.map(|(v, _)| v)
+        .map_err(|e| CdrError::Payload(e.to_string()))
+}

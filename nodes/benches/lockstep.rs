@@ -1,0 +1,165 @@
+//! Lockstep over loopback DDS: steps per second for a team of 20 (the team host in this
+//! process's threads, and one agent process per slot), and one agent node's observation-to-
+//! action latency (p50, p99).
+//!
+//! `cargo bench -p nodes --bench lockstep` (release; builds `mcaa-agent` for the process case).
+
+use env_sim::{PerSpecies, Scenario, Species};
+use msgs::mcaa_msgs::{AgentAction, AgentObservation};
+use nodes::{
+    AgentHost, AgentTimeouts, DdsSettings, DiscoveryRange, Lockstep, SimulatorNode, topics,
+};
+use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
+use policies::{Noise, Policy, TeamBundle};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+fn bundle(scenario: &Scenario) -> TeamBundle {
+    let mut noise = Noise::new(1);
+    let policies = Species::ALL
+        .iter()
+        .map(|&s| {
+            Policy::new(
+                PolicySpec::for_scenario(scenario, s, &DEFAULT_HIDDEN),
+                &mut noise,
+            )
+        })
+        .collect();
+    let team = scenario.team;
+    TeamBundle::new(
+        &scenario.name,
+        "bench",
+        policies,
+        PerSpecies::from_fn(|s| vec![s.index(); team.count(s)]),
+    )
+    .unwrap()
+}
+
+fn ctx(domain: u16) -> ros2_client::Context {
+    DdsSettings {
+        domain_id: domain,
+        range: DiscoveryRange::Localhost,
+    }
+    .context()
+    .unwrap()
+}
+
+/// Steps per second over `episodes` episodes after one warm-up episode.
+fn steps_per_second(sim: &mut SimulatorNode, episodes: u64, stop: &Arc<AtomicBool>) -> f64 {
+    sim.run_episode(0, stop, |_| {}).unwrap();
+    let start = Instant::now();
+    for e in 1..=episodes {
+        sim.run_episode(e, stop, |_| {}).unwrap();
+    }
+    (episodes * 60) as f64 / start.elapsed().as_secs_f64()
+}
+
+fn main() {
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("lockstep: run with `cargo bench -p nodes --bench lockstep`");
+        return;
+    }
+    let scenario = Scenario::load("loose").unwrap();
+    let b = bundle(&scenario);
+    let team = b.team();
+    println!("team of {} (loose), loopback DDS", team.total());
+
+    // The team host: every slot its own node, on a thread of this process.
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut host = AgentHost::new(&ctx(91), &b, &[]).unwrap();
+    let s = stop.clone();
+    let t = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
+    let mut sim = SimulatorNode::new(&ctx(91), &scenario, team, Lockstep::default()).unwrap();
+    let host_rate = steps_per_second(&mut sim, 10, &stop);
+    println!("team host:          {host_rate:8.0} steps/s");
+    stop.store(true, Ordering::Relaxed);
+    t.join().unwrap().unwrap();
+    drop(sim);
+
+    // One process per slot: the inference-only agent binary.
+    let exe = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/release/mcaa-agent");
+    if exe.exists() {
+        let dir = std::env::temp_dir().join(format!("mcaa-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("team.safetensors");
+        b.save(&path).unwrap();
+        let mut children: Vec<std::process::Child> = b
+            .meta
+            .slots
+            .iter()
+            .map(|slot| {
+                std::process::Command::new(&exe)
+                    .args(["--bundle", path.to_str().unwrap(), "--slot", &slot.agent_id])
+                    .env("ROS_DOMAIN_ID", "92")
+                    .env("RUST_LOG", "error")
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        let c = ctx(92);
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut sim = SimulatorNode::new(&c, &scenario, team, Lockstep::default()).unwrap();
+        let rate = steps_per_second(&mut sim, 10, &stop);
+        println!("process per agent:  {rate:8.0} steps/s");
+        for ch in &mut children {
+            let _ = ch.kill();
+            let _ = ch.wait();
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    } else {
+        println!(
+            "process per agent:  skipped (build it: cargo build --release -p nodes --bin mcaa-agent)"
+        );
+    }
+
+    // One agent node's latency: observation published -> action received, on one rover.
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut host = AgentHost::new(&ctx(93), &b, &["rover_0".into()]).unwrap();
+    let s = stop.clone();
+    let t = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
+    let probe = ctx(93);
+    let mut node = topics::new_node(&probe, "/", "bench_probe").unwrap();
+    let obs =
+        topics::publisher::<AgentObservation>(&mut node, &topics::observation("rover_0")).unwrap();
+    let act = topics::subscription::<AgentAction>(&mut node, &topics::action("rover_0")).unwrap();
+    let data = vec![0.3f32; scenario.obs_dim(Species::Rover)];
+    let mut lat = Vec::new();
+    let mut step = 0u32;
+    let warm = Instant::now();
+    while lat.len() < 2000 {
+        step += 1;
+        let sent = Instant::now();
+        let o = AgentObservation {
+            agent_id: "rover_0".into(),
+            step,
+            data: data.clone(),
+            ..Default::default()
+        };
+        topics::publish(&obs, o, Duration::from_millis(100)).unwrap();
+        let deadline = sent + Duration::from_millis(200);
+        let mut answered = false;
+        while Instant::now() < deadline {
+            if let Ok(Some((a, _))) = act.take()
+                && a.step == step
+            {
+                answered = true;
+                break;
+            }
+            std::hint::spin_loop();
+        }
+        // The first answers wait for discovery; time only the settled ones.
+        if answered && warm.elapsed() > Duration::from_secs(1) {
+            lat.push(sent.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    lat.sort_by(f64::total_cmp);
+    println!(
+        "agent latency:      p50 {:.0} us, p99 {:.0} us (observation to action, {} samples)",
+        lat[lat.len() / 2],
+        lat[lat.len() * 99 / 100],
+        lat.len()
+    );
+    stop.store(true, Ordering::Relaxed);
+    t.join().unwrap().unwrap();
+}

@@ -1,0 +1,119 @@
+//! `/env/markers`: the world as RViz and Foxglove draw it, in the `world` frame (x, y in the
+//! plane, z up; one unit one metre): agents by species, their observation radii as translucent
+//! discs, POIs by kind and state.
+
+use msgs::geometry_msgs::{Point, Pose, Quaternion, Vector3};
+use msgs::mcaa_msgs::{EnvState, species};
+use msgs::std_msgs::ColorRGBA;
+use msgs::visualization_msgs::{Marker, MarkerArray, marker};
+
+const fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
+    ColorRGBA { r, g, b, a }
+}
+
+/// Species colours: rovers orange, drones blue, comms purple; the same in `mcaa bag render`.
+pub const ROVER: ColorRGBA = rgba(0.95, 0.55, 0.1, 1.0);
+pub const DRONE: ColorRGBA = rgba(0.2, 0.5, 0.95, 1.0);
+pub const COMMS: ColorRGBA = rgba(0.6, 0.3, 0.8, 1.0);
+/// POI kinds: vanilla grey, timed yellow, low-power teal (dim until detected); captured green.
+pub const VANILLA: ColorRGBA = rgba(0.6, 0.6, 0.6, 1.0);
+pub const TIMED: ColorRGBA = rgba(0.95, 0.85, 0.2, 1.0);
+pub const LOW_POWER: ColorRGBA = rgba(0.2, 0.8, 0.75, 1.0);
+pub const CAPTURED: ColorRGBA = rgba(0.2, 0.8, 0.3, 1.0);
+
+fn base(state: &EnvState, ns: &str, id: i32, kind: i32) -> Marker {
+    Marker {
+        header: state.header.clone(),
+        ns: ns.into(),
+        id,
+        r#type: kind,
+        action: marker::ADD,
+        pose: Pose {
+            position: Point::default(),
+            orientation: Quaternion::identity(),
+        },
+        ..Default::default()
+    }
+}
+
+fn at(m: &mut Marker, x: f32, y: f32, z: f64) {
+    m.pose.position = Point {
+        x: x as f64,
+        y: y as f64,
+        z,
+    };
+}
+
+/// Every marker of one state; the first clears the previous state's.
+pub fn of_state(state: &EnvState, scenario: &env_sim::Scenario) -> MarkerArray {
+    let mut markers = vec![Marker {
+        action: marker::DELETEALL,
+        ..base(state, "", 0, marker::CUBE)
+    }];
+    // The world's floor.
+    let (w, h) = (scenario.world.width as f64, scenario.world.height as f64);
+    let mut floor = base(state, "world", 0, marker::CUBE);
+    at(&mut floor, (w / 2.0) as f32, (h / 2.0) as f32, -0.05);
+    floor.scale = Vector3 { x: w, y: h, z: 0.1 };
+    floor.color = rgba(0.15, 0.15, 0.18, 1.0);
+    markers.push(floor);
+    for (k, p) in state.pois.iter().enumerate() {
+        let mut m = base(state, "pois", k as i32, marker::CYLINDER);
+        at(&mut m, p.x, p.y, 0.5);
+        m.scale = Vector3 {
+            x: 1.2,
+            y: 1.2,
+            z: 1.0,
+        };
+        m.color = if p.best_score > 0.0 {
+            CAPTURED
+        } else if p.low_power {
+            ColorRGBA {
+                a: if p.detected { 1.0 } else { 0.35 },
+                ..LOW_POWER
+            }
+        } else if p.timed {
+            TIMED
+        } else {
+            VANILLA
+        };
+        markers.push(m);
+    }
+    for (k, a) in state.agents.iter().enumerate() {
+        let color = match a.species {
+            species::ROVER => ROVER,
+            species::DRONE => DRONE,
+            _ => COMMS,
+        };
+        let dim = if a.active { 1.0 } else { 0.3 };
+        let mut body = base(state, "agents", k as i32, marker::SPHERE);
+        at(&mut body, a.x, a.y, 0.5 + a.z as f64 * 2.0);
+        body.scale = Vector3 {
+            x: 1.0,
+            y: 1.0,
+            z: 1.0,
+        };
+        body.color = ColorRGBA { a: dim, ..color };
+        body.text = a.agent_id.clone();
+        markers.push(body);
+        if a.active {
+            // Drones see a square footprint, the others a disc.
+            let kind = if a.species == species::DRONE {
+                marker::CUBE
+            } else {
+                marker::CYLINDER
+            };
+            let mut r = base(state, "radii", k as i32, kind);
+            at(&mut r, a.x, a.y, 0.02);
+            let d = 2.0 * a.radius as f64;
+            r.scale = Vector3 {
+                x: d,
+                y: d,
+                z: 0.02,
+            };
+            r.color = ColorRGBA { a: 0.12, ..color };
+            markers.push(r);
+        }
+    }
+    MarkerArray { markers }
+}

@@ -1,0 +1,29 @@
+//! `/learner/progress`: the learner's figures after each ecological step.
+
+use crate::topics::{self, TopicError};
+use msgs::mcaa_msgs::TrainingProgress;
+use ros2_client::{Node, Publisher};
+use std::time::Duration;
+
+pub struct ProgressPublisher {
+    _node: Node,
+    publisher: Publisher<TrainingProgress>,
+}
+
+impl ProgressPublisher {
+    pub fn new(ctx: &ros2_client::Context) -> Result<ProgressPublisher, TopicError> {
+        let mut node = topics::new_node(ctx, "/", "mcaa_learner")?;
+        let publisher = topics::publisher(&mut node, topics::LEARNER_PROGRESS)?;
+        Ok(ProgressPublisher {
+            _node: node,
+            publisher,
+        })
+    }
+
+    /// Publishes; a failure is logged, never stops training.
+    pub fn publish(&self, msg: TrainingProgress) {
+        if let Err(e) = topics::publish(&self.publisher, msg, Duration::from_millis(200)) {
+            tracing::warn!("cannot publish {}: {e}", topics::LEARNER_PROGRESS);
+        }
+    }
+}

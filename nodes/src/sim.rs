@@ -1,0 +1,472 @@
+//! The simulator node: `env_sim` behind the topics of the ROS interface, one episode at a time,
+//! in lockstep. On each state it publishes `/clock` (simulation time), `/env/state`,
+//! `/env/markers` and every agent's observation, then waits for each active agent's action for
+//! that step (re-sending the observations of those that have not answered, so that a sample lost
+//! while discovery settles costs a retry, not a step), then steps the world.
+//!
+//! What arrives on a topic never stops the simulator: an action that is late (another step),
+//! malformed, of the wrong length, non-finite or out of range is logged and the agent acts with
+//! the zero action; an agent that misses `max_missed` steps in a row is marked inactive for the
+//! rest of the episode, as if its energy had run out.
+
+use crate::markers;
+use crate::topics::{self, TopicError};
+use env_sim::{ACTION_DIM, EnvBatch, EpisodeScore, PerSpecies, Scenario, Species, TeamSpec};
+use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState, species};
+use msgs::rosgraph_msgs::Clock;
+use msgs::std_msgs::Header;
+use msgs::visualization_msgs::MarkerArray;
+use ros2_client::{Node, Publisher, Subscription};
+use rustdds::mio1::{Events, Interest, Poll, Token};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// The lockstep's patience.
+#[derive(Clone, Copy, Debug)]
+pub struct Lockstep {
+    /// How long the first state of the first episode waits for every agent: discovery.
+    pub start_timeout: Duration,
+    /// How long any later state waits for the actions.
+    pub step_timeout: Duration,
+    /// Observations of agents that have not answered are sent again this often.
+    pub resend: Duration,
+    /// Missed steps in a row after which an agent counts as lost (inactive).
+    pub max_missed: u32,
+}
+
+impl Default for Lockstep {
+    fn default() -> Self {
+        Lockstep {
+            start_timeout: Duration::from_secs(30),
+            step_timeout: Duration::from_secs(2),
+            resend: Duration::from_millis(50),
+            max_missed: 3,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Topic(#[from] TopicError),
+    #[error(transparent)]
+    Batch(#[from] env_sim::BatchError),
+    #[error("{0}")]
+    Io(String),
+    #[error("interrupted")]
+    Interrupted,
+}
+
+struct AgentLink {
+    agent_id: String,
+    species: Species,
+    /// Index within its species in the (one-episode) batch.
+    index: usize,
+    obs: Publisher<AgentObservation>,
+    act: Subscription<AgentAction>,
+    missed: u32,
+}
+
+/// What a played state shows a recorder: the state and the messages published on it.
+pub struct PublishedState<'a> {
+    pub batch: &'a EnvBatch,
+    /// The observations and dense rewards of this state.
+    pub out: &'a env_sim::StepOutput,
+    /// Observations in agent order (species-major), as published.
+    pub observations: &'a [AgentObservation],
+    /// The actions that produced this state, in agent order, as received (`None` on state 0 and
+    /// for agents that did not answer).
+    pub actions: &'a [Option<AgentAction>],
+    pub state: &'a EnvState,
+    pub clock: &'a Clock,
+    pub markers: &'a MarkerArray,
+}
+
+/// The simulator node of one scenario and team.
+pub struct SimulatorNode {
+    scenario: Scenario,
+    team: TeamSpec,
+    lockstep: Lockstep,
+    _node: Node,
+    agents: Vec<AgentLink>,
+    state_pub: Publisher<EnvState>,
+    markers_pub: Publisher<MarkerArray>,
+    clock_pub: Publisher<Clock>,
+    poll: Poll,
+    /// Episodes played so far: the next one's number on the wire and on the clock.
+    episodes_played: u32,
+    first_state_sent: bool,
+}
+
+impl SimulatorNode {
+    pub fn new(
+        ctx: &ros2_client::Context,
+        scenario: &Scenario,
+        team: TeamSpec,
+        lockstep: Lockstep,
+    ) -> Result<SimulatorNode, SimError> {
+        let mut node = topics::new_node(ctx, "/", "mcaa_sim")?;
+        let poll = Poll::new().map_err(|e| SimError::Io(e.to_string()))?;
+        let mut agents = Vec::new();
+        for s in Species::ALL {
+            for i in 0..team.count(s) {
+                let agent_id = env_sim::snapshot::agent_id(s, i);
+                let obs = topics::publisher(&mut node, &topics::observation(&agent_id))?;
+                let mut act = topics::subscription(&mut node, &topics::action(&agent_id))?;
+                poll.registry()
+                    .register(&mut act, Token(agents.len()), Interest::READABLE)
+                    .map_err(|e| SimError::Io(e.to_string()))?;
+                agents.push(AgentLink {
+                    agent_id,
+                    species: s,
+                    index: i,
+                    obs,
+                    act,
+                    missed: 0,
+                });
+            }
+        }
+        Ok(SimulatorNode {
+            scenario: scenario.clone(),
+            team,
+            lockstep,
+            state_pub: topics::publisher(&mut node, topics::ENV_STATE)?,
+            markers_pub: topics::publisher(&mut node, topics::ENV_MARKERS)?,
+            clock_pub: topics::publisher(&mut node, topics::CLOCK)?,
+            _node: node,
+            agents,
+            poll,
+            episodes_played: 0,
+            first_state_sent: false,
+        })
+    }
+
+    /// The agent ids of the team, in agent order.
+    pub fn agent_ids(&self) -> Vec<String> {
+        self.agents.iter().map(|a| a.agent_id.clone()).collect()
+    }
+
+    /// Plays one episode on `seed`; `on_state` sees every state with what was published on it.
+    pub fn run_episode(
+        &mut self,
+        seed: u64,
+        stop: &Arc<AtomicBool>,
+        mut on_state: impl FnMut(PublishedState<'_>),
+    ) -> Result<EpisodeScore, SimError> {
+        let episode = self.episodes_played;
+        let mut batch = EnvBatch::uniform(&self.scenario, self.team, 1)?;
+        let mut out = batch.new_output();
+        let mut actions = batch.new_actions();
+        batch.reset(&[seed], &mut out)?;
+        for a in &mut self.agents {
+            a.missed = 0;
+        }
+        let mut received: Vec<Option<AgentAction>> = vec![None; self.agents.len()];
+        let mut observations = self.publish_observations(&batch, &out, episode);
+        // The very first state goes out to watchers only once the team has answered it: by
+        // then discovery has settled, and a watcher started with the agents sees state 0 too
+        // (volatile topics keep nothing for late joiners).
+        let mut world_pending = !self.first_state_sent;
+        if !world_pending {
+            self.publish_world(
+                &batch,
+                &out,
+                episode,
+                &observations,
+                &received,
+                &mut on_state,
+            );
+        }
+        while !batch.is_done() {
+            if stop.load(Ordering::Relaxed) {
+                return Err(SimError::Interrupted);
+            }
+            let t = batch.t();
+            let timeout = if self.first_state_sent {
+                self.lockstep.step_timeout
+            } else {
+                self.lockstep.start_timeout
+            };
+            let heard;
+            (received, heard) = self.collect_actions(&batch, &out, episode, t, timeout, stop)?;
+            self.first_state_sent = true;
+            if world_pending {
+                let none = vec![None; self.agents.len()];
+                self.publish_world(&batch, &out, episode, &observations, &none, &mut on_state);
+                world_pending = false;
+            }
+            self.fill_actions(&mut batch, &received, &heard, &mut actions);
+            batch.step(&actions, &mut out);
+            observations = self.publish_observations(&batch, &out, episode);
+            self.publish_world(
+                &batch,
+                &out,
+                episode,
+                &observations,
+                &received,
+                &mut on_state,
+            );
+        }
+        self.episodes_played += 1;
+        Ok(batch.episode_score(0))
+    }
+
+    fn observation(
+        &self,
+        a: &AgentLink,
+        batch: &EnvBatch,
+        out: &env_sim::StepOutput,
+        stamp: msgs::builtin_interfaces::Time,
+    ) -> AgentObservation {
+        let dim = batch.obs_dim(a.species);
+        AgentObservation {
+            header: Header::world(stamp),
+            agent_id: a.agent_id.clone(),
+            species: species::of(a.species),
+            step: batch.t(),
+            data: out.obs[a.species][a.index * dim..(a.index + 1) * dim].to_vec(),
+            done: batch.is_done(),
+        }
+    }
+
+    fn stamp(&self, batch: &EnvBatch, episode: u32) -> msgs::builtin_interfaces::Time {
+        msgs::sim_time(episode, batch.t(), self.scenario.steps)
+    }
+
+    /// Publishes every agent's observation of the current state.
+    fn publish_observations(
+        &self,
+        batch: &EnvBatch,
+        out: &env_sim::StepOutput,
+        episode: u32,
+    ) -> Vec<AgentObservation> {
+        let stamp = self.stamp(batch, episode);
+        let observations: Vec<AgentObservation> = self
+            .agents
+            .iter()
+            .map(|a| self.observation(a, batch, out, stamp))
+            .collect();
+        for (a, o) in self.agents.iter().zip(&observations) {
+            topics::publish(&a.obs, o.clone(), Duration::from_millis(500)).unwrap_or_else(|e| {
+                tracing::warn!("cannot publish {}: {e}", topics::observation(&a.agent_id))
+            });
+        }
+        observations
+    }
+
+    /// Publishes `/clock`, `/env/state` and `/env/markers` of the current state and shows it
+    /// to `on_state`.
+    #[allow(clippy::too_many_arguments)]
+    fn publish_world(
+        &self,
+        batch: &EnvBatch,
+        out: &env_sim::StepOutput,
+        episode: u32,
+        observations: &[AgentObservation],
+        received: &[Option<AgentAction>],
+        on_state: &mut impl FnMut(PublishedState<'_>),
+    ) {
+        let stamp = self.stamp(batch, episode);
+        let clock = Clock { clock: stamp };
+        let state = msgs::state_to_msg(&batch.snapshot(0, episode), stamp);
+        let markers = markers::of_state(&state, &self.scenario);
+        let patience = Duration::from_millis(500);
+        let warn = |what: &str, e: String| tracing::warn!("cannot publish {what}: {e}");
+        topics::publish(&self.clock_pub, clock.clone(), patience)
+            .unwrap_or_else(|e| warn("/clock", e));
+        topics::publish(&self.state_pub, state.clone(), patience)
+            .unwrap_or_else(|e| warn(topics::ENV_STATE, e));
+        topics::publish(&self.markers_pub, markers.clone(), patience)
+            .unwrap_or_else(|e| warn(topics::ENV_MARKERS, e));
+        on_state(PublishedState {
+            batch,
+            out,
+            observations,
+            actions: received,
+            state: &state,
+            clock: &clock,
+            markers: &markers,
+        });
+    }
+
+    /// Waits for the actions of step `t` from every active agent, until `timeout`.
+    fn collect_actions(
+        &mut self,
+        batch: &EnvBatch,
+        out: &env_sim::StepOutput,
+        episode: u32,
+        t: u32,
+        timeout: Duration,
+        stop: &Arc<AtomicBool>,
+    ) -> Result<(Vec<Option<AgentAction>>, Vec<bool>), SimError> {
+        let mut got: Vec<Option<AgentAction>> = vec![None; self.agents.len()];
+        let mut heard = vec![false; self.agents.len()];
+        let mut refused = vec![false; self.agents.len()];
+        let waiting = |got: &[Option<AgentAction>], refused: &[bool], agents: &[AgentLink]| {
+            (0..agents.len())
+                .filter(|&k| {
+                    got[k].is_none()
+                        && !refused[k]
+                        && batch.agents(agents[k].species).active[agents[k].index]
+                })
+                .collect::<Vec<usize>>()
+        };
+        let stamp = self.stamp(batch, episode);
+        let start = Instant::now();
+        let mut last_send = Instant::now();
+        let mut events = Events::with_capacity(64);
+        loop {
+            for k in 0..self.agents.len() {
+                self.drain(k, t, stamp, &mut got, &mut heard, &mut refused);
+            }
+            let pending = waiting(&got, &refused, &self.agents);
+            if pending.is_empty() {
+                break;
+            }
+            if stop.load(Ordering::Relaxed) {
+                return Err(SimError::Interrupted);
+            }
+            let elapsed = start.elapsed();
+            if elapsed >= timeout {
+                for &k in &pending {
+                    tracing::warn!(agent = %self.agents[k].agent_id, step = t, "no action within {timeout:?}: zero action");
+                }
+                break;
+            }
+            if last_send.elapsed() >= self.lockstep.resend {
+                for &k in &pending {
+                    let o = self.observation(&self.agents[k], batch, out, stamp);
+                    let _ = topics::publish(&self.agents[k].obs, o, Duration::from_millis(50));
+                }
+                last_send = Instant::now();
+            }
+            let wait = self
+                .lockstep
+                .resend
+                .min(timeout - elapsed)
+                .max(Duration::from_micros(100));
+            if let Err(e) = self.poll.poll(&mut events, Some(wait))
+                && e.kind() != std::io::ErrorKind::Interrupted
+            {
+                return Err(SimError::Io(e.to_string()));
+            }
+        }
+        Ok((got, heard))
+    }
+
+    /// Takes every action waiting on agent `k`'s topic, keeping the first valid one for step `t`.
+    #[allow(clippy::too_many_arguments)]
+    fn drain(
+        &mut self,
+        k: usize,
+        t: u32,
+        stamp: msgs::builtin_interfaces::Time,
+        got: &mut [Option<AgentAction>],
+        heard: &mut [bool],
+        refused: &mut [bool],
+    ) {
+        let a = &self.agents[k];
+        loop {
+            let msg = match a.act.take() {
+                Ok(Some((msg, _))) => msg,
+                Ok(None) => return,
+                Err(e) => {
+                    tracing::warn!(agent = %a.agent_id, "undecodable action: {e:?}");
+                    continue;
+                }
+            };
+            heard[k] = true;
+            if got[k].is_some() || refused[k] {
+                continue; // a repeat of the answer already judged
+            }
+            let earlier = msg.header.stamp != stamp && msg.header.stamp.as_nanos() != 0;
+            if (msg.step < t || earlier) && msg.agent_id == a.agent_id {
+                // The answer to an observation sent again: its step is already played.
+                tracing::debug!(agent = %a.agent_id, step = t, "repeat answer for step {}", msg.step);
+                continue;
+            }
+            match check_action(a.species, &a.agent_id, t, stamp, &msg) {
+                Ok(()) => got[k] = Some(msg),
+                Err(why) => {
+                    // It answered, badly: the zero action, and no more waiting for it.
+                    tracing::warn!(agent = %a.agent_id, step = t, "action refused ({why}): zero action");
+                    refused[k] = true;
+                }
+            }
+        }
+    }
+
+    /// Copies the received actions into the batch's buffer: zero for every agent without a
+    /// valid one; an agent silent for `max_missed` steps in a row (nothing at all on its topic,
+    /// not even a malformed action) is lost and goes inactive.
+    fn fill_actions(
+        &mut self,
+        batch: &mut EnvBatch,
+        received: &[Option<AgentAction>],
+        heard: &[bool],
+        actions: &mut PerSpecies<Vec<f32>>,
+    ) {
+        for ((a, r), &heard) in self.agents.iter_mut().zip(received).zip(heard) {
+            let slot = &mut actions[a.species][a.index * ACTION_DIM..(a.index + 1) * ACTION_DIM];
+            match r {
+                Some(msg) => {
+                    slot.copy_from_slice(&msg.data);
+                    a.missed = 0;
+                }
+                None => {
+                    slot.fill(0.0);
+                    if heard {
+                        a.missed = 0;
+                    } else if batch.agents(a.species).active[a.index] {
+                        a.missed += 1;
+                        if a.missed >= self.lockstep.max_missed {
+                            tracing::warn!(agent = %a.agent_id, "{} steps without an action: inactive", a.missed);
+                            batch.deactivate(a.species, a.index);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Why an action for step `t` (the observation stamped `stamp`) cannot be used, if it cannot.
+/// An action carries its observation's stamp (episodes reuse step numbers); a zero stamp (a
+/// peer that leaves the header empty) is matched on the step alone.
+pub fn check_action(
+    s: Species,
+    agent_id: &str,
+    t: u32,
+    stamp: msgs::builtin_interfaces::Time,
+    msg: &AgentAction,
+) -> Result<(), String> {
+    if msg.agent_id != agent_id {
+        return Err(format!("addressed from {:?}", msg.agent_id));
+    }
+    if msg.step != t {
+        return Err(format!("for step {}, stale", msg.step));
+    }
+    if msg.header.stamp != stamp && msg.header.stamp.as_nanos() != 0 {
+        return Err(format!(
+            "stamped {:?}, from another episode",
+            msg.header.stamp
+        ));
+    }
+    if msg.data.len() != ACTION_DIM {
+        return Err(format!("{} values, want {ACTION_DIM}", msg.data.len()));
+    }
+    let (lo, hi) = (s.action_low(), s.action_high());
+    for (c, &v) in msg.data.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(format!("component {c} is {v}"));
+        }
+        if v < lo[c] || v > hi[c] {
+            return Err(format!(
+                "component {c} = {v} outside [{}, {}]",
+                lo[c], hi[c]
+            ));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,55 @@
+//! The same bundle, scenario and seeds over DDS and in process: every state equal, bit for bit.
+
+use crate::common::*;
+use env_sim::scripted::run_episodes;
+use env_sim::{EnvBatch, Scenario};
+use nodes::{AgentHost, AgentTimeouts, Lockstep, SimulatorNode};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[test]
+fn a_team_over_dds_plays_exactly_the_in_process_episode() {
+    let scenario = Scenario::load("loose").unwrap();
+    let team = small_team();
+    let bundle = random_bundle(&scenario, team, 3);
+    let seeds = [11u64, 12];
+
+    // In process: the bundle's controller over a batch of both episodes.
+    let mut batch = EnvBatch::uniform(&scenario, team, seeds.len()).unwrap();
+    let mut controller = bundle.controller(&batch).unwrap();
+    let mut want: Vec<Vec<String>> = vec![Vec::new(); seeds.len()];
+    run_episodes(&mut batch, &mut controller, &seeds, |b| {
+        for (e, w) in want.iter_mut().enumerate() {
+            w.push(serde_json::to_string(&b.snapshot(e, e as u32)).unwrap());
+        }
+    })
+    .unwrap();
+
+    // Over DDS: the team host on a thread, the simulator here.
+    const DOMAIN: u16 = 61;
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut host = AgentHost::new(&context(DOMAIN), &bundle, &[]).unwrap();
+    let host_stop = stop.clone();
+    let agents = std::thread::spawn(move || host.run(&host_stop, AgentTimeouts::default()));
+    let mut sim =
+        SimulatorNode::new(&context(DOMAIN), &scenario, team, Lockstep::default()).unwrap();
+    for (e, &seed) in seeds.iter().enumerate() {
+        let mut got = Vec::new();
+        let score = sim
+            .run_episode(seed, &stop, |p| {
+                got.push(serde_json::to_string(&p.batch.snapshot(0, e as u32)).unwrap());
+                // The message carries the same state.
+                assert_eq!(
+                    &msgs::state_from_msg(p.state).unwrap(),
+                    &p.batch.snapshot(0, e as u32)
+                );
+            })
+            .unwrap();
+        assert_eq!(got.len(), 61);
+        let first = got.iter().zip(&want[e]).position(|(a, b)| a != b);
+        assert_eq!(first, None, "episode {e} differs from state {first:?} on");
+        assert_eq!(score, batch.episode_score(e));
+    }
+    stop.store(true, Ordering::Relaxed);
+    agents.join().unwrap().unwrap();
+}

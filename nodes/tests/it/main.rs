@@ -1,0 +1,8 @@
+//! The nodes over real DDS on loopback, each test on a domain of its own: the lockstep equals
+//! the in-process run bit for bit; lost, killed and misbehaving agents; agents that outlive the
+//! simulator; the domain and discovery settings.
+
+mod common;
+mod faults;
+mod lockstep;
+mod settings;

@@ -1,0 +1,260 @@
+//! `mcaa launch`: a team over DDS on this machine, as a ROS 2 user runs one: the simulator node
+//! in this process, the agents as child processes (one per slot, or the team host), the
+//! episodes played in lockstep and scored as `simulate` scores them. Every process it started is
+//! stopped when it ends: on success, on error and on Ctrl-C.
+
+use super::simulate::{DumpLine, PolicyKind, Report};
+use super::stats::MeanStd;
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use env_sim::{Scenario, Species, episode_seed};
+use nodes::{DdsSettings, Lockstep, SimulatorNode};
+use policies::TeamBundle;
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+#[derive(Args, Debug)]
+pub struct LaunchArgs {
+    /// A preset or a scenario TOML file.
+    #[arg(long)]
+    pub scenario: String,
+    /// The frozen team bundle the agents run.
+    #[arg(long)]
+    pub bundle: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    pub episodes: u64,
+    /// Run seed: episode i uses seed S + i (as `simulate`). Defaults to the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Stage of a staged scenario (1-based).
+    #[arg(long, default_value_t = 1)]
+    pub stage: usize,
+    /// One agent process per slot, or one process hosting every slot as its own node.
+    #[arg(long, value_enum, default_value_t = AgentsMode::Process)]
+    pub agents: AgentsMode,
+    /// A slot served by an agent outside this command (an rclpy node, a robot): not started
+    /// here. Repeat for several.
+    #[arg(long)]
+    pub external: Vec<String>,
+    /// Print one JSON object on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write every state as JSON lines, as `simulate --dump` does (the actions are those the
+    /// simulator applied).
+    #[arg(long)]
+    pub dump: Option<PathBuf>,
+    /// Seconds the simulator waits for the agents' actions on each state.
+    #[arg(long, default_value_t = 2.0)]
+    pub step_timeout: f64,
+    /// Seconds it waits for every agent on the first state (discovery, process start).
+    #[arg(long, default_value_t = 30.0)]
+    pub start_timeout: f64,
+    /// Missed steps in a row after which an agent counts as lost (inactive).
+    #[arg(long, default_value_t = 3)]
+    pub max_missed: u32,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum AgentsMode {
+    Process,
+    Host,
+}
+
+/// The child processes; dropped, it asks each to stop (SIGTERM), then kills what is left.
+struct Children(Vec<(String, Child)>);
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.0 {
+            // SAFETY: plain signal to a child we started and have not reaped.
+            unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
+        }
+        let deadline = Instant::now() + Duration::from_secs(3);
+        for (name, c) in &mut self.0 {
+            loop {
+                match c.try_wait() {
+                    Ok(Some(_)) => break,
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(20))
+                    }
+                    _ => {
+                        tracing::warn!("{name} did not stop: killed");
+                        let _ = c.kill();
+                        let _ = c.wait();
+                        break;
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn spawn_agents(args: &LaunchArgs, bundle: &TeamBundle) -> Result<Children> {
+    let exe = std::env::current_exe().context("cannot find the mcaa binary")?;
+    let ours: Vec<String> = bundle
+        .meta
+        .slots
+        .iter()
+        .map(|s| s.agent_id.clone())
+        .filter(|s| !args.external.contains(s))
+        .collect();
+    let groups: Vec<Vec<String>> = match args.agents {
+        AgentsMode::Host if args.external.is_empty() => vec![vec![]],
+        AgentsMode::Host if ours.is_empty() => vec![],
+        AgentsMode::Host => vec![ours],
+        AgentsMode::Process => ours.into_iter().map(|s| vec![s]).collect(),
+    };
+    let mut children = Children(Vec::new());
+    for slots in groups {
+        let mut cmd = Command::new(&exe);
+        cmd.arg("agent").arg("--bundle").arg(&args.bundle);
+        for s in &slots {
+            cmd.arg("--slot").arg(s);
+        }
+        // The agents' own chatter stays out of the report unless the user asks for it.
+        if std::env::var_os("RUST_LOG").is_none() {
+            cmd.env("RUST_LOG", "warn,rustdds=off,ros2_client=error");
+        }
+        cmd.stdin(Stdio::null()).stdout(Stdio::null());
+        let name = if slots.len() != 1 {
+            "team host".to_string()
+        } else {
+            slots.join(",")
+        };
+        let child = cmd
+            .spawn()
+            .with_context(|| format!("cannot start the agent process for {name}"))?;
+        children.0.push((name, child));
+    }
+    Ok(children)
+}
+
+pub fn run(args: LaunchArgs) -> Result<()> {
+    let full = Scenario::load(&args.scenario)?;
+    if args.stage == 0 {
+        bail!("--stage counts from 1");
+    }
+    let scenario = full.stage(args.stage - 1)?;
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    for (name, v) in [
+        ("--step-timeout", args.step_timeout),
+        ("--start-timeout", args.start_timeout),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{name} must be a positive number of seconds");
+        }
+    }
+    let bundle = TeamBundle::load(&args.bundle)?;
+    bundle.check_fits(&scenario)?;
+    for x in &args.external {
+        if !bundle.meta.slots.iter().any(|s| &s.agent_id == x) {
+            bail!("--external {x}: the bundle has no such slot");
+        }
+    }
+    let team = bundle.team();
+    let seed = args.seed.unwrap_or(scenario.seed);
+    let settings = DdsSettings::from_env()?;
+    let stop = nodes::stop_on_signals();
+    let ctx = settings.context()?;
+    let lockstep = Lockstep {
+        start_timeout: Duration::from_secs_f64(args.start_timeout),
+        step_timeout: Duration::from_secs_f64(args.step_timeout),
+        max_missed: args.max_missed.max(1),
+        ..Lockstep::default()
+    };
+    let mut sim = SimulatorNode::new(&ctx, &scenario, team, lockstep)?;
+    let mut dump = match &args.dump {
+        Some(p) => Some(BufWriter::new(
+            std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
+        )),
+        None => None,
+    };
+    let _children = spawn_agents(&args, &bundle)?;
+    tracing::info!(
+        domain = settings.domain_id,
+        "simulator up, {} agents ({:?})",
+        team.total(),
+        args.agents
+    );
+    let (mut fitness, mut visited) = (Vec::new(), Vec::new());
+    let mut io_error: Option<std::io::Error> = None;
+    for i in 0..args.episodes {
+        let score = sim
+            .run_episode(episode_seed(seed, i), &stop, |p| {
+                let Some(w) = dump.as_mut() else { return };
+                if io_error.is_some() {
+                    return;
+                }
+                let b = p.batch;
+                let credit = b.individual_fitness(0);
+                let mut line = DumpLine {
+                    state: b.snapshot(0, i as u32),
+                    actions: (b.t() > 0).then(Vec::new),
+                    reward: Vec::new(),
+                    credit: Vec::new(),
+                };
+                let mut k = 0;
+                for s in Species::ALL {
+                    for j in b.range(s, 0) {
+                        if let Some(a) = line.actions.as_mut() {
+                            let applied = p.actions[k]
+                                .as_ref()
+                                .map(|m| [m.data[0], m.data[1], m.data[2]])
+                                .unwrap_or([0.0; 3]);
+                            a.push(applied);
+                        }
+                        line.reward.push(p.out.reward[s][j]);
+                        line.credit.push(credit[s][j]);
+                        k += 1;
+                    }
+                }
+                let r = serde_json::to_writer(&mut *w, &line)
+                    .map_err(std::io::Error::from)
+                    .and_then(|_| w.write_all(b"\n"));
+                if let Err(e) = r {
+                    io_error = Some(e);
+                }
+            })
+            .map_err(|e| match e {
+                nodes::SimError::Interrupted => anyhow::anyhow!("interrupted"),
+                e => e.into(),
+            })?;
+        if let Some(e) = io_error.take() {
+            return Err(e).context("cannot write the dump");
+        }
+        fitness.push(score.team_fitness);
+        visited.push(score.fraction_visited());
+    }
+    if let Some(mut w) = dump {
+        w.flush().context("cannot write the dump")?;
+    }
+    let report = Report {
+        scenario: full.name.clone(),
+        stage: args.stage,
+        stages: full.stage_count(),
+        policy: PolicyKind::Bundle,
+        episodes: args.episodes,
+        seed,
+        bundle: Some(args.bundle.display().to_string()),
+        run_id: Some(bundle.meta.run_id.clone()),
+        team,
+        pois: scenario.poi_count(),
+        team_fitness: MeanStd::of(&fitness),
+        fraction_visited: MeanStd::of(&visited),
+    };
+    report.print(
+        args.json,
+        &format!(
+            "bundle {} over DDS ({})",
+            args.bundle.display(),
+            match args.agents {
+                AgentsMode::Process => "a process per agent",
+                AgentsMode::Host => "team host",
+            }
+        ),
+    )
+}

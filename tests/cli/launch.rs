@@ -1,0 +1,164 @@
+//! `mcaa launch` and `mcaa agent` from the outside: a team over DDS, as separate processes per
+//! agent and as the team host, plays exactly what `simulate --bundle` plays; agents refuse a
+//! slot their bundle lacks and give up on a simulator that never comes.
+
+use crate::common::{self, mcaa};
+use env_sim::{PerSpecies, Scenario, Species};
+use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
+use policies::{Noise, Policy, TeamBundle};
+use serde_json::Value;
+use std::process::Command;
+
+pub fn bundle_file(dir: &std::path::Path) -> std::path::PathBuf {
+    let scenario = Scenario::load("loose").unwrap();
+    let mut noise = Noise::new(21);
+    let policies = Species::ALL
+        .iter()
+        .map(|&s| {
+            Policy::new(
+                PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN),
+                &mut noise,
+            )
+        })
+        .collect();
+    let team = env_sim::TeamSpec::new(4, 2, 2);
+    let b = TeamBundle::new(
+        "loose",
+        "cli-test",
+        policies,
+        PerSpecies::from_fn(|s| vec![s.index(); team.count(s)]),
+    )
+    .unwrap();
+    let path = dir.join("team.safetensors");
+    b.save(&path).unwrap();
+    path
+}
+
+/// The states of a dump by episode and step, without the actions: `simulate` dumps what the
+/// policies wrote, `launch` what the simulator applied (the same, clamped into range).
+fn states(path: &std::path::Path) -> Vec<Value> {
+    let mut v: Vec<Value> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("actions");
+            v
+        })
+        .collect();
+    v.sort_by_key(|s| (s["episode"].as_u64(), s["step"].as_u64()));
+    v
+}
+
+fn launch(domain: &str, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .arg("launch")
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain)
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn launch_over_dds_equals_simulate_bit_for_bit() {
+    let dir = common::temp_dir("launch");
+    let bundle = bundle_file(&dir);
+    let b = bundle.to_str().unwrap();
+    let want = dir.join("simulate.jsonl");
+    let sim = mcaa(&[
+        "simulate",
+        "--scenario",
+        "loose",
+        "--bundle",
+        b,
+        "--episodes",
+        "2",
+        "--seed",
+        "40",
+        "--json",
+        "--dump",
+        want.to_str().unwrap(),
+    ]);
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let sim: Value = serde_json::from_slice(&sim.stdout).unwrap();
+    for (mode, domain) in [("host", "71"), ("process", "72")] {
+        let got = dir.join(format!("{mode}.jsonl"));
+        let out = launch(
+            domain,
+            &[
+                "--scenario",
+                "loose",
+                "--bundle",
+                b,
+                "--episodes",
+                "2",
+                "--seed",
+                "40",
+                "--json",
+                "--agents",
+                mode,
+                "--dump",
+                got.to_str().unwrap(),
+            ],
+        );
+        assert!(
+            out.status.success(),
+            "{mode}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(r["team_fitness"], sim["team_fitness"], "{mode}");
+        assert_eq!(r["fraction_visited"], sim["fraction_visited"], "{mode}");
+        let (a, w) = (states(&got), states(&want));
+        assert_eq!(a.len(), 122);
+        let first = a.iter().zip(&w).position(|(x, y)| x != y);
+        assert_eq!(first, None, "{mode}: states differ from line {first:?} on");
+        // Every process it started is gone.
+        let left = Command::new("pgrep")
+            .args(["-f", &format!("agent --bundle {b}")])
+            .output()
+            .unwrap();
+        assert!(left.stdout.is_empty(), "{mode}: agents left running");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_agent_refuses_a_slot_its_bundle_lacks_and_gives_up_without_a_simulator() {
+    let dir = common::temp_dir("agent-refusals");
+    let bundle = bundle_file(&dir);
+    let b = bundle.to_str().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(["agent", "--bundle", b, "--slot", "rover_7"])
+        .env("ROS_DOMAIN_ID", "73")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no slot \"rover_7\"") && err.contains("rover_3"),
+        "{err}"
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "agent",
+            "--bundle",
+            b,
+            "--slot",
+            "rover_1",
+            "--start-timeout",
+            "0.5",
+        ])
+        .env("ROS_DOMAIN_ID", "74")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no observation arrived"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -84,6 +84,12 @@ fn main() {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("team.safetensors");
         b.save(&path).unwrap();
+        // The simulator's participant first, as `mcaa launch` does: on loopback, RustDDS
+        // announces itself to the first 12 participant ids of a domain only, so the node every
+        // agent must find has to hold one of them.
+        let c = ctx(92);
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut sim = SimulatorNode::new(&c, &scenario, team, Lockstep::default()).unwrap();
         let mut children: Vec<std::process::Child> = b
             .meta
             .slots
@@ -97,9 +103,6 @@ fn main() {
                     .unwrap()
             })
             .collect();
-        let c = ctx(92);
-        let stop = Arc::new(AtomicBool::new(false));
-        let mut sim = SimulatorNode::new(&c, &scenario, team, Lockstep::default()).unwrap();
         let rate = steps_per_second(&mut sim, 10, &stop);
         println!("process per agent:  {rate:8.0} steps/s");
         for ch in &mut children {

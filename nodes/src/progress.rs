@@ -26,4 +26,10 @@ impl ProgressPublisher {
             tracing::warn!("cannot publish {}: {e}", topics::LEARNER_PROGRESS);
         }
     }
+
+    /// Keeps the node up a moment so that the last message, published reliably, reaches its
+    /// subscribers before the process (and its participant) goes away.
+    pub fn linger(&self) {
+        std::thread::sleep(Duration::from_millis(500));
+    }
 }

@@ -208,6 +208,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
         bar.println(&summary);
     }
     bar.finish_and_clear();
+    if let Some((p, _)) = &progress {
+        p.linger();
+    }
     // Also when no step ran (a resumed run already at its target): the outputs are rewritten
     // from the checkpoint, so a newer `mcaa` redraws an older run's plots.
     if !run.history.is_empty() {

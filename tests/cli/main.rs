@@ -6,5 +6,6 @@ mod dump_rules;
 mod launch;
 mod ppo;
 mod python_peer;
+mod ros_lifecycle;
 mod simulate;
 mod train;

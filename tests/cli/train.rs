@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use crate::common;
 use common::{mcaa, temp_dir};
 
-const TINY: &str = r#"
+pub const TINY: &str = r#"
 [islands]
 population = 4
 qd_iterations = 2

@@ -1,0 +1,152 @@
+//! Processes of the ROS side stop cleanly: an agent on SIGTERM, `mcaa launch` on Ctrl-C with
+//! every agent it started; `mcaa train --ros` publishes its progress.
+
+use crate::common;
+use msgs::mcaa_msgs::TrainingProgress;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn wait_exit(child: &mut std::process::Child, limit: Duration) -> Option<std::process::ExitStatus> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if let Some(s) = child.try_wait().unwrap() {
+            return Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    None
+}
+
+fn signal(child: &std::process::Child, sig: libc::c_int) {
+    // SAFETY: a signal to a child of this test that has not been reaped.
+    unsafe { libc::kill(child.id() as libc::pid_t, sig) };
+}
+
+#[test]
+fn an_agent_stops_cleanly_on_sigterm() {
+    let dir = common::temp_dir("agent-sigterm");
+    let bundle = crate::launch::bundle_file(&dir);
+    let mut agent = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(["agent", "--bundle", bundle.to_str().unwrap()])
+        .env("ROS_DOMAIN_ID", "76")
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    signal(&agent, libc::SIGTERM);
+    let status = wait_exit(&mut agent, Duration::from_secs(5)).expect("stopped within 5 s");
+    assert!(status.success(), "{status:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn launch_interrupted_stops_every_agent_it_started() {
+    let dir = common::temp_dir("launch-sigint");
+    let bundle = crate::launch::bundle_file(&dir);
+    let b = bundle.to_str().unwrap().to_string();
+    let mut launch = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "launch",
+            "--scenario",
+            "loose",
+            "--bundle",
+            &b,
+            "--episodes",
+            "100000",
+        ])
+        .env("ROS_DOMAIN_ID", "77")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let agents = || {
+        let o = Command::new("pgrep")
+            .args(["-f", &format!("agent --bundle {b}")])
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&o.stdout).lines().count()
+    };
+    // Running: 8 agent processes.
+    let start = Instant::now();
+    while agents() < 8 && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(agents(), 8);
+    std::thread::sleep(Duration::from_millis(500));
+    signal(&launch, libc::SIGINT);
+    let status = wait_exit(&mut launch, Duration::from_secs(10)).expect("launch stopped");
+    assert!(!status.success(), "an interrupted launch reports it");
+    let err = String::from_utf8_lossy(&launch.wait_with_output().unwrap().stderr).into_owned();
+    assert!(err.contains("interrupted"), "{err}");
+    assert_eq!(agents(), 0, "agents left running");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn train_publishes_its_progress_on_ros() {
+    let dir = common::temp_dir("train-ros");
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(&cfg, crate::train::TINY).unwrap();
+    let ctx = nodes::DdsSettings {
+        domain_id: 78,
+        range: nodes::DiscoveryRange::Localhost,
+    }
+    .context()
+    .unwrap();
+    let mut node = nodes::topics::new_node(&ctx, "/", "progress_probe").unwrap();
+    let sub =
+        nodes::topics::subscription::<TrainingProgress>(&mut node, nodes::topics::LEARNER_PROGRESS)
+            .unwrap();
+    let mut train = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "train",
+            "--scenario",
+            "loose",
+            "--config",
+            cfg.to_str().unwrap(),
+        ])
+        .args([
+            "--out",
+            dir.join("run").to_str().unwrap(),
+            "--iterations",
+            "2",
+            "--seed",
+            "7",
+            "--ros",
+        ])
+        .env("ROS_DOMAIN_ID", "78")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read while it runs: a reader may drop what a writer that is gone had sent.
+    let mut got = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let status = loop {
+        while let Ok(Some((m, _))) = sub.take() {
+            got.push(m);
+        }
+        if let Some(s) = train.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "train did not finish");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert!(status.success(), "{:?}", train.wait_with_output().unwrap());
+    // Discovery may miss the first step's message; the second one arrives.
+    let last = got.last().expect("no /learner/progress received");
+    assert_eq!(last.iteration, 2);
+    assert_eq!(last.species, ["rover", "drone", "comms"]);
+    assert!((last.mu.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+    let metrics = std::fs::read_to_string(dir.join("run/metrics.jsonl")).unwrap();
+    let m: serde_json::Value = serde_json::from_str(metrics.lines().last().unwrap()).unwrap();
+    assert_eq!(
+        last.best_team_fitness,
+        m["best_team_fitness"].as_f64().unwrap()
+    );
+    assert_eq!(
+        last.archive_sizes[0] as u64,
+        m["archive_rover"].as_u64().unwrap()
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -4,36 +4,18 @@
 //!
 //! `cargo bench -p nodes --bench lockstep` (release; builds `mcaa-agent` for the process case).
 
-use env_sim::{PerSpecies, Scenario, Species};
+use env_sim::{Scenario, Species};
 use msgs::mcaa_msgs::{AgentAction, AgentObservation};
 use nodes::{
     AgentHost, AgentTimeouts, DdsSettings, DiscoveryRange, Lockstep, SimulatorNode, topics,
 };
-use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
-use policies::{Noise, Policy, TeamBundle};
+use policies::TeamBundle;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 fn bundle(scenario: &Scenario) -> TeamBundle {
-    let mut noise = Noise::new(1);
-    let policies = Species::ALL
-        .iter()
-        .map(|&s| {
-            Policy::new(
-                PolicySpec::for_scenario(scenario, s, &DEFAULT_HIDDEN),
-                &mut noise,
-            )
-        })
-        .collect();
-    let team = scenario.team;
-    TeamBundle::new(
-        &scenario.name,
-        "bench",
-        policies,
-        PerSpecies::from_fn(|s| vec![s.index(); team.count(s)]),
-    )
-    .unwrap()
+    TeamBundle::untrained(scenario, scenario.team, 1)
 }
 
 fn ctx(domain: u16) -> ros2_client::Context {

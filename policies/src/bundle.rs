@@ -118,6 +118,27 @@ impl TeamBundle {
         Ok(b)
     }
 
+    /// A team of fresh (untrained) policies, one per species, every slot of `team` on its
+    /// species' policy: what training starts from, and a stand-in for wiring and timing tests.
+    pub fn untrained(scenario: &Scenario, team: TeamSpec, seed: u64) -> TeamBundle {
+        let mut noise = crate::Noise::new(seed);
+        let policies = Species::ALL
+            .iter()
+            .map(|&s| {
+                let spec =
+                    crate::PolicySpec::for_scenario(scenario, s, &crate::policy::DEFAULT_HIDDEN);
+                Policy::new(spec, &mut noise)
+            })
+            .collect();
+        TeamBundle::new(
+            &scenario.name,
+            "untrained",
+            policies,
+            PerSpecies::from_fn(|s| vec![s.index(); team.count(s)]),
+        )
+        .expect("one policy per species fits any team")
+    }
+
     /// The team composition the slots make.
     pub fn team(&self) -> TeamSpec {
         let n = |s: Species| self.meta.slots.iter().filter(|x| x.species == s).count();

@@ -3,32 +3,15 @@
 //! slot their bundle lacks and give up on a simulator that never comes.
 
 use crate::common::{self, mcaa};
-use env_sim::{PerSpecies, Scenario, Species};
-use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
-use policies::{Noise, Policy, TeamBundle};
+use env_sim::Scenario;
+use policies::TeamBundle;
 use serde_json::Value;
 use std::process::Command;
 
+/// An untrained bundle of 4 rovers, 2 drones and 2 comms, saved in `dir`.
 pub fn bundle_file(dir: &std::path::Path) -> std::path::PathBuf {
     let scenario = Scenario::load("loose").unwrap();
-    let mut noise = Noise::new(21);
-    let policies = Species::ALL
-        .iter()
-        .map(|&s| {
-            Policy::new(
-                PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN),
-                &mut noise,
-            )
-        })
-        .collect();
-    let team = env_sim::TeamSpec::new(4, 2, 2);
-    let b = TeamBundle::new(
-        "loose",
-        "cli-test",
-        policies,
-        PerSpecies::from_fn(|s| vec![s.index(); team.count(s)]),
-    )
-    .unwrap();
+    let b = TeamBundle::untrained(&scenario, env_sim::TeamSpec::new(4, 2, 2), 21);
     let path = dir.join("team.safetensors");
     b.save(&path).unwrap();
     path

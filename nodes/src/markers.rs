@@ -117,3 +117,48 @@ pub fn of_state(state: &EnvState, scenario: &env_sim::Scenario) -> MarkerArray {
     }
     MarkerArray { markers }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_state_draws_as_markers_in_the_world_frame() {
+        let scenario = env_sim::Scenario::load("loose").unwrap();
+        let mut batch = env_sim::EnvBatch::uniform(&scenario, scenario.team, 1).unwrap();
+        let mut out = batch.new_output();
+        batch.reset(&[3], &mut out).unwrap();
+        let state = msgs::state_to_msg(&batch.snapshot(0, 0), msgs::sim_time(0, 0, 60));
+        let m = of_state(&state, &scenario).markers;
+        // DELETEALL, the floor, 24 POIs, 20 agents and their 20 radii (all active on state 0).
+        assert_eq!(m.len(), 1 + 1 + 24 + 20 + 20);
+        assert_eq!(m[0].action, marker::DELETEALL);
+        assert!(m.iter().all(|x| x.header.frame_id == "world"));
+        let ns = |n: &str| m.iter().filter(|x| x.ns == n).count();
+        assert_eq!((ns("pois"), ns("agents"), ns("radii")), (24, 20, 20));
+        let agent = |id: &str| m.iter().find(|x| x.ns == "agents" && x.text == id).unwrap();
+        assert_eq!(agent("rover_0").color, ROVER);
+        assert_eq!(agent("drone_0").color, DRONE);
+        assert_eq!(agent("comms_0").color, COMMS);
+        // A rover's radius disc is 2 o wide at its position; a drone's footprint a square.
+        let radius = |k: usize| {
+            m.iter()
+                .find(|x| x.ns == "radii" && x.id == k as i32)
+                .unwrap()
+        };
+        assert_eq!(radius(0).scale.x, 6.0);
+        assert_eq!(radius(0).pose.position.x, state.agents[0].x as f64);
+        assert_eq!(radius(10).r#type, marker::CUBE);
+        assert_eq!(radius(10).scale.x, 10.0);
+        // Undetected low-power POIs are faint; kinds have their colours.
+        for (p, mk) in state.pois.iter().zip(m.iter().filter(|x| x.ns == "pois")) {
+            let want = if p.low_power {
+                if p.detected { 1.0 } else { 0.35 }
+            } else {
+                1.0
+            };
+            assert_eq!(mk.color.a, want);
+            assert_eq!(mk.pose.position.x, p.x as f64);
+        }
+    }
+}

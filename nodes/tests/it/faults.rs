@@ -254,3 +254,83 @@ fn a_wrong_length_observation_is_not_answered() {
     stop.store(true, Ordering::Relaxed);
     agent.join().unwrap().unwrap();
 }
+
+/// Arbitrary bytes published as an action (on the simulator's subscription) and as an
+/// observation (on an agent's) are refused by the decoders and change nothing: the episode
+/// equals the in-process one.
+#[test]
+fn garbage_on_the_subscribed_topics_changes_nothing() {
+    #[derive(serde::Serialize, Clone)]
+    struct Garbage {
+        bytes: Vec<u8>,
+    }
+    let scenario = Scenario::load("loose").unwrap();
+    let team = small_team();
+    let bundle = random_bundle(&scenario, team, 9);
+    let mut batch = env_sim::EnvBatch::uniform(&scenario, team, 1).unwrap();
+    let mut controller = bundle.controller(&batch).unwrap();
+    let mut want = Vec::new();
+    env_sim::scripted::run_episodes(&mut batch, &mut controller, &[13], |b| {
+        want.push(serde_json::to_string(&b.snapshot(0, 0)).unwrap())
+    })
+    .unwrap();
+
+    const DOMAIN: u16 = 68;
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut host = AgentHost::new(&context(DOMAIN), &bundle, &[]).unwrap();
+    let s1 = stop.clone();
+    let agents = std::thread::spawn(move || host.run(&s1, AgentTimeouts::default()));
+    let mut node = topics::new_node(&context(DOMAIN), "/", "vandal").unwrap();
+    let garbage_pub = |node: &mut ros2_client::Node, topic: &str, ty: &str| {
+        let t = node
+            .create_topic(
+                &ros2_client::Name::parse(topic).unwrap(),
+                ros2_client::MessageTypeName::new("mcaa_msgs", ty),
+                &topics::qos(),
+            )
+            .unwrap();
+        node.create_publisher::<Garbage>(&t, None).unwrap()
+    };
+    let on_action = garbage_pub(&mut node, &topics::action("rover_0"), "AgentAction");
+    let on_obs = garbage_pub(
+        &mut node,
+        &topics::observation("rover_1"),
+        "AgentObservation",
+    );
+    let s2 = stop.clone();
+    let vandal = std::thread::spawn(move || {
+        let _node = node;
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut sent = 0;
+        while !s2.load(Ordering::Relaxed) {
+            let len = (x % 97) as usize;
+            let bytes: Vec<u8> = (0..len)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    x as u8
+                })
+                .collect();
+            let _ = on_action.publish(Garbage {
+                bytes: bytes.clone(),
+            });
+            let _ = on_obs.publish(Garbage { bytes });
+            sent += 1;
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        sent
+    });
+    let mut sim =
+        SimulatorNode::new(&context(DOMAIN), &scenario, team, Lockstep::default()).unwrap();
+    let mut got = Vec::new();
+    sim.run_episode(13, &stop, |p| {
+        got.push(serde_json::to_string(&p.batch.snapshot(0, 0)).unwrap())
+    })
+    .unwrap();
+    stop.store(true, Ordering::Relaxed);
+    let sent = vandal.join().unwrap();
+    agents.join().unwrap().unwrap();
+    assert!(sent > 20, "only {sent} garbage messages");
+    assert_eq!(got, want);
+}

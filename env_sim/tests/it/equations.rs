@@ -184,6 +184,8 @@ fn coupled_capture_and_best_score() {
         "team fitness",
     );
     assert_eq!(batch.episode_score(0).pois_visited, 1);
+    assert_eq!(batch.episode_score(0).fraction_visited(), 1.0);
+    assert_eq!(batch.teams(), &[s.team]);
 }
 
 /// No comms in reach means no capture, whatever the rovers do.
@@ -490,6 +492,11 @@ fn rover_detection_at_radius_10_over_repeated_draws() {
         value = 10.0
         low_power = true
         positions = [[30.0, 40.1]]
+        [[pois]]
+        count = 1
+        value = 10.0
+        low_power = true
+        positions = [[19.9, 30.0]]
         "#,
     );
     let n = 20_000;
@@ -508,8 +515,9 @@ fn rover_detection_at_radius_10_over_repeated_draws() {
         // Detected by state t: 1 - 0.9^t.
         let p = 1.0 - 0.9f64.powi(t);
         assert_rate(detected(&batch, 0), n, p, &format!("detected by state {t}"));
-        // At 10.1 > o = 10: never.
+        // At 10.1 > o = 10, above or to the left: never.
         assert_eq!(detected(&batch, 1), 0, "outside the radius on state {t}");
+        assert_eq!(detected(&batch, 2), 0, "outside the radius on state {t}");
     }
 }
 
@@ -834,4 +842,30 @@ fn timed_low_power_poi() {
     batch.step(&actions, &mut out);
     assert_eq!(batch.pois().value[0], 29.0);
     assert_eq!(out.obs[ROVER][5], 29.0);
+}
+
+/// Of two stations only the second covers the POI: the capture counts, and the credit is
+/// the second's.
+#[test]
+fn the_covering_station_is_found_among_several() {
+    let s = scenario(
+        r#"
+        name = "stations"
+        team = { rovers = 1, drones = 0, comms = 2 }
+        start = { rovers = [[20.0, 20.0]], comms = [[40.0, 40.0], [22.0, 20.0]] }
+        [[pois]]
+        count = 1
+        value = 10.0
+        positions = [[20.0, 20.0]]
+        [[pois]]
+        count = 1
+        value = 10.0
+        positions = [[45.0, 45.0]]
+        "#,
+    );
+    let (batch, _, _) = one_episode(&s);
+    // POI 0: the rover on it, comms_1 at d = 2 covers it (comms_0 is 28 away): 10 / max(0, 1).
+    assert_eq!(batch.pois().best[0], 10.0);
+    assert_eq!(batch.individual_fitness(0)[COMMS], vec![0.0, 10.0]);
+    assert_eq!(batch.episode_score(0).fraction_visited(), 0.5);
 }

@@ -210,3 +210,33 @@ fn different_seeds_place_differently() {
         }
     }
 }
+
+/// POIs are uniform over the world outside the start square: the horizontal band beside the
+/// square (|y - cy| <= 5, |x - cx| > 5) holds 400 of the 2400 square units, 1/6 of them.
+#[test]
+fn pois_are_uniform_outside_the_start_square() {
+    let s = preset("loose");
+    let n = 500;
+    let b = play(
+        &s,
+        vec![s.team; n],
+        &(0..n as u64).collect::<Vec<_>>(),
+        &[0.0],
+        |_, _| {},
+    );
+    let (mut band, mut all) = (0usize, 0usize);
+    for k in 0..b.pois().x.len() {
+        let (x, y) = (b.pois().x[k], b.pois().y[k]);
+        all += 1;
+        if (y - 25.0).abs() <= 5.0 && (x - 25.0).abs() > 5.0 {
+            band += 1;
+        }
+    }
+    let p = 1.0 / 6.0;
+    let sd = (p * (1.0 - p) / all as f64).sqrt();
+    let rate = band as f64 / all as f64;
+    assert!(
+        (rate - p).abs() < 5.0 * sd,
+        "band holds {rate}, want {p} (sd {sd})"
+    );
+}

@@ -28,7 +28,13 @@ fn rover_gains_by_hand() {
         "#,
     );
     let mut batch = EnvBatch::uniform(&s, s.team, 1).unwrap();
+    assert_eq!(
+        batch.reward_kind(),
+        RewardKind::Dense,
+        "the default is eq. 10"
+    );
     batch.set_reward(RewardKind::Increment);
+    assert_eq!(batch.reward_kind(), RewardKind::Increment);
     let mut out = batch.new_output();
     let mut act = batch.new_actions();
     batch.reset(&[0], &mut out).unwrap();

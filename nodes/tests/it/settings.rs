@@ -16,3 +16,32 @@ fn domain_and_discovery_range_follow_the_ros_variables() {
     let e = DdsSettings::from_values(None, Some("EVERYWHERE")).unwrap_err();
     assert!(e.to_string().contains("LOCALHOST"), "{e}");
 }
+
+/// A robot runs inference only: the nodes (and `mcaa-agent`) link no candle, no training code.
+#[test]
+fn the_agent_node_builds_without_candle() {
+    let out = std::process::Command::new(env!("CARGO"))
+        .args([
+            "tree",
+            "-p",
+            "nodes",
+            "-e",
+            "normal",
+            "--prefix",
+            "none",
+            "--offline",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let tree = String::from_utf8_lossy(&out.stdout);
+    assert!(tree.contains("policies v"), "{tree}");
+    assert!(tree.contains("rustdds v"), "{tree}");
+    let candle: Vec<&str> = tree.lines().filter(|l| l.contains("candle")).collect();
+    assert!(candle.is_empty(), "candle in the agent's build: {candle:?}");
+}

@@ -7,7 +7,7 @@ use super::simulate::{DumpLine, PolicyKind, Report};
 use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use env_sim::{Scenario, Species, episode_seed};
+use env_sim::{Species, episode_seed};
 use nodes::{DdsSettings, Lockstep, SimulatorNode};
 use policies::TeamBundle;
 use std::io::{BufWriter, Write};
@@ -132,11 +132,7 @@ fn spawn_agents(args: &LaunchArgs, bundle: &TeamBundle) -> Result<Children> {
 }
 
 pub fn run(args: LaunchArgs) -> Result<()> {
-    let full = Scenario::load(&args.scenario)?;
-    if args.stage == 0 {
-        bail!("--stage counts from 1");
-    }
-    let scenario = full.stage(args.stage - 1)?;
+    let (full, scenario) = super::simulate::load_stage(&args.scenario, args.stage)?;
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }

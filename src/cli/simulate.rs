@@ -136,12 +136,18 @@ impl DumpLine {
     }
 }
 
-pub fn run(args: SimulateArgs) -> Result<()> {
-    let full = Scenario::load(&args.scenario)?;
-    if args.stage == 0 {
+/// The scenario named on the command line and its `stage` (1-based): (the whole, the stage).
+pub(crate) fn load_stage(name: &str, stage: usize) -> Result<(Scenario, Scenario)> {
+    let full = Scenario::load(name)?;
+    if stage == 0 {
         bail!("--stage counts from 1");
     }
-    let scenario = full.stage(args.stage - 1)?;
+    let scenario = full.stage(stage - 1)?;
+    Ok((full, scenario))
+}
+
+pub fn run(args: SimulateArgs) -> Result<()> {
+    let (full, scenario) = load_stage(&args.scenario, args.stage)?;
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }

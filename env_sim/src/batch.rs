@@ -844,18 +844,7 @@ impl EnvBatch {
                     continue;
                 }
             }
-            if c == 1 {
-                let m = scratch
-                    .iter()
-                    .copied()
-                    .reduce(|a, b| if b.0 < a.0 { b } else { a })
-                    .unwrap();
-                scratch[0] = m;
-            } else {
-                scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            }
-            let sum: f32 = scratch[..c].iter().map(|(d, _)| d.max(1.0)).sum();
-            let score = v * c as f32 / sum;
+            let score = capture_score(v, c, scratch);
             if score > pois.best[k] {
                 pois.best[k] = score;
                 pois.best_step[k] = self.t;
@@ -918,4 +907,26 @@ impl EnvBatch {
         let f = self.individual_fitness(e);
         PerSpecies::from_fn(|s| f[s].iter().sum())
     }
+}
+
+/// Eq. 8's score of a POI of current value `v` and coupling `c` (at least 1), given the active
+/// rovers within their radius of it as (distance, index), at least `c` of them: `v c` over the
+/// summed `max(d, 1)` of the `c` closest. Leaves those `c` first in `in_range`, closest first,
+/// ties to the lower index, for the credit. The batch and [`EnvState::poi_scores`]
+/// (recomputing from a recorded state) share it, so both give the same bits.
+///
+/// [`EnvState::poi_scores`]: crate::EnvState::poi_scores
+pub(crate) fn capture_score(v: f32, c: usize, in_range: &mut [(f32, u32)]) -> f32 {
+    if c == 1 {
+        let m = in_range
+            .iter()
+            .copied()
+            .reduce(|a, b| if b.0 < a.0 { b } else { a })
+            .unwrap();
+        in_range[0] = m;
+    } else {
+        in_range.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    }
+    let sum: f32 = in_range[..c].iter().map(|(d, _)| d.max(1.0)).sum();
+    v * c as f32 / sum
 }

@@ -101,3 +101,43 @@ impl EnvBatch {
         }
     }
 }
+
+impl EnvState {
+    /// Each POI's score s_k on this state (eq. 8), recomputed from the recorded positions,
+    /// radii and values alone: what `mcaa bag eval` checks a recording's `best_score` and
+    /// `team_fitness` against. `require_comms` is the scenario's.
+    pub fn poi_scores(&self, require_comms: bool) -> Vec<f32> {
+        let d2 = |a: &AgentState, p: &PoiState| {
+            let (dx, dy) = (p.x - a.x, p.y - a.y);
+            dx * dx + dy * dy
+        };
+        let mut in_range: Vec<(f32, u32)> = Vec::new();
+        self.pois
+            .iter()
+            .map(|p| {
+                if p.value <= 0.0 || (p.low_power && !p.detected) {
+                    return 0.0;
+                }
+                in_range.clear();
+                let rovers = self.agents.iter().filter(|a| a.species == Species::Rover);
+                for (j, a) in rovers.enumerate() {
+                    let dd = d2(a, p);
+                    if a.active && dd <= a.radius * a.radius {
+                        in_range.push((dd.sqrt(), j as u32));
+                    }
+                }
+                let c = p.coupling as usize;
+                if c == 0 || in_range.len() < c {
+                    return 0.0;
+                }
+                let covered = self.agents.iter().any(|a| {
+                    a.species == Species::Comms && a.active && d2(a, p) <= a.radius * a.radius
+                });
+                if require_comms && !covered {
+                    return 0.0;
+                }
+                crate::batch::capture_score(p.value, c, &mut in_range)
+            })
+            .collect()
+    }
+}

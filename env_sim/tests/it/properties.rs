@@ -123,6 +123,13 @@ proptest! {
                 }
             }
             assert_eq!(st.team_fitness, st.pois.iter().map(|p| p.best_score as f64).sum::<f64>());
+            // The scores recomputed from the state alone (what `bag eval` does) are the
+            // batch's: each best is the running max of them, to the bit.
+            let scores = st.poi_scores(s.require_comms);
+            for (k, p) in st.pois.iter().enumerate() {
+                let before = prev.as_ref().map_or(0.0, |q| q.pois[k].best_score);
+                assert_eq!(p.best_score.to_bits(), before.max(scores[k]).to_bits(), "POI {k} at step {}", st.step);
+            }
             // Inactive agents earn nothing and sense nothing.
             for sp in Species::ALL {
                 let dim = b.obs_dim(sp);

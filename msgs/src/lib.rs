@@ -30,10 +30,14 @@
 
 pub mod cdr;
 mod convert;
+pub mod frame;
+pub mod markers;
 pub mod message;
 pub mod standard;
+pub mod topics;
 
 pub use convert::{sim_time, state_from_msg, state_to_msg};
+pub use frame::Frame;
 pub use message::{Field, RosMessage, RosType};
 pub use standard::{
     builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs, visualization_msgs,

@@ -30,13 +30,14 @@
 pub mod agent;
 pub mod agent_cli;
 pub mod context;
-pub mod markers;
 pub mod progress;
 pub mod sim;
 pub mod topics;
 
 pub use agent::{AgentError, AgentExit, AgentHost, AgentTimeouts};
 pub use context::{ContextError, DdsSettings, DiscoveryRange};
+/// `/env/markers`, built in `msgs` (bags draw them too).
+pub use msgs::markers;
 pub use progress::ProgressPublisher;
 pub use sim::{Lockstep, PublishedState, SimError, SimulatorNode};
 

@@ -9,12 +9,10 @@
 //! the zero action; an agent that misses `max_missed` steps in a row is marked inactive for the
 //! rest of the episode, as if its energy had run out.
 
-use crate::markers;
 use crate::topics::{self, TopicError};
 use env_sim::{ACTION_DIM, EnvBatch, EpisodeScore, PerSpecies, Scenario, Species, TeamSpec};
-use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState, species};
+use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState};
 use msgs::rosgraph_msgs::Clock;
-use msgs::std_msgs::Header;
 use msgs::visualization_msgs::MarkerArray;
 use ros2_client::{Node, Publisher, Subscription};
 use rustdds::mio1::{Events, Interest, Poll, Token};
@@ -219,19 +217,11 @@ impl SimulatorNode {
         out: &env_sim::StepOutput,
         stamp: msgs::builtin_interfaces::Time,
     ) -> AgentObservation {
-        let dim = batch.obs_dim(a.species);
-        AgentObservation {
-            header: Header::world(stamp),
-            agent_id: a.agent_id.clone(),
-            species: species::of(a.species),
-            step: batch.t(),
-            data: out.obs[a.species][a.index * dim..(a.index + 1) * dim].to_vec(),
-            done: batch.is_done(),
-        }
+        msgs::frame::observation(batch, out, 0, a.species, a.index, stamp)
     }
 
     fn stamp(&self, batch: &EnvBatch, episode: u32) -> msgs::builtin_interfaces::Time {
-        msgs::sim_time(episode, batch.t(), self.scenario.steps)
+        msgs::frame::stamp(batch, episode, &self.scenario)
     }
 
     /// Publishes every agent's observation of the current state.
@@ -267,10 +257,7 @@ impl SimulatorNode {
         received: &[Option<AgentAction>],
         on_state: &mut impl FnMut(PublishedState<'_>),
     ) {
-        let stamp = self.stamp(batch, episode);
-        let clock = Clock { clock: stamp };
-        let state = msgs::state_to_msg(&batch.snapshot(0, episode), stamp);
-        let markers = markers::of_state(&state, &self.scenario);
+        let (clock, state, markers) = msgs::frame::world(batch, 0, episode, &self.scenario);
         let patience = Duration::from_millis(500);
         let warn = |what: &str, e: String| tracing::warn!("cannot publish {what}: {e}");
         topics::publish(&self.clock_pub, clock.clone(), patience)

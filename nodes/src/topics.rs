@@ -6,28 +6,17 @@ use ros2_client::{
     qos::{Durability, History, WhenFull},
 };
 
-/// Reliable, volatile, keep-last 10: the interface's QoS for every topic.
+/// Reliable, volatile, keep-last [`QOS_DEPTH`]: the interface's QoS for every topic.
 pub fn qos() -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 })
+        .history(History::KeepLast { depth: QOS_DEPTH })
 }
 
-pub const CLOCK: &str = "/clock";
-pub const ENV_STATE: &str = "/env/state";
-pub const ENV_MARKERS: &str = "/env/markers";
-pub const LEARNER_PROGRESS: &str = "/learner/progress";
-
-/// `/<agent_id>/observation`.
-pub fn observation(agent_id: &str) -> String {
-    format!("/{agent_id}/observation")
-}
-
-/// `/<agent_id>/action`.
-pub fn action(agent_id: &str) -> String {
-    format!("/{agent_id}/action")
-}
+pub use msgs::topics::{
+    CLOCK, ENV_MARKERS, ENV_STATE, LEARNER_PROGRESS, QOS_DEPTH, action, observation,
+};
 
 #[derive(Debug, thiserror::Error)]
 pub enum TopicError {

@@ -41,10 +41,19 @@ pub struct SimulateArgs {
     /// 0), the dense reward on it (`reward`) and the credit earned so far (`credit`).
     #[arg(long)]
     pub dump: Option<PathBuf>,
-    /// Episodes stepped together in one batch.
+    /// Record every episode to a bag (a rosbag2 directory, created): every topic the simulator
+    /// node would publish, `/clock`, `/env/state`, `/env/markers` and each agent's observation
+    /// and action, episode after episode.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Episodes stepped together in one batch (at most 8 while recording: a bag holds episodes
+    /// one after another, so a batch's states wait in memory until it ends).
     #[arg(long, default_value_t = 64)]
     pub batch: usize,
 }
+
+/// Episodes per batch while recording.
+const RECORD_BATCH: usize = 8;
 
 #[derive(Clone, Copy, Debug, ValueEnum, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -176,11 +185,40 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         None => None,
     };
 
+    let label = match &args.bundle {
+        Some(p) => format!("bundle {}", p.display()),
+        None => args
+            .policy
+            .to_possible_value()
+            .unwrap()
+            .get_name()
+            .to_string(),
+    };
+    let mut recorder = match &args.record {
+        Some(dir) => Some(bags::EpisodeRecorder::create(
+            dir,
+            &bags::RunInfo {
+                scenario_toml: scenario.to_toml(),
+                scenario: full.name.clone(),
+                stage: args.stage,
+                policy: label.clone(),
+                seed,
+                recorder: "mcaa simulate".into(),
+            },
+        )?),
+        None => None,
+    };
+    let batch_size = if recorder.is_some() {
+        args.batch.min(RECORD_BATCH)
+    } else {
+        args.batch
+    };
+
     let mut fitness = Vec::with_capacity(args.episodes as usize);
     let mut visited = Vec::with_capacity(args.episodes as usize);
     let mut first = 0u64;
     while first < args.episodes {
-        let n = (args.episodes - first).min(args.batch as u64) as usize;
+        let n = (args.episodes - first).min(batch_size as u64) as usize;
         let seeds: Vec<u64> = (0..n as u64)
             .map(|i| episode_seed(seed, first + i))
             .collect();
@@ -192,7 +230,21 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             (None, PolicyKind::Oracle | PolicyKind::Bundle) => Box::new(OracleTeam::new()),
         };
         let mut io_error = None;
+        let mut frames: Vec<Vec<msgs::Frame>> = vec![Vec::new(); n];
         run_episodes_with(&mut batch, policy.as_mut(), &seeds, |played| {
+            if recorder.is_some() {
+                for (e, f) in frames.iter_mut().enumerate() {
+                    let episode = (first + e as u64) as u32;
+                    f.push(msgs::Frame::of(
+                        played.batch,
+                        played.out,
+                        e,
+                        episode,
+                        &scenario,
+                        played.actions,
+                    ));
+                }
+            }
             if let (Some(w), None) = (dump.as_mut(), &io_error) {
                 for e in 0..played.batch.episodes() {
                     let line = DumpLine::of(&played, e, (first + e as u64) as u32);
@@ -209,6 +261,11 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         if let Some(err) = io_error {
             return Err(err).context("cannot write the dump");
         }
+        if let Some(r) = recorder.as_mut() {
+            for frame in frames.iter().flatten() {
+                r.record(frame)?;
+            }
+        }
         for e in 0..n {
             let s = batch.episode_score(e);
             fitness.push(s.team_fitness);
@@ -218,6 +275,9 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     }
     if let Some(mut w) = dump {
         w.flush().context("cannot write the dump")?;
+    }
+    if let Some(r) = recorder {
+        r.finish()?;
     }
 
     let report = Report {
@@ -233,15 +293,6 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         pois: scenario.poi_count(),
         team_fitness: MeanStd::of(&fitness),
         fraction_visited: MeanStd::of(&visited),
-    };
-    let label = match &args.bundle {
-        Some(p) => format!("bundle {}", p.display()),
-        None => args
-            .policy
-            .to_possible_value()
-            .unwrap()
-            .get_name()
-            .to_string(),
     };
     report.print(args.json, &label)?;
     Ok(())

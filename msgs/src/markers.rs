@@ -2,10 +2,10 @@
 //! plane, z up; one unit one metre): agents by species, their observation radii as translucent
 //! discs, POIs by kind and state.
 
-use msgs::geometry_msgs::{Point, Pose, Quaternion, Vector3};
-use msgs::mcaa_msgs::{EnvState, species};
-use msgs::std_msgs::ColorRGBA;
-use msgs::visualization_msgs::{Marker, MarkerArray, marker};
+use crate::geometry_msgs::{Point, Pose, Quaternion, Vector3};
+use crate::mcaa_msgs::{EnvState, species};
+use crate::std_msgs::ColorRGBA;
+use crate::visualization_msgs::{Marker, MarkerArray, marker};
 
 const fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
     ColorRGBA { r, g, b, a }
@@ -128,7 +128,7 @@ mod tests {
         let mut batch = env_sim::EnvBatch::uniform(&scenario, scenario.team, 1).unwrap();
         let mut out = batch.new_output();
         batch.reset(&[3], &mut out).unwrap();
-        let state = msgs::state_to_msg(&batch.snapshot(0, 0), msgs::sim_time(0, 0, 60));
+        let state = crate::state_to_msg(&batch.snapshot(0, 0), crate::sim_time(0, 0, 60));
         let m = of_state(&state, &scenario).markers;
         // DELETEALL, the floor, 24 POIs, 20 agents and their 20 radii (all active on state 0).
         assert_eq!(m.len(), 1 + 1 + 24 + 20 + 20);

@@ -1,0 +1,39 @@
+//! What can go wrong with a bag, said so that a user knows what to do next.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    #[error("{0}: no such bag (a rosbag2 directory or an .mcap file)")]
+    NotFound(PathBuf),
+    #[error("{0}: empty: no .mcap file, or a file of zero bytes")]
+    Empty(PathBuf),
+    #[error("{0}: not an MCAP file (it does not start with the MCAP magic)")]
+    NotMcap(PathBuf),
+    #[error(
+        "{0}: truncated: the recording did not finish (no summary at the end); \
+         `mcaa bag recover` rebuilds it from the complete chunks"
+    )]
+    Truncated(PathBuf),
+    #[error("{0}: damaged: {1}")]
+    Corrupt(PathBuf, String),
+    #[error("{0} exists and is not empty: a bag is never written over another")]
+    Exists(PathBuf),
+    #[error("{0}: {1}")]
+    Io(PathBuf, std::io::Error),
+    #[error("cannot encode a message for {0}: {1}")]
+    Encode(String, String),
+    #[error("topic {0} was first recorded as {1}, not {2}")]
+    TypeClash(String, String, String),
+    #[error("{0}: {1}")]
+    Mcap(PathBuf, mcap::McapError),
+}
+
+impl BagError {
+    pub(crate) fn io<P: Into<PathBuf>>(
+        path: P,
+    ) -> impl FnOnce(std::io::Error) -> BagError + use<P> {
+        let path = path.into();
+        move |e| BagError::Io(path, e)
+    }
+}

@@ -28,6 +28,10 @@ enum Command {
     Launch(cli::launch::LaunchArgs),
     /// Serve one slot of a bundle (or every slot: the team host) as ROS 2 agent nodes.
     Agent(nodes::agent_cli::AgentArgs),
+    /// Record topics from ROS 2 (DDS) to a bag, as `ros2 bag record` does.
+    Record(cli::record::RecordArgs),
+    /// Bags: info, eval (re-score the episodes), render (PNG / GIF), recover, replay.
+    Bag(cli::bag::BagArgs),
 }
 
 fn main() {
@@ -45,6 +49,8 @@ fn main() {
         Command::Train(args) => cli::train::run(args),
         Command::Launch(args) => cli::launch::run(args),
         Command::Agent(args) => nodes::agent_cli::run(args),
+        Command::Record(args) => cli::record::run(args),
+        Command::Bag(args) => cli::bag::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -27,6 +27,9 @@ pub enum BagError {
     TypeClash(String, String, String),
     #[error("{0}: {1}")]
     Mcap(PathBuf, mcap::McapError),
+    /// Returned by a caller's callback to stop reading early; not a failure.
+    #[error("stopped")]
+    Stopped,
 }
 
 impl BagError {

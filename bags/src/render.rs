@@ -71,10 +71,11 @@ impl View {
             height: scene.height as f64,
         }
     }
+    /// Pixel of world point (x, y) in the world's own drawing area (y up becomes y down).
     fn px(&self, x: f32, y: f32) -> (i32, i32) {
         (
-            (MARGIN + x as f64 * self.scale).round() as i32,
-            (MARGIN + (self.height - y as f64) * self.scale).round() as i32,
+            (x as f64 * self.scale).round() as i32,
+            ((self.height - y as f64) * self.scale).round() as i32,
         )
     }
     fn len(&self, r: f32) -> i32 {
@@ -131,7 +132,7 @@ fn draw_radius(area: &Area, v: &View, a: &AgentState) -> DrawResult {
         Species::Drone => {
             area.draw(&Rectangle::new(
                 [(c.0 - r, c.1 - r), (c.0 + r, c.1 + r)],
-                col.mix(0.08).filled(),
+                col.mix(0.05).filled(),
             ))?;
             area.draw(&Rectangle::new(
                 [(c.0 - r, c.1 - r), (c.0 + r, c.1 + r)],
@@ -198,6 +199,11 @@ fn legend(area: &Area, scene: &Scene, state: &EnvState) -> DrawResult {
         area.draw(&Text::new(s, (x, y), font(size).color(&BLACK)))?;
         Ok(())
     };
+    // Legend rows: the symbol at x + 8, its label after it.
+    let label = |s: String, y: i32| -> DrawResult {
+        area.draw(&Text::new(s, (x + 26, y - 8), font(15.0).color(&BLACK)))?;
+        Ok(())
+    };
     text(scene.title.clone(), 24, 20.0)?;
     text(
         format!(
@@ -220,7 +226,7 @@ fn legend(area: &Area, scene: &Scene, state: &EnvState) -> DrawResult {
         ("drone (footprint)", Species::Drone),
         ("comms (cover)", Species::Comms),
     ];
-    for (label, s) in rows {
+    for (name, s) in rows {
         let probe = AgentState {
             agent_id: String::new(),
             species: s,
@@ -233,7 +239,7 @@ fn legend(area: &Area, scene: &Scene, state: &EnvState) -> DrawResult {
             active: true,
         };
         draw_agent_at(area, &probe, (x + 8, y))?;
-        text(label.into(), y - 8, 15.0)?;
+        label(name.into(), y)?;
         y += 26;
     }
     let pois: [(&str, bool, bool); 3] = [
@@ -241,7 +247,7 @@ fn legend(area: &Area, scene: &Scene, state: &EnvState) -> DrawResult {
         ("timed POI", true, false),
         ("low-power POI", false, true),
     ];
-    for (label, timed, low_power) in pois {
+    for (name, timed, low_power) in pois {
         let p = PoiState {
             id: 0,
             timed,
@@ -254,7 +260,7 @@ fn legend(area: &Area, scene: &Scene, state: &EnvState) -> DrawResult {
             best_score: 0.0,
         };
         draw_poi_at(area, &p, (x + 8, y))?;
-        text(label.into(), y - 8, 15.0)?;
+        label(name.into(), y)?;
         y += 26;
     }
     let ring = (x + 8, y);
@@ -263,7 +269,7 @@ fn legend(area: &Area, scene: &Scene, state: &EnvState) -> DrawResult {
         10,
         colour(markers::CAPTURED).stroke_width(3),
     ))?;
-    text("captured".into(), y - 8, 15.0)?;
+    label("captured".into(), y)?;
     y += 26;
     text("faded: inactive agent,".into(), y - 8, 14.0)?;
     text("undetected low-power POI".into(), y + 10, 14.0)?;
@@ -276,8 +282,8 @@ fn draw_agent_at(area: &Area, a: &AgentState, at: (i32, i32)) -> DrawResult {
         height: 0.0,
     };
     let moved = AgentState {
-        x: (at.0 as f64 - MARGIN) as f32,
-        y: -((at.1 as f64 - MARGIN) as f32),
+        x: at.0 as f32,
+        y: -at.1 as f32,
         ..a.clone()
     };
     draw_agent(area, &v, &moved)
@@ -289,30 +295,28 @@ fn draw_poi_at(area: &Area, p: &PoiState, at: (i32, i32)) -> DrawResult {
         height: 0.0,
     };
     let moved = PoiState {
-        x: (at.0 as f64 - MARGIN) as f32,
-        y: -((at.1 as f64 - MARGIN) as f32),
+        x: at.0 as f32,
+        y: -at.1 as f32,
         ..p.clone()
     };
     draw_poi(area, &v, &moved)
 }
 
 /// Draws state `t` of `states` (one episode), with trails over states `0..=t`.
-fn draw_frame(area: &Area, scene: &Scene, states: &[EnvState], t: usize) -> DrawResult {
+fn draw_frame(root: &Area, scene: &Scene, states: &[EnvState], t: usize) -> DrawResult {
     let v = View::new(scene);
-    area.fill(&WHITE)?;
-    let (x0, y0) = v.px(0.0, scene.height);
-    let (x1, y1) = v.px(scene.width, 0.0);
-    area.draw(&Rectangle::new(
-        [(x0, y0), (x1, y1)],
-        RGBColor(246, 246, 240).filled(),
-    ))?;
-    area.draw(&Rectangle::new(
-        [(x0, y0), (x1, y1)],
-        BLACK.mix(0.5).stroke_width(1),
-    ))?;
+    root.fill(&WHITE)?;
+    let (w, h) = (
+        (scene.width as f64 * v.scale).round() as u32,
+        (scene.height as f64 * v.scale).round() as u32,
+    );
+    // The world in an area of its own, so that radii and footprints are clipped at its edge.
+    let m = MARGIN as i32;
+    let world = root.clone().shrink((m, m), (w, h));
+    world.fill(&RGBColor(246, 246, 240))?;
     let state = &states[t];
     for a in &state.agents {
-        draw_radius(area, &v, a)?;
+        draw_radius(&world, &v, a)?;
     }
     for (k, a) in state.agents.iter().enumerate() {
         let trail: Vec<(i32, i32)> = states[..=t]
@@ -321,19 +325,34 @@ fn draw_frame(area: &Area, scene: &Scene, states: &[EnvState], t: usize) -> Draw
             .map(|p| v.px(p.x, p.y))
             .collect();
         if trail.len() > 1 {
-            area.draw(&PathElement::new(
+            world.draw(&PathElement::new(
                 trail,
-                species_colour(a.species).mix(0.45).stroke_width(2),
+                species_colour(a.species).mix(0.35).stroke_width(1),
             ))?;
         }
     }
     for p in &state.pois {
-        draw_poi(area, &v, p)?;
+        draw_poi(&world, &v, p)?;
     }
     for a in &state.agents {
-        draw_agent(area, &v, a)?;
+        draw_agent(&world, &v, a)?;
     }
-    legend(area, scene, state)
+    // Plotters does not clip shapes to an area: white out what spilled past the world's edge.
+    let (fw, fh) = (SIZE.0 as i32, SIZE.1 as i32);
+    let (right, bottom) = (m + w as i32, m + h as i32);
+    for r in [
+        [(0, 0), (fw, m)],
+        [(0, 0), (m, fh)],
+        [(0, bottom), (fw, fh)],
+        [(right, 0), (fw, fh)],
+    ] {
+        root.draw(&Rectangle::new(r, WHITE.filled()))?;
+    }
+    root.draw(&Rectangle::new(
+        [(m, m), (right, bottom)],
+        BLACK.mix(0.5).stroke_width(1),
+    ))?;
+    legend(root, scene, state)
 }
 
 fn check(states: &[EnvState]) -> Result<(), String> {

@@ -1,6 +1,10 @@
+pub mod bag;
 pub mod launch;
 pub mod plot;
 pub mod ppo;
+pub mod record;
+pub mod replay;
 pub mod simulate;
 pub mod stats;
 pub mod train;
+pub mod wire;

@@ -1,0 +1,124 @@
+//! The message types a bag can carry over DDS, by name: `mcaa record` subscribes to a
+//! discovered topic of one of them, `mcaa bag replay` publishes one of them again. A type
+//! outside this list (another package's) is skipped with a warning.
+
+use bags::{BagError, BagWriter};
+use msgs::RosMessage;
+use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState, TrainingProgress};
+use msgs::rosgraph_msgs::Clock;
+use msgs::topics::SimStamped;
+use msgs::visualization_msgs::MarkerArray;
+use nodes::topics::{self, TopicError};
+use ros2_client::{Node, Publisher, Subscription};
+use std::time::Duration;
+
+/// A subscription that writes what it takes into a bag.
+pub trait Tap {
+    /// Takes every waiting message into `bag`; the number taken.
+    fn drain(&mut self, bag: &mut BagWriter) -> Result<usize, BagError>;
+}
+
+struct TypedTap<M: RosMessage> {
+    topic: String,
+    sub: Subscription<M>,
+}
+
+impl<M: RosMessage + SimStamped + 'static> Tap for TypedTap<M> {
+    fn drain(&mut self, bag: &mut BagWriter) -> Result<usize, BagError> {
+        let mut n = 0;
+        loop {
+            match self.sub.take() {
+                Ok(Some((msg, _))) => {
+                    bag.write(&self.topic, &msg, msg.sim_time())?;
+                    n += 1;
+                }
+                Ok(None) => return Ok(n),
+                Err(e) => tracing::warn!(topic = %self.topic, "undecodable sample: {e:?}"),
+            }
+        }
+    }
+}
+
+/// A publisher of CDR bytes of one type.
+pub trait Player {
+    fn publish(&self, cdr: &[u8]) -> Result<(), String>;
+}
+
+struct TypedPlayer<M: RosMessage> {
+    publisher: Publisher<M>,
+}
+
+impl<M: RosMessage> Player for TypedPlayer<M> {
+    fn publish(&self, cdr: &[u8]) -> Result<(), String> {
+        let msg: M = msgs::cdr::decode(cdr).map_err(|e| e.to_string())?;
+        topics::publish(&self.publisher, msg, Duration::from_secs(1))
+    }
+}
+
+type TapMaker = fn(&mut Node, &str) -> Result<Box<dyn Tap>, TopicError>;
+type PlayerMaker = fn(&mut Node, &str) -> Result<Box<dyn Player>, TopicError>;
+
+fn tap<M: RosMessage + SimStamped + 'static>(
+    node: &mut Node,
+    topic: &str,
+) -> Result<Box<dyn Tap>, TopicError> {
+    Ok(Box::new(TypedTap::<M> {
+        topic: topic.into(),
+        sub: topics::subscription::<M>(node, topic)?,
+    }))
+}
+
+fn player<M: RosMessage + 'static>(
+    node: &mut Node,
+    topic: &str,
+) -> Result<Box<dyn Player>, TopicError> {
+    Ok(Box::new(TypedPlayer::<M> {
+        publisher: topics::publisher::<M>(node, topic)?,
+    }))
+}
+
+/// (ROS type name, DDS type name, subscribe, publish) of every type a bag can carry.
+fn known() -> [(&'static str, String, TapMaker, PlayerMaker); 6] {
+    macro_rules! entry {
+        ($t:ty) => {
+            (
+                <$t>::TYPE_NAME,
+                <$t>::dds_type_name(),
+                tap::<$t> as TapMaker,
+                player::<$t> as PlayerMaker,
+            )
+        };
+    }
+    [
+        entry!(Clock),
+        entry!(EnvState),
+        entry!(MarkerArray),
+        entry!(AgentObservation),
+        entry!(AgentAction),
+        entry!(TrainingProgress),
+    ]
+}
+
+/// A recording subscription to `topic` of DDS type `dds_type`, if the type is known.
+pub fn tap_for(
+    node: &mut Node,
+    topic: &str,
+    dds_type: &str,
+) -> Option<Result<Box<dyn Tap>, TopicError>> {
+    known()
+        .into_iter()
+        .find(|k| k.1 == dds_type)
+        .map(|k| (k.2)(node, topic))
+}
+
+/// A publisher on `topic` of ROS type `type_name` (`pkg/msg/Type`), if the type is known.
+pub fn player_for(
+    node: &mut Node,
+    topic: &str,
+    type_name: &str,
+) -> Option<Result<Box<dyn Player>, TopicError>> {
+    known()
+        .into_iter()
+        .find(|k| k.0 == type_name)
+        .map(|k| (k.3)(node, topic))
+}

@@ -112,6 +112,7 @@ impl BagWriter {
             .library(concat!("mcaa-bags ", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(options.zstd_level)
+            .compression_threads(0)
             .chunk_size(Some(options.chunk_bytes))
             .create(file)
             .map_err(mcap_err)?;

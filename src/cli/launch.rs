@@ -45,6 +45,10 @@ pub struct LaunchArgs {
     /// simulator applied).
     #[arg(long)]
     pub dump: Option<PathBuf>,
+    /// Record every topic the simulator publishes and every action it receives to a bag (a
+    /// rosbag2 directory, created), as it goes.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
     /// Seconds the simulator waits for the agents' actions on each state.
     #[arg(long, default_value_t = 2.0)]
     pub step_timeout: f64,
@@ -169,6 +173,21 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         )),
         None => None,
     };
+    let mut recorder = match &args.record {
+        Some(dir) => Some(bags::EpisodeRecorder::create(
+            dir,
+            &bags::RunInfo {
+                scenario_toml: scenario.to_toml(),
+                scenario: full.name.clone(),
+                stage: args.stage,
+                policy: format!("bundle {}", args.bundle.display()),
+                seed,
+                recorder: "mcaa launch".into(),
+            },
+        )?),
+        None => None,
+    };
+    let mut record_error: Option<bags::BagError> = None;
     let _children = spawn_agents(&args, &bundle)?;
     tracing::info!(
         domain = settings.domain_id,
@@ -181,6 +200,12 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     for i in 0..args.episodes {
         let score = sim
             .run_episode(episode_seed(seed, i), &stop, |p| {
+                if let (Some(r), None) = (recorder.as_mut(), &record_error)
+                    && let Err(e) =
+                        r.record_parts(p.actions, p.observations, p.clock, p.state, p.markers)
+                {
+                    record_error = Some(e);
+                }
                 let Some(w) = dump.as_mut() else { return };
                 if io_error.is_some() {
                     return;
@@ -222,11 +247,17 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         if let Some(e) = io_error.take() {
             return Err(e).context("cannot write the dump");
         }
+        if let Some(e) = record_error.take() {
+            return Err(e).context("cannot record the bag");
+        }
         fitness.push(score.team_fitness);
         visited.push(score.fraction_visited());
     }
     if let Some(mut w) = dump {
         w.flush().context("cannot write the dump")?;
+    }
+    if let Some(r) = recorder {
+        r.finish().context("cannot finish the bag")?;
     }
     let report = Report {
         scenario: full.name.clone(),

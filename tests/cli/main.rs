@@ -1,6 +1,8 @@
 //! The `mcaa` binary from the outside, one test binary (one link) for all: `simulate` and its
-//! dump replayed rule by rule, `ppo`, `train` (killed anywhere and resumed).
+//! dump replayed rule by rule, `ppo`, `train` (killed anywhere and resumed), `launch` over DDS,
+//! the bags (recorded, read by outside readers, replayed, recovered, evaluated, drawn).
 
+mod bags;
 mod common;
 mod dump_rules;
 mod launch;

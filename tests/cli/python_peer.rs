@@ -6,11 +6,23 @@ use serde_json::Value;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
-/// A Python with Cyclone DDS, in a venv under the target dir, made on first use.
+/// The outside peers, from PyPI, pinned: Cyclone DDS for Python, and the bag readers `rosbags`
+/// and `mcap` with `mcap-ros2-support`.
+const PEERS: &[&str] = &[
+    "cyclonedds==11.0.1",
+    "rosbags==0.11.9",
+    "mcap==1.6.0",
+    "mcap-ros2-support==0.6.0",
+];
+
+/// A Python with the peers, in a venv under the target dir, made on first use (tests of one
+/// binary run in parallel: a lock file lets one install while the others wait).
 pub fn python() -> PathBuf {
+    static ONCE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = ONCE.lock().unwrap_or_else(|e| e.into_inner());
     let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pyenv");
     let py = venv.join("bin/python");
-    let ready = venv.join("ready-cyclonedds");
+    let ready = venv.join(format!("ready-{}", PEERS.join("-")));
     if !ready.exists() {
         let ok = Command::new("python3")
             .args(["-m", "venv"])
@@ -23,11 +35,12 @@ pub fn python() -> PathBuf {
             "python3 -m venv failed: Python 3 with venv is needed for the peer tests"
         );
         let ok = Command::new(&py)
-            .args(["-m", "pip", "install", "-q", "cyclonedds==11.0.1"])
+            .args(["-m", "pip", "install", "-q"])
+            .args(PEERS)
             .status()
             .unwrap()
             .success();
-        assert!(ok, "pip install cyclonedds failed");
+        assert!(ok, "pip install {PEERS:?} failed");
         std::fs::write(&ready, "").unwrap();
     }
     py

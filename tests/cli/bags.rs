@@ -1,0 +1,653 @@
+//! Bags from the outside: every bag `simulate --record`, `launch --record` and `mcaa record`
+//! write opens in `rosbags` and `mcap` (+ `mcap-ros2-support`) with every message decoded and
+//! the counts of `metadata.yaml`; a team over DDS records the same bytes as in-process; replay
+//! then record gives the bag back; a killed recording is recovered; bad bags are refused; eval
+//! catches a tampered score; render draws what was recorded.
+
+use crate::common::{self, mcaa};
+use crate::python_peer::python;
+use bags::Bag;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ok(out: &Output, what: &str) {
+    assert!(
+        out.status.success(),
+        "{what}: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn json(out: &Output) -> Value {
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// What the Python readers saw (tests/python/read_bag.py).
+fn read_in_python(bag: &Path) -> Value {
+    let out = Command::new(python())
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/python/read_bag.py"
+        ))
+        .arg(bag)
+        .output()
+        .unwrap();
+    ok(&out, "read_bag.py");
+    json(&out)
+}
+
+/// Every message of a bag as (topic, publish time, CDR bytes), topic by topic, in order.
+fn by_topic(bag: &Path) -> BTreeMap<String, Vec<(u64, Vec<u8>)>> {
+    let bag = Bag::open(bag).unwrap();
+    let mut m: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
+    bag.for_each(|r| {
+        m.entry(r.topic.to_string())
+            .or_default()
+            .push((r.publish_time, r.data.to_vec()));
+        Ok(())
+    })
+    .unwrap();
+    m
+}
+
+/// The outside readers agree with `metadata.yaml` and with each other on every topic, decode
+/// every message, and see what the scenario says a recording of `episodes` holds.
+fn check_outside(bag: &Path, episodes: u64, steps: u64, agents: u64) -> Value {
+    let seen = read_in_python(bag);
+    let meta = &seen["metadata"];
+    assert_eq!(seen["rosbags"]["topics"], meta["topics"], "rosbags counts");
+    assert_eq!(seen["mcap"]["topics"], meta["topics"], "mcap counts");
+    let total = meta["message_count"].as_u64().unwrap();
+    let sum: u64 = meta["topics"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(sum, total);
+    assert_eq!(seen["mcap"]["decoded"].as_u64(), Some(total));
+    assert_eq!(seen["mcap_statistics"].as_u64(), Some(total));
+    assert_eq!(seen["mcap_profile"], "ros2");
+    assert_eq!(
+        seen["mcap_encodings"],
+        serde_json::json!([["ros2msg", "cdr"]])
+    );
+    // By hand: steps + 1 states an episode, an observation of each on every agent's topic, an
+    // action of each step on every agent's topic.
+    let topics = meta["topics"].as_object().unwrap();
+    assert_eq!(topics.len() as u64, 3 + 2 * agents);
+    for (t, n) in topics {
+        let want = if t.ends_with("/action") {
+            episodes * steps
+        } else {
+            episodes * (steps + 1)
+        };
+        assert_eq!(n.as_u64(), Some(want), "{t}");
+    }
+    assert_eq!(meta["types"]["/env/state"], "mcaa_msgs/msg/EnvState");
+    assert_eq!(
+        meta["types"]["/env/markers"],
+        "visualization_msgs/msg/MarkerArray"
+    );
+    for e in 0..episodes {
+        assert_eq!(
+            seen["rosbags"]["final_step"][e.to_string()].as_u64(),
+            Some(steps)
+        );
+    }
+    // `bag info` tells the same counts.
+    let info = mcaa(&["bag", "info", "--json", bag.to_str().unwrap()]);
+    ok(&info, "bag info");
+    let info = json(&info);
+    assert_eq!(info["messages"].as_u64(), Some(total));
+    for t in info["topics"].as_array().unwrap() {
+        assert_eq!(t["count"], topics[t["name"].as_str().unwrap()]);
+    }
+    seen
+}
+
+/// The mean of the final team fitness the Python readers decoded, per episode.
+fn mean_fitness(seen: &Value) -> f64 {
+    let f = seen["rosbags"]["final_fitness"].as_object().unwrap();
+    f.values().map(|v| v.as_f64().unwrap()).sum::<f64>() / f.len() as f64
+}
+
+#[test]
+fn simulate_record_bags_open_in_rosbags_and_mcap_and_re_score() {
+    let dir = common::temp_dir("bags-simulate");
+    let bundle = crate::launch::bundle_file(&dir);
+    // (scenario args, episodes, steps, agents)
+    let cases: [(Vec<&str>, u64, u64, u64); 3] = [
+        (vec!["--scenario", "loose", "--policy", "greedy"], 3, 60, 20),
+        (
+            vec!["--scenario", "tight-3", "--policy", "oracle"],
+            2,
+            60,
+            20,
+        ),
+        (
+            vec![
+                "--scenario",
+                "adapt",
+                "--stage",
+                "3",
+                "--bundle",
+                bundle.to_str().unwrap(),
+            ],
+            2,
+            60,
+            8,
+        ),
+    ];
+    for (k, (args, episodes, steps, agents)) in cases.iter().enumerate() {
+        let bag = dir.join(format!("bag{k}"));
+        let n = episodes.to_string();
+        let mut all = vec!["simulate", "--json", "--seed", "90", "--episodes", &n];
+        all.extend(args.iter().copied());
+        all.extend(["--record", bag.to_str().unwrap()]);
+        let out = mcaa(&all);
+        ok(&out, "simulate --record");
+        let report = json(&out);
+        let seen = check_outside(&bag, *episodes, *steps, *agents);
+        // The fitness decoded outside is the one `simulate` reported.
+        let mean = report["team_fitness"]["mean"].as_f64().unwrap();
+        assert!((mean_fitness(&seen) - mean).abs() < 1e-6, "{k}: {mean}");
+        assert_eq!(seen["metadata"]["custom"]["recorder"], "mcaa simulate");
+        // eval re-scores every episode and agrees.
+        let ev = mcaa(&["bag", "eval", "--json", bag.to_str().unwrap()]);
+        ok(&ev, "bag eval");
+        let ev = json(&ev);
+        assert_eq!(ev["ok"], true);
+        assert_eq!(ev["episodes"].as_array().unwrap().len() as u64, *episodes);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn launch_record_over_dds_equals_simulate_record_bit_for_bit() {
+    let dir = common::temp_dir("bags-launch");
+    let bundle = crate::launch::bundle_file(&dir);
+    let b = bundle.to_str().unwrap();
+    let (local, wire) = (dir.join("local"), dir.join("wire"));
+    let common_args = ["--scenario", "loose", "--episodes", "2", "--seed", "41"];
+    let mut sim = vec![
+        "simulate",
+        "--bundle",
+        b,
+        "--record",
+        local.to_str().unwrap(),
+    ];
+    sim.extend(common_args);
+    ok(&mcaa(&sim), "simulate --record");
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(["launch", "--bundle", b, "--agents", "host"])
+        .args(common_args)
+        .args(["--record", wire.to_str().unwrap()])
+        .env("ROS_DOMAIN_ID", "73")
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .output()
+        .unwrap();
+    ok(&out, "launch --record");
+    let seen = check_outside(&wire, 2, 60, 8);
+    assert_eq!(seen["metadata"]["custom"]["recorder"], "mcaa launch");
+    let (a, w) = (by_topic(&local), by_topic(&wire));
+    assert_eq!(a.keys().collect::<Vec<_>>(), w.keys().collect::<Vec<_>>());
+    for (topic, msgs) in &a {
+        if topic.ends_with("/action") {
+            // In-process: what the policy wrote; over DDS: what the agent node sent, clamped
+            // into range. Same steps and stamps.
+            let stamps = |v: &Vec<(u64, Vec<u8>)>| v.iter().map(|m| m.0).collect::<Vec<_>>();
+            assert_eq!(stamps(msgs), stamps(&w[topic]), "{topic}");
+        } else {
+            assert!(
+                msgs == &w[topic],
+                "{topic}: the DDS run recorded other bytes"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn replay_then_record_gives_every_message_back() {
+    let dir = common::temp_dir("bags-replay");
+    let (orig, again) = (dir.join("orig"), dir.join("again"));
+    ok(
+        &mcaa(&[
+            "simulate",
+            "--scenario",
+            "loose",
+            "--episodes",
+            "1",
+            "--seed",
+            "5",
+            "--record",
+            orig.to_str().unwrap(),
+        ]),
+        "simulate --record",
+    );
+    let total = Bag::open(&orig).unwrap().message_count();
+    let domain = "74";
+    let recorder = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "record",
+            "--out",
+            again.to_str().unwrap(),
+            "--duration",
+            "60",
+        ])
+        .args(["--max-messages", &total.to_string()])
+        .env("ROS_DOMAIN_ID", domain)
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .spawn()
+        .unwrap();
+    let replay = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "bag",
+            "replay",
+            orig.to_str().unwrap(),
+            "--rate",
+            "40",
+            "--delay",
+            "2",
+        ])
+        .env("ROS_DOMAIN_ID", domain)
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .output()
+        .unwrap();
+    ok(&replay, "bag replay");
+    let rec = recorder.wait_with_output().unwrap();
+    ok(&rec, "record");
+    check_outside(&again, 1, 60, 20);
+    let (a, b) = (by_topic(&orig), by_topic(&again));
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    for (topic, msgs) in &a {
+        assert!(msgs == &b[topic], "{topic}: replayed and recorded differ");
+    }
+    ok(
+        &mcaa(&[
+            "bag",
+            "eval",
+            again.to_str().unwrap(),
+            "--scenario",
+            "loose",
+        ]),
+        "eval",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Messages in the complete chunks of a (cut) `.mcap`, counted by the `mcap` package.
+fn complete_chunks(file: &Path) -> (u64, u64) {
+    let out = Command::new(python())
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/python/complete_chunks.py"
+        ))
+        .arg(file)
+        .output()
+        .unwrap();
+    ok(&out, "complete_chunks.py");
+    let v = json(&out);
+    (
+        v["chunks"].as_u64().unwrap(),
+        v["messages"].as_u64().unwrap(),
+    )
+}
+
+fn mcap_of(dir: &Path) -> PathBuf {
+    bags::reader::mcap_file(dir).unwrap()
+}
+
+#[test]
+fn a_killed_recording_is_recovered_with_nothing_lost_before_the_last_chunk() {
+    let dir = common::temp_dir("bags-kill");
+    let bag = dir.join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "simulate",
+            "--scenario",
+            "loose",
+            "--episodes",
+            "5000",
+            "--seed",
+            "3",
+        ])
+        .args(["--record", bag.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it mid-write, once a few batches of episodes are in the file.
+    let start = std::time::Instant::now();
+    loop {
+        let size = std::fs::read_dir(&bag)
+            .ok()
+            .and_then(|mut d| d.next())
+            .and_then(|e| e.ok()?.metadata().ok())
+            .map_or(0, |m| m.len());
+        if size > 4_000_000 {
+            break;
+        }
+        assert!(start.elapsed().as_secs() < 120, "the recording never grew");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
+    child.wait().unwrap();
+    assert!(!bag.join("metadata.yaml").exists());
+    // Refused as it is, with the way out named.
+    let info = mcaa(&["bag", "info", bag.to_str().unwrap()]);
+    assert!(!info.status.success());
+    let err = String::from_utf8_lossy(&info.stderr);
+    assert!(
+        err.contains("truncated") && err.contains("mcaa bag recover"),
+        "{err}"
+    );
+
+    let (chunks, in_chunks) = complete_chunks(&mcap_of(&bag));
+    assert!(chunks > 5, "{chunks} chunks");
+    let rec = mcaa(&["bag", "recover", bag.to_str().unwrap()]);
+    ok(&rec, "bag recover");
+    let recovered = Bag::open(&bag).unwrap();
+    let n = recovered.message_count();
+    assert!(
+        n >= in_chunks,
+        "recovered {n} of the {in_chunks} in complete chunks"
+    );
+    assert!(bag.join("metadata.yaml").exists());
+    assert!(mcap_of(&bag).with_extension("mcap.damaged").exists());
+    // At most one chunk's worth (256 KiB of messages, about 200 of them here) past them.
+    assert!(n - in_chunks < 400, "{n} vs {in_chunks}");
+
+    // What it holds is exactly the start of the same recording left to finish.
+    let mut last_episode = 0;
+    recovered
+        .for_each(|r| {
+            if let Some(s) = r.decode::<msgs::mcaa_msgs::EnvState>() {
+                last_episode = s.unwrap().episode;
+            }
+            Ok(())
+        })
+        .unwrap();
+    let episodes = (last_episode / 8 + 1) * 8;
+    let full = dir.join("full");
+    ok(
+        &mcaa(&[
+            "simulate",
+            "--scenario",
+            "loose",
+            "--seed",
+            "3",
+            "--episodes",
+            &episodes.to_string(),
+            "--record",
+            full.to_str().unwrap(),
+        ]),
+        "simulate --record (whole)",
+    );
+    let order = |b: &Bag| {
+        let mut v = Vec::new();
+        b.for_each(|r| {
+            v.push((r.topic.to_string(), r.publish_time, r.data.to_vec()));
+            Ok(())
+        })
+        .unwrap();
+        v
+    };
+    let (got, want) = (order(&recovered), order(&Bag::open(&full).unwrap()));
+    assert!(got.len() < want.len());
+    let first = got.iter().zip(&want).position(|(a, b)| a != b);
+    assert_eq!(
+        first, None,
+        "the recovered messages are not the recording's start"
+    );
+    // The outside readers open the recovered bag; eval flags only the cut last episode.
+    let seen = read_in_python(&bag);
+    assert_eq!(seen["rosbags"]["topics"], seen["metadata"]["topics"]);
+    let ev = mcaa(&["bag", "eval", "--json", bag.to_str().unwrap()]);
+    assert!(!ev.status.success());
+    let ev = json(&ev);
+    let eps = ev["episodes"].as_array().unwrap();
+    for e in &eps[..eps.len() - 1] {
+        assert_eq!(e["problems"], serde_json::json!([]), "{e}");
+    }
+    let cut = eps.last().unwrap()["problems"].to_string();
+    assert!(cut.contains("incomplete"), "{cut}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_bags_are_refused_with_a_clear_message() {
+    let dir = common::temp_dir("bags-bad");
+    let good = dir.join("good");
+    ok(
+        &mcaa(&[
+            "simulate",
+            "--scenario",
+            "loose",
+            "--episodes",
+            "1",
+            "--record",
+            good.to_str().unwrap(),
+        ]),
+        "simulate --record",
+    );
+    let empty_dir = dir.join("empty-dir");
+    std::fs::create_dir_all(&empty_dir).unwrap();
+    let empty_file = dir.join("empty.mcap");
+    std::fs::write(&empty_file, b"").unwrap();
+    let not_mcap = dir.join("notes.mcap");
+    std::fs::write(&not_mcap, b"rosbag2_bagfile_information: {}\n").unwrap();
+    let cut = dir.join("cut.mcap");
+    let bytes = std::fs::read(mcap_of(&good)).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let png = dir.join("x.png");
+    let cases: [(&Path, &str); 5] = [
+        (&dir.join("missing"), "no such bag"),
+        (&empty_dir, "empty"),
+        (&empty_file, "empty"),
+        (&not_mcap, "not an MCAP file"),
+        (&cut, "truncated"),
+    ];
+    for (path, why) in cases {
+        let p = path.to_str().unwrap();
+        for args in [
+            vec!["bag", "info", p],
+            vec!["bag", "eval", p],
+            vec!["bag", "render", p, "--out", png.to_str().unwrap()],
+            vec!["bag", "replay", p, "--delay", "0"],
+        ] {
+            let out = mcaa(&args);
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+            assert!(err.contains(why), "{args:?}: {err}");
+        }
+    }
+    assert!(!png.exists());
+    // A bag is never written over another; a picture must be PNG or GIF.
+    let again = mcaa(&[
+        "simulate",
+        "--scenario",
+        "loose",
+        "--episodes",
+        "1",
+        "--record",
+        good.to_str().unwrap(),
+    ]);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("exists and is not empty"));
+    let jpg = mcaa(&["bag", "render", good.to_str().unwrap(), "--out", "x.jpg"]);
+    assert!(String::from_utf8_lossy(&jpg.stderr).contains(".png or .gif"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `src` rewritten message by message into `dst`, `edit` applied to every `/env/state`.
+fn tampered(src: &Path, dst: &Path, edit: impl Fn(&mut msgs::mcaa_msgs::EnvState)) {
+    let bag = Bag::open(src).unwrap();
+    let mut w = bags::BagWriter::create(dst, Default::default(), bag.custom().clone()).unwrap();
+    bag.for_each(|r| {
+        let data = match r.decode::<msgs::mcaa_msgs::EnvState>() {
+            Some(s) => {
+                let mut s = s.unwrap();
+                edit(&mut s);
+                msgs::cdr::encode(&s).unwrap()
+            }
+            None => r.data.to_vec(),
+        };
+        let schema = String::new; // eval reads by type name: no schema text needed
+        w.write_cdr(
+            r.topic,
+            r.type_name,
+            schema,
+            None,
+            &data,
+            Some(r.log_time),
+            r.publish_time,
+        )
+    })
+    .unwrap();
+    w.finish().unwrap();
+}
+
+#[test]
+fn eval_catches_a_tampered_score_and_a_moved_rover() {
+    let dir = common::temp_dir("bags-eval");
+    let good = dir.join("good");
+    ok(
+        &mcaa(&[
+            "simulate",
+            "--scenario",
+            "loose",
+            "--episodes",
+            "2",
+            "--seed",
+            "12",
+            "--record",
+            good.to_str().unwrap(),
+        ]),
+        "simulate --record",
+    );
+    ok(
+        &mcaa(&["bag", "eval", good.to_str().unwrap()]),
+        "eval of an untouched bag",
+    );
+    // A last state claiming more than was scored.
+    let inflated = dir.join("inflated");
+    tampered(&good, &inflated, |s| {
+        if s.episode == 1 && s.step == 60 {
+            s.team_fitness += 0.5;
+        }
+    });
+    // A rover moved away from the POI it captured with (scores and all else left as they were).
+    let moved = dir.join("moved");
+    tampered(&good, &moved, |s| {
+        if s.episode == 0 {
+            for a in s.agents.iter_mut().filter(|a| a.species == 0) {
+                a.x = (a.x + 40.0) % 50.0;
+            }
+        }
+    });
+    for (bag, episode) in [(&inflated, 1), (&moved, 0)] {
+        let out = mcaa(&["bag", "eval", "--json", bag.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2));
+        let v = json(&out);
+        assert_eq!(v["ok"], false);
+        for e in v["episodes"].as_array().unwrap() {
+            let bad = !e["problems"].as_array().unwrap().is_empty();
+            assert_eq!(bad, e["episode"] == episode, "{e}");
+        }
+        let table = mcaa(&["bag", "eval", bag.to_str().unwrap()]);
+        assert!(String::from_utf8_lossy(&table.stdout).contains("MISMATCH"));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn render_draws_the_recorded_episode_as_png_and_gif() {
+    let dir = common::temp_dir("bags-render");
+    let bag = dir.join("bag");
+    ok(
+        &mcaa(&[
+            "simulate",
+            "--scenario",
+            "loose",
+            "--episodes",
+            "2",
+            "--seed",
+            "7",
+            "--record",
+            bag.to_str().unwrap(),
+        ]),
+        "simulate --record",
+    );
+    let (png, gif) = (dir.join("ep.png"), dir.join("ep.gif"));
+    let b = bag.to_str().unwrap();
+    ok(
+        &mcaa(&[
+            "bag",
+            "render",
+            b,
+            "--episode",
+            "1",
+            "--out",
+            png.to_str().unwrap(),
+        ]),
+        "png",
+    );
+    ok(
+        &mcaa(&[
+            "bag",
+            "render",
+            b,
+            "--out",
+            gif.to_str().unwrap(),
+            "--frame-ms",
+            "100",
+        ]),
+        "gif",
+    );
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (980, 720));
+    // Every species and the captured ring are drawn in their colours.
+    let count = |c: [u8; 3]| img.pixels().filter(|p| p.0 == c).count();
+    let rgb = |c: msgs::std_msgs::ColorRGBA| {
+        [
+            (c.r * 255.0) as u8,
+            (c.g * 255.0) as u8,
+            (c.b * 255.0) as u8,
+        ]
+    };
+    for (name, c) in [
+        ("rover", msgs::markers::ROVER),
+        ("drone", msgs::markers::DRONE),
+        ("comms", msgs::markers::COMMS),
+        ("captured", msgs::markers::CAPTURED),
+    ] {
+        let n = count(rgb(c));
+        assert!(n > 50, "{name}: {n} pixels");
+    }
+    // The GIF: one frame a state (61), then the last held for 2 s (20 frames of 100 ms).
+    let mut opts = gif::DecodeOptions::new();
+    opts.set_color_output(gif::ColorOutput::Indexed);
+    let mut d = opts.read_info(std::fs::File::open(&gif).unwrap()).unwrap();
+    let mut frames = 0;
+    while let Some(f) = d.read_next_frame().unwrap() {
+        assert_eq!(f.delay, 10); // hundredths of a second
+        frames += 1;
+    }
+    assert_eq!(frames, 61 + 20);
+    assert_eq!((d.width(), d.height()), (980, 720));
+    let missing = mcaa(&[
+        "bag",
+        "render",
+        b,
+        "--episode",
+        "9",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("no episode 9"));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -163,7 +163,7 @@ impl BagWriter {
         type_name: &str,
         schema: impl FnOnce() -> String,
         qos_yaml: Option<&str>,
-    ) -> Result<u16, BagError> {
+    ) -> Result<usize, BagError> {
         if let Some(&k) = self.by_name.get(topic) {
             let t = &self.topics[k];
             if t.meta.type_name != type_name {
@@ -173,7 +173,7 @@ impl BagWriter {
                     type_name.into(),
                 ));
             }
-            return Ok(t.channel);
+            return Ok(k);
         }
         let err = self.mcap_err();
         let mcap = self.mcap.as_mut().expect("writer used after finish");
@@ -194,7 +194,8 @@ impl BagWriter {
         let channel = mcap
             .add_channel(schema_id, topic, "cdr", &meta)
             .map_err(&err)?;
-        self.by_name.insert(topic.into(), self.topics.len());
+        let k = self.topics.len();
+        self.by_name.insert(topic.into(), k);
         self.topics.push(Topic {
             meta: TopicMetadata {
                 name: topic.into(),
@@ -204,7 +205,7 @@ impl BagWriter {
             },
             channel,
         });
-        Ok(channel)
+        Ok(k)
     }
 
     /// Records `msg` on `topic` now; `publish` is its simulation time.
@@ -240,9 +241,9 @@ impl BagWriter {
         log_time: Option<u64>,
         publish_time: u64,
     ) -> Result<(), BagError> {
-        let channel = self.channel(topic, type_name, schema, qos_yaml)?;
+        let k = self.channel(topic, type_name, schema, qos_yaml)?;
+        let (channel, sequence) = (self.topics[k].channel, self.topics[k].meta.count as u32);
         let log_time = log_time.unwrap_or_else(|| now_ns().max(self.last_log));
-        let sequence = self.topics[self.by_name[topic]].meta.count as u32;
         let err = self.mcap_err();
         let opened = *self.chunk_opened.get_or_insert_with(Instant::now);
         let mcap = self.mcap.as_mut().expect("writer used after finish");
@@ -260,7 +261,7 @@ impl BagWriter {
             mcap.flush().map_err(&err)?;
             self.chunk_opened = None;
         }
-        self.topics[self.by_name[topic]].meta.count += 1;
+        self.topics[k].meta.count += 1;
         self.first_log = Some(self.first_log.map_or(log_time, |f| f.min(log_time)));
         self.last_log = self.last_log.max(log_time);
         self.messages += 1;

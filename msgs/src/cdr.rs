@@ -28,6 +28,14 @@ pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, CdrError> {
     Ok(out)
 }
 
+/// [`encode`] appended to `out`: one buffer can hold many messages, each from its own header
+/// on (CDR aligns relative to the start of the payload, so any offset in `out` will do).
+pub fn encode_into<T: Serialize>(out: &mut Vec<u8>, msg: &T) -> Result<(), CdrError> {
+    out.extend_from_slice(&CDR_LE);
+    cdr_encoding::to_writer::<T, LittleEndian, _>(&mut *out, msg)
+        .map_err(|e| CdrError::Payload(e.to_string()))
+}
+
 /// A message from a CDR payload with its header, big- or little-endian; any bytes give a message
 /// or an error, never a panic.
 pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CdrError> {

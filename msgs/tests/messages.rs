@@ -422,3 +422,20 @@ proptest! {
         let _ = cdr::decode::<msgs::rosgraph_msgs::Clock>(&bytes);
     }
 }
+
+#[test]
+fn encode_into_appends_what_encode_gives() {
+    let a = msgs::mcaa_msgs::AgentAction {
+        agent_id: "drone_2".into(),
+        step: 9,
+        data: vec![0.25, 1.0, -3.0],
+        ..Default::default()
+    };
+    let c = msgs::rosgraph_msgs::Clock::default();
+    let mut buf = vec![7u8; 3]; // any offset: CDR aligns from each message's own start
+    msgs::cdr::encode_into(&mut buf, &a).unwrap();
+    let mid = buf.len();
+    msgs::cdr::encode_into(&mut buf, &c).unwrap();
+    assert_eq!(&buf[3..mid], &msgs::cdr::encode(&a).unwrap()[..]);
+    assert_eq!(&buf[mid..], &msgs::cdr::encode(&c).unwrap()[..]);
+}

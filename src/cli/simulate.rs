@@ -46,14 +46,11 @@ pub struct SimulateArgs {
     /// and action, episode after episode.
     #[arg(long)]
     pub record: Option<PathBuf>,
-    /// Episodes stepped together in one batch (at most 8 while recording: a bag holds episodes
-    /// one after another, so a batch's states wait in memory until it ends).
+    /// Episodes stepped together in one batch. A recording plays one episode at a time: a bag
+    /// holds episodes one after another, and each state goes to the bag as it is played.
     #[arg(long, default_value_t = 64)]
     pub batch: usize,
 }
-
-/// Episodes per batch while recording.
-const RECORD_BATCH: usize = 8;
 
 #[derive(Clone, Copy, Debug, ValueEnum, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -208,11 +205,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         )?),
         None => None,
     };
-    let batch_size = if recorder.is_some() {
-        args.batch.min(RECORD_BATCH)
-    } else {
-        args.batch
-    };
+    let batch_size = if recorder.is_some() { 1 } else { args.batch };
 
     let mut fitness = Vec::with_capacity(args.episodes as usize);
     let mut visited = Vec::with_capacity(args.episodes as usize);
@@ -230,19 +223,19 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             (None, PolicyKind::Oracle | PolicyKind::Bundle) => Box::new(OracleTeam::new()),
         };
         let mut io_error = None;
-        let mut frames: Vec<Vec<msgs::Frame>> = vec![Vec::new(); n];
+        let mut record_error = None;
         run_episodes_with(&mut batch, policy.as_mut(), &seeds, |played| {
-            if recorder.is_some() {
-                for (e, f) in frames.iter_mut().enumerate() {
-                    let episode = (first + e as u64) as u32;
-                    f.push(msgs::Frame::of(
-                        played.batch,
-                        played.out,
-                        e,
-                        episode,
-                        &scenario,
-                        played.actions,
-                    ));
+            if let (Some(r), None) = (recorder.as_mut(), &record_error) {
+                let frame = msgs::Frame::of(
+                    played.batch,
+                    played.out,
+                    0,
+                    first as u32,
+                    &scenario,
+                    played.actions,
+                );
+                if let Err(e) = r.record(&frame) {
+                    record_error = Some(e);
                 }
             }
             if let (Some(w), None) = (dump.as_mut(), &io_error) {
@@ -261,10 +254,8 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         if let Some(err) = io_error {
             return Err(err).context("cannot write the dump");
         }
-        if let Some(r) = recorder.as_mut() {
-            for frame in frames.iter().flatten() {
-                r.record(frame)?;
-            }
+        if let Some(e) = record_error {
+            return Err(e).context("cannot record the bag");
         }
         for e in 0..n {
             let s = batch.episode_score(e);

@@ -371,7 +371,7 @@ fn a_killed_recording_is_recovered_with_nothing_lost_before_the_last_chunk() {
             Ok(())
         })
         .unwrap();
-    let episodes = (last_episode / 8 + 1) * 8;
+    let episodes = last_episode + 1;
     let full = dir.join("full");
     ok(
         &mcaa(&[

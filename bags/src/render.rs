@@ -29,7 +29,7 @@ fn register() {
 pub struct Scene {
     pub width: f32,
     pub height: f32,
-    /// The first line of the side panel (scenario, team).
+    /// The head of the side panel: parts joined by " · " (scenario, team), one a line.
     pub title: String,
     /// Steps of an episode, for "step t / T".
     pub steps: u32,
@@ -204,23 +204,27 @@ fn legend(area: &Area, scene: &Scene, state: &EnvState) -> DrawResult {
         area.draw(&Text::new(s, (x + 26, y - 8), font(15.0).color(&BLACK)))?;
         Ok(())
     };
-    text(scene.title.clone(), 24, 20.0)?;
-    text(
-        format!(
-            "episode {}, step {} / {}",
-            state.episode, state.step, scene.steps
-        ),
-        56,
-        16.0,
-    )?;
+    // The title's parts, one a line: the panel is narrow.
+    let mut y = 24;
+    for (i, part) in scene.title.split(" · ").enumerate() {
+        text(part.to_string(), y, if i == 0 { 20.0 } else { 15.0 })?;
+        y += if i == 0 { 28 } else { 22 };
+    }
+    y += 8;
+    let step = format!(
+        "episode {}, step {} / {}",
+        state.episode, state.step, scene.steps
+    );
+    text(step, y, 16.0)?;
     let captured = state.pois.iter().filter(|p| p.best_score > 0.0).count();
-    text(format!("team fitness {:.1}", state.team_fitness), 84, 16.0)?;
     text(
-        format!("POIs captured {captured} / {}", state.pois.len()),
-        108,
+        format!("team fitness {:.1}", state.team_fitness),
+        y + 28,
         16.0,
     )?;
-    let mut y = 150;
+    let pois = format!("POIs captured {captured} / {}", state.pois.len());
+    text(pois, y + 52, 16.0)?;
+    let mut y = y + 94;
     let rows: [(&str, Species); 3] = [
         ("rover (radius o)", Species::Rover),
         ("drone (footprint)", Species::Drone),

@@ -240,10 +240,23 @@ fn render(
         bail!("no episode {episode} in the bag (it has {have:?})");
     }
     let custom = bag.custom();
+    // "bundle runs/x/team.safetensors" is drawn as "bundle team.safetensors": the panel is narrow.
+    let team = custom
+        .get("policy")
+        .map_or("recorded team".to_string(), |p| {
+            match p.strip_prefix("bundle ") {
+                Some(path) => format!(
+                    "bundle {}",
+                    Path::new(path)
+                        .file_name()
+                        .map_or(path.into(), |f| f.to_string_lossy())
+                ),
+                None => p.clone(),
+            }
+        });
     let title = format!(
-        "{} · {}",
-        custom.get("scenario").unwrap_or(&scenario.name),
-        custom.get("policy").map_or("recorded team", |s| s.as_str())
+        "{} · {team}",
+        custom.get("scenario").unwrap_or(&scenario.name)
     );
     let scene = bags::render::Scene {
         width: scenario.world.width,

@@ -40,6 +40,10 @@ fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn main() {
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("record: run with `cargo bench -p bags --bench record`");
+        return;
+    }
     let scenario = Scenario::load("loose").unwrap();
     let dir = std::env::temp_dir().join(format!("bags-bench-{}", std::process::id()));
     let fresh = || {

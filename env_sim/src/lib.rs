@@ -1,4 +1,4 @@
-//! The asymmetric rover domain of the MCAA paper, made exact by `shared/spec/ENVIRONMENT.md`.
+//! The asymmetric rover domain of the MCAA paper, made exact by `docs/RULES.md`.
 //!
 //! Rovers capture points of interest (POIs), comms stations must cover a POI for the capture to
 //! count, drones scout the low-power POIs that rovers barely see. [`EnvBatch`] steps many

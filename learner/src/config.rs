@@ -1,4 +1,4 @@
-//! The training configuration: every hyperparameter of LEARNER.md, with its defaults, in TOML.
+//! The training configuration: every hyperparameter of docs/LEARNER.md, with its defaults, in TOML.
 
 use policies::PpoConfig;
 use serde::{Deserialize, Serialize};
@@ -80,7 +80,7 @@ pub struct MainlandConfig {
     /// re-scored; the exported team is the best by this score. Not in the paper: the mainland's
     /// own best is the maximum of |T| noisy R-episode scores, which overstates it.
     pub validation_episodes: usize,
-    /// How the mainland makes a child team: `swap` (LEARNER.md: a whole policy of an elite team
+    /// How the mainland makes a child team: `swap` (docs/LEARNER.md: a whole policy of an elite team
     /// replaces one of the same species in the selected team) or `neuron` (the first version:
     /// a neuron-wise mix of the two policies' weights).
     pub crossover: Crossover,
@@ -201,7 +201,7 @@ pub struct ConfigError {
 }
 
 impl TrainConfig {
-    /// The paper's algorithm as LEARNER.md states it, every option beyond it turned off: one
+    /// The paper's algorithm as docs/LEARNER.md states it, every option beyond it turned off: one
     /// comms policy starting at the settle threshold, features `log1p` on everything, unscaled
     /// PPO rewards, teams drawn afresh each ecological step, species fitness by credit.
     pub fn paper() -> TrainConfig {

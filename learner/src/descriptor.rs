@@ -1,6 +1,6 @@
 //! Island rollouts: a policy's agent reward and its trajectory descriptor.
 //!
-//! Descriptor per step (LEARNER.md), averaged over the island's agents and the episodes:
+//! Descriptor per step (docs/LEARNER.md), averaged over the island's agents and the episodes:
 //! rovers (o_t, v_t, distance to the closest rover, distance to the closest POI), drones (v_t,
 //! distance to the closest drone, distance to the closest POI, dz_t); comms, when they search
 //! like the others (beyond the paper), (v_t, distance to the closest station, distance to the

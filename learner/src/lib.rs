@@ -1,8 +1,8 @@
-//! The MCAA learner (`shared/spec/LEARNER.md`): islands search for diverse policies (PPO and
+//! The MCAA learner (`docs/LEARNER.md`): islands search for diverse policies (PPO and
 //! quality-diversity in a PCA behaviour space), the mainland evolves teams on the team fitness,
 //! and mu, the team composition, follows the species' contributions (eq. 1-3).
 //!
-//! One ecological step on a deliberately tiny budget (the defaults are LEARNER.md's):
+//! One ecological step on a deliberately tiny budget (the defaults are docs/LEARNER.md's):
 //!
 //! ```
 //! use env_sim::Scenario;

@@ -308,7 +308,7 @@ pub fn species_fitness(
     f
 }
 
-/// A child of a tournament-selected team and an elite: LEARNER.md's crossover (`Swap`: one
+/// A child of a tournament-selected team and an elite: docs/LEARNER.md's crossover (`Swap`: one
 /// slot takes a whole policy of the same species from the elite) or the first version's
 /// neuron-wise mix, then one slot mutated as on the islands.
 fn offspring(
@@ -373,7 +373,7 @@ fn tournament(ranking: &[f64], size: usize, noise: &mut Noise) -> usize {
         .expect("a tournament of at least one team")
 }
 
-/// One generation to the next (LEARNER.md): the top `n_elite` teams by `ranking` pass unchanged,
+/// One generation to the next (docs/LEARNER.md): the top `n_elite` teams by `ranking` pass unchanged,
 /// best first and with their scores; every other team is the [`offspring`] of a
 /// tournament-selected team and an elite drawn uniformly. New policies are appended to `pool`;
 /// none already there changes, so the elites' indices still name the same policies.
@@ -682,7 +682,7 @@ mod tests {
         (pool, selected, elite)
     }
 
-    /// LEARNER.md's crossover: the child is the selected team with one slot holding a whole
+    /// docs/LEARNER.md's crossover: the child is the selected team with one slot holding a whole
     /// policy of the same species taken from the elite (or itself, when the elite has none of
     /// that species), and one slot a mutated copy of what was there; species never change.
     #[test]
@@ -794,7 +794,7 @@ mod tests {
         }
     }
 
-    /// LEARNER.md's tournament selection, size 3: over many tournaments on a shuffled ranking,
+    /// docs/LEARNER.md's tournament selection, size 3: over many tournaments on a shuffled ranking,
     /// the winners' ranks follow the exact distribution of the best of 3 draws with replacement.
     #[test]
     fn tournaments_of_three_pick_ranks_with_their_exact_probabilities() {
@@ -868,7 +868,7 @@ mod tests {
         (pool, teams, scores, ranking)
     }
 
-    /// LEARNER.md's generation step: the top e teams pass into the next generation unchanged
+    /// docs/LEARNER.md's generation step: the top e teams pass into the next generation unchanged
     /// (the same members holding the same policies, their scores kept), and every other team is
     /// a child of a tournament winner (at most two slots changed: one swapped from an elite team,
     /// one mutated). Over many generations the winners' ranks follow tournaments of size 3, the

@@ -4,7 +4,7 @@ use crate::noise::Noise;
 use crate::policy::Policy;
 
 /// Gaussian mutation: each weight (and log-std) gets N(0, sigma^2) noise with probability `prob`
-/// (LEARNER.md: sigma 0.1, probability 0.1, after MERL).
+/// (docs/LEARNER.md: sigma 0.1, probability 0.1, after MERL).
 pub fn mutate(policy: &mut Policy, prob: f32, sigma: f32, noise: &mut Noise) {
     for w in policy.actor.params_mut().chain(policy.log_std.iter_mut()) {
         if noise.uniform() < prob {

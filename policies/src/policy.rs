@@ -22,7 +22,7 @@ pub struct PolicySpec {
     pub features: Features,
 }
 
-/// LEARNER.md: two hidden layers of 64.
+/// docs/LEARNER.md: two hidden layers of 64.
 pub const DEFAULT_HIDDEN: [usize; 2] = [64, 64];
 /// Initial log standard deviation of the pre-squash Gaussian.
 pub const INITIAL_LOG_STD: f32 = -0.5;

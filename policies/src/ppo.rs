@@ -15,7 +15,7 @@ use env_sim::{ACTION_DIM, EnvBatch, PerSpecies, RewardKind, Scenario, Species, T
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// PPO hyperparameters; defaults are LEARNER.md's.
+/// PPO hyperparameters; defaults are docs/LEARNER.md's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PpoConfig {
@@ -56,7 +56,7 @@ impl Default for PpoConfig {
             features: crate::mlp::Features::Log1pSensors,
             scale_rewards: true,
             reward: RewardKind::Increment,
-            // LEARNER.md's islands: 4 copies per update. One default for every reader: a
+            // docs/LEARNER.md's islands: 4 copies per update. One default for every reader: a
             // training config's `[ppo]` table takes its missing fields from here.
             envs: 4,
             hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),

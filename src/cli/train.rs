@@ -18,7 +18,7 @@ pub struct TrainArgs {
     /// A preset or a scenario TOML file.
     #[arg(long)]
     pub scenario: String,
-    /// A training config TOML file (LEARNER.md's hyperparameters); defaults where absent.
+    /// A training config TOML file (docs/LEARNER.md's hyperparameters); defaults where absent.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Output directory: metrics.csv, metrics.jsonl, *.png, checkpoint.json, team.safetensors.

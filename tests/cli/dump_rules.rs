@@ -265,7 +265,7 @@ fn check_initial(r: &Rules, st: &Value) -> Result<(), String> {
     Ok(())
 }
 
-/// Agent `i` on state t from state t - 1 and its action (ENVIRONMENT.md's order (a)).
+/// Agent `i` on state t from state t - 1 and its action (docs/RULES.md's order (a)).
 fn check_agent(r: &Rules, p: &Value, a: &Value, action: &[f64]) -> Result<(), String> {
     let id = a["agent_id"].as_str().unwrap();
     let species = sp(a);

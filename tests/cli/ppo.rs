@@ -173,7 +173,7 @@ fn bad_bundles_and_arguments_are_refused() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// LEARNER.md: an island trains "as many agents as the species has in the scenario's default
+/// docs/LEARNER.md: an island trains "as many agents as the species has in the scenario's default
 /// team, at least 4". A team of 2 stations trains 4: stations spend no energy, so every one of
 /// them is a sample at every step, and the curve counts 2 episodes x 4 x the scenario's steps.
 /// The bundle still holds the scenario's own team of 2.

@@ -1,4 +1,4 @@
-//! Every equation of ENVIRONMENT.md on a world laid out by hand, with the arithmetic in comments.
+//! Every equation of docs/RULES.md on a world laid out by hand, with the arithmetic in comments.
 
 use crate::common::*;
 use env_sim::{Species, batch::quadrant};

@@ -143,7 +143,7 @@ count = 4
 value = 10.0
 "#;
 
-/// LEARNER.md: an island trains PPO on "as many agents as the species has in the scenario's
+/// docs/LEARNER.md: an island trains PPO on "as many agents as the species has in the scenario's
 /// default team, at least 4". The island world (where candidates train and are evaluated) holds
 /// 10 rovers and 6 drones as the team does, and 4 stations for the team's 2; and PPO learns from
 /// all 4: stations spend no energy, so each of them is a sample at every step of every episode.

@@ -17,6 +17,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The whole mission in one command: train a team on loose, deploy it as ROS 2 nodes,
+    /// record, check and draw its episode, and compare it with the scripted teams.
+    Demo(cli::demo::DemoArgs),
     /// Run episodes with a built-in team and report team fitness and POIs visited.
     Simulate(cli::simulate::SimulateArgs),
     /// Train one species' policy with PPO on its dense reward, alone on its island.
@@ -44,6 +47,7 @@ fn main() {
     let cli = Cli::parse();
     nodes::agent_cli::init_logging();
     let result = match cli.command {
+        Command::Demo(args) => cli::demo::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Ppo(args) => cli::ppo::run(args),
         Command::Train(args) => cli::train::run(args),

@@ -41,11 +41,20 @@ pub use msgs::markers;
 pub use progress::ProgressPublisher;
 pub use sim::{Lockstep, PublishedState, SimError, SimulatorNode};
 
-/// A flag set on SIGINT or SIGTERM, for loops that stop cleanly.
+/// The process's flag set on SIGINT or SIGTERM, for loops that stop cleanly: the same flag for
+/// every caller (a process has one handler), installed on the first call.
 pub fn stop_on_signals() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let s = stop.clone();
-    // Only one handler per process: a second call keeps the first (and its flag).
-    let _ = ctrlc::set_handler(move || s.store(true, std::sync::atomic::Ordering::Relaxed));
-    stop
+    static STOP: std::sync::OnceLock<std::sync::Arc<std::sync::atomic::AtomicBool>> =
+        std::sync::OnceLock::new();
+    STOP.get_or_init(|| {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let s = stop.clone();
+        if let Err(e) =
+            ctrlc::set_handler(move || s.store(true, std::sync::atomic::Ordering::Relaxed))
+        {
+            tracing::warn!("cannot catch SIGINT / SIGTERM: {e}");
+        }
+        stop
+    })
+    .clone()
 }

@@ -82,8 +82,9 @@ impl Mlp {
     ///
     /// Rows go through in blocks of [`BLOCK`], and within a block each weight is loaded once for
     /// every row: the register-blocked kernel below. Each output of each row is still
-    /// `b + x_0 w_0 + x_1 w_1 + ...` summed in increasing input order with zero inputs skipped,
-    /// the same operations on the same values whatever the block or batch, so a row's result is
+    /// `b + x_0 w_0 + x_1 w_1 + ...` summed in increasing input order (a zero input adds +-0 in
+    /// the dense layers and is skipped in the sparse one: the same sum either way), the same
+    /// operations on the same values whatever the block or batch, so a row's result is
     /// bit-identical to running it alone (batch size 1 on a robot, any size in the mainland).
     pub fn forward_rows(
         &self,
@@ -99,11 +100,9 @@ impl Mlp {
         assert_eq!(out.len(), rows * o, "output is not {rows} rows of {o}");
         let Scratch { a, b, .. } = scratch;
         a.clear();
-        a.extend(
-            input
-                .chunks_exact(d)
-                .flat_map(|row| row.iter().enumerate().map(|(i, &v)| map.apply(i, v))),
-        );
+        for row in input.chunks_exact(d) {
+            map.extend(a, row);
+        }
         let last = self.layers.len() - 1;
         for (l, layer) in self.layers.iter().enumerate() {
             b.clear();
@@ -194,6 +193,32 @@ pub struct InputMap {
 }
 
 impl InputMap {
+    /// Appends the network inputs of one observation row to `out`: [`InputMap::apply`] on each
+    /// value, with runs of eight zero sensor values (most of a drone's camera) copied as zeros
+    /// without looking at each.
+    pub fn extend(self, out: &mut Vec<f32>, row: &[f32]) {
+        let sensors = self.sensors.min(row.len());
+        let (head, state) = row.split_at(sensors);
+        let mut chunks = head.chunks_exact(8);
+        let mut i = 0;
+        for c in &mut chunks {
+            if c.iter().all(|&v| v == 0.0) {
+                out.extend_from_slice(&[0.0; 8]);
+            } else {
+                out.extend(c.iter().enumerate().map(|(k, &v)| self.apply(i + k, v)));
+            }
+            i += 8;
+        }
+        let rest = chunks.remainder();
+        out.extend(rest.iter().enumerate().map(|(k, &v)| self.apply(i + k, v)));
+        out.extend(
+            state
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| self.apply(sensors + k, v)),
+        );
+    }
+
     /// The network input of observation value `v` at index `i`.
     #[inline]
     pub fn apply(self, i: usize, v: f32) -> f32 {
@@ -277,70 +302,128 @@ mod kernel {
             }
             return;
         }
+        // The outputs past the last full run of 8 (an action head of 3, a value of 1) as one
+        // more run, its weights padded with zeros: vector code for them too, and the padded
+        // lanes are simply not stored.
+        let tail = n_out % LANES;
+        let padded: Vec<f32> = if tail == 0 {
+            Vec::new()
+        } else {
+            let c0 = n_out - tail;
+            let mut p = vec![0.0f32; n_in * LANES];
+            for i in 0..n_in {
+                p[i * LANES..i * LANES + tail]
+                    .copy_from_slice(&layer.w[i * n_out + c0..i * n_out + n_out]);
+            }
+            p
+        };
+        let mut bias_tail = [0.0f32; LANES];
+        bias_tail[..tail].copy_from_slice(&layer.b[n_out - tail..]);
         let full = rows / super::BLOCK * super::BLOCK;
         let mut r = 0;
         while r < full {
-            block::<{ super::BLOCK }>(layer, &x[r * n_in..], &mut y[r * n_out..]);
+            block::<{ super::BLOCK }>(
+                layer,
+                &padded,
+                &bias_tail,
+                &x[r * n_in..],
+                &mut y[r * n_out..],
+            );
             r += super::BLOCK;
         }
         while r < rows {
-            block::<1>(layer, &x[r * n_in..], &mut y[r * n_out..]);
+            block::<1>(
+                layer,
+                &padded,
+                &bias_tail,
+                &x[r * n_in..],
+                &mut y[r * n_out..],
+            );
             r += 1;
         }
     }
 
-    /// R rows at once: for each run of 8 outputs, R x 8 accumulators stay in registers while the
-    /// inputs stream past, each weight vector loaded once for all R rows.
+    /// One run of 8 outputs for R rows: R x 8 accumulators stay in registers while the inputs
+    /// stream past, each weight vector loaded once for all R rows. Every input is added, zero or
+    /// not: a zero adds +-0, which changes no sum (the biases are never exactly zero), and a
+    /// branch on it, unpredictable on sparse sensor densities, cost more than the work it saved.
     #[inline(always)]
-    fn block<const R: usize>(layer: &Layer, x: &[f32], y: &mut [f32]) {
+    fn run<const R: usize>(
+        w: &[f32],
+        stride: usize,
+        c0: usize,
+        bias: &[f32; LANES],
+        n_in: usize,
+        x: &[f32],
+    ) -> [[f32; LANES]; R] {
+        let mut acc = [*bias; R];
+        for i in 0..n_in {
+            let wv: &[f32; LANES] = w[i * stride + c0..i * stride + c0 + LANES]
+                .try_into()
+                .unwrap();
+            for (r, a) in acc.iter_mut().enumerate() {
+                let xv = x[r * n_in + i];
+                for j in 0..LANES {
+                    a[j] += xv * wv[j];
+                }
+            }
+        }
+        acc
+    }
+
+    #[inline(always)]
+    fn block<const R: usize>(
+        layer: &Layer,
+        padded: &[f32],
+        bias_tail: &[f32; LANES],
+        x: &[f32],
+        y: &mut [f32],
+    ) {
         let (n_in, n_out) = (layer.inputs, layer.outputs);
         let mut c0 = 0;
         while c0 + LANES <= n_out {
-            let mut acc = [[0.0f32; LANES]; R];
-            for a in acc.iter_mut() {
-                a.copy_from_slice(&layer.b[c0..c0 + LANES]);
-            }
-            for i in 0..n_in {
-                let w: &[f32; LANES] = layer.w[i * n_out + c0..i * n_out + c0 + LANES]
-                    .try_into()
-                    .unwrap();
-                for (r, a) in acc.iter_mut().enumerate() {
-                    let xv = x[r * n_in + i];
-                    if xv != 0.0 {
-                        for j in 0..LANES {
-                            a[j] += xv * w[j];
-                        }
-                    }
-                }
-            }
+            let bias: &[f32; LANES] = layer.b[c0..c0 + LANES].try_into().unwrap();
+            let acc = run::<R>(&layer.w, n_out, c0, bias, n_in, x);
             for (r, a) in acc.iter().enumerate() {
                 y[r * n_out + c0..r * n_out + c0 + LANES].copy_from_slice(a);
             }
             c0 += LANES;
         }
-        // The last few outputs (an action head of 3, a value of 1), one at a time.
-        for c in c0..n_out {
-            for r in 0..R {
-                let mut acc = layer.b[c];
-                for i in 0..n_in {
-                    let xv = x[r * n_in + i];
-                    if xv != 0.0 {
-                        acc += xv * layer.w[i * n_out + c];
-                    }
-                }
-                y[r * n_out + c] = acc;
+        let tail = n_out - c0;
+        if tail > 0 {
+            let acc = run::<R>(padded, LANES, 0, bias_tail, n_in, x);
+            for (r, a) in acc.iter().enumerate() {
+                y[r * n_out + c0..r * n_out + n_out].copy_from_slice(&a[..tail]);
             }
         }
     }
 
+    /// A wide, mostly-zero row (a drone's camera): only its non-zero inputs, in input order;
+    /// runs of eight zeros are passed over with one test.
     #[inline(always)]
     fn sparse_row(layer: &Layer, x: &[f32], y: &mut [f32]) {
         y.copy_from_slice(&layer.b);
-        for (&xv, w) in x.iter().zip(layer.w.chunks_exact(layer.outputs)) {
-            if xv != 0.0 {
-                for (d, &wv) in y.iter_mut().zip(w) {
-                    *d += xv * wv;
+        let n_out = layer.outputs;
+        let mut axpy = |i: usize, xv: f32| {
+            for (d, &wv) in y.iter_mut().zip(&layer.w[i * n_out..(i + 1) * n_out]) {
+                *d += xv * wv;
+            }
+        };
+        let mut chunks = x.chunks_exact(LANES);
+        let mut i0 = 0;
+        for c in &mut chunks {
+            if !c.iter().all(|&v| v == 0.0) {
+                for (k, &xv) in c.iter().enumerate() {
+                    if xv != 0.0 {
+                        axpy(i0 + k, xv);
+                    }
                 }
+            }
+            i0 += LANES;
+        }
+        for (k, &xv) in chunks.remainder().iter().enumerate() {
+            if xv != 0.0 {
+                axpy(i0 + k, xv);
             }
         }
     }

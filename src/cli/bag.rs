@@ -211,20 +211,37 @@ fn render(
     frame_ms: u32,
     name: &Option<String>,
 ) -> Result<()> {
+    let bag = open(path)?;
+    let scenario = scenario(&bag, name)?;
+    let (episode, states) = render_to(&bag, &scenario, out, episode, frame_ms)?;
+    println!("{}: episode {episode}, {states} states", out.display());
+    Ok(())
+}
+
+/// Draws `episode` of `bag` (its first by default) into `out` (.png or .gif), through a
+/// temporary file renamed into place: an interrupted drawing leaves no half picture. Returns the
+/// episode drawn and its number of states.
+pub(crate) fn render_to(
+    bag: &Bag,
+    scenario: &Scenario,
+    out: &Path,
+    episode: Option<u32>,
+    frame_ms: u32,
+) -> Result<(u32, usize)> {
     let kind = out
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    if !matches!(kind.as_deref(), Some("png") | Some("gif")) {
-        bail!("--out must end in .png or .gif, not {}", out.display());
-    }
-    let bag = open(path)?;
-    let scenario = scenario(&bag, name)?;
+    let gif = match kind.as_deref() {
+        Some("png") => false,
+        Some("gif") => true,
+        _ => bail!("--out must end in .png or .gif, not {}", out.display()),
+    };
     let all: Vec<EnvState> = bag.read(msgs::topics::ENV_STATE)?;
     let Some(first) = all.first() else {
         bail!(
             "{}: no /env/state messages, nothing to draw",
-            path.display()
+            bag.path().display()
         );
     };
     let episode = episode.unwrap_or(first.episode);
@@ -264,18 +281,19 @@ fn render(
         title,
         steps: scenario.steps,
     };
-    let r = if kind.as_deref() == Some("gif") {
-        bags::render::render_gif(&states, &scene, out, frame_ms)
+    // The image encoder picks the format by extension: keep it on the temporary name.
+    let tmp = out.with_extension(if gif { "tmp.gif" } else { "tmp.png" });
+    let r = if gif {
+        bags::render::render_gif(&states, &scene, &tmp, frame_ms)
     } else {
-        bags::render::render_png(&states, &scene, out)
+        bags::render::render_png(&states, &scene, &tmp)
     };
-    r.map_err(anyhow::Error::msg)?;
-    println!(
-        "{}: episode {episode}, {} states",
-        out.display(),
-        states.len()
-    );
-    Ok(())
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(anyhow::Error::msg(e));
+    }
+    std::fs::rename(&tmp, out).with_context(|| format!("cannot write {}", out.display()))?;
+    Ok((episode, states.len()))
 }
 
 fn recover(path: &Path) -> Result<()> {

@@ -136,6 +136,22 @@ fn spawn_agents(args: &LaunchArgs, bundle: &TeamBundle) -> Result<Children> {
 }
 
 pub fn run(args: LaunchArgs) -> Result<()> {
+    let report = play(&args)?;
+    report.print(
+        args.json,
+        &format!(
+            "bundle {} over DDS ({})",
+            args.bundle.display(),
+            match args.agents {
+                AgentsMode::Process => "a process per agent",
+                AgentsMode::Host => "team host",
+            }
+        ),
+    )
+}
+
+/// Plays the episodes over DDS (dumping and recording them as asked) and scores them.
+pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
     let (full, scenario) = super::simulate::load_stage(&args.scenario, args.stage)?;
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
@@ -188,7 +204,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         None => None,
     };
     let mut record_error: Option<bags::BagError> = None;
-    let _children = spawn_agents(&args, &bundle)?;
+    let _children = spawn_agents(args, &bundle)?;
     tracing::info!(
         domain = settings.domain_id,
         "simulator up, {} agents ({:?})",
@@ -273,15 +289,5 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         team_fitness: MeanStd::of(&fitness),
         fraction_visited: MeanStd::of(&visited),
     };
-    report.print(
-        args.json,
-        &format!(
-            "bundle {} over DDS ({})",
-            args.bundle.display(),
-            match args.agents {
-                AgentsMode::Process => "a process per agent",
-                AgentsMode::Host => "team host",
-            }
-        ),
-    )
+    Ok(report)
 }

@@ -1,4 +1,5 @@
 pub mod bag;
+pub mod demo;
 pub mod launch;
 pub mod plot;
 pub mod ppo;

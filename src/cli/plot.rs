@@ -48,8 +48,11 @@ pub fn line_chart(
     series: &[Series],
 ) -> Result<()> {
     register();
+    // Drawn under a temporary name, then renamed: a run killed mid-plot leaves no half PNG (the
+    // encoder picks the format by extension, so the name keeps .png).
+    let tmp = path.with_extension("tmp.png");
     let draw = || -> Result<(), Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
+        let root = BitMapBackend::new(&tmp, (900, 540)).into_drawing_area();
         root.fill(&WHITE)?;
         let pts = series.iter().flat_map(|s| s.points.iter());
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -100,5 +103,6 @@ pub fn line_chart(
     };
     draw()
         .map_err(|e| anyhow::anyhow!("{e}"))
-        .with_context(|| format!("cannot draw {}", path.display()))
+        .with_context(|| format!("cannot draw {}", path.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
 }

@@ -153,6 +153,13 @@ pub(crate) fn load_stage(name: &str, stage: usize) -> Result<(Scenario, Scenario
 }
 
 pub fn run(args: SimulateArgs) -> Result<()> {
+    let (report, label) = play(&args)?;
+    report.print(args.json, &label)
+}
+
+/// Plays and scores the episodes (dumping and recording them as asked); the report and the
+/// team's label.
+pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
     let (full, scenario) = load_stage(&args.scenario, args.stage)?;
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
@@ -285,6 +292,5 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         team_fitness: MeanStd::of(&fitness),
         fraction_visited: MeanStd::of(&visited),
     };
-    report.print(args.json, &label)?;
-    Ok(())
+    Ok((report, label))
 }

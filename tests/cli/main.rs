@@ -4,6 +4,7 @@
 
 mod bags;
 mod common;
+mod demo;
 mod dump_rules;
 mod launch;
 mod ppo;

@@ -218,3 +218,26 @@ fn act_refuses_a_wrong_length_observation() {
     p.act_batch(&[0.5; 27], &mut batch, &mut scratch);
     assert_eq!(a, batch.to_vec());
 }
+
+#[test]
+fn a_row_of_inputs_is_the_map_of_each_value() {
+    // Runs of zeros (skipped eight at a time), lone values, and rows whose length is not a
+    // multiple of eight, under both feature maps: the same bits as mapping each value.
+    let mut noise = Noise::new(17);
+    for features in [Features::Log1p, Features::Log1pSensors] {
+        for (dim, sensors) in [(27, 24), (903, 900), (5, 3)] {
+            let map = policies::InputMap { sensors, features };
+            for density in [0.0, 0.05, 0.5, 1.0] {
+                let row = rows(1, dim, density, &mut noise);
+                let mut got = Vec::new();
+                map.extend(&mut got, &row);
+                let want: Vec<u32> = row
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &v)| map.apply(i, v).to_bits())
+                    .collect();
+                assert_eq!(got.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), want);
+            }
+        }
+    }
+}

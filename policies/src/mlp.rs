@@ -99,12 +99,27 @@ impl Mlp {
         let rows = input.len() / d;
         assert_eq!(out.len(), rows * o, "output is not {rows} rows of {o}");
         let Scratch { a, b, .. } = scratch;
-        a.clear();
-        for row in input.chunks_exact(d) {
-            map.extend(a, row);
-        }
         let last = self.layers.len() - 1;
-        for (l, layer) in self.layers.iter().enumerate() {
+        let first = &self.layers[0];
+        let skip = if kernel::is_sparse(first) {
+            // A wide, mostly-zero input (a drone's camera) goes straight from the observation
+            // into the first layer: only its non-zero values are mapped and added.
+            b.clear();
+            b.resize(rows * first.outputs, 0.0);
+            kernel::sparse_first(first, input, map, b);
+            if last != 0 {
+                kernel::tanh_all(b);
+            }
+            std::mem::swap(a, b);
+            1
+        } else {
+            a.clear();
+            for row in input.chunks_exact(d) {
+                map.extend(a, row);
+            }
+            0
+        };
+        for (l, layer) in self.layers.iter().enumerate().skip(skip) {
             b.clear();
             b.resize(rows * layer.outputs, 0.0);
             kernel::dense(layer, a, rows, b);
@@ -270,6 +285,93 @@ mod kernel {
         tanh_generic(y)
     }
 
+    /// Whether a layer's input is treated as sparse.
+    pub fn is_sparse(layer: &Layer) -> bool {
+        layer.inputs > SPARSE_INPUTS
+    }
+
+    /// The first layer of raw observation rows `obs`, mapped by `map` on the fly; the same sums
+    /// as mapping every value and then [`sparse_row`], value for value.
+    pub fn sparse_first(layer: &Layer, obs: &[f32], map: super::InputMap, y: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: as above.
+                return unsafe { sparse_first_avx2(layer, obs, map, y) };
+            }
+        }
+        sparse_first_generic(layer, obs, map, y)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sparse_first_avx2(layer: &Layer, obs: &[f32], map: super::InputMap, y: &mut [f32]) {
+        sparse_first_generic(layer, obs, map, y)
+    }
+
+    /// Outputs summed together over a row's non-zero inputs: 4 vectors of accumulators that
+    /// stay in registers while the inputs stream past.
+    const SPARSE_TILE: usize = 4 * LANES;
+
+    #[inline(always)]
+    fn sparse_first_generic(layer: &Layer, obs: &[f32], map: super::InputMap, y: &mut [f32]) {
+        let (n_in, n_out) = (layer.inputs, layer.outputs);
+        let mut nz: Vec<(usize, f32)> = Vec::with_capacity(64);
+        for (row, yr) in obs.chunks_exact(n_in).zip(y.chunks_exact_mut(n_out)) {
+            // The row's non-zero network inputs, in input order.
+            nz.clear();
+            let mut keep = |i: usize, v: f32| {
+                let xv = map.apply(i, v);
+                if xv != 0.0 {
+                    nz.push((i, xv));
+                }
+            };
+            let sensors = map.sensors.min(n_in);
+            let mut chunks = row[..sensors].chunks_exact(LANES);
+            let mut i0 = 0;
+            for c in &mut chunks {
+                if !c.iter().all(|&v| v == 0.0) {
+                    for (k, &v) in c.iter().enumerate() {
+                        if v != 0.0 {
+                            keep(i0 + k, v);
+                        }
+                    }
+                }
+                i0 += LANES;
+            }
+            for (k, &v) in chunks.remainder().iter().enumerate() {
+                if v != 0.0 {
+                    keep(i0 + k, v);
+                }
+            }
+            // Energy and position: mapped first (2x - 1 is zero at 0.5, not at 0).
+            for (i, &v) in row.iter().enumerate().skip(sensors) {
+                keep(i, v);
+            }
+            // Each output: its bias, then every kept input's product in input order.
+            let mut c0 = 0;
+            while c0 + SPARSE_TILE <= n_out {
+                let mut acc = [0.0f32; SPARSE_TILE];
+                acc.copy_from_slice(&layer.b[c0..c0 + SPARSE_TILE]);
+                for &(i, xv) in &nz {
+                    let w = &layer.w[i * n_out + c0..i * n_out + c0 + SPARSE_TILE];
+                    for (a, &wv) in acc.iter_mut().zip(w) {
+                        *a += xv * wv;
+                    }
+                }
+                yr[c0..c0 + SPARSE_TILE].copy_from_slice(&acc);
+                c0 += SPARSE_TILE;
+            }
+            for c in c0..n_out {
+                let mut acc = layer.b[c];
+                for &(i, xv) in &nz {
+                    acc += xv * layer.w[i * n_out + c];
+                }
+                yr[c] = acc;
+            }
+        }
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn dense_avx2(layer: &Layer, x: &[f32], rows: usize, y: &mut [f32]) {
@@ -343,28 +445,38 @@ mod kernel {
         }
     }
 
-    /// One run of 8 outputs for R rows: R x 8 accumulators stay in registers while the inputs
-    /// stream past, each weight vector loaded once for all R rows. Every input is added, zero or
-    /// not: a zero adds +-0, which changes no sum (the biases are never exactly zero), and a
-    /// branch on it, unpredictable on sparse sensor densities, cost more than the work it saved.
+    /// Runs of 8 outputs for R rows, `T` runs side by side (`T = 2`: 16 outputs): R x T x 8
+    /// accumulators stay in registers while the inputs stream past, each weight vector loaded
+    /// once for all R rows and each input broadcast once for all T runs. Every input is added,
+    /// zero or not: a zero adds +-0, which changes no sum (the biases are never exactly zero),
+    /// and a branch on it, unpredictable on sparse sensor densities, cost more than the work it
+    /// saved.
     #[inline(always)]
-    fn run<const R: usize>(
+    fn run<const R: usize, const T: usize>(
         w: &[f32],
         stride: usize,
         c0: usize,
-        bias: &[f32; LANES],
+        bias: [&[f32; LANES]; T],
         n_in: usize,
         x: &[f32],
-    ) -> [[f32; LANES]; R] {
-        let mut acc = [*bias; R];
+    ) -> [[[f32; LANES]; T]; R] {
+        let mut acc = [[[0.0f32; LANES]; T]; R];
+        for a in acc.iter_mut() {
+            for (t, at) in a.iter_mut().enumerate() {
+                *at = *bias[t];
+            }
+        }
+        let xs: [&[f32]; R] = std::array::from_fn(|r| &x[r * n_in..(r + 1) * n_in]);
         for i in 0..n_in {
-            let wv: &[f32; LANES] = w[i * stride + c0..i * stride + c0 + LANES]
-                .try_into()
-                .unwrap();
-            for (r, a) in acc.iter_mut().enumerate() {
-                let xv = x[r * n_in + i];
-                for j in 0..LANES {
-                    a[j] += xv * wv[j];
+            let wrow = &w[i * stride + c0..i * stride + c0 + T * LANES];
+            let wv: [&[f32; LANES]; T] =
+                std::array::from_fn(|t| wrow[t * LANES..(t + 1) * LANES].try_into().unwrap());
+            for (a, xr) in acc.iter_mut().zip(&xs) {
+                let xv = xr[i];
+                for (at, wt) in a.iter_mut().zip(&wv) {
+                    for j in 0..LANES {
+                        at[j] += xv * wt[j];
+                    }
                 }
             }
         }
@@ -380,20 +492,29 @@ mod kernel {
         y: &mut [f32],
     ) {
         let (n_in, n_out) = (layer.inputs, layer.outputs);
+        let bias = |c: usize| -> &[f32; LANES] { layer.b[c..c + LANES].try_into().unwrap() };
         let mut c0 = 0;
-        while c0 + LANES <= n_out {
-            let bias: &[f32; LANES] = layer.b[c0..c0 + LANES].try_into().unwrap();
-            let acc = run::<R>(&layer.w, n_out, c0, bias, n_in, x);
+        while c0 + 2 * LANES <= n_out {
+            let acc = run::<R, 2>(&layer.w, n_out, c0, [bias(c0), bias(c0 + LANES)], n_in, x);
             for (r, a) in acc.iter().enumerate() {
-                y[r * n_out + c0..r * n_out + c0 + LANES].copy_from_slice(a);
+                let out = &mut y[r * n_out + c0..r * n_out + c0 + 2 * LANES];
+                out[..LANES].copy_from_slice(&a[0]);
+                out[LANES..].copy_from_slice(&a[1]);
+            }
+            c0 += 2 * LANES;
+        }
+        if c0 + LANES <= n_out {
+            let acc = run::<R, 1>(&layer.w, n_out, c0, [bias(c0)], n_in, x);
+            for (r, a) in acc.iter().enumerate() {
+                y[r * n_out + c0..r * n_out + c0 + LANES].copy_from_slice(&a[0]);
             }
             c0 += LANES;
         }
         let tail = n_out - c0;
         if tail > 0 {
-            let acc = run::<R>(padded, LANES, 0, bias_tail, n_in, x);
+            let acc = run::<R, 1>(padded, LANES, 0, [bias_tail], n_in, x);
             for (r, a) in acc.iter().enumerate() {
-                y[r * n_out + c0..r * n_out + n_out].copy_from_slice(&a[..tail]);
+                y[r * n_out + c0..r * n_out + n_out].copy_from_slice(&a[0][..tail]);
             }
         }
     }

@@ -71,7 +71,11 @@ fn the_demo_trains_deploys_records_draws_and_compares() {
     assert!(left.stdout.is_empty(), "agents left running");
     let tmp: Vec<_> = walk(&out)
         .into_iter()
-        .filter(|p| p.contains("tmp"))
+        .filter(|p| {
+            p.rsplit('/')
+                .next()
+                .is_some_and(|name| name.contains(".tmp"))
+        })
         .collect();
     assert!(tmp.is_empty(), "{tmp:?}");
     // A second demo into the same directory is refused before any work.

@@ -327,23 +327,7 @@ mod kernel {
                 }
             };
             let sensors = map.sensors.min(n_in);
-            let mut chunks = row[..sensors].chunks_exact(LANES);
-            let mut i0 = 0;
-            for c in &mut chunks {
-                if !c.iter().all(|&v| v == 0.0) {
-                    for (k, &v) in c.iter().enumerate() {
-                        if v != 0.0 {
-                            keep(i0 + k, v);
-                        }
-                    }
-                }
-                i0 += LANES;
-            }
-            for (k, &v) in chunks.remainder().iter().enumerate() {
-                if v != 0.0 {
-                    keep(i0 + k, v);
-                }
-            }
+            for_each_nonzero(&row[..sensors], &mut keep);
             // Energy and position: mapped first (2x - 1 is zero at 0.5, not at 0).
             for (i, &v) in row.iter().enumerate().skip(sensors) {
                 keep(i, v);
@@ -525,26 +509,31 @@ mod kernel {
     fn sparse_row(layer: &Layer, x: &[f32], y: &mut [f32]) {
         y.copy_from_slice(&layer.b);
         let n_out = layer.outputs;
-        let mut axpy = |i: usize, xv: f32| {
+        for_each_nonzero(x, |i, xv| {
             for (d, &wv) in y.iter_mut().zip(&layer.w[i * n_out..(i + 1) * n_out]) {
                 *d += xv * wv;
             }
-        };
+        });
+    }
+
+    /// `f(i, x[i])` for every non-zero `x[i]`, in order; runs of eight zeros cost one test.
+    #[inline(always)]
+    pub(super) fn for_each_nonzero(x: &[f32], mut f: impl FnMut(usize, f32)) {
         let mut chunks = x.chunks_exact(LANES);
         let mut i0 = 0;
         for c in &mut chunks {
             if !c.iter().all(|&v| v == 0.0) {
-                for (k, &xv) in c.iter().enumerate() {
-                    if xv != 0.0 {
-                        axpy(i0 + k, xv);
+                for (k, &v) in c.iter().enumerate() {
+                    if v != 0.0 {
+                        f(i0 + k, v);
                     }
                 }
             }
             i0 += LANES;
         }
-        for (k, &xv) in chunks.remainder().iter().enumerate() {
-            if xv != 0.0 {
-                axpy(i0 + k, xv);
+        for (k, &v) in chunks.remainder().iter().enumerate() {
+            if v != 0.0 {
+                f(i0 + k, v);
             }
         }
     }

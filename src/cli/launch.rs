@@ -189,20 +189,16 @@ pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
         )),
         None => None,
     };
-    let mut recorder = match &args.record {
-        Some(dir) => Some(bags::EpisodeRecorder::create(
-            dir,
-            &bags::RunInfo {
-                scenario_toml: scenario.to_toml(),
-                scenario: full.name.clone(),
-                stage: args.stage,
-                policy: format!("bundle {}", args.bundle.display()),
-                seed,
-                recorder: "mcaa launch".into(),
-            },
-        )?),
-        None => None,
-    };
+    let policy = format!("bundle {}", args.bundle.display());
+    let mut recorder = super::simulate::recorder(
+        &args.record,
+        &full,
+        &scenario,
+        args.stage,
+        &policy,
+        seed,
+        "launch",
+    )?;
     let mut record_error: Option<bags::BagError> = None;
     let _children = spawn_agents(args, &bundle)?;
     tracing::info!(

@@ -142,6 +142,28 @@ impl DumpLine {
     }
 }
 
+/// A recorder into `dir` when one is asked for, its bag saying what it records.
+pub(crate) fn recorder(
+    dir: &Option<PathBuf>,
+    full: &Scenario,
+    stage_scenario: &Scenario,
+    stage: usize,
+    policy: &str,
+    seed: u64,
+    command: &str,
+) -> Result<Option<bags::EpisodeRecorder>> {
+    let Some(dir) = dir else { return Ok(None) };
+    let info = bags::RunInfo {
+        scenario_toml: stage_scenario.to_toml(),
+        scenario: full.name.clone(),
+        stage,
+        policy: policy.into(),
+        seed,
+        recorder: format!("mcaa {command}"),
+    };
+    Ok(Some(bags::EpisodeRecorder::create(dir, &info)?))
+}
+
 /// The scenario named on the command line and its `stage` (1-based): (the whole, the stage).
 pub(crate) fn load_stage(name: &str, stage: usize) -> Result<(Scenario, Scenario)> {
     let full = Scenario::load(name)?;
@@ -198,20 +220,15 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
             .get_name()
             .to_string(),
     };
-    let mut recorder = match &args.record {
-        Some(dir) => Some(bags::EpisodeRecorder::create(
-            dir,
-            &bags::RunInfo {
-                scenario_toml: scenario.to_toml(),
-                scenario: full.name.clone(),
-                stage: args.stage,
-                policy: label.clone(),
-                seed,
-                recorder: "mcaa simulate".into(),
-            },
-        )?),
-        None => None,
-    };
+    let mut recorder = recorder(
+        &args.record,
+        &full,
+        &scenario,
+        args.stage,
+        &label,
+        seed,
+        "simulate",
+    )?;
     let batch_size = if recorder.is_some() { 1 } else { args.batch };
 
     let mut fitness = Vec::with_capacity(args.episodes as usize);

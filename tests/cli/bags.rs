@@ -25,6 +25,27 @@ fn json(out: &Output) -> Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
+/// `simulate --record` of `episodes` loose episodes from `seed`, greedy, into `bag`.
+fn record_loose(bag: &Path, episodes: u64, seed: u64) {
+    let (e, s) = (episodes.to_string(), seed.to_string());
+    let args = [
+        "simulate",
+        "--scenario",
+        "loose",
+        "--episodes",
+        &e,
+        "--seed",
+        &s,
+        "--record",
+    ];
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(args)
+        .arg(bag)
+        .output()
+        .unwrap();
+    ok(&out, "simulate --record");
+}
+
 /// What the Python readers saw (tests/python/read_bag.py).
 fn read_in_python(bag: &Path) -> Value {
     let out = Command::new(python())
@@ -215,20 +236,7 @@ fn launch_record_over_dds_equals_simulate_record_bit_for_bit() {
 fn replay_then_record_gives_every_message_back() {
     let dir = common::temp_dir("bags-replay");
     let (orig, again) = (dir.join("orig"), dir.join("again"));
-    ok(
-        &mcaa(&[
-            "simulate",
-            "--scenario",
-            "loose",
-            "--episodes",
-            "1",
-            "--seed",
-            "5",
-            "--record",
-            orig.to_str().unwrap(),
-        ]),
-        "simulate --record",
-    );
+    record_loose(&orig, 1, 5);
     let total = Bag::open(&orig).unwrap().message_count();
     let domain = "74";
     let recorder = Command::new(env!("CARGO_BIN_EXE_mcaa"))
@@ -422,18 +430,7 @@ fn a_killed_recording_is_recovered_with_nothing_lost_before_the_last_chunk() {
 fn bad_bags_are_refused_with_a_clear_message() {
     let dir = common::temp_dir("bags-bad");
     let good = dir.join("good");
-    ok(
-        &mcaa(&[
-            "simulate",
-            "--scenario",
-            "loose",
-            "--episodes",
-            "1",
-            "--record",
-            good.to_str().unwrap(),
-        ]),
-        "simulate --record",
-    );
+    record_loose(&good, 1, 1);
     let empty_dir = dir.join("empty-dir");
     std::fs::create_dir_all(&empty_dir).unwrap();
     let empty_file = dir.join("empty.mcap");
@@ -515,20 +512,7 @@ fn tampered(src: &Path, dst: &Path, edit: impl Fn(&mut msgs::mcaa_msgs::EnvState
 fn eval_catches_a_tampered_score_and_a_moved_rover() {
     let dir = common::temp_dir("bags-eval");
     let good = dir.join("good");
-    ok(
-        &mcaa(&[
-            "simulate",
-            "--scenario",
-            "loose",
-            "--episodes",
-            "2",
-            "--seed",
-            "12",
-            "--record",
-            good.to_str().unwrap(),
-        ]),
-        "simulate --record",
-    );
+    record_loose(&good, 2, 12);
     ok(
         &mcaa(&["bag", "eval", good.to_str().unwrap()]),
         "eval of an untouched bag",
@@ -568,20 +552,7 @@ fn eval_catches_a_tampered_score_and_a_moved_rover() {
 fn render_draws_the_recorded_episode_as_png_and_gif() {
     let dir = common::temp_dir("bags-render");
     let bag = dir.join("bag");
-    ok(
-        &mcaa(&[
-            "simulate",
-            "--scenario",
-            "loose",
-            "--episodes",
-            "2",
-            "--seed",
-            "7",
-            "--record",
-            bag.to_str().unwrap(),
-        ]),
-        "simulate --record",
-    );
+    record_loose(&bag, 2, 7);
     let (png, gif) = (dir.join("ep.png"), dir.join("ep.gif"));
     let b = bag.to_str().unwrap();
     ok(

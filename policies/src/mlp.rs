@@ -346,12 +346,12 @@ mod kernel {
                 yr[c0..c0 + SPARSE_TILE].copy_from_slice(&acc);
                 c0 += SPARSE_TILE;
             }
-            for c in c0..n_out {
+            for (c, y) in yr.iter_mut().enumerate().skip(c0) {
                 let mut acc = layer.b[c];
                 for &(i, xv) in &nz {
                     acc += xv * layer.w[i * n_out + c];
                 }
-                yr[c] = acc;
+                *y = acc;
             }
         }
     }

@@ -414,6 +414,9 @@ fn a_killed_recording_is_recovered_with_nothing_lost_before_the_last_chunk() {
     // The outside readers open the recovered bag; eval flags only the cut last episode.
     let seen = read_in_python(&bag);
     assert_eq!(seen["rosbags"]["topics"], seen["metadata"]["topics"]);
+    assert_eq!(seen["mcap"]["topics"], seen["metadata"]["topics"]);
+    assert_eq!(seen["mcap"]["decoded"].as_u64(), Some(n));
+    assert_eq!(seen["metadata"]["message_count"].as_u64(), Some(n));
     let ev = mcaa(&["bag", "eval", "--json", bag.to_str().unwrap()]);
     assert!(!ev.status.success());
     let ev = json(&ev);

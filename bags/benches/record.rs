@@ -74,19 +74,15 @@ fn main() {
         });
         w.finish().unwrap();
     });
-    // The writer's parts: CDR encoding alone, and writing pre-encoded bytes.
+    // The writer's part alone: pre-encoded bytes into a bag.
     let mut encoded: Vec<(String, &'static str, Vec<u8>)> = Vec::new();
-    let mut encode_time = 0.0;
     play(&scenario, 1, true, |f| {
-        let t = Instant::now();
         let mut e = Vec::new();
         for o in &f.observations {
             let topic = msgs::topics::observation(&o.agent_id);
-            e.push((
-                topic,
-                "mcaa_msgs/msg/AgentObservation",
-                msgs::cdr::encode(o).unwrap(),
-            ));
+            let mut b = Vec::new();
+            msgs::cdr::encode_observation_into(&mut b, o);
+            e.push((topic, "mcaa_msgs/msg/AgentObservation", b));
         }
         for a in f.actions.iter().flatten() {
             let topic = msgs::topics::action(&a.agent_id);
@@ -111,7 +107,6 @@ fn main() {
             "visualization_msgs/msg/MarkerArray",
             msgs::cdr::encode(&f.markers).unwrap(),
         ));
-        encode_time += t.elapsed().as_secs_f64();
         encoded.extend(e);
     });
     let bytes: usize = encoded.iter().map(|e| e.2.len()).sum();
@@ -133,13 +128,9 @@ fn main() {
         "  simulate --record             {:>8.1} ms  ({messages} messages)",
         recorded * 1e3
     );
-    println!("  simulate --record, one thread {:>8.1} ms", inline * 1e3);
+    println!("  the same on one thread, serde  {:>8.1} ms", inline * 1e3);
     println!(
-        "  on the writer's thread: CDR   {:>8.1} ms",
-        encode_time * 1e3
-    );
-    println!(
-        "    bag writing (zstd chunks)   {:>8.1} ms  ({:.0} MB of CDR, {:.0} MB/s)",
+        "  writer's thread: MCAP + zstd  {:>8.1} ms  ({:.0} MB of CDR, {:.0} MB/s)",
         write * 1e3,
         bytes as f64 / 1e6,
         bytes as f64 / 1e6 / write

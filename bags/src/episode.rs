@@ -117,7 +117,10 @@ fn encode(frame: &Frame, agents: Option<Arc<Vec<String>>>) -> Result<Encoded, Ba
         }
     }
     for (k, o) in frame.observations.iter().enumerate() {
-        put(&mut e, Slot::Observation(k), o, o.header.stamp)?;
+        msgs::cdr::encode_observation_into(&mut e.buf, o);
+        let end = e.buf.len();
+        e.messages
+            .push((Slot::Observation(k), end, o.header.stamp.as_nanos()));
     }
     put(&mut e, Slot::Clock, &frame.clock, frame.clock.clock)?;
     put(&mut e, Slot::State, &frame.state, frame.state.header.stamp)?;

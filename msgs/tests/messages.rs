@@ -439,3 +439,34 @@ fn encode_into_appends_what_encode_gives() {
     assert_eq!(&buf[3..mid], &msgs::cdr::encode(&a).unwrap()[..]);
     assert_eq!(&buf[mid..], &msgs::cdr::encode(&c).unwrap()[..]);
 }
+
+#[test]
+fn the_hand_written_observation_encoder_gives_the_serde_bytes() {
+    // Every alignment case: ids and frames of lengths 0 to 9, data of 0, 1, 27 and 903 values.
+    for (k, n) in [0usize, 1, 27, 903].into_iter().enumerate() {
+        for id_len in 0..10 {
+            let o = msgs::mcaa_msgs::AgentObservation {
+                header: msgs::std_msgs::Header {
+                    stamp: msgs::builtin_interfaces::Time {
+                        sec: -3 + k as i32 * 1000,
+                        nanosec: 7 + id_len as u32,
+                    },
+                    frame_id: "w".repeat((id_len + k) % 6),
+                },
+                agent_id: "r".repeat(id_len),
+                species: (id_len % 3) as u8,
+                step: 60 - id_len as u32,
+                data: (0..n).map(|i| i as f32 * 0.37 - 2.0).collect(),
+                done: id_len % 2 == 1,
+            };
+            let mut fast = vec![9u8; id_len % 4];
+            let start = fast.len();
+            msgs::cdr::encode_observation_into(&mut fast, &o);
+            assert_eq!(
+                &fast[start..],
+                &msgs::cdr::encode(&o).unwrap()[..],
+                "{n} values, id {id_len}"
+            );
+        }
+    }
+}

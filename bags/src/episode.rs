@@ -94,7 +94,16 @@ pub fn write_frame(w: &mut BagWriter, frame: &Frame) -> Result<(), BagError> {
     )
 }
 
-fn encode(frame: &Frame, agents: Option<Arc<Vec<String>>>) -> Result<Encoded, BagError> {
+/// One state's messages, borrowed.
+struct Parts<'a> {
+    actions: &'a [Option<AgentAction>],
+    observations: &'a [AgentObservation],
+    clock: &'a Clock,
+    state: &'a EnvState,
+    markers: &'a MarkerArray,
+}
+
+fn encode(frame: &Parts<'_>, agents: Option<Arc<Vec<String>>>) -> Result<Encoded, BagError> {
     let mut e = Encoded {
         buf: Vec::with_capacity(64 * 1024),
         messages: Vec::with_capacity(2 * frame.observations.len() + 3),
@@ -122,12 +131,12 @@ fn encode(frame: &Frame, agents: Option<Arc<Vec<String>>>) -> Result<Encoded, Ba
         e.messages
             .push((Slot::Observation(k), end, o.header.stamp.as_nanos()));
     }
-    put(&mut e, Slot::Clock, &frame.clock, frame.clock.clock)?;
-    put(&mut e, Slot::State, &frame.state, frame.state.header.stamp)?;
+    put(&mut e, Slot::Clock, frame.clock, frame.clock.clock)?;
+    put(&mut e, Slot::State, frame.state, frame.state.header.stamp)?;
     put(
         &mut e,
         Slot::Markers,
-        &frame.markers,
+        frame.markers,
         frame.state.header.stamp,
     )?;
     Ok(e)
@@ -204,34 +213,17 @@ impl EpisodeRecorder {
     /// them: the actions that produced it, the observations, `/clock`, `/env/state`,
     /// `/env/markers`.
     pub fn record(&mut self, frame: &Frame) -> Result<(), BagError> {
-        let same = self.agents.as_ref().is_some_and(|a| {
-            a.len() == frame.observations.len()
-                && a.iter()
-                    .zip(&frame.observations)
-                    .all(|(x, o)| *x == o.agent_id)
-        });
-        let agents = if same {
-            None
-        } else {
-            let ids: Vec<String> = frame
-                .observations
-                .iter()
-                .map(|o| o.agent_id.clone())
-                .collect();
-            self.agents = Some(Arc::new(ids));
-            self.agents.clone()
-        };
-        let encoded = encode(frame, agents)?;
-        let Some(tx) = &self.tx else {
-            return Err(self.failure());
-        };
-        if tx.send(encoded).is_err() {
-            return Err(self.failure());
-        }
-        Ok(())
+        self.record_parts(
+            &frame.actions,
+            &frame.observations,
+            &frame.clock,
+            &frame.state,
+            &frame.markers,
+        )
     }
 
-    /// [`EpisodeRecorder::record`] from borrowed parts (what the simulator node shows).
+    /// [`EpisodeRecorder::record`] from borrowed parts (what the simulator node shows): encoded
+    /// from them directly, nothing copied first.
     pub fn record_parts(
         &mut self,
         actions: &[Option<AgentAction>],
@@ -240,13 +232,32 @@ impl EpisodeRecorder {
         state: &EnvState,
         markers: &MarkerArray,
     ) -> Result<(), BagError> {
-        self.record(&Frame {
-            clock: clock.clone(),
-            state: state.clone(),
-            markers: markers.clone(),
-            observations: observations.to_vec(),
-            actions: actions.to_vec(),
-        })
+        let same = self.agents.as_ref().is_some_and(|a| {
+            a.len() == observations.len()
+                && a.iter().zip(observations).all(|(x, o)| *x == o.agent_id)
+        });
+        let agents = if same {
+            None
+        } else {
+            let ids: Vec<String> = observations.iter().map(|o| o.agent_id.clone()).collect();
+            self.agents = Some(Arc::new(ids));
+            self.agents.clone()
+        };
+        let parts = Parts {
+            actions,
+            observations,
+            clock,
+            state,
+            markers,
+        };
+        let encoded = encode(&parts, agents)?;
+        let Some(tx) = &self.tx else {
+            return Err(self.failure());
+        };
+        if tx.send(encoded).is_err() {
+            return Err(self.failure());
+        }
+        Ok(())
     }
 
     /// Writes what is queued, the summary and `metadata.yaml`.

@@ -4,7 +4,7 @@ use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use env_sim::scripted::{
-    GreedyTeam, OracleTeam, PlayedState, RandomTeam, TeamPolicy, run_episodes_with,
+    GreedyBasicTeam, GreedyTeam, OracleTeam, PlayedState, RandomTeam, TeamPolicy, run_episodes_with,
 };
 use env_sim::{EnvBatch, EnvState, Scenario, Species, TeamSpec, episode_seed};
 use policies::TeamBundle;
@@ -53,10 +53,12 @@ pub struct SimulateArgs {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, Serialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum PolicyKind {
     Random,
     Greedy,
+    /// The first greedy script, kept for comparison.
+    GreedyBasic,
     Oracle,
     /// Set by `--bundle`, not on the command line.
     #[value(skip)]
@@ -244,6 +246,7 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
             (Some(b), _) => Box::new(b.controller(&batch)?),
             (None, PolicyKind::Random) => Box::new(RandomTeam::new(seed.wrapping_add(first))),
             (None, PolicyKind::Greedy) => Box::new(GreedyTeam::new(&scenario)),
+            (None, PolicyKind::GreedyBasic) => Box::new(GreedyBasicTeam::new(&scenario)),
             (None, PolicyKind::Oracle | PolicyKind::Bundle) => Box::new(OracleTeam::new()),
         };
         let mut io_error = None;

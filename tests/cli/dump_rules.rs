@@ -125,6 +125,15 @@ fn arr(v: &Value, k: &str) -> Vec<Value> {
 fn dist(a: &Value, p: &Value) -> f64 {
     ((f(a, "x") - f(p, "x")).powi(2) + (f(a, "y") - f(p, "y")).powi(2)).sqrt()
 }
+/// The distance as the world computes it, in f32: who is closest among rovers a few ulps apart
+/// (a pack on one spot) is decided at that precision.
+fn dist32(a: &Value, p: &Value) -> f32 {
+    let (dx, dy) = (
+        f(a, "x") as f32 - f(p, "x") as f32,
+        f(a, "y") as f32 - f(p, "y") as f32,
+    );
+    (dx * dx + dy * dy).sqrt()
+}
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= EPS * b.abs().max(1.0)
 }
@@ -147,7 +156,10 @@ fn rovers_in_range(agents: &[Value], poi: &Value, slack: f64) -> Vec<(f64, usize
         .map(|(i, a)| (dist(a, poi), i))
         .filter(|&(d, i)| d <= f(&agents[i], "radius") + slack)
         .collect();
-    near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    near.sort_by(|a, b| {
+        let d = |i: usize| dist32(&agents[i], poi);
+        d(a.1).total_cmp(&d(b.1)).then(a.1.cmp(&b.1))
+    });
     near
 }
 
@@ -579,7 +591,7 @@ fn every_preset_and_team_obeys_the_rules() {
     for r in &PRESETS {
         let mut scored = 0.0;
         let mut credit = 0.0;
-        for policy in ["random", "greedy", "oracle"] {
+        for policy in ["random", "greedy-basic", "greedy", "oracle"] {
             for (e, states) in dump(r, policy, 4, &dir).iter().enumerate() {
                 if let Err(msg) = check_episode(r, states, &mut det) {
                     panic!(

@@ -148,21 +148,24 @@ fn same_seed_same_report_and_batching_does_not_matter() {
     assert_ne!(a["team_fitness"], c["team_fitness"]);
 }
 
-/// The built-in teams frame learning: random < greedy < oracle.
+/// The built-in teams frame learning: random < greedy-basic < greedy < oracle where comms and
+/// coupling matter; on `classic` (no comms, no energy limit) both greedy scripts sweep almost
+/// every POI, so only random < each < oracle holds.
 #[test]
 fn scripted_teams_are_ordered() {
-    for scenario in ["loose", "classic"] {
+    for scenario in ["loose", "tight-3", "classic"] {
         let f = |p: &str| {
             mean(
                 &report(&["--scenario", scenario, "--episodes", "20", "--policy", p]),
                 "team_fitness",
             )
         };
-        let (r, g, o) = (f("random"), f("greedy"), f("oracle"));
-        assert!(
-            r < g && g < o,
-            "{scenario}: random {r}, greedy {g}, oracle {o}"
-        );
+        let (r, b, g, o) = (f("random"), f("greedy-basic"), f("greedy"), f("oracle"));
+        let msg = format!("{scenario}: random {r}, greedy-basic {b}, greedy {g}, oracle {o}");
+        assert!(r < b.max(g) && b < o && g < o, "{msg}");
+        if scenario != "classic" {
+            assert!(b < g && r < g, "{msg}");
+        }
     }
     let o = report(&[
         "--scenario",

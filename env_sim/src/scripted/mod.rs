@@ -2,14 +2,19 @@
 //!
 //! - [`RandomTeam`]: uniform actions, the floor.
 //! - [`GreedyTeam`]: each agent acts on its own observation vector and its memory of it, exactly
-//!   what a learned policy sees: the fair bar a learned team must beat.
+//!   what a learned policy sees, and follows a team plan (stations on distinct cover points,
+//!   rovers in packs of the coupling locating what they sense): the bar a learned team must beat.
+//! - [`GreedyBasicTeam`]: the first, simpler script on the same information (rovers home on
+//!   the quadrant with the most value and park), kept for comparison.
 //! - [`OracleTeam`]: sees the whole world and plans; the ceiling learned teams are measured against.
 
 mod greedy;
+mod greedy_basic;
 mod oracle;
 mod random;
 
 pub use greedy::GreedyTeam;
+pub use greedy_basic::GreedyBasicTeam;
 pub use oracle::OracleTeam;
 pub use random::RandomTeam;
 

@@ -26,6 +26,9 @@ enum Command {
     Ppo(cli::ppo::PpoArgs),
     /// Train a team with MCAA: islands, mainland and team balancing, checkpointed every step.
     Train(cli::train::TrainArgs),
+    /// The paper's experiments: every method trained on N seeds within a budget, scored on
+    /// unseen episodes beside the scripted teams; curves (CSV), figures (PNG), a summary table.
+    Experiment(cli::experiment::ExperimentArgs),
     /// Run a bundle's team over ROS 2 (DDS, localhost): the simulator node here, the agents as
     /// processes; report as `simulate` does.
     Launch(cli::launch::LaunchArgs),
@@ -51,6 +54,7 @@ fn main() {
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Ppo(args) => cli::ppo::run(args),
         Command::Train(args) => cli::train::run(args),
+        Command::Experiment(args) => cli::experiment::run(args),
         Command::Launch(args) => cli::launch::run(args),
         Command::Agent(args) => nodes::agent_cli::run(args),
         Command::Record(args) => cli::record::run(args),

@@ -205,7 +205,13 @@ impl TrainConfig {
     /// comms policy starting at the settle threshold, features `log1p` on everything, unscaled
     /// PPO rewards, teams drawn afresh each ecological step, species fitness by credit.
     pub fn paper() -> TrainConfig {
-        let mut cfg = TrainConfig::default();
+        TrainConfig::default().with_paper_options()
+    }
+
+    /// This config's sizes and budgets with every option beyond the paper set to the paper's
+    /// value: how an experiment runs the paper's variant at the scale of its other methods.
+    pub fn with_paper_options(self) -> TrainConfig {
+        let mut cfg = self;
         cfg.islands.comms_qd = false;
         cfg.islands.settle_bias = 0.0;
         cfg.islands.partners = false;

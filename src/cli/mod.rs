@@ -1,5 +1,6 @@
 pub mod bag;
 pub mod demo;
+pub mod experiment;
 pub mod launch;
 pub mod plot;
 pub mod ppo;

@@ -6,6 +6,7 @@ mod bags;
 mod common;
 mod demo;
 mod dump_rules;
+mod experiment;
 mod launch;
 mod ppo;
 mod python_peer;

@@ -360,7 +360,11 @@ impl GreedyTeam {
         let rel = [pos[0] - centre[0], pos[1] - centre[1]];
         let r = (rel[0] * rel[0] + rel[1] * rel[1]).sqrt();
         let angle = rel[1].atan2(rel[0]);
-        let sense = if (unit / discs) % 2 == 0 { 1.0 } else { -1.0 };
+        let sense = if (unit / discs).is_multiple_of(2) {
+            1.0
+        } else {
+            -1.0
+        };
         if (r - mem.ring).abs() < FULL {
             if let Some(last) = mem.last_angle {
                 let mut turn = (angle - last) * sense;
@@ -448,7 +452,14 @@ impl GreedyTeam {
         let planned = ((per_step - 0.3 * FULL * std::f32::consts::SQRT_2) / 0.4).clamp(1.0, 3.0);
         let lanes = ((self.height / (10.0 * planned)).ceil() as usize).clamp(1, drones.max(1));
         let y = ((slot % lanes) as f32 + 0.5) * self.height / lanes as f32;
-        (y, if (slot / lanes) % 2 == 0 { 1.0 } else { -1.0 })
+        (
+            y,
+            if (slot / lanes).is_multiple_of(2) {
+                1.0
+            } else {
+                -1.0
+            },
+        )
     }
 
     fn drone(&self, obs: &[f32], mem: &mut Memory, act: &mut [f32], lane_y: f32) {

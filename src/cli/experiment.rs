@@ -1,0 +1,544 @@
+//! `mcaa experiment`: the paper's experiments (section 5), measured. Every method trains on N seeds
+//! within the same budget, through `mcaa train` itself; each exported team is scored on unseen
+//! episodes beside the scripted teams; the curves, figures and a summary table are written.
+//!
+//! A run already finished is kept, one cut short is resumed from its checkpoint: an experiment
+//! killed halfway picks up where it stopped when the same command runs again.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use learner::{Mcaa, Metrics, TrainConfig};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::plot::{Band, Series, band_chart, line_chart};
+use super::simulate::{PolicyKind, SimulateArgs};
+use super::train::{BUNDLE, CHECKPOINT, TrainArgs};
+
+#[derive(Args)]
+pub struct ExperimentArgs {
+    /// loose (fig. 3), tight (tight-3 and tight-5, fig. 4) or adapt (the composition through
+    /// the stages, fig. 5).
+    #[arg(value_enum)]
+    pub experiment: Experiment,
+    /// Training seeds per method (0..N).
+    #[arg(long, default_value_t = 3)]
+    pub seeds: u64,
+    /// Wall-clock budget of each training run, in minutes.
+    #[arg(long)]
+    pub minutes: Option<f64>,
+    /// Ecological steps of each training run (with --minutes, whichever comes first; adapt's
+    /// default is three stages).
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Where the runs, curves, figures and summary go.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Methods to run, comma separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Method::Mcaa, Method::Paper])]
+    pub methods: Vec<Method>,
+    /// A training config whose sizes every method uses (each method sets its own options on
+    /// top); the shipped defaults otherwise.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Unseen episodes each exported team and each scripted team is scored on.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: u64,
+    /// First seed of those episodes (no training run uses them).
+    #[arg(long, default_value_t = 5_000_000)]
+    pub eval_seed: u64,
+    /// Ecological steps per stage of `adapt`.
+    #[arg(long)]
+    pub stage_length: Option<u32>,
+    /// Threads of each run (default: the available cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum Experiment {
+    Loose,
+    Tight,
+    Adapt,
+}
+
+impl Experiment {
+    fn scenarios(self) -> &'static [&'static str] {
+        match self {
+            Experiment::Loose => &["loose"],
+            Experiment::Tight => &["tight-3", "tight-5"],
+            Experiment::Adapt => &["adapt"],
+        }
+    }
+}
+
+/// A learner compared in the experiments.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// MCAA with the shipped defaults.
+    Mcaa,
+    /// MCAA as the paper states it: every option beyond it at the paper's value.
+    Paper,
+}
+
+impl Method {
+    fn name(self) -> &'static str {
+        match self {
+            Method::Mcaa => "mcaa",
+            Method::Paper => "paper",
+        }
+    }
+
+    fn config(self, base: &TrainConfig) -> TrainConfig {
+        match self {
+            Method::Mcaa => base.clone(),
+            Method::Paper => base.clone().with_paper_options(),
+        }
+    }
+}
+
+/// What a finished run scored on the unseen episodes: `eval.json` in its directory.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Scored {
+    method: Method,
+    seed: u64,
+    scenario: String,
+    stage: usize,
+    team_fitness: f64,
+    team_fitness_std: f64,
+    visited: f64,
+    team: [usize; 3],
+    steps: usize,
+    seconds: f64,
+}
+
+const SCRIPTED: [(&str, PolicyKind); 4] = [
+    ("random", PolicyKind::Random),
+    ("greedy-basic", PolicyKind::GreedyBasic),
+    ("greedy", PolicyKind::Greedy),
+    ("oracle", PolicyKind::Oracle),
+];
+
+pub fn run(args: ExperimentArgs) -> Result<()> {
+    if args.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    if args.methods.is_empty() {
+        bail!("--methods names no method");
+    }
+    let adapt = args.experiment == Experiment::Adapt;
+    let stage_length = args.stage_length.unwrap_or(30);
+    let iterations = match (args.iterations, adapt) {
+        (Some(n), _) => Some(n),
+        (None, true) => Some(3 * stage_length as usize),
+        (None, false) => None,
+    };
+    if iterations.is_none() && args.minutes.is_none() {
+        bail!("give --minutes M, --iterations N or both: each run needs a budget");
+    }
+    let base = match &args.config {
+        Some(path) => TrainConfig::load(path)?,
+        None => TrainConfig::default(),
+    };
+    std::fs::create_dir_all(args.out.join("configs"))
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let mut configs = Vec::new();
+    for &m in &args.methods {
+        let path = args.out.join("configs").join(format!("{}.toml", m.name()));
+        std::fs::write(&path, m.config(&base).to_toml())?;
+        configs.push((m, path));
+    }
+    let total = args.experiment.scenarios().len() * configs.len() * args.seeds as usize;
+    let mut k = 0;
+    let mut summary = String::new();
+    writeln!(
+        summary,
+        "# mcaa experiment {:?}\n\n{} seeds per method, each run {}; every team scored on {} \
+         unseen episodes (seeds {}..).\n",
+        args.experiment,
+        args.seeds,
+        budget_text(args.minutes, iterations),
+        args.episodes,
+        args.eval_seed
+    )?;
+    for &scenario in args.experiment.scenarios() {
+        let dir = args.out.join(scenario);
+        let mut scored: Vec<Scored> = Vec::new();
+        let mut histories: Vec<(Method, u64, Vec<Metrics>)> = Vec::new();
+        for (method, config) in &configs {
+            for seed in 0..args.seeds {
+                k += 1;
+                let run_dir = dir.join(format!("{}-s{seed}", method.name()));
+                eprintln!(
+                    "[{k}/{total}] {scenario}: {} seed {seed} -> {}",
+                    method.name(),
+                    run_dir.display()
+                );
+                let s =
+                    train_and_score(&args, scenario, *method, config, seed, &run_dir, iterations)?;
+                let history = Mcaa::load_checkpoint(&run_dir.join(CHECKPOINT))?.history;
+                histories.push((*method, seed, history));
+                scored.push(s);
+            }
+        }
+        let stage = if adapt { 3 } else { 1 };
+        let mut levels = Vec::new();
+        for (name, kind) in SCRIPTED {
+            let r = score(&args, scenario, stage, kind, None)?;
+            levels.push((name, r.0, r.1, r.2));
+        }
+        write_scenario(&dir, scenario, &args, &scored, &histories, &levels, adapt)?;
+        summary.push_str(&table(scenario, stage, &scored, &levels, &args.methods));
+    }
+    let path = args.out.join("summary.md");
+    std::fs::write(&path, &summary)?;
+    println!("{summary}");
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+fn budget_text(minutes: Option<f64>, iterations: Option<usize>) -> String {
+    match (minutes, iterations) {
+        (Some(m), Some(n)) => format!("{m} minutes or {n} ecological steps, whichever first"),
+        (Some(m), None) => format!("{m} minutes"),
+        (None, Some(n)) => format!("{n} ecological steps"),
+        (None, None) => unreachable!("checked"),
+    }
+}
+
+/// Trains (or resumes, or keeps) one run, then scores its exported team.
+fn train_and_score(
+    args: &ExperimentArgs,
+    scenario: &str,
+    method: Method,
+    config: &Path,
+    seed: u64,
+    dir: &Path,
+    iterations: Option<usize>,
+) -> Result<Scored> {
+    let eval = dir.join("eval.json");
+    if let Ok(text) = std::fs::read_to_string(&eval)
+        && let Ok(s) = serde_json::from_str::<Scored>(&text)
+    {
+        eprintln!("  finished before: {:.1}", s.team_fitness);
+        return Ok(s);
+    }
+    let resume = dir.join(CHECKPOINT).exists();
+    // The budget is the run's in all: a resumed run gets what its earlier sessions left.
+    let mut minutes = args.minutes;
+    let mut done = false;
+    if resume {
+        let run = Mcaa::load_checkpoint(&dir.join(CHECKPOINT))?;
+        if let Some(m) = minutes {
+            let left = m - run.elapsed / 60.0;
+            done |= left <= 0.0;
+            minutes = Some(left.max(1e-6));
+        }
+        done |= iterations.is_some_and(|n| run.iteration >= n);
+    }
+    if !done {
+        train(
+            args, scenario, config, seed, dir, iterations, minutes, resume,
+        )?;
+    }
+    let run = Mcaa::load_checkpoint(&dir.join(CHECKPOINT))?;
+    let stage = run.stage_index() + 1;
+    let bundle = dir.join(BUNDLE);
+    if !bundle.exists() {
+        bail!("{}: the run exported no team", dir.display());
+    }
+    let (fitness, sd, visited, team) =
+        score(args, scenario, stage, PolicyKind::Bundle, Some(&bundle))?;
+    let s = Scored {
+        method,
+        seed,
+        scenario: scenario.into(),
+        stage,
+        team_fitness: fitness,
+        team_fitness_std: sd,
+        visited,
+        team,
+        steps: run.iteration,
+        seconds: run.elapsed,
+    };
+    std::fs::write(&eval, serde_json::to_string_pretty(&s)?)?;
+    Ok(s)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn train(
+    args: &ExperimentArgs,
+    scenario: &str,
+    config: &Path,
+    seed: u64,
+    dir: &Path,
+    iterations: Option<usize>,
+    minutes: Option<f64>,
+    resume: bool,
+) -> Result<()> {
+    super::train::run(TrainArgs {
+        scenario: scenario.into(),
+        config: Some(config.to_path_buf()),
+        out: dir.to_path_buf(),
+        iterations,
+        minutes,
+        seed: Some(seed),
+        resume,
+        stage_length: (args.experiment == Experiment::Adapt)
+            .then_some(args.stage_length.unwrap_or(30)),
+        threads: args.threads,
+        ros: false,
+    })
+}
+
+/// Team fitness (mean, sd), POIs visited and team of a team on the unseen episodes.
+fn score(
+    args: &ExperimentArgs,
+    scenario: &str,
+    stage: usize,
+    policy: PolicyKind,
+    bundle: Option<&Path>,
+) -> Result<(f64, f64, f64, [usize; 3])> {
+    let sim = SimulateArgs {
+        scenario: scenario.into(),
+        episodes: args.episodes,
+        seed: Some(args.eval_seed),
+        policy,
+        bundle: bundle.map(Path::to_path_buf),
+        stage,
+        json: false,
+        dump: None,
+        record: None,
+        batch: 64,
+    };
+    let r = super::simulate::play(&sim)?.0;
+    Ok((
+        r.team_fitness.mean,
+        r.team_fitness.std,
+        r.fraction_visited.mean,
+        [r.team.rovers, r.team.drones, r.team.comms],
+    ))
+}
+
+/// The value of a run's curve at wall time `t`: the last step finished by then.
+fn at_time(h: &[Metrics], t: f64, f: fn(&Metrics) -> f64) -> Option<f64> {
+    h.iter().take_while(|m| m.seconds <= t).last().map(f)
+}
+
+/// Mean, worst and best over runs on a shared x grid; x where a run has no point yet is left
+/// out for all (so the band never mixes runs in and out).
+fn band(
+    runs: &[&Vec<Metrics>],
+    xs: &[f64],
+    at: impl Fn(&[Metrics], f64) -> Option<f64>,
+) -> Vec<(f64, f64, f64, f64)> {
+    xs.iter()
+        .filter_map(|&x| {
+            let v: Option<Vec<f64>> = runs.iter().map(|h| at(h, x)).collect();
+            let v = v?;
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            Some((x, mean, lo, hi))
+        })
+        .collect()
+}
+
+fn write_scenario(
+    dir: &Path,
+    scenario: &str,
+    args: &ExperimentArgs,
+    scored: &[Scored],
+    histories: &[(Method, u64, Vec<Metrics>)],
+    levels: &[(&str, f64, f64, f64)],
+    adapt: bool,
+) -> Result<()> {
+    // Every curve of every run, one row per ecological step.
+    let mut csv = String::from(
+        "method,seed,iteration,stage,seconds,validation_fitness,validation_visited,export_fitness,best_team_fitness,mean_team_fitness,mu_rover,mu_drone,mu_comms\n",
+    );
+    for (method, seed, h) in histories {
+        for m in h {
+            writeln!(
+                csv,
+                "{},{},{},{},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.5},{:.5},{:.5}",
+                method.name(),
+                seed,
+                m.iteration,
+                m.stage,
+                m.seconds,
+                m.validation_fitness,
+                m.validation_visited,
+                m.export_fitness,
+                m.best_team_fitness,
+                m.mean_team_fitness,
+                m.mu_rover,
+                m.mu_drone,
+                m.mu_comms
+            )?;
+        }
+    }
+    std::fs::write(dir.join("curves.csv"), csv)?;
+    let mut held = String::from(
+        "method,seed,stage,team_fitness,team_fitness_std,visited,rovers,drones,comms,steps,seconds\n",
+    );
+    for s in scored {
+        writeln!(
+            held,
+            "{},{},{},{:.3},{:.3},{:.4},{},{},{},{},{:.1}",
+            s.method.name(),
+            s.seed,
+            s.stage,
+            s.team_fitness,
+            s.team_fitness_std,
+            s.visited,
+            s.team[0],
+            s.team[1],
+            s.team[2],
+            s.steps,
+            s.seconds
+        )?;
+    }
+    for (name, f, sd, v) in levels {
+        writeln!(held, "{name},,,{f:.3},{sd:.3},{v:.4},,,,,")?;
+    }
+    std::fs::write(dir.join("heldout.csv"), held)?;
+
+    // The figures: each step's best team re-scored on the run's fixed held-out episodes, mean
+    // and band over seeds, against wall time and ecological steps; the scripted teams as lines
+    // (on the experiment's unseen episodes).
+    let methods: Vec<Method> = args.methods.clone();
+    let lines: Vec<(&str, f64)> = levels
+        .iter()
+        .filter(|l| l.0 != "random")
+        .map(|l| (l.0, l.1))
+        .collect();
+    let runs_of = |m: Method| -> Vec<&Vec<Metrics>> {
+        histories
+            .iter()
+            .filter(|(k, _, _)| *k == m)
+            .map(|(_, _, h)| h)
+            .collect()
+    };
+    let max_t = histories
+        .iter()
+        .filter_map(|(_, _, h)| h.last().map(|m| m.seconds))
+        .fold(0.0, f64::max);
+    let grid: Vec<f64> = (1..=60).map(|i| max_t * i as f64 / 60.0).collect();
+    let max_steps = histories.iter().map(|(_, _, h)| h.len()).max().unwrap_or(0);
+    let steps: Vec<f64> = (1..=max_steps).map(|i| i as f64).collect();
+    let mut by_time = Vec::new();
+    let mut by_step = Vec::new();
+    for &m in &methods {
+        let runs = runs_of(m);
+        by_time.push(Band {
+            name: m.name(),
+            points: band(&runs, &grid, |h, t| at_time(h, t, |m| m.validation_fitness)),
+        });
+        by_step.push(Band {
+            name: m.name(),
+            points: band(&runs, &steps, |h, i| {
+                h.get(i as usize - 1).map(|m| m.validation_fitness)
+            }),
+        });
+    }
+    band_chart(
+        &dir.join("fitness-time.png"),
+        &format!("{scenario}: team fitness against wall time"),
+        "seconds of training",
+        "team fitness (held-out)",
+        &by_time,
+        &lines,
+    )?;
+    band_chart(
+        &dir.join("fitness-steps.png"),
+        &format!("{scenario}: team fitness against ecological steps"),
+        "ecological step",
+        "team fitness (held-out)",
+        &by_step,
+        &lines,
+    )?;
+    if adapt {
+        // mu through the stages, the mean over seeds of each method.
+        for &m in &methods {
+            let runs = runs_of(m);
+            let mean_mu = |f: fn(&Metrics) -> f64| -> Vec<(f64, f64)> {
+                band(&runs, &steps, |h, i| h.get(i as usize - 1).map(f))
+                    .into_iter()
+                    .map(|p| (p.0, p.1))
+                    .collect()
+            };
+            line_chart(
+                &dir.join(format!("mu-{}.png", m.name())),
+                &format!("adapt: team composition mu, {}", m.name()),
+                "ecological step",
+                "mu (mean over seeds)",
+                &[
+                    Series::new("rover", mean_mu(|m| m.mu_rover)),
+                    Series::new("drone", mean_mu(|m| m.mu_drone)),
+                    Series::new("comms", mean_mu(|m| m.mu_comms)),
+                ],
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// The markdown table of one scenario: each method over its seeds, then the scripted teams.
+fn table(
+    scenario: &str,
+    stage: usize,
+    scored: &[Scored],
+    levels: &[(&str, f64, f64, f64)],
+    methods: &[Method],
+) -> String {
+    let oracle = levels
+        .iter()
+        .find(|l| l.0 == "oracle")
+        .map_or(f64::NAN, |l| l.1);
+    let mut t = format!(
+        "## {scenario}{}\n\n| team | seeds | team fitness, mean ± sd over seeds | worst seed | fraction of oracle | POIs visited | rovers / drones / comms | steps |\n|---|---|---|---|---|---|---|---|\n",
+        if scenario == "adapt" {
+            format!(" (stage {stage})")
+        } else {
+            String::new()
+        }
+    );
+    for &m in methods {
+        let s: Vec<&Scored> = scored.iter().filter(|s| s.method == m).collect();
+        if s.is_empty() {
+            continue;
+        }
+        let n = s.len() as f64;
+        let f: Vec<f64> = s.iter().map(|s| s.team_fitness).collect();
+        let mean = f.iter().sum::<f64>() / n;
+        let sd = (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+        let worst = f.iter().copied().fold(f64::INFINITY, f64::min);
+        let visited = s.iter().map(|s| s.visited).sum::<f64>() / n;
+        let teams: Vec<String> = s
+            .iter()
+            .map(|s| format!("{}/{}/{}", s.team[0], s.team[1], s.team[2]))
+            .collect();
+        let steps: Vec<String> = s.iter().map(|s| s.steps.to_string()).collect();
+        let _ = writeln!(
+            t,
+            "| {} | {} | {mean:.1} ± {sd:.1} | {worst:.1} | {:.2} | {visited:.3} | {} | {} |",
+            m.name(),
+            s.len(),
+            mean / oracle,
+            teams.join(", "),
+            steps.join(", ")
+        );
+    }
+    for (name, f, sd, v) in levels {
+        let _ = writeln!(
+            t,
+            "| {name} (scripted) | - | {f:.1} ± {sd:.1} (over episodes) | - | {:.2} | {v:.3} | default | - |",
+            f / oracle
+        );
+    }
+    t.push('\n');
+    t
+}

@@ -1,0 +1,145 @@
+//! `mcaa experiment` through the same code path as the real runs, at a tiny budget: every method
+//! trains on two seeds, the exported teams and the scripted ones are scored on unseen episodes,
+//! and the curves, figures and summary agree with the runs; a second invocation keeps what the
+//! first finished.
+
+use std::path::Path;
+
+use crate::common::{mcaa, temp_dir};
+use crate::train::TINY;
+
+fn run(dir: &Path, experiment: &str, extra: &[&str]) -> String {
+    let config = dir.join("tiny.toml");
+    std::fs::write(&config, TINY).unwrap();
+    let out = dir.join("exp");
+    let mut args = vec![
+        "experiment",
+        experiment,
+        "--seeds",
+        "2",
+        "--config",
+        config.to_str().unwrap(),
+        "--episodes",
+        "4",
+        "--threads",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = mcaa(&args);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{stderr}");
+    stderr
+}
+
+fn is_png(path: &Path) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+        "{} is no PNG",
+        path.display()
+    );
+}
+
+#[test]
+fn every_method_runs_and_the_summary_agrees_with_the_runs() {
+    let dir = temp_dir("experiment-loose");
+    run(&dir, "loose", &["--iterations", "2"]);
+    let exp = dir.join("exp");
+    let summary = std::fs::read_to_string(exp.join("summary.md")).unwrap();
+    for method in ["mcaa", "paper"] {
+        for seed in 0..2 {
+            let run = exp.join(format!("loose/{method}-s{seed}"));
+            let eval: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(run.join("eval.json")).unwrap())
+                    .unwrap();
+            assert_eq!(eval["steps"], 2);
+            assert!(run.join("team.safetensors").exists());
+        }
+        // The summary row's mean is the mean of the two runs' held-out scores.
+        let f = |seed: u64| -> f64 {
+            let text =
+                std::fs::read_to_string(exp.join(format!("loose/{method}-s{seed}/eval.json")))
+                    .unwrap();
+            serde_json::from_str::<serde_json::Value>(&text).unwrap()["team_fitness"]
+                .as_f64()
+                .unwrap()
+        };
+        let row = summary
+            .lines()
+            .find(|l| l.starts_with(&format!("| {method} |")))
+            .unwrap_or_else(|| panic!("no {method} row in\n{summary}"));
+        assert!(
+            row.contains(&format!("| 2 | {:.1} ±", (f(0) + f(1)) / 2.0)),
+            "{row}"
+        );
+    }
+    for scripted in ["random", "greedy-basic", "greedy", "oracle"] {
+        assert!(
+            summary.contains(&format!("| {scripted} (scripted) |")),
+            "{summary}"
+        );
+    }
+    // Every step of every run is a row of the curves: 2 methods x 2 seeds x 2 steps.
+    let curves = std::fs::read_to_string(exp.join("loose/curves.csv")).unwrap();
+    assert_eq!(curves.lines().count(), 1 + 8, "{curves}");
+    let heldout = std::fs::read_to_string(exp.join("loose/heldout.csv")).unwrap();
+    assert_eq!(heldout.lines().count(), 1 + 4 + 4, "{heldout}");
+    is_png(&exp.join("loose/fitness-time.png"));
+    is_png(&exp.join("loose/fitness-steps.png"));
+    // Run again: every run is kept, nothing retrained, the same summary.
+    let again = run(&dir, "loose", &["--iterations", "2"]);
+    assert_eq!(again.matches("finished before").count(), 4, "{again}");
+    assert_eq!(
+        std::fs::read_to_string(exp.join("summary.md")).unwrap(),
+        summary
+    );
+}
+
+#[test]
+fn tight_runs_both_couplings_and_adapt_draws_the_composition() {
+    let dir = temp_dir("experiment-tight");
+    run(&dir, "tight", &["--iterations", "1", "--methods", "mcaa"]);
+    let summary = std::fs::read_to_string(dir.join("exp/summary.md")).unwrap();
+    assert!(
+        summary.contains("## tight-3") && summary.contains("## tight-5"),
+        "{summary}"
+    );
+    let dir = temp_dir("experiment-adapt");
+    run(&dir, "adapt", &["--stage-length", "1", "--methods", "mcaa"]);
+    let exp = dir.join("exp");
+    // Three stages of one step each; the exported team is scored on the last stage.
+    let eval: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(exp.join("adapt/mcaa-s0/eval.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        (eval["steps"].as_u64(), eval["stage"].as_u64()),
+        (Some(3), Some(3))
+    );
+    is_png(&exp.join("adapt/mu-mcaa.png"));
+    let summary = std::fs::read_to_string(exp.join("summary.md")).unwrap();
+    assert!(summary.contains("## adapt (stage 3)"), "{summary}");
+}
+
+#[test]
+fn a_budgetless_or_empty_experiment_is_refused() {
+    let dir = temp_dir("experiment-refused");
+    let out = dir.join("exp");
+    let o = mcaa(&["experiment", "loose", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--minutes"));
+    let o = mcaa(&[
+        "experiment",
+        "loose",
+        "--seeds",
+        "0",
+        "--minutes",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds"));
+}

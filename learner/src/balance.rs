@@ -16,6 +16,30 @@ impl TeamBalance {
         }
     }
 
+    /// Weights whose softmax is `mu` (normalised; a share of 0 becomes a weight 40 below the
+    /// largest, a share of about 4e-18).
+    pub fn from_mu(mu: &[f64]) -> Self {
+        let total: f64 = mu.iter().sum();
+        TeamBalance {
+            w: mu.iter().map(|m| (m / total).ln().max(-40.0)).collect(),
+        }
+    }
+
+    /// Malthusian RL's re-allocation: mu = softmax(f / (temperature max |f|)), whatever mu was.
+    pub fn reallocate(&mut self, f: &[f64], temperature: f64) {
+        let scale = f.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        self.w = f
+            .iter()
+            .map(|fi| {
+                if scale > 0.0 {
+                    fi / scale / temperature
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+    }
+
     pub fn mu(&self) -> Vec<f64> {
         softmax(&self.w)
     }

@@ -59,6 +59,30 @@ pub struct IslandConfig {
     /// to cover where its rovers capture (cooperative coevolution's "best collaborator"). The
     /// paper's islands (`false`) hold one species alone.
     pub partners: bool,
+    /// How an island searches: `qd` (algorithm 1: J mutated candidates, each retrained with K
+    /// PPO updates, kept by novelty in the behaviour space) or `learner` (the baselines: one PPO
+    /// learner per species, J x K updates an ecological step, carried from step to step, whose
+    /// policy then replaces the population's member of lowest agent reward, as MERL's policy
+    /// gradient learner migrates into its evolutionary population).
+    pub search: Search,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Search {
+    Qd,
+    Learner,
+}
+
+/// How the mainland makes up its teams.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Composition {
+    /// Each slot's species drawn from mu (algorithm 2).
+    Sampled,
+    /// Every team holds round(mu N) of each species (largest remainders), and mu never moves:
+    /// the fixed compositions of the MERL and ICM baselines.
+    Fixed,
 }
 
 /// The slow ecological time scale.
@@ -100,6 +124,7 @@ pub struct MainlandConfig {
     /// the run's best few is scored again; the exported team is the best by this score, so its
     /// figure is not the maximum of the very scores it was chosen on.
     pub export_episodes: usize,
+    pub composition: Composition,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -118,6 +143,20 @@ pub enum SpeciesFitness {
     /// over sum of n_i): with slots drawn from mu, J^T f is the exact gradient of the expected
     /// team fitness, so a species rises when teams with more of it score more.
     Team,
+    /// The species' mean return per member: its credit summed over the last generation's teams
+    /// over its members in them (Malthusian RL's fitness of a species).
+    Member,
+}
+
+/// How mu follows the species' fitness.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BalanceRule {
+    /// Eq. 3: a policy-gradient step on w.
+    Gradient,
+    /// mu re-allocated each ecological step as a softmax of the species' fitness (divided by
+    /// its largest magnitude and by `temperature`): Malthusian RL's population dynamics.
+    Softmax,
 }
 
 /// Team balancing, eq. 3.
@@ -128,6 +167,12 @@ pub struct BalanceConfig {
     /// Entropy weight nu (ref).
     pub nu: f64,
     pub species_fitness: SpeciesFitness,
+    pub rule: BalanceRule,
+    /// Temperature of the `softmax` rule.
+    pub temperature: f64,
+    /// mu at the start (rover, drone, comms; normalised); uniform when absent. With
+    /// `mainland.composition = "fixed"` the composition of every team.
+    pub initial_mu: Option<[f64; 3]>,
 }
 
 impl Default for IslandConfig {
@@ -147,6 +192,7 @@ impl Default for IslandConfig {
             settle_bias: -0.75,
             sustainable_start: true,
             partners: true,
+            search: Search::Qd,
         }
     }
 }
@@ -166,6 +212,7 @@ impl Default for MainlandConfig {
             island_migration: 0.0,
             export_candidates: 3,
             export_episodes: 64,
+            composition: Composition::Sampled,
         }
     }
 }
@@ -176,6 +223,9 @@ impl Default for BalanceConfig {
             alpha: 0.05,
             nu: 0.01,
             species_fitness: SpeciesFitness::Team,
+            rule: BalanceRule::Gradient,
+            temperature: 1.0,
+            initial_mu: None,
         }
     }
 }
@@ -222,6 +272,57 @@ impl TrainConfig {
         cfg.ppo.features = policies::Features::Log1p;
         cfg.ppo.scale_rewards = false;
         cfg.ppo.reward = env_sim::RewardKind::Dense;
+        cfg
+    }
+
+    /// MERL (Majumdar et al., 2020) at this config's sizes: per species an evolutionary
+    /// population on the team fitness (the mainland, elites kept) and a PPO learner on the dense
+    /// reward (eq. 10) that migrates into it (`islands.search = "learner"`), every team of the
+    /// fixed composition `balance.initial_mu` (uniform when absent).
+    pub fn with_merl(self) -> TrainConfig {
+        let mut cfg = self;
+        cfg.islands.search = Search::Learner;
+        cfg.islands.partners = false;
+        cfg.ppo.reward = env_sim::RewardKind::Dense;
+        cfg.mainland.composition = Composition::Fixed;
+        cfg.mainland.keep_elites = true;
+        cfg.mainland.island_migration = 0.2;
+        cfg
+    }
+
+    /// Malthusian RL (Leibo et al., 2019) at this config's sizes: PPO learners per species on
+    /// the team-derived reward (the credit of eq. 9, as increments), teams drawn from mu and
+    /// never evolved (one generation a step), and mu re-allocated each step as a softmax of each
+    /// species' mean return per member. (The paper's four islands each hold their own mu; here
+    /// one mainland holds one.)
+    pub fn with_malthusian(self) -> TrainConfig {
+        let mut cfg = self;
+        cfg.islands.search = Search::Learner;
+        cfg.ppo.reward = env_sim::RewardKind::Increment;
+        cfg.mainland.composition = Composition::Sampled;
+        cfg.mainland.generations = 1;
+        cfg.mainland.keep_elites = false;
+        cfg.mainland.island_migration = 0.0;
+        cfg.balance.rule = BalanceRule::Softmax;
+        cfg.balance.species_fitness = SpeciesFitness::Member;
+        cfg.balance.temperature = 0.5;
+        cfg
+    }
+
+    /// PPO with the intrinsic curiosity module (Pathak et al., 2017) at this config's sizes: one
+    /// learner per species on the dense reward plus eta 0.01 of curiosity, every agent of a
+    /// species running it (a population of one), teams of the fixed composition, no evolution.
+    pub fn with_icm(self) -> TrainConfig {
+        let mut cfg = self;
+        cfg.islands.search = Search::Learner;
+        cfg.islands.partners = false;
+        cfg.islands.population = 1;
+        cfg.ppo.reward = env_sim::RewardKind::Dense;
+        cfg.ppo.curiosity = 0.01;
+        cfg.mainland.composition = Composition::Fixed;
+        cfg.mainland.generations = 1;
+        cfg.mainland.keep_elites = false;
+        cfg.mainland.island_migration = 0.0;
         cfg
     }
 
@@ -315,6 +416,20 @@ impl TrainConfig {
             ));
         }
         let b = &self.balance;
+        if !(b.temperature.is_finite() && b.temperature > 0.0) {
+            return Err((
+                "balance.temperature".into(),
+                format!("{} must be a positive number", b.temperature),
+            ));
+        }
+        if let Some(mu) = b.initial_mu
+            && !(mu.iter().all(|x| x.is_finite() && *x >= 0.0) && mu.iter().sum::<f64>() > 0.0)
+        {
+            return Err((
+                "balance.initial_mu".into(),
+                format!("{mu:?} must be three non-negative shares, not all 0"),
+            ));
+        }
         if !(b.alpha.is_finite() && b.alpha >= 0.0) {
             return Err((
                 "balance.alpha".into(),

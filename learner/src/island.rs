@@ -3,7 +3,7 @@
 //! scheduler (`Island::qd_iterations`) that runs the ask/tell loop.
 
 use crate::archive::{Archive, Entry, Insert};
-use crate::config::{IslandConfig, TrainConfig};
+use crate::config::{IslandConfig, Search, TrainConfig};
 use crate::descriptor::island_rollout;
 use crate::parallel::par_map;
 use crate::pca::Pca;
@@ -130,6 +130,9 @@ pub struct Island {
     pub critic: Option<Critic>,
     /// Seeds of evaluation rollouts, advanced so each evaluation sees fresh episodes.
     pub eval_seed: u64,
+    /// The PPO learner of `islands.search = "learner"`, carried across ecological steps.
+    #[serde(default)]
+    pub learner: Option<Policy>,
 }
 
 impl Island {
@@ -142,7 +145,8 @@ impl Island {
         mut noise: Noise,
         threads: usize,
     ) -> Island {
-        let single = s == Species::Comms && !cfg.islands.comms_qd;
+        let single =
+            s == Species::Comms && !cfg.islands.comms_qd && cfg.islands.search == Search::Qd;
         let n = if single { 1 } else { cfg.islands.population };
         let spec =
             PolicySpec::for_scenario(scenario, s, &cfg.ppo.hidden).with_features(cfg.ppo.features);
@@ -172,6 +176,7 @@ impl Island {
             noise,
             critic: None,
             eval_seed: 1 << 32,
+            learner: None,
         };
         let _ = island.replace_population(scenario, policies, cfg, None, threads);
         island
@@ -179,7 +184,7 @@ impl Island {
 
     /// Whether this island keeps a single policy trained by PPO alone (the paper's comms).
     fn single(&self, cfg: &TrainConfig) -> bool {
-        self.species == Species::Comms && !cfg.islands.comms_qd
+        self.species == Species::Comms && !cfg.islands.comms_qd && cfg.islands.search == Search::Qd
     }
 
     /// Behaviour refinement: the mainland's policies become the population; the PCA is refitted
@@ -230,6 +235,28 @@ impl Island {
     /// candidates, or for a single-policy island its one policy with J x K PPO updates.
     pub fn ask(&mut self, cfg: &TrainConfig) -> Vec<Candidate> {
         let i = &cfg.islands;
+        if i.search == Search::Learner {
+            // The learner goes on from where it stopped; the first one starts from the best
+            // policy of the population.
+            let policy = self.learner.clone().unwrap_or_else(|| {
+                self.archive
+                    .entries
+                    .iter()
+                    .max_by(|a, b| a.reward.total_cmp(&b.reward))
+                    .expect("a population")
+                    .policy
+                    .clone()
+            });
+            let seed = self.eval_seed;
+            self.eval_seed += i.eval_episodes as u64;
+            return vec![Candidate {
+                policy,
+                critic: self.critic.clone(),
+                noise: self.noise.fork(),
+                eval_seed: seed,
+                updates: i.qd_iterations * i.ppo_updates,
+            }];
+        }
         if self.single(cfg) {
             let seed = self.eval_seed;
             self.eval_seed += i.eval_episodes as u64;
@@ -267,6 +294,22 @@ impl Island {
             }
             let mut entry = t.entry;
             entry.bc = self.pca.project(&entry.descriptor);
+            if cfg.islands.search == Search::Learner {
+                // Migration into the population: the learner takes the place of the member
+                // with the lowest agent reward.
+                self.learner = Some(entry.policy.clone());
+                let entries = &mut self.archive.entries;
+                if entries.len() < cfg.islands.population {
+                    entries.push(entry);
+                    report.added += 1;
+                } else if let Some(worst) = (0..entries.len())
+                    .min_by(|&a, &b| entries[a].reward.total_cmp(&entries[b].reward))
+                {
+                    entries[worst] = entry;
+                    report.replaced += 1;
+                }
+                continue;
+            }
             if self.single(cfg) {
                 self.archive.entries[0] = entry;
                 report.replaced += 1;
@@ -303,5 +346,14 @@ impl Island {
 
     pub fn population(&self) -> Vec<&Policy> {
         self.archive.policies().collect()
+    }
+
+    /// What the mainland's migration brings into its teams: the learner itself when there is
+    /// one (MERL's migration of the gradient learner), otherwise any policy of the population.
+    pub fn migrants(&self) -> Vec<&Policy> {
+        match &self.learner {
+            Some(l) => vec![l],
+            None => self.population(),
+        }
     }
 }

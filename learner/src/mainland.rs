@@ -1,7 +1,7 @@
 //! The mainland (algorithm 2): teams sampled from mu and the island populations, evolved for G
 //! generations on the team fitness, every team of a generation simulated together in one batch.
 
-use crate::config::{Crossover, SpeciesFitness, TrainConfig};
+use crate::config::{Composition, Crossover, SpeciesFitness, TrainConfig};
 use crate::parallel::par_map;
 use env_sim::scripted::run_episodes;
 use env_sim::{EnvBatch, PerSpecies, Scenario, Species, TeamSpec};
@@ -127,6 +127,43 @@ struct Evaluated {
     visited: Vec<f64>,
     /// Per team: each species' credit (eq. 1-2) averaged over the episodes.
     species: Vec<[f64; 3]>,
+}
+
+/// Each species' count in a team of `n` with shares `mu`: the floors of mu n, then one more
+/// for the largest remainders (the lower species first on a tie), so they sum to n.
+pub fn fixed_counts(mu: &[f64], n: usize) -> [usize; 3] {
+    let total: f64 = mu.iter().sum();
+    let exact: Vec<f64> = mu.iter().map(|m| m / total * n as f64).collect();
+    let mut counts = [0usize; 3];
+    for k in 0..3 {
+        counts[k] = exact[k].floor() as usize;
+    }
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| {
+        (exact[b] - exact[b].floor())
+            .total_cmp(&(exact[a] - exact[a].floor()))
+            .then(a.cmp(&b))
+    });
+    let mut left = n - counts.iter().sum::<usize>();
+    for &k in order.iter().cycle() {
+        if left == 0 {
+            break;
+        }
+        counts[k] += 1;
+        left -= 1;
+    }
+    counts
+}
+
+/// The species of slot `slot` of a fixed-composition team: rovers first, then drones, comms.
+fn fixed_species(counts: &[usize; 3], slot: usize) -> Species {
+    if slot < counts[0] {
+        Species::Rover
+    } else if slot < counts[0] + counts[1] {
+        Species::Drone
+    } else {
+        Species::Comms
+    }
 }
 
 fn sample_species(mu: &[f64], noise: &mut Noise) -> Species {
@@ -285,6 +322,22 @@ pub fn species_fitness(
                 }
             }
         }
+        SpeciesFitness::Member => {
+            let mut members = [0.0; 3];
+            for (spec, sf) in compositions.iter().zip(credit) {
+                for (k, s) in Species::ALL.into_iter().enumerate() {
+                    f[k] += sf[k];
+                    members[k] += spec.count(s) as f64;
+                }
+            }
+            for k in 0..3 {
+                f[k] = if members[k] > 0.0 {
+                    f[k] / members[k]
+                } else {
+                    0.0
+                };
+            }
+        }
         SpeciesFitness::Team => {
             let mut members = [0.0; 3];
             for (spec, phi) in compositions.iter().zip(team_fitness) {
@@ -404,9 +457,11 @@ fn next_generation(
 /// One ecological step of the mainland: the kept elites and teams sampled from mu and the
 /// islands, evolved for G generations.
 #[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)]
 pub fn evolve(
     scenario: &Scenario,
     populations: &PerSpecies<Vec<Policy>>,
+    migrants: &PerSpecies<Vec<Policy>>,
     kept: Vec<KeptTeam>,
     mu: &[f64],
     cfg: &TrainConfig,
@@ -436,10 +491,14 @@ pub fn evolve(
         offset[s] = pool.len();
         pool.extend(populations[s].iter().cloned());
     }
+    let fixed = (m.composition == Composition::Fixed).then(|| fixed_counts(mu, m.team_size));
     while teams.len() < m.teams {
         let mut t: Team = (0..m.team_size)
-            .map(|_| {
-                let mut s = sample_species(mu, noise);
+            .map(|slot| {
+                let mut s = match &fixed {
+                    Some(counts) => fixed_species(counts, slot),
+                    None => sample_species(mu, noise),
+                };
                 // A species whose island is empty cannot be sampled; fall back to rovers.
                 if populations[s].is_empty() {
                     s = Species::Rover;
@@ -486,14 +545,7 @@ pub fn evolve(
             break;
         }
         (teams, scores) = next_generation(
-            &teams,
-            &scores,
-            &ranking,
-            n_elite,
-            &mut pool,
-            populations,
-            cfg,
-            noise,
+            &teams, &scores, &ranking, n_elite, &mut pool, migrants, cfg, noise,
         );
         compact(&mut teams, &mut pool);
     }
@@ -508,6 +560,16 @@ pub fn evolve(
         SpeciesFitness::Credit => (
             species_fitness(
                 SpeciesFitness::Credit,
+                &compositions,
+                &ev.fitness,
+                &ev.species,
+            ),
+            0.0,
+            0.0,
+        ),
+        SpeciesFitness::Member => (
+            species_fitness(
+                SpeciesFitness::Member,
                 &compositions,
                 &ev.fitness,
                 &ev.species,

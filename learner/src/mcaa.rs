@@ -2,7 +2,7 @@
 //! time, with metrics and atomic checkpoints.
 
 use crate::balance::TeamBalance;
-use crate::config::{SpeciesFitness, TrainConfig};
+use crate::config::{BalanceRule, Composition, SpeciesFitness, TrainConfig};
 use crate::island::{Island, QdReport};
 use crate::mainland::{KeptTeam, TeamSnapshot, evolve};
 use crate::parallel::{available_threads, par_map};
@@ -212,13 +212,17 @@ impl Mcaa {
         let forks: Vec<(Species, Noise)> =
             Species::ALL.iter().map(|&s| (s, noise.fork())).collect();
         let islands = par_map(threads, forks, |(s, n)| Island::new(&stage0, s, &cfg, n, 1));
+        let balance = match cfg.balance.initial_mu {
+            Some(mu) => TeamBalance::from_mu(&mu),
+            None => TeamBalance::uniform(3),
+        };
         Ok(Mcaa {
             format_version: CHECKPOINT_VERSION,
             scenario: scenario.clone(),
             cfg,
             seed,
             iteration: 0,
-            balance: TeamBalance::uniform(3),
+            balance,
             islands,
             noise,
             mainland_seed: 1 << 48,
@@ -309,10 +313,18 @@ impl Mcaa {
                 .cloned()
                 .collect::<Vec<Policy>>()
         });
+        let migrants = PerSpecies::from_fn(|s| {
+            self.islands[s.index()]
+                .migrants()
+                .into_iter()
+                .cloned()
+                .collect::<Vec<Policy>>()
+        });
         let mu = self.mu();
         let out = evolve(
             &scenario,
             &populations,
+            &migrants,
             std::mem::take(&mut self.kept),
             &mu,
             &self.cfg,
@@ -322,11 +334,16 @@ impl Mcaa {
         );
         self.kept = out.kept;
         let b = &self.cfg.balance;
-        match b.species_fitness {
-            SpeciesFitness::Credit => {
+        match (self.cfg.mainland.composition, b.rule, b.species_fitness) {
+            // A fixed composition is never rebalanced.
+            (Composition::Fixed, _, _) => {}
+            (Composition::Sampled, BalanceRule::Softmax, _) => {
+                self.balance.reallocate(&out.species_fitness, b.temperature);
+            }
+            (_, _, SpeciesFitness::Credit | SpeciesFitness::Member) => {
                 self.balance.update(&out.species_fitness, b.alpha, b.nu);
             }
-            SpeciesFitness::Team => {
+            (_, _, SpeciesFitness::Team) => {
                 self.balance.update_standardised(
                     &out.species_fitness,
                     out.balance_mean,

@@ -168,6 +168,10 @@ pub struct Critic {
     /// targets are in its units, and both carry over from one island candidate to the next.
     #[serde(default)]
     pub reward_scale: f32,
+    /// The curiosity module of an ICM learner (`ppo.curiosity` above 0), trained with the
+    /// critic and carried with it.
+    #[serde(default)]
+    pub curiosity: Option<crate::curiosity::Curiosity>,
 }
 
 impl Critic {
@@ -175,6 +179,7 @@ impl Critic {
         Critic {
             net: Mlp::new(&spec.critic_sizes(), 1.0, noise),
             reward_scale: 0.0,
+            curiosity: None,
         }
     }
 

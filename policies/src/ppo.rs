@@ -39,6 +39,9 @@ pub struct PpoConfig {
     pub reward: RewardKind,
     /// Environment copies rolled out together per update (one episode each).
     pub envs: usize,
+    /// eta of the intrinsic curiosity module (the ICM baseline): each transition's reward gains
+    /// eta * 0.5 * ||f(phi(s), a) - phi(s')||^2 (see `curiosity`). 0, the default, is no module.
+    pub curiosity: f32,
     pub hidden: Vec<usize>,
 }
 
@@ -59,6 +62,7 @@ impl Default for PpoConfig {
             // docs/LEARNER.md's islands: 4 copies per update. One default for every reader: a
             // training config's `[ppo]` table takes its missing fields from here.
             envs: 4,
+            curiosity: 0.0,
             hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
         }
     }
@@ -95,6 +99,12 @@ impl PpoConfig {
         #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(self.max_grad_norm > 0.0) {
             return Err(("max_grad_norm".into(), "must be positive".into()));
+        }
+        if !(self.curiosity.is_finite() && self.curiosity >= 0.0) {
+            return Err((
+                "curiosity".into(),
+                format!("{} must be a non-negative number", self.curiosity),
+            ));
         }
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return Err((
@@ -413,6 +423,36 @@ impl PpoTrainer {
                 reward[k] = out.reward[s][r];
                 reward_sum += reward[k] as f64;
                 done[k] = t + 1 == steps || !self.batch.agents(s).active[r];
+            }
+        }
+        if self.cfg.curiosity > 0.0 {
+            // Every transition whose next state the same agent lived to see.
+            let mut ks = Vec::new();
+            let (mut cs, mut ca, mut cn) = (Vec::new(), Vec::new(), Vec::new());
+            for k in 0..steps.saturating_sub(1) * rows {
+                if valid[k] && valid[k + rows] {
+                    ks.push(k);
+                    cs.extend_from_slice(&obs_buf[k * dim..(k + 1) * dim]);
+                    ca.extend_from_slice(&u_buf[k * a..(k + 1) * a]);
+                    cn.extend_from_slice(&obs_buf[(k + rows) * dim..(k + rows + 1) * dim]);
+                }
+            }
+            let noise = &mut self.noise;
+            let icm = self
+                .critic
+                .curiosity
+                .get_or_insert_with(|| crate::curiosity::Curiosity::new(dim, noise));
+            let bonus = icm.reward_and_train(
+                &cs,
+                &ca,
+                &cn,
+                dim,
+                self.cfg.curiosity,
+                self.cfg.minibatch,
+                noise,
+            )?;
+            for (k, b) in ks.into_iter().zip(bonus) {
+                reward[k] += b;
             }
         }
         if self.cfg.scale_rewards {

@@ -36,7 +36,7 @@ pub struct ExperimentArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Methods to run, comma separated.
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Method::Mcaa, Method::Paper])]
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = ALL_METHODS)]
     pub methods: Vec<Method>,
     /// A training config whose sizes every method uses (each method sets its own options on
     /// top); the shipped defaults otherwise.
@@ -81,6 +81,17 @@ pub enum Method {
     Mcaa,
     /// MCAA as the paper states it: every option beyond it at the paper's value.
     Paper,
+    /// MERL: evolution on the team fitness plus a PPO learner on the dense reward migrating
+    /// into it; every team of the uniform composition.
+    Merl,
+    /// MERL with every team of the composition MCAA learnt (the mean final mu of this
+    /// experiment's `mcaa` runs, which must come first).
+    MerlMu,
+    /// Malthusian RL: PPO learners on the team-derived reward, mu re-allocated by a softmax of
+    /// each species' mean return, no evolution.
+    Malthusian,
+    /// PPO with the intrinsic curiosity module, one learner per species, uniform composition.
+    Icm,
 }
 
 impl Method {
@@ -88,16 +99,44 @@ impl Method {
         match self {
             Method::Mcaa => "mcaa",
             Method::Paper => "paper",
+            Method::Merl => "merl",
+            Method::MerlMu => "merl-mu",
+            Method::Malthusian => "malthusian",
+            Method::Icm => "icm",
         }
     }
 
-    fn config(self, base: &TrainConfig) -> TrainConfig {
+    /// The method's config at the sizes of `base`; `learnt_mu` is what MCAA learnt here.
+    fn config(self, base: &TrainConfig, learnt_mu: Option<[f64; 3]>) -> TrainConfig {
+        let base = base.clone();
         match self {
-            Method::Mcaa => base.clone(),
-            Method::Paper => base.clone().with_paper_options(),
+            Method::Mcaa => base,
+            Method::Paper => base.with_paper_options(),
+            Method::Merl => {
+                let mut cfg = base.with_merl();
+                cfg.balance.initial_mu = None;
+                cfg
+            }
+            Method::MerlMu => {
+                let mut cfg = base.with_merl();
+                cfg.balance.initial_mu = learnt_mu;
+                cfg
+            }
+            Method::Malthusian => base.with_malthusian(),
+            Method::Icm => base.with_icm(),
         }
     }
 }
+
+/// Every method, MCAA first (MERL with MCAA's composition needs its runs).
+const ALL_METHODS: [Method; 6] = [
+    Method::Mcaa,
+    Method::Paper,
+    Method::Merl,
+    Method::MerlMu,
+    Method::Malthusian,
+    Method::Icm,
+];
 
 /// What a finished run scored on the unseen episodes: `eval.json` in its directory.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -142,15 +181,16 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
         Some(path) => TrainConfig::load(path)?,
         None => TrainConfig::default(),
     };
+    // MCAA first: MERL with MCAA's composition is configured from its runs.
+    let mut methods = args.methods.clone();
+    methods.sort_by_key(|m| ALL_METHODS.iter().position(|x| x == m));
+    methods.dedup();
+    if methods.contains(&Method::MerlMu) && !methods.contains(&Method::Mcaa) {
+        bail!("--methods: merl-mu runs with the composition mcaa learns; add mcaa");
+    }
     std::fs::create_dir_all(args.out.join("configs"))
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let mut configs = Vec::new();
-    for &m in &args.methods {
-        let path = args.out.join("configs").join(format!("{}.toml", m.name()));
-        std::fs::write(&path, m.config(&base).to_toml())?;
-        configs.push((m, path));
-    }
-    let total = args.experiment.scenarios().len() * configs.len() * args.seeds as usize;
+    let total = args.experiment.scenarios().len() * methods.len() * args.seeds as usize;
     let mut k = 0;
     let mut summary = String::new();
     writeln!(
@@ -167,7 +207,14 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
         let dir = args.out.join(scenario);
         let mut scored: Vec<Scored> = Vec::new();
         let mut histories: Vec<(Method, u64, Vec<Metrics>)> = Vec::new();
-        for (method, config) in &configs {
+        for method in &methods {
+            let learnt_mu = learnt_mu(&histories);
+            let config = args
+                .out
+                .join("configs")
+                .join(format!("{scenario}-{}.toml", method.name()));
+            std::fs::write(&config, method.config(&base, learnt_mu).to_toml())?;
+            let config = &config;
             for seed in 0..args.seeds {
                 k += 1;
                 let run_dir = dir.join(format!("{}-s{seed}", method.name()));
@@ -189,8 +236,10 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
             let r = score(&args, scenario, stage, kind, None)?;
             levels.push((name, r.0, r.1, r.2));
         }
-        write_scenario(&dir, scenario, &args, &scored, &histories, &levels, adapt)?;
-        summary.push_str(&table(scenario, stage, &scored, &levels, &args.methods));
+        write_scenario(
+            &dir, scenario, &methods, &scored, &histories, &levels, adapt,
+        )?;
+        summary.push_str(&table(scenario, stage, &scored, &levels, &methods));
     }
     let path = args.out.join("summary.md");
     std::fs::write(&path, &summary)?;
@@ -322,6 +371,24 @@ fn score(
     ))
 }
 
+/// The mean over the finished `mcaa` runs of their last mu.
+fn learnt_mu(histories: &[(Method, u64, Vec<Metrics>)]) -> Option<[f64; 3]> {
+    let last: Vec<&Metrics> = histories
+        .iter()
+        .filter(|(m, _, _)| *m == Method::Mcaa)
+        .filter_map(|(_, _, h)| h.last())
+        .collect();
+    if last.is_empty() {
+        return None;
+    }
+    let n = last.len() as f64;
+    Some([
+        last.iter().map(|m| m.mu_rover).sum::<f64>() / n,
+        last.iter().map(|m| m.mu_drone).sum::<f64>() / n,
+        last.iter().map(|m| m.mu_comms).sum::<f64>() / n,
+    ])
+}
+
 /// The value of a run's curve at wall time `t`: the last step finished by then.
 fn at_time(h: &[Metrics], t: f64, f: fn(&Metrics) -> f64) -> Option<f64> {
     h.iter().take_while(|m| m.seconds <= t).last().map(f)
@@ -349,7 +416,7 @@ fn band(
 fn write_scenario(
     dir: &Path,
     scenario: &str,
-    args: &ExperimentArgs,
+    methods: &[Method],
     scored: &[Scored],
     histories: &[(Method, u64, Vec<Metrics>)],
     levels: &[(&str, f64, f64, f64)],
@@ -409,7 +476,6 @@ fn write_scenario(
     // The figures: each step's best team re-scored on the run's fixed held-out episodes, mean
     // and band over seeds, against wall time and ecological steps; the scripted teams as lines
     // (on the experiment's unseen episodes).
-    let methods: Vec<Method> = args.methods.clone();
     let lines: Vec<(&str, f64)> = levels
         .iter()
         .filter(|l| l.0 != "random")
@@ -431,7 +497,7 @@ fn write_scenario(
     let steps: Vec<f64> = (1..=max_steps).map(|i| i as f64).collect();
     let mut by_time = Vec::new();
     let mut by_step = Vec::new();
-    for &m in &methods {
+    for &m in methods {
         let runs = runs_of(m);
         by_time.push(Band {
             name: m.name(),
@@ -462,7 +528,7 @@ fn write_scenario(
     )?;
     if adapt {
         // mu through the stages, the mean over seeds of each method.
-        for &m in &methods {
+        for &m in methods {
             let runs = runs_of(m);
             let mean_mu = |f: fn(&Metrics) -> f64| -> Vec<(f64, f64)> {
                 band(&runs, &steps, |h, i| h.get(i as usize - 1).map(f))

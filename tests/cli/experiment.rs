@@ -48,7 +48,7 @@ fn every_method_runs_and_the_summary_agrees_with_the_runs() {
     run(&dir, "loose", &["--iterations", "2"]);
     let exp = dir.join("exp");
     let summary = std::fs::read_to_string(exp.join("summary.md")).unwrap();
-    for method in ["mcaa", "paper"] {
+    for method in ["mcaa", "paper", "merl", "merl-mu", "malthusian", "icm"] {
         for seed in 0..2 {
             let run = exp.join(format!("loose/{method}-s{seed}"));
             let eval: serde_json::Value =
@@ -81,16 +81,44 @@ fn every_method_runs_and_the_summary_agrees_with_the_runs() {
             "{summary}"
         );
     }
-    // Every step of every run is a row of the curves: 2 methods x 2 seeds x 2 steps.
+    // Every step of every run is a row of the curves: 6 methods x 2 seeds x 2 steps.
     let curves = std::fs::read_to_string(exp.join("loose/curves.csv")).unwrap();
-    assert_eq!(curves.lines().count(), 1 + 8, "{curves}");
+    assert_eq!(curves.lines().count(), 1 + 24, "{curves}");
     let heldout = std::fs::read_to_string(exp.join("loose/heldout.csv")).unwrap();
-    assert_eq!(heldout.lines().count(), 1 + 4 + 4, "{heldout}");
+    assert_eq!(heldout.lines().count(), 1 + 12 + 4, "{heldout}");
+    // MERL with MCAA's composition runs at the mean last mu of the two mcaa runs.
+    let mu = |seed: u64| -> Vec<f64> {
+        let last = curves
+            .lines()
+            .filter(|l| l.starts_with(&format!("mcaa,{seed},")))
+            .last()
+            .unwrap()
+            .split(',')
+            .map(|c| c.parse::<f64>().unwrap_or(f64::NAN))
+            .collect::<Vec<_>>();
+        last[10..13].to_vec()
+    };
+    let (a, b) = (mu(0), mu(1));
+    let merl_mu = std::fs::read_to_string(exp.join("configs/loose-merl-mu.toml")).unwrap();
+    let cfg: toml::Value = toml::from_str(&merl_mu).unwrap();
+    let got: Vec<f64> = cfg["balance"]["initial_mu"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_float().unwrap())
+        .collect();
+    for k in 0..3 {
+        // The curves hold mu to 5 decimals.
+        assert!(
+            (got[k] - (a[k] + b[k]) / 2.0).abs() < 1e-4,
+            "{got:?} {a:?} {b:?}"
+        );
+    }
     is_png(&exp.join("loose/fitness-time.png"));
     is_png(&exp.join("loose/fitness-steps.png"));
     // Run again: every run is kept, nothing retrained, the same summary.
     let again = run(&dir, "loose", &["--iterations", "2"]);
-    assert_eq!(again.matches("finished before").count(), 4, "{again}");
+    assert_eq!(again.matches("finished before").count(), 12, "{again}");
     assert_eq!(
         std::fs::read_to_string(exp.join("summary.md")).unwrap(),
         summary
@@ -142,4 +170,16 @@ fn a_budgetless_or_empty_experiment_is_refused() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds"));
+    let o = mcaa(&[
+        "experiment",
+        "loose",
+        "--methods",
+        "merl-mu",
+        "--minutes",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("add mcaa"));
 }

@@ -102,4 +102,15 @@ fn the_shipped_configs_load() {
         TrainConfig::paper(),
         "configs/paper.toml is the paper's configuration"
     );
+    for (file, cfg) in [
+        ("merl.toml", TrainConfig::default().with_merl()),
+        ("malthusian.toml", TrainConfig::default().with_malthusian()),
+        ("icm.toml", TrainConfig::default().with_icm()),
+    ] {
+        assert_eq!(
+            TrainConfig::load(&dir.join(file)).unwrap(),
+            cfg,
+            "configs/{file}"
+        );
+    }
 }

@@ -2,6 +2,7 @@
 //! islands, the mainland, the whole loop.
 
 mod archive;
+mod baselines;
 mod common;
 mod config;
 mod island;

@@ -30,6 +30,7 @@ fn the_papers_mainland_rescored_on_the_last_generations_seeds_gives_its_figure()
     let out = evolve(
         &scenario,
         &pops,
+        &pops,
         Vec::new(),
         &[1.0 / 3.0; 3],
         &cfg,
@@ -104,6 +105,7 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
     let first = evolve(
         &scenario,
         &pops,
+        &pops,
         Vec::new(),
         &[1.0 / 3.0; 3],
         &cfg,
@@ -148,6 +150,7 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
     let second = evolve(
         &scenario,
         &pops,
+        &pops,
         kept.clone(),
         &[1.0 / 3.0; 3],
         &cfg,
@@ -181,6 +184,7 @@ fn teams_are_drawn_from_mu() {
     let out = evolve(
         &scenario,
         &pops,
+        &pops,
         Vec::new(),
         &[1.0, 0.0, 0.0],
         &cfg,
@@ -213,6 +217,7 @@ fn the_mainland_is_the_same_on_any_number_of_threads() {
         let mut seed = 40;
         let out = evolve(
             &scenario,
+            &pops,
             &pops,
             Vec::new(),
             &[0.5, 0.2, 0.3],

@@ -454,9 +454,9 @@ fn next_generation(
     (next, next_scores)
 }
 
-/// One ecological step of the mainland: the kept elites and teams sampled from mu and the
-/// islands, evolved for G generations.
-#[allow(clippy::too_many_arguments)]
+/// One ecological step of the mainland: the kept elites and teams sampled from mu (or of the
+/// fixed composition) and the islands' populations, evolved for G generations; a mutated child
+/// slot takes one of `migrants` with probability `mainland.island_migration`.
 #[allow(clippy::too_many_arguments)]
 pub fn evolve(
     scenario: &Scenario,

@@ -1,7 +1,7 @@
 //! `mcaa demo`: the whole mission in one command, for a newcomer. It trains a team with MCAA on
 //! `loose`, exports it, deploys it as ROS 2 nodes on this machine (DDS on loopback), records the
 //! deployed episode to a bag, checks the bag's scores, draws the episode, and compares the learned
-//! team with the scripted `greedy` and `oracle` teams on the same unseen seeds.
+//! team with the scripted `greedy-basic`, `greedy` and `oracle` teams on the same unseen seeds.
 
 use super::launch::{AgentsMode, LaunchArgs};
 use super::simulate::{PolicyKind, Report, SimulateArgs};
@@ -22,7 +22,7 @@ pub struct DemoArgs {
     /// Seed of the training run.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Unseen episodes the learned team, greedy and oracle are compared on.
+    /// Unseen episodes the learned team and the scripted ones are compared on.
     #[arg(long, default_value_t = 100)]
     pub episodes: u64,
     /// How the deployed team runs: one process per agent, or one process hosting every slot.
@@ -159,16 +159,17 @@ pub fn run(args: DemoArgs) -> Result<()> {
     heading(
         4,
         &format!(
-            "comparing the learned team with greedy and oracle on {} unseen episodes",
+            "comparing the learned team with the scripted teams on {} unseen episodes",
             args.episodes
         ),
     );
-    let bar = indicatif::ProgressBar::new(3).with_style(
+    let bar = indicatif::ProgressBar::new(4).with_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} teams {msg}").unwrap(),
     );
     let mut rows = Vec::new();
     for (name, kind, b) in [
         ("MCAA (learned)", PolicyKind::Bundle, Some(bundle.as_path())),
+        ("greedy-basic (scripted)", PolicyKind::GreedyBasic, None),
         ("greedy (scripted)", PolicyKind::Greedy, None),
         ("oracle (sees everything)", PolicyKind::Oracle, None),
     ] {
@@ -180,7 +181,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
     bar.finish_and_clear();
 
     heading(5, "summary");
-    let oracle = rows[2].1.team_fitness.mean;
+    let oracle = rows[3].1.team_fitness.mean;
     println!(
         "\nmcaa demo: {SCENARIO}, {} unseen episodes (seeds {UNSEEN_SEED}..), {:.1} minutes of training",
         args.episodes, args.minutes

@@ -107,6 +107,14 @@ pub fn line_chart(
     std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Reference levels (the scripted teams) in greys, apart from the methods' colours.
+const LEVEL_COLOURS: [RGBColor; 4] = [
+    RGBColor(0, 0, 0),
+    RGBColor(85, 85, 85),
+    RGBColor(140, 140, 140),
+    RGBColor(190, 190, 190),
+];
+
 /// One method's curve over seeds: the mean, and the band from the worst to the best seed.
 pub struct Band<'a> {
     pub name: &'a str,
@@ -180,7 +188,7 @@ pub fn band_chart(
                 });
         }
         for (i, &(name, y)) in levels.iter().enumerate() {
-            let c = COLOURS[(bands.len() + i) % COLOURS.len()];
+            let c = LEVEL_COLOURS[i % LEVEL_COLOURS.len()];
             chart
                 .draw_series(DashedLineSeries::new(
                     [(x0, y), (x1, y)],
@@ -195,7 +203,7 @@ pub fn band_chart(
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))

@@ -44,6 +44,7 @@ fn the_demo_trains_deploys_records_draws_and_compares() {
     }
     for row in [
         "| MCAA (learned) |",
+        "| greedy-basic (scripted) |",
         "| greedy (scripted) |",
         "| oracle (sees everything) |",
     ] {

@@ -1,4 +1,4 @@
-use super::{QUADRANT_DIR, TeamPolicy};
+use super::{QUADRANT_DIR, TeamPolicy, Walls, step_towards};
 use crate::batch::{EnvBatch, StepOutput, quadrant};
 use crate::scenario::Scenario;
 use crate::species::{ACTION_DIM, DRONE_OBS_DIM, PerSpecies, Species};
@@ -181,6 +181,13 @@ impl GreedyTeam {
         later.then_some(false)
     }
 
+    fn walls(&self) -> Walls {
+        Walls {
+            width: self.width,
+            height: self.height,
+        }
+    }
+
     /// Rounded to 1/256 unit: rovers of a pack stand on the same spot up to a rounding of the
     /// last bit, and must read it alike to decide alike.
     fn position(&self, obs: &[f32], base: usize, mem: &Memory) -> [f32; 2] {
@@ -192,20 +199,6 @@ impl GreedyTeam {
             ]
         } else {
             mem.pos
-        }
-    }
-
-    fn bounce(&self, pos: [f32; 2], heading: &mut [f32; 2]) {
-        let margin = 2.0;
-        if (pos[0] < margin && heading[0] < 0.0)
-            || (pos[0] > self.width - margin && heading[0] > 0.0)
-        {
-            heading[0] = -heading[0];
-        }
-        if (pos[1] < margin && heading[1] < 0.0)
-            || (pos[1] > self.height - margin && heading[1] > 0.0)
-        {
-            heading[1] = -heading[1];
         }
     }
 
@@ -337,7 +330,7 @@ impl GreedyTeam {
         };
         act.copy_from_slice(&[dx, dy, o]);
         mem.radius = o;
-        self.dead_reckon(mem, dx, dy);
+        mem.pos = self.walls().moved(mem.pos, dx, dy);
     }
 
     /// The sweep: each rover (or pack) circles the cover point of its station on its own ring,
@@ -439,7 +432,7 @@ impl GreedyTeam {
         }
         let (dx, dy) = toward(pos, target);
         act.copy_from_slice(&[dx, dy, 0.0]);
-        self.dead_reckon(mem, dx, dy);
+        mem.pos = self.walls().moved(mem.pos, dx, dy);
     }
 
     /// Lanes two planned footprints (half-width 5 dz) apart, and when there are more drones
@@ -468,21 +461,14 @@ impl GreedyTeam {
         let budget = self.budget(Species::Drone, obs[DRONE_OBS_DIM - 1]);
         let y = lane_y;
         let mut h = mem.heading;
-        self.bounce(pos, &mut h);
+        self.walls().bounce(pos, &mut h);
         mem.heading = h;
         let dy = (y - pos[1]).clamp(-FULL, FULL);
         let (dx, dy) = (h[0].signum() * FULL, dy);
         let v = (dx * dx + dy * dy).sqrt();
         let dz = ((budget - 0.3 * v) / 0.4).clamp(1.0, 3.0);
         act.copy_from_slice(&[dx, dy, dz]);
-        self.dead_reckon(mem, dx, dy);
-    }
-
-    fn dead_reckon(&self, mem: &mut Memory, dx: f32, dy: f32) {
-        mem.pos = [
-            (mem.pos[0] + dx).clamp(0.0, self.width),
-            (mem.pos[1] + dy).clamp(0.0, self.height),
-        ];
+        mem.pos = self.walls().moved(mem.pos, dx, dy);
     }
 }
 
@@ -530,15 +516,6 @@ fn locate(probe: Probe, pos: [f32; 2], d: f32, q: usize) -> Option<[f32; 2]> {
             quadrant(c[0] - p0[0], c[1] - p0[1]) == probe.quadrant
                 && quadrant(c[0] - pos[0], c[1] - pos[1]) == q
         })
-}
-
-/// The action (dx, dy) that moves along `dir` with up to `speed` on each axis.
-fn step_towards(dir: [f32; 2], speed: f32) -> (f32, f32) {
-    let m = dir[0].abs().max(dir[1].abs());
-    if m < 1e-6 {
-        return (0.0, 0.0);
-    }
-    (dir[0] / m * speed, dir[1] / m * speed)
 }
 
 impl TeamPolicy for GreedyTeam {

@@ -1,4 +1,4 @@
-use super::{QUADRANT_DIR, TeamPolicy};
+use super::{QUADRANT_DIR, TeamPolicy, Walls, step_towards};
 use crate::batch::{EnvBatch, StepOutput};
 use crate::scenario::Scenario;
 use crate::species::{ACTION_DIM, DRONE_OBS_DIM, PerSpecies, Species};
@@ -56,25 +56,18 @@ impl GreedyBasicTeam {
         }
     }
 
+    fn walls(&self) -> Walls {
+        Walls {
+            width: self.width,
+            height: self.height,
+        }
+    }
+
     fn position(&self, obs: &[f32], base: usize, mem: &Memory) -> [f32; 2] {
         if self.observe_position {
             [obs[base] * self.width, obs[base + 1] * self.height]
         } else {
             mem.pos
-        }
-    }
-
-    fn bounce(&self, pos: [f32; 2], heading: &mut [f32; 2]) {
-        let margin = 2.0;
-        if (pos[0] < margin && heading[0] < 0.0)
-            || (pos[0] > self.width - margin && heading[0] > 0.0)
-        {
-            heading[0] = -heading[0];
-        }
-        if (pos[1] < margin && heading[1] < 0.0)
-            || (pos[1] > self.height - margin && heading[1] > 0.0)
-        {
-            heading[1] = -heading[1];
         }
     }
 
@@ -116,7 +109,7 @@ impl GreedyBasicTeam {
             mem.explore_left = mem.explore_left.saturating_sub(1);
             mem.last_quadrant = None;
             let mut h = mem.heading;
-            self.bounce(pos, &mut h);
+            self.walls().bounce(pos, &mut h);
             mem.heading = h;
             (h, FULL)
         };
@@ -124,7 +117,7 @@ impl GreedyBasicTeam {
         let v = (dx * dx + dy * dy).sqrt();
         let o = ((self.budget(Species::Rover, obs[24]) - 0.3 * v) / 0.5).clamp(3.0, 10.0);
         act.copy_from_slice(&[dx, dy, o]);
-        self.dead_reckon(mem, dx, dy);
+        mem.pos = self.walls().moved(mem.pos, dx, dy);
     }
 
     fn comms(&self, obs: &[f32], mem: &mut Memory, act: &mut [f32]) {
@@ -147,41 +140,25 @@ impl GreedyBasicTeam {
             dir[0] -= density * d[0];
             dir[1] -= density * d[1];
         }
-        self.bounce(pos, &mut dir);
+        self.walls().bounce(pos, &mut dir);
         let (dx, dy) = step_towards(dir, FULL);
         act.copy_from_slice(&[dx, dy, 0.0]);
-        self.dead_reckon(mem, dx, dy);
+        mem.pos = self.walls().moved(mem.pos, dx, dy);
     }
 
     fn drone(&self, obs: &[f32], mem: &mut Memory, act: &mut [f32]) {
         let pos = self.position(obs, DRONE_OBS_DIM, mem);
         mem.pos = pos;
         let mut h = mem.heading;
-        self.bounce(pos, &mut h);
+        self.walls().bounce(pos, &mut h);
         mem.heading = h;
         let (dx, dy) = step_towards(h, FULL);
         let v = (dx * dx + dy * dy).sqrt();
         let dz =
             ((self.budget(Species::Drone, obs[DRONE_OBS_DIM - 1]) - 0.3 * v) / 0.4).clamp(1.0, 3.0);
         act.copy_from_slice(&[dx, dy, dz]);
-        self.dead_reckon(mem, dx, dy);
+        mem.pos = self.walls().moved(mem.pos, dx, dy);
     }
-
-    fn dead_reckon(&self, mem: &mut Memory, dx: f32, dy: f32) {
-        mem.pos = [
-            (mem.pos[0] + dx).clamp(0.0, self.width),
-            (mem.pos[1] + dy).clamp(0.0, self.height),
-        ];
-    }
-}
-
-/// The action (dx, dy) that moves along `dir` with up to `speed` on each axis.
-fn step_towards(dir: [f32; 2], speed: f32) -> (f32, f32) {
-    let m = dir[0].abs().max(dir[1].abs());
-    if m < 1e-6 {
-        return (0.0, 0.0);
-    }
-    (dir[0] / m * speed, dir[1] / m * speed)
 }
 
 impl TeamPolicy for GreedyBasicTeam {

@@ -49,6 +49,48 @@ pub(crate) const QUADRANT_DIR: [[f32; 2]; 4] = [
     ],
 ];
 
+/// The world's walls as the scripts steer by them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Walls {
+    pub width: f32,
+    pub height: f32,
+}
+
+impl Walls {
+    /// Reverses each component of `heading` that runs into a wall within 2 units of `pos`.
+    pub fn bounce(&self, pos: [f32; 2], heading: &mut [f32; 2]) {
+        let margin = 2.0;
+        if (pos[0] < margin && heading[0] < 0.0)
+            || (pos[0] > self.width - margin && heading[0] > 0.0)
+        {
+            heading[0] = -heading[0];
+        }
+        if (pos[1] < margin && heading[1] < 0.0)
+            || (pos[1] > self.height - margin && heading[1] > 0.0)
+        {
+            heading[1] = -heading[1];
+        }
+    }
+
+    /// Where a move from `pos` lands, clamped into the world as the simulator clamps it: how an
+    /// agent without a position in its observation dead-reckons.
+    pub fn moved(&self, pos: [f32; 2], dx: f32, dy: f32) -> [f32; 2] {
+        [
+            (pos[0] + dx).clamp(0.0, self.width),
+            (pos[1] + dy).clamp(0.0, self.height),
+        ]
+    }
+}
+
+/// The action (dx, dy) that moves along `dir` with up to `speed` on each axis.
+pub(crate) fn step_towards(dir: [f32; 2], speed: f32) -> (f32, f32) {
+    let m = dir[0].abs().max(dir[1].abs());
+    if m < 1e-6 {
+        return (0.0, 0.0);
+    }
+    (dir[0] / m * speed, dir[1] / m * speed)
+}
+
 /// Plays every episode of `batch` to the end with `policy`; returns nothing, the batch holds the
 /// scores. `on_state` sees every state, state 0 included (for dumps and recordings).
 pub fn run_episodes(

@@ -146,3 +146,46 @@ fn icm_runs_one_shared_policy_per_species_with_a_curiosity_module() {
         assert!(of.windows(2).all(|w| w[0] == w[1]), "{s:?}");
     }
 }
+
+/// The baselines run on the same threads as MCAA: every one of them gives the same run on one
+/// thread as on two.
+#[test]
+fn every_baseline_is_the_same_on_one_or_two_threads() {
+    let scenario = Scenario::load("loose").unwrap();
+    let clockless = |run: &Mcaa| -> Vec<String> {
+        run.history
+            .iter()
+            .map(|m| {
+                let mut m = m.clone();
+                m.island_seconds = 0.0;
+                m.mainland_seconds = 0.0;
+                m.refine_seconds = 0.0;
+                m.pca_seconds = 0.0;
+                m.step_seconds = 0.0;
+                m.seconds = 0.0;
+                format!("{m:?}")
+            })
+            .collect()
+    };
+    for cfg in [
+        common::tiny().with_merl(),
+        common::tiny().with_malthusian(),
+        common::tiny().with_icm(),
+    ] {
+        let runs: Vec<Mcaa> = [1, 2]
+            .into_iter()
+            .map(|threads| {
+                let mut run = Mcaa::new(&scenario, cfg.clone(), 5, threads).unwrap();
+                for _ in 0..2 {
+                    run.step(|_| {}).unwrap();
+                }
+                run
+            })
+            .collect();
+        assert_eq!(clockless(&runs[0]), clockless(&runs[1]));
+        assert_eq!(
+            runs[0].best.as_ref().map(|b| &b.team.policies),
+            runs[1].best.as_ref().map(|b| &b.team.policies)
+        );
+    }
+}

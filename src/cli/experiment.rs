@@ -54,6 +54,11 @@ pub struct ExperimentArgs {
     /// Threads of each run (default: the available cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Observations without the own position (`observe_position = false`, the paper's
+    /// vectors) for every method and scripted team: the scenarios are written to
+    /// OUT/configs/<scenario>.scenario.toml and trained from there.
+    #[arg(long)]
+    pub no_position: bool,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -195,16 +200,23 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     let mut summary = String::new();
     writeln!(
         summary,
-        "# mcaa experiment {:?}\n\n{} seeds per method, each run {}; every team scored on {} \
+        "# mcaa experiment {:?}{}\n\n{} seeds per method, each run {}; every team scored on {} \
          unseen episodes (seeds {}..).\n",
         args.experiment,
+        if args.no_position {
+            ", observations without the own position"
+        } else {
+            ""
+        },
         args.seeds,
         budget_text(args.minutes, iterations),
         args.episodes,
         args.eval_seed
     )?;
-    for &scenario in args.experiment.scenarios() {
-        let dir = args.out.join(scenario);
+    for &name in args.experiment.scenarios() {
+        let dir = args.out.join(name);
+        let scenario_file = scenario_source(&args, name)?;
+        let scenario = scenario_file.as_str();
         let mut scored: Vec<Scored> = Vec::new();
         let mut histories: Vec<(Method, u64, Vec<Metrics>)> = Vec::new();
         for method in &methods {
@@ -212,14 +224,14 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
             let config = args
                 .out
                 .join("configs")
-                .join(format!("{scenario}-{}.toml", method.name()));
+                .join(format!("{name}-{}.toml", method.name()));
             std::fs::write(&config, method.config(&base, learnt_mu).to_toml())?;
             let config = &config;
             for seed in 0..args.seeds {
                 k += 1;
                 let run_dir = dir.join(format!("{}-s{seed}", method.name()));
                 eprintln!(
-                    "[{k}/{total}] {scenario}: {} seed {seed} -> {}",
+                    "[{k}/{total}] {name}: {} seed {seed} -> {}",
                     method.name(),
                     run_dir.display()
                 );
@@ -236,16 +248,31 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
             let r = score(&args, scenario, stage, kind, None)?;
             levels.push((name, r.0, r.1, r.2));
         }
-        write_scenario(
-            &dir, scenario, &methods, &scored, &histories, &levels, adapt,
-        )?;
-        summary.push_str(&table(scenario, stage, &scored, &levels, &methods));
+        write_scenario(&dir, name, &methods, &scored, &histories, &levels, adapt)?;
+        summary.push_str(&table(name, stage, &scored, &levels, &methods));
     }
     let path = args.out.join("summary.md");
     std::fs::write(&path, &summary)?;
     println!("{summary}");
     println!("wrote {}", args.out.display());
     Ok(())
+}
+
+/// What the runs and the scoring load for preset `name`: the preset itself, or with
+/// `--no-position` a scenario file of it without the own position.
+fn scenario_source(args: &ExperimentArgs, name: &str) -> Result<String> {
+    if !args.no_position {
+        return Ok(name.into());
+    }
+    let mut scenario = env_sim::Scenario::load(name)?;
+    scenario.observe_position = false;
+    let path = args
+        .out
+        .join("configs")
+        .join(format!("{name}.scenario.toml"));
+    std::fs::write(&path, scenario.to_toml())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(path.to_string_lossy().into_owned())
 }
 
 fn budget_text(minutes: Option<f64>, iterations: Option<usize>) -> String {

@@ -183,3 +183,37 @@ fn a_budgetless_or_empty_experiment_is_refused() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("add mcaa"));
 }
+
+#[test]
+fn without_the_position_every_team_reads_the_papers_vectors() {
+    let dir = temp_dir("experiment-nopos");
+    run(
+        &dir,
+        "loose",
+        &["--iterations", "1", "--methods", "mcaa", "--no-position"],
+    );
+    let exp = dir.join("exp");
+    let scenario = std::fs::read_to_string(exp.join("configs/loose.scenario.toml")).unwrap();
+    let parsed: toml::Value = toml::from_str(&scenario).unwrap();
+    assert_eq!(
+        parsed["observe_position"].as_bool(),
+        Some(false),
+        "{scenario}"
+    );
+    let summary = std::fs::read_to_string(exp.join("summary.md")).unwrap();
+    assert!(summary.contains("without the own position"), "{summary}");
+    // The exported team reads 25 values a rover: the preset, with the position, refuses it.
+    let bundle = exp.join("loose/mcaa-s0/team.safetensors");
+    let o = mcaa(&[
+        "simulate",
+        "--scenario",
+        "loose",
+        "--bundle",
+        bundle.to_str().unwrap(),
+        "--episodes",
+        "1",
+    ]);
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("reads 25 observation values"), "{stderr}");
+}

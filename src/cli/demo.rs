@@ -50,6 +50,7 @@ fn simulate(policy: PolicyKind, bundle: Option<&Path>, episodes: u64) -> Result<
         dump: None,
         record: None,
         batch: 64,
+        species: Vec::new(),
     };
     Ok(super::simulate::play(&args)?.0)
 }

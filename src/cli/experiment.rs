@@ -388,6 +388,7 @@ fn score(
         dump: None,
         record: None,
         batch: 64,
+        species: Vec::new(),
     };
     let r = super::simulate::play(&sim)?.0;
     Ok((

@@ -4,11 +4,13 @@ use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use env_sim::scripted::{
-    GreedyBasicTeam, GreedyTeam, OracleTeam, PlayedState, RandomTeam, TeamPolicy, run_episodes_with,
+    GreedyBasicTeam, GreedyTeam, MixedTeam, OracleTeam, PlayedState, RandomTeam, TeamPolicy,
+    run_episodes_with,
 };
-use env_sim::{EnvBatch, EnvState, Scenario, Species, TeamSpec, episode_seed};
+use env_sim::{EnvBatch, EnvState, PerSpecies, Scenario, Species, TeamSpec, episode_seed};
 use policies::TeamBundle;
 use serde::Serialize;
+use std::fmt::Write as _;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
@@ -50,6 +52,22 @@ pub struct SimulateArgs {
     /// holds episodes one after another, and each state goes to the bag as it is played.
     #[arg(long, default_value_t = 64)]
     pub batch: usize,
+    /// Play some species by a built-in team instead, comma separated SPECIES=POLICY
+    /// (`--bundle team.safetensors --species comms=greedy`: learned rovers and drones beside the
+    /// greedy stations), to see which species a team loses on.
+    #[arg(long, value_delimiter = ',', value_parser = parse_species_policy)]
+    pub species: Vec<(Species, PolicyKind)>,
+}
+
+fn parse_species_policy(text: &str) -> Result<(Species, PolicyKind), String> {
+    let (s, p) = text
+        .split_once('=')
+        .ok_or_else(|| format!("`{text}` is not SPECIES=POLICY (comms=greedy)"))?;
+    let species = Species::from_name(s.trim())
+        .ok_or_else(|| format!("`{s}` is no species (rover, drone, comms)"))?;
+    let policy = PolicyKind::from_str(p.trim(), false)
+        .map_err(|_| format!("`{p}` is no built-in team (random, greedy, greedy-basic, oracle)"))?;
+    Ok((species, policy))
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, Serialize, PartialEq, Eq)]
@@ -213,15 +231,13 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
         None => None,
     };
 
-    let label = match &args.bundle {
+    let mut label = match &args.bundle {
         Some(p) => format!("bundle {}", p.display()),
-        None => args
-            .policy
-            .to_possible_value()
-            .unwrap()
-            .get_name()
-            .to_string(),
+        None => kind_name(args.policy),
     };
+    for (s, kind) in &args.species {
+        write!(label, ", {s}: {}", kind_name(*kind))?;
+    }
     let mut recorder = recorder(
         &args.record,
         &full,
@@ -242,13 +258,14 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
             .map(|i| episode_seed(seed, first + i))
             .collect();
         let mut batch = EnvBatch::uniform(&scenario, team, n)?;
-        let mut policy: Box<dyn TeamPolicy> = match (&bundle, args.policy) {
-            (Some(b), _) => Box::new(b.controller(&batch)?),
-            (None, PolicyKind::Random) => Box::new(RandomTeam::new(seed.wrapping_add(first))),
-            (None, PolicyKind::Greedy) => Box::new(GreedyTeam::new(&scenario)),
-            (None, PolicyKind::GreedyBasic) => Box::new(GreedyBasicTeam::new(&scenario)),
-            (None, PolicyKind::Oracle | PolicyKind::Bundle) => Box::new(OracleTeam::new()),
+        let random_seed = seed.wrapping_add(first);
+        let mut policy: Box<dyn TeamPolicy> = match &bundle {
+            Some(b) => Box::new(b.controller(&batch)?),
+            None => built_in(args.policy, &scenario, random_seed),
         };
+        if !args.species.is_empty() {
+            policy = mixed(policy, &args.species, &scenario, random_seed);
+        }
         let mut io_error = None;
         let mut record_error = None;
         run_episodes_with(&mut batch, policy.as_mut(), &seeds, |played| {
@@ -313,4 +330,50 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
         fraction_visited: MeanStd::of(&visited),
     };
     Ok((report, label))
+}
+
+/// A built-in team; `seed` seeds the random one.
+fn built_in(kind: PolicyKind, scenario: &Scenario, seed: u64) -> Box<dyn TeamPolicy> {
+    match kind {
+        PolicyKind::Random => Box::new(RandomTeam::new(seed)),
+        PolicyKind::Greedy => Box::new(GreedyTeam::new(scenario)),
+        PolicyKind::GreedyBasic => Box::new(GreedyBasicTeam::new(scenario)),
+        PolicyKind::Oracle | PolicyKind::Bundle => Box::new(OracleTeam::new()),
+    }
+}
+
+/// `base` with the species in `swaps` played by built-in teams instead (a species named twice
+/// by the last); one member per distinct team.
+fn mixed(
+    base: Box<dyn TeamPolicy>,
+    swaps: &[(Species, PolicyKind)],
+    scenario: &Scenario,
+    seed: u64,
+) -> Box<dyn TeamPolicy> {
+    let mut choice: PerSpecies<Option<PolicyKind>> = PerSpecies([None; 3]);
+    for &(s, kind) in swaps {
+        choice[s] = Some(kind);
+    }
+    let mut kinds: Vec<Option<PolicyKind>> = Vec::new();
+    for (_, &c) in choice.iter() {
+        if !kinds.contains(&c) {
+            kinds.push(c);
+        }
+    }
+    let mut base = Some(base);
+    let members = kinds
+        .iter()
+        .map(|k| match k {
+            Some(kind) => built_in(*kind, scenario, seed),
+            None => base.take().expect("one member for the base"),
+        })
+        .collect();
+    let source = PerSpecies::from_fn(|s| kinds.iter().position(|k| *k == choice[s]).unwrap());
+    Box::new(MixedTeam::new(members, source))
+}
+
+fn kind_name(kind: PolicyKind) -> String {
+    kind.to_possible_value()
+        .map(|v| v.get_name().to_string())
+        .unwrap_or_else(|| "bundle".into())
 }

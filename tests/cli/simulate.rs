@@ -246,3 +246,33 @@ fn bad_input_is_refused_before_any_work() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn species_played_by_other_teams_mix_exactly() {
+    let base = ["--scenario", "loose", "--episodes", "6", "--seed", "31"];
+    let run = |extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend_from_slice(extra);
+        report(&args)
+    };
+    let greedy = run(&["--policy", "greedy"]);
+    let random = run(&["--policy", "random"]);
+    // Every species swapped to greedy is the greedy team, episode for episode.
+    let all = run(&[
+        "--policy",
+        "random",
+        "--species",
+        "rover=greedy,drone=greedy,comms=greedy",
+    ]);
+    assert_eq!(all["team_fitness"], greedy["team_fitness"]);
+    assert_eq!(all["fraction_visited"], greedy["fraction_visited"]);
+    // Random rovers beside greedy drones and stations: neither team.
+    let mixed = run(&["--policy", "greedy", "--species", "rover=random"]);
+    let m = mean(&mixed, "team_fitness");
+    assert!(m != mean(&greedy, "team_fitness") && m != mean(&random, "team_fitness"));
+    for bad in ["rover", "rovers=greedy", "rover=clever"] {
+        let out = mcaa(&["simulate", "--scenario", "loose", "--species", bad]);
+        assert_eq!(out.status.code(), Some(2), "{bad} was accepted");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(bad.split('=').last().unwrap()));
+    }
+}

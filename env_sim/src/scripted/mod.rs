@@ -7,14 +7,18 @@
 //! - [`GreedyBasicTeam`]: the first, simpler script on the same information (rovers home on
 //!   the quadrant with the most value and park), kept for comparison.
 //! - [`OracleTeam`]: sees the whole world and plans; the ceiling learned teams are measured against.
+//! - [`MixedTeam`]: each species played by a different controller, to see which species a
+//!   learned team loses on.
 
 mod greedy;
 mod greedy_basic;
+mod mixed;
 mod oracle;
 mod random;
 
 pub use greedy::GreedyTeam;
 pub use greedy_basic::GreedyBasicTeam;
+pub use mixed::MixedTeam;
 pub use oracle::OracleTeam;
 pub use random::RandomTeam;
 

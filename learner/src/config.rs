@@ -43,6 +43,11 @@ pub struct IslandConfig {
     /// (v, closest station, closest POI, settled)), so that a team can hold stations that go to
     /// different places. `false` is the paper's single comms policy trained by PPO alone.
     pub comms_qd: bool,
+    /// What a comms policy's trajectory descriptor records when comms search by QD: `motion`
+    /// (v, closest station, closest POI, settled) or `place` (x / W, y / H, closest station,
+    /// settled: where the stations go and when they settle, so that the archive keeps stations
+    /// that cover different parts of the world and the mainland can assemble a spread team).
+    pub comms_descriptor: CommsDescriptor,
     /// Initial pre-squash mean of a new comms policy's settle output. At 0 (the paper's
     /// networks) settle starts at the 0.5 threshold and stations settle within their first
     /// steps; at -0.75 a station starts moving (deterministic settle 0.18) while PPO's sampled
@@ -65,6 +70,13 @@ pub struct IslandConfig {
     /// policy then replaces the population's member of lowest agent reward, as MERL's policy
     /// gradient learner migrates into its evolutionary population).
     pub search: Search,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CommsDescriptor {
+    Motion,
+    Place,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -189,6 +201,7 @@ impl Default for IslandConfig {
             eval_episodes: 2,
             max_archive: 64,
             comms_qd: true,
+            comms_descriptor: CommsDescriptor::Motion,
             settle_bias: -0.75,
             sustainable_start: true,
             partners: true,

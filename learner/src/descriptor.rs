@@ -4,10 +4,12 @@
 //! rovers (o_t, v_t, distance to the closest rover, distance to the closest POI), drones (v_t,
 //! distance to the closest drone, distance to the closest POI, dz_t); comms, when they search
 //! like the others (beyond the paper), (v_t, distance to the closest station, distance to the
-//! closest POI, settled_t); concatenated over the
+//! closest POI, settled_t), or with `comms_descriptor = "place"` (x_t / W, y_t / H, distance to
+//! the closest station, settled_t); concatenated over the
 //! episode (60 x 4 values). Each feature is divided by its range (o by 10, v by 2 sqrt 2, distances
 //! by the world's diagonal, dz by 3) so that no unit dominates the PCA.
 
+use crate::config::CommsDescriptor;
 use env_sim::RewardKind;
 use env_sim::{ACTION_DIM, Scenario, Species};
 use policies::{Partners, Policy, Scratch};
@@ -28,6 +30,7 @@ pub fn island_rollout(
     policy: &Policy,
     reward: RewardKind,
     partners: Option<&Partners>,
+    comms: CommsDescriptor,
     episodes: usize,
     seed: u64,
 ) -> IslandEval {
@@ -82,7 +85,15 @@ pub fn island_rollout(
                 let values = match s {
                     Species::Rover => [a.radius[i] / 10.0, v, mate, poi],
                     Species::Drone => [v, mate, poi, a.z[i] / 3.0],
-                    Species::Comms => [v, mate, poi, a.settled[i] as u8 as f32],
+                    Species::Comms => match comms {
+                        CommsDescriptor::Motion => [v, mate, poi, a.settled[i] as u8 as f32],
+                        CommsDescriptor::Place => [
+                            a.x[i] / scenario.world.width,
+                            a.y[i] / scenario.world.height,
+                            mate,
+                            a.settled[i] as u8 as f32,
+                        ],
+                    },
                 };
                 for (d, x) in f.iter_mut().zip(values) {
                     *d += w * x;

@@ -97,6 +97,7 @@ impl Candidate {
             &policy,
             cfg.ppo.reward,
             partners,
+            cfg.islands.comms_descriptor,
             cfg.islands.eval_episodes,
             self.eval_seed,
         );
@@ -212,7 +213,15 @@ impl Island {
             })
             .collect();
         let mut entries: Vec<Entry> = par_map(threads, jobs, |(policy, seed)| {
-            let ev = island_rollout(scenario, &policy, cfg.ppo.reward, partners, episodes, seed);
+            let ev = island_rollout(
+                scenario,
+                &policy,
+                cfg.ppo.reward,
+                partners,
+                cfg.islands.comms_descriptor,
+                episodes,
+                seed,
+            );
             Entry {
                 bc: Vec::new(),
                 descriptor: ev.descriptor,

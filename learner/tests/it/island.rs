@@ -174,3 +174,41 @@ fn an_island_holds_its_species_count_of_the_default_team_and_at_least_four() {
     let stats = ppo.update().unwrap();
     assert_eq!(stats.samples, cfg.envs * 4 * scenario.steps as usize);
 }
+
+/// A comms descriptor records how the stations move (`motion`) or where they are (`place`):
+/// the same rollout, the closest station and settled features shared ((v, station, POI, settled)
+/// against (x, y, station, settled)), the first two of `place` positions inside the world.
+#[test]
+fn comms_descriptor_records_motion_or_place() {
+    use learner::config::CommsDescriptor;
+    use learner::descriptor::{FEATURES, island_rollout};
+    let scenario = Scenario::load("loose").unwrap();
+    let cfg = common::tiny();
+    let spec = PolicySpec::for_scenario(&scenario, Species::Comms, &cfg.ppo.hidden);
+    let policy = Policy::new(spec, &mut Noise::new(6));
+    let play = |kind| island_rollout(&scenario, &policy, cfg.ppo.reward, None, kind, 2, 40);
+    let (motion, place) = (play(CommsDescriptor::Motion), play(CommsDescriptor::Place));
+    assert_eq!(motion.reward, place.reward);
+    let steps = scenario.steps as usize;
+    for t in 0..steps {
+        let (m, p) = (
+            &motion.descriptor[t * FEATURES..(t + 1) * FEATURES],
+            &place.descriptor[t * FEATURES..(t + 1) * FEATURES],
+        );
+        assert_eq!((m[1], m[3]), (p[2], p[3]), "step {t}");
+        for &x in &p[..2] {
+            assert!((0.0..=1.0 + 1e-6).contains(&x), "step {t}: {p:?}");
+        }
+    }
+    // After one step every station is within a move (2) of the start square (25 +- 5): the
+    // mean position of the stations too.
+    let half = (5.0 + 2.0) / 50.0;
+    for &x in &place.descriptor[..2] {
+        assert!(
+            (x - 0.5).abs() <= half + 1e-6,
+            "{:?}",
+            &place.descriptor[..4]
+        );
+    }
+    assert_ne!(motion.descriptor[..2], place.descriptor[..2]);
+}

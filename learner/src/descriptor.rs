@@ -9,8 +9,8 @@
 //! episode (60 x 4 values). Each feature is divided by its range (o by 10, v by 2 sqrt 2, distances
 //! by the world's diagonal, dz by 3) so that no unit dominates the PCA.
 
+use crate::TrainConfig;
 use crate::config::CommsDescriptor;
-use env_sim::RewardKind;
 use env_sim::{ACTION_DIM, Scenario, Species};
 use policies::{Partners, Policy, Scratch};
 
@@ -24,16 +24,17 @@ pub struct IslandEval {
 }
 
 /// Plays `episodes` island episodes of `policy` from `seed`, deterministic actions; its agent
-/// reward is measured in `reward`, the reward the island trains on.
+/// reward is measured in `cfg.ppo.reward`, the reward the island trains on, and a comms
+/// descriptor records what `cfg.islands.comms_descriptor` names.
 pub fn island_rollout(
     scenario: &Scenario,
     policy: &Policy,
-    reward: RewardKind,
+    cfg: &TrainConfig,
     partners: Option<&Partners>,
-    comms: CommsDescriptor,
     episodes: usize,
     seed: u64,
 ) -> IslandEval {
+    let (reward, comms) = (cfg.ppo.reward, cfg.islands.comms_descriptor);
     let s = policy.spec.species;
     let (mut batch, mut partners) =
         policies::ppo::island_batch(scenario, s, reward, episodes, partners)

@@ -92,15 +92,8 @@ impl Candidate {
             }
             trainer.into_parts()
         };
-        let ev = island_rollout(
-            scenario,
-            &policy,
-            cfg.ppo.reward,
-            partners,
-            cfg.islands.comms_descriptor,
-            cfg.islands.eval_episodes,
-            self.eval_seed,
-        );
+        let episodes = cfg.islands.eval_episodes;
+        let ev = island_rollout(scenario, &policy, cfg, partners, episodes, self.eval_seed);
         Ok(Trained {
             entry: Entry {
                 bc: Vec::new(),
@@ -213,15 +206,7 @@ impl Island {
             })
             .collect();
         let mut entries: Vec<Entry> = par_map(threads, jobs, |(policy, seed)| {
-            let ev = island_rollout(
-                scenario,
-                &policy,
-                cfg.ppo.reward,
-                partners,
-                cfg.islands.comms_descriptor,
-                episodes,
-                seed,
-            );
+            let ev = island_rollout(scenario, &policy, cfg, partners, episodes, seed);
             Entry {
                 bc: Vec::new(),
                 descriptor: ev.descriptor,

@@ -186,7 +186,11 @@ fn comms_descriptor_records_motion_or_place() {
     let cfg = common::tiny();
     let spec = PolicySpec::for_scenario(&scenario, Species::Comms, &cfg.ppo.hidden);
     let policy = Policy::new(spec, &mut Noise::new(6));
-    let play = |kind| island_rollout(&scenario, &policy, cfg.ppo.reward, None, kind, 2, 40);
+    let play = |kind| {
+        let mut cfg = cfg.clone();
+        cfg.islands.comms_descriptor = kind;
+        island_rollout(&scenario, &policy, &cfg, None, 2, 40)
+    };
     let (motion, place) = (play(CommsDescriptor::Motion), play(CommsDescriptor::Place));
     assert_eq!(motion.reward, place.reward);
     let steps = scenario.steps as usize;

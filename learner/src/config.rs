@@ -137,6 +137,19 @@ pub struct MainlandConfig {
     /// figure is not the maximum of the very scores it was chosen on.
     pub export_episodes: usize,
     pub composition: Composition,
+    /// What teams are ranked by: `mean` (their mean fitness over every episode they have
+    /// played) or `paired` (the same, less each generation's seed difficulty: how much better
+    /// than before the teams already scored did on that generation's common seeds). Under
+    /// `mean` a child scored on 3 easy seeds outranks an elite scored on 30; under `paired` every
+    /// comparison is one on common seeds, as the children's among themselves already are.
+    pub ranking: Ranking,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Ranking {
+    Mean,
+    Paired,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -226,6 +239,7 @@ impl Default for MainlandConfig {
             export_candidates: 3,
             export_episodes: 64,
             composition: Composition::Sampled,
+            ranking: Ranking::Mean,
         }
     }
 }

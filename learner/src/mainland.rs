@@ -1,7 +1,7 @@
 //! The mainland (algorithm 2): teams sampled from mu and the island populations, evolved for G
 //! generations on the team fitness, every team of a generation simulated together in one batch.
 
-use crate::config::{Composition, Crossover, SpeciesFitness, TrainConfig};
+use crate::config::{Composition, Crossover, Ranking, SpeciesFitness, TrainConfig};
 use crate::parallel::par_map;
 use env_sim::scripted::run_episodes;
 use env_sim::{EnvBatch, PerSpecies, Scenario, Species, TeamSpec};
@@ -86,11 +86,21 @@ pub struct Score {
     pub fitness_sum: f64,
     pub visited_sum: f64,
     pub episodes: usize,
+    /// The fitness less each generation's seed difficulty ([`Ranking::Paired`]), summed.
+    #[serde(default)]
+    pub adjusted_sum: f64,
 }
 
 impl Score {
     pub fn fitness(&self) -> f64 {
         self.fitness_sum / self.episodes.max(1) as f64
+    }
+    /// What the mainland ranks teams by.
+    pub fn ranked(&self, ranking: Ranking) -> f64 {
+        match ranking {
+            Ranking::Mean => self.fitness(),
+            Ranking::Paired => self.adjusted_sum / self.episodes.max(1) as f64,
+        }
     }
     pub fn visited(&self) -> f64 {
         self.visited_sum / self.episodes.max(1) as f64
@@ -530,15 +540,17 @@ pub fn evolve(
             ));
         }
         let r = m.eval_episodes;
+        if !m.keep_elites {
+            scores.fill(Score::default());
+        }
+        let difficulty = seed_difficulty(&scores, &ev.fitness);
         for (n, sc) in scores.iter_mut().enumerate() {
-            if !m.keep_elites {
-                *sc = Score::default();
-            }
             sc.fitness_sum += ev.fitness[n] * r as f64;
+            sc.adjusted_sum += (ev.fitness[n] - difficulty) * r as f64;
             sc.visited_sum += ev.visited[n] * r as f64;
             sc.episodes += r;
         }
-        let ranking: Vec<f64> = scores.iter().map(Score::fitness).collect();
+        let ranking: Vec<f64> = scores.iter().map(|sc| sc.ranked(m.ranking)).collect();
         generation_best.push(ranking.iter().cloned().fold(f64::MIN, f64::max));
         g += 1;
         if g == m.generations {
@@ -550,7 +562,7 @@ pub fn evolve(
         compact(&mut teams, &mut pool);
     }
 
-    let ranking: Vec<f64> = scores.iter().map(Score::fitness).collect();
+    let ranking: Vec<f64> = scores.iter().map(|sc| sc.ranked(m.ranking)).collect();
     let order = rank(&ranking);
     let best = order[0];
     let compositions: Vec<TeamSpec> = teams.iter().map(spec_of).collect();
@@ -612,7 +624,7 @@ pub fn evolve(
     };
     let mean_fitness = ev.fitness.iter().sum::<f64>() / ev.fitness.len() as f64;
     MainlandOutcome {
-        best_fitness: ranking[best],
+        best_fitness: scores[best].fitness(),
         mean_fitness,
         balance_mean,
         balance_sd,
@@ -624,6 +636,23 @@ pub fn evolve(
         kept,
     }
 }
+/// How much better than their earlier mean the teams already scored on earlier seeds did on
+/// this generation's (common) seeds: the seeds' difficulty, shared by every team that plays
+/// them, which [`Ranking::Paired`] takes off. 0 when no team has been scored before.
+pub fn seed_difficulty(scores: &[Score], fitness: &[f64]) -> f64 {
+    let seen: Vec<f64> = scores
+        .iter()
+        .zip(fitness)
+        .filter(|(sc, _)| sc.episodes > 0)
+        .map(|(sc, &f)| f - sc.adjusted_sum / sc.episodes as f64)
+        .collect();
+    if seen.is_empty() {
+        0.0
+    } else {
+        seen.iter().sum::<f64>() / seen.len() as f64
+    }
+}
+
 /// Team indices by fitness, best first (ties: lower index first).
 fn rank(fitness: &[f64]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..fitness.len()).collect();
@@ -691,6 +720,42 @@ fn refine(
 mod tests {
     use super::*;
     use policies::policy::PolicySpec;
+
+    /// By hand: team A has played 6 episodes (adjusted mean 100), B 3 (80), C none. On this
+    /// generation's seeds they score 110, 95 and 120: the seeds are 12.5 easier than before
+    /// (A +10, B +15), so C's 120 counts 107.5, still above A's 99.17 and B's 81.25; ranked
+    /// by the plain mean C (120) tops A (103.3) by more.
+    #[test]
+    fn paired_ranking_takes_the_seeds_difficulty_off() {
+        let score = |episodes: usize, mean: f64| Score {
+            fitness_sum: mean * episodes as f64,
+            visited_sum: 0.0,
+            episodes,
+            adjusted_sum: mean * episodes as f64,
+        };
+        let mut scores = vec![score(6, 100.0), score(3, 80.0), Score::default()];
+        let fitness = [110.0, 95.0, 120.0];
+        let d = seed_difficulty(&scores, &fitness);
+        assert_eq!(d, 12.5);
+        for (sc, &f) in scores.iter_mut().zip(&fitness) {
+            sc.fitness_sum += f * 3.0;
+            sc.adjusted_sum += (f - d) * 3.0;
+            sc.episodes += 3;
+        }
+        let paired: Vec<f64> = scores.iter().map(|s| s.ranked(Ranking::Paired)).collect();
+        let want = [
+            (600.0 + 97.5 * 3.0) / 9.0,
+            (240.0 + 82.5 * 3.0) / 6.0,
+            107.5,
+        ];
+        for (got, want) in paired.iter().zip(want) {
+            assert!((got - want).abs() < 1e-9, "{paired:?}");
+        }
+        let mean: Vec<f64> = scores.iter().map(|s| s.ranked(Ranking::Mean)).collect();
+        assert!((mean[0] - (600.0 + 330.0) / 9.0).abs() < 1e-9);
+        assert_eq!(mean[2], 120.0);
+        assert_eq!(seed_difficulty(&[Score::default()], &[50.0]), 0.0);
+    }
 
     /// Eq. 2 both ways, by hand. Teams (rovers, drones, comms) = (2, 1, 1) scoring 10 and
     /// (1, 0, 3) scoring 4. "team": rover (2 x 10 + 1 x 4) / 3 = 8, drone 10 / 1 = 10, comms
@@ -925,6 +990,7 @@ mod tests {
                 fitness_sum: 2.0 * f,
                 visited_sum: i as f64 / 10.0,
                 episodes: 2,
+                adjusted_sum: 2.0 * f,
             })
             .collect();
         (pool, teams, scores, ranking)

@@ -47,6 +47,16 @@ fn toml_round_trips_and_partial_files_keep_defaults() {
     let p = TrainConfig::from_toml("[mainland]\ngenerations = 3\n", "p").unwrap();
     assert_eq!(p.mainland.generations, 3);
     assert_eq!(p.islands, c.islands);
+    let p = TrainConfig::from_toml(
+        "[mainland]\nranking = \"paired\"\n[islands]\ncomms_descriptor = \"place\"\n",
+        "p",
+    )
+    .unwrap();
+    assert_eq!(p.mainland.ranking, learner::config::Ranking::Paired);
+    assert_eq!(
+        p.islands.comms_descriptor,
+        learner::config::CommsDescriptor::Place
+    );
 }
 
 fn refused(text: &str) -> String {
@@ -81,6 +91,11 @@ fn bad_configs_are_refused_with_the_field_and_the_reason() {
     );
     let e = refused("[balance]\nalpha = \"fast\"\n");
     assert!(e.contains("balance.alpha"), "{e}");
+    let e = refused("[mainland]\nranking = \"best\"\n");
+    assert!(
+        e.contains("mainland.ranking") && e.contains("paired"),
+        "{e}"
+    );
     let e = refused("[islands]\npopulation = 20\nmax_archive = 10\n");
     assert!(e.contains("islands.max_archive"), "{e}");
 }

@@ -464,23 +464,17 @@ impl PpoTrainer {
             }
         }
 
-        // GAE over each row's trajectory.
-        let (g, l) = (self.cfg.gamma, self.cfg.gae_lambda);
-        let mut adv = vec![0.0f32; steps * rows];
-        for r in 0..rows {
-            let mut running = 0.0f32;
-            for t in (0..steps).rev() {
-                let k = t * rows + r;
-                if !valid[k] {
-                    running = 0.0;
-                    continue;
-                }
-                let next_v = if done[k] { 0.0 } else { value[k + rows] };
-                let delta = reward[k] + g * next_v - value[k];
-                running = delta + if done[k] { 0.0 } else { g * l * running };
-                adv[k] = running;
-            }
-        }
+        let adv = gae(
+            &Trajectories {
+                reward: &reward,
+                value: &value,
+                valid: &valid,
+                done: &done,
+                rows,
+            },
+            self.cfg.gamma,
+            self.cfg.gae_lambda,
+        );
         let idx: Vec<usize> = (0..steps * rows).filter(|&k| valid[k]).collect();
         let mut roll = Rollout {
             obs: Vec::with_capacity(idx.len() * dim),
@@ -584,6 +578,50 @@ impl PpoTrainer {
     }
 }
 
+/// Per-step, per-row rollout arrays, step-major (`k = t * rows + r`).
+pub struct Trajectories<'a> {
+    pub reward: &'a [f32],
+    pub value: &'a [f32],
+    /// The row acted on this step (it was active).
+    pub valid: &'a [bool],
+    /// The row's trajectory ends after this step (the episode's last step, or it ran dry).
+    pub done: &'a [bool],
+    pub rows: usize,
+}
+
+/// Generalised advantage estimates over each row's trajectory: delta_t = r_t + gamma V_(t+1)
+/// - V_t (no bootstrap past `done`), A_t = delta_t + gamma lambda A_(t+1); 0 where not valid.
+pub fn gae(tr: &Trajectories<'_>, gamma: f32, lambda: f32) -> Vec<f32> {
+    let rows = tr.rows;
+    let n = tr.reward.len();
+    assert!(
+        tr.value.len() == n && tr.valid.len() == n && tr.done.len() == n && n % rows.max(1) == 0,
+        "trajectory arrays of unequal length"
+    );
+    let steps = n / rows.max(1);
+    let mut adv = vec![0.0f32; n];
+    for r in 0..rows {
+        let mut running = 0.0f32;
+        for t in (0..steps).rev() {
+            let k = t * rows + r;
+            if !tr.valid[k] {
+                running = 0.0;
+                continue;
+            }
+            let next_v = if tr.done[k] { 0.0 } else { tr.value[k + rows] };
+            let delta = tr.reward[k] + gamma * next_v - tr.value[k];
+            running = delta
+                + if tr.done[k] {
+                    0.0
+                } else {
+                    gamma * lambda * running
+                };
+            adv[k] = running;
+        }
+    }
+    adv
+}
+
 struct Rollout {
     obs: Vec<f32>,
     u: Vec<f32>,
@@ -632,4 +670,32 @@ pub fn evaluate_reward(
         sum += out.reward[s].iter().map(|&r| r as f64).sum::<f64>();
     }
     Ok(sum / (rows * batch.scenario().steps as usize) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Trajectories, gae};
+
+    /// By hand, gamma 0.9, lambda 0.5. Row 0 plays three steps: deltas 1.7 (last, no
+    /// bootstrap), 0 + 0.9 x 0.3 - 0.4 = -0.13 and 1 + 0.9 x 0.4 - 0.5 = 0.86, so A = 1.7,
+    /// -0.13 + 0.45 x 1.7 = 0.635 and 0.86 + 0.45 x 0.635 = 1.14575. Row 1 runs dry after its
+    /// first step: A = 3 - 1 = 2, then nothing (its later values, 9, are never read).
+    #[test]
+    fn gae_by_hand() {
+        let adv = gae(
+            &Trajectories {
+                reward: &[1.0, 3.0, 0.0, 0.0, 2.0, 0.0],
+                value: &[0.5, 1.0, 0.4, 9.0, 0.3, 9.0],
+                valid: &[true, true, true, false, true, false],
+                done: &[false, true, false, false, true, false],
+                rows: 2,
+            },
+            0.9,
+            0.5,
+        );
+        let want = [1.14575, 2.0, 0.635, 0.0, 1.7, 0.0];
+        for (a, w) in adv.iter().zip(want) {
+            assert!((a - w).abs() < 1e-6, "{adv:?}");
+        }
+    }
 }

@@ -464,21 +464,24 @@ fn next_generation(
     (next, next_scores)
 }
 
-/// One ecological step of the mainland: the kept elites and teams sampled from mu (or of the
-/// fixed composition) and the islands' populations, evolved for G generations; a mutated child
-/// slot takes one of `migrants` with probability `mainland.island_migration`.
-#[allow(clippy::too_many_arguments)]
-pub fn evolve(
-    scenario: &Scenario,
+/// The teams an ecological step starts from, their scores and the pool their slots index.
+struct Assembled {
+    teams: Vec<Team>,
+    scores: Vec<Score>,
+    pool: Vec<Policy>,
+    /// How many of `teams`, first, are elites carried from the last step.
+    kept: usize,
+}
+
+/// The carried elites with their scores, then teams drawn from mu (or of the fixed
+/// composition), each slot a random member of its species' island population, up to |T|.
+fn assemble(
     populations: &PerSpecies<Vec<Policy>>,
-    migrants: &PerSpecies<Vec<Policy>>,
     kept: Vec<KeptTeam>,
     mu: &[f64],
     cfg: &TrainConfig,
     noise: &mut Noise,
-    seed: &mut u64,
-    threads: usize,
-) -> MainlandOutcome {
+) -> Assembled {
     let m = &cfg.mainland;
     let mut pool: Vec<Policy> = Vec::new();
     let mut teams: Vec<Team> = Vec::new();
@@ -520,6 +523,37 @@ pub fn evolve(
         teams.push(t);
         scores.push(Score::default());
     }
+    compact(&mut teams, &mut pool);
+    Assembled {
+        teams,
+        scores,
+        pool,
+        kept: n_kept,
+    }
+}
+
+/// One ecological step of the mainland: the kept elites and teams sampled from mu (or of the
+/// fixed composition) and the islands' populations, evolved for G generations; a mutated child
+/// slot takes one of `migrants` with probability `mainland.island_migration`.
+#[allow(clippy::too_many_arguments)]
+pub fn evolve(
+    scenario: &Scenario,
+    populations: &PerSpecies<Vec<Policy>>,
+    migrants: &PerSpecies<Vec<Policy>>,
+    kept: Vec<KeptTeam>,
+    mu: &[f64],
+    cfg: &TrainConfig,
+    noise: &mut Noise,
+    seed: &mut u64,
+    threads: usize,
+) -> MainlandOutcome {
+    let m = &cfg.mainland;
+    let Assembled {
+        mut teams,
+        mut scores,
+        mut pool,
+        kept: n_kept,
+    } = assemble(populations, kept, mu, cfg, noise);
     compact(&mut teams, &mut pool);
 
     let n_elite = ((m.elite_fraction * m.teams as f32).round() as usize).clamp(1, m.teams - 1);

@@ -239,7 +239,7 @@ impl Default for MainlandConfig {
             export_candidates: 3,
             export_episodes: 64,
             composition: Composition::Sampled,
-            ranking: Ranking::Mean,
+            ranking: Ranking::Paired,
         }
     }
 }
@@ -294,6 +294,7 @@ impl TrainConfig {
         cfg.islands.partners = false;
         cfg.islands.sustainable_start = false;
         cfg.mainland.keep_elites = false;
+        cfg.mainland.ranking = Ranking::Mean;
         cfg.mainland.island_migration = 0.0;
         cfg.balance.species_fitness = SpeciesFitness::Credit;
         cfg.ppo.features = policies::Features::Log1p;
@@ -305,7 +306,8 @@ impl TrainConfig {
     /// MERL (Majumdar et al., 2020) at this config's sizes: per species an evolutionary
     /// population on the team fitness (the mainland, elites kept) and a PPO learner on the dense
     /// reward (eq. 10) that migrates into it (`islands.search = "learner"`), every team of the
-    /// fixed composition `balance.initial_mu` (uniform when absent).
+    /// fixed composition `balance.initial_mu` (uniform when absent). Its evolution ranks teams
+    /// by their mean fitness, as an evolutionary algorithm does, not MCAA's paired ranking.
     pub fn with_merl(self) -> TrainConfig {
         let mut cfg = self;
         cfg.islands.search = Search::Learner;
@@ -313,6 +315,7 @@ impl TrainConfig {
         cfg.ppo.reward = env_sim::RewardKind::Dense;
         cfg.mainland.composition = Composition::Fixed;
         cfg.mainland.keep_elites = true;
+        cfg.mainland.ranking = Ranking::Mean;
         cfg.mainland.island_migration = 0.2;
         cfg
     }

@@ -97,8 +97,10 @@ pub const LEADERS: usize = 4;
 
 /// The checkpoint format this build writes and reads. Version 2 added the options beyond the
 /// paper; a version-1 checkpoint would resume under their new defaults, a different algorithm
-/// from the one it started with, so it is refused.
-pub const CHECKPOINT_VERSION: u32 = 2;
+/// from the one it started with, so it is refused. Version 3 added `mainland.ranking`, whose
+/// default is now `paired`: a version-2 checkpoint is read with the ranking it ran under,
+/// `mean`, and resumes as it started.
+pub const CHECKPOINT_VERSION: u32 = 3;
 
 fn first_checkpoint_version() -> u32 {
     1
@@ -521,8 +523,12 @@ impl Mcaa {
     pub fn load_checkpoint(path: &Path) -> Result<Mcaa, TrainError> {
         let err = |e: String| TrainError::Checkpoint(path.display().to_string(), e);
         let f = std::fs::File::open(path).map_err(|e| err(e.to_string()))?;
-        let run: Mcaa = serde_json::from_reader(std::io::BufReader::new(f))
+        let mut run: Mcaa = serde_json::from_reader(std::io::BufReader::new(f))
             .map_err(|e| err(format!("unreadable: {e}")))?;
+        if run.format_version == 2 {
+            run.cfg.mainland.ranking = crate::config::Ranking::Mean;
+            run.format_version = CHECKPOINT_VERSION;
+        }
         if run.format_version != CHECKPOINT_VERSION {
             return Err(err(format!(
                 "checkpoint format {} was written by another mcaa version (this one reads {CHECKPOINT_VERSION}): start a new run",

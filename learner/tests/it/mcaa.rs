@@ -213,6 +213,30 @@ fn a_damaged_checkpoint_is_refused_with_its_path() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A version-2 checkpoint predates `mainland.ranking` and ran under the mean ranking: it is
+/// read with that ranking whatever the field says (absent in such a file, it would take today's
+/// default), and resumes as it started.
+#[test]
+fn a_version_2_checkpoint_resumes_under_the_mean_ranking() {
+    use learner::config::Ranking;
+    let dir = std::env::temp_dir().join(format!("mcaa-learner-v2-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.json");
+    let scenario = Scenario::load("loose").unwrap();
+    let mut old = Mcaa::new(&scenario, common::tiny(), 1, 1).unwrap();
+    assert_eq!(old.cfg.mainland.ranking, Ranking::Paired, "today's default");
+    old.format_version = 2;
+    old.save_checkpoint(&path).unwrap();
+    let run = Mcaa::load_checkpoint(&path).unwrap();
+    assert_eq!(run.cfg.mainland.ranking, Ranking::Mean);
+    assert_eq!(run.format_version, learner::mcaa::CHECKPOINT_VERSION);
+    let mut current = Mcaa::new(&scenario, common::tiny(), 1, 1).unwrap();
+    current.save_checkpoint(&path).unwrap();
+    current = Mcaa::load_checkpoint(&path).unwrap();
+    assert_eq!(current.cfg.mainland.ranking, Ranking::Paired);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn staged_scenarios_switch_stage_every_stage_length_steps_and_hold_the_last() {
     let mut scenario = Scenario::load("adapt").unwrap();

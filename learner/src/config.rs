@@ -64,12 +64,24 @@ pub struct IslandConfig {
     /// to cover where its rovers capture (cooperative coevolution's "best collaborator"). The
     /// paper's islands (`false`) hold one species alone.
     pub partners: bool,
+    /// Which episodes an island scores its policies on (their agent reward and descriptor):
+    /// `fresh` ones for every evaluation, or the same `eval_episodes` ones for every evaluation
+    /// of the run (`common`), so that the archive compares policies on common seeds, as the
+    /// mainland's paired ranking does its teams; PPO still trains on episodes of its own.
+    pub eval_seeds: EvalSeeds,
     /// How an island searches: `qd` (algorithm 1: J mutated candidates, each retrained with K
     /// PPO updates, kept by novelty in the behaviour space) or `learner` (the baselines: one PPO
     /// learner per species, J x K updates an ecological step, carried from step to step, whose
     /// policy then replaces the population's member of lowest agent reward, as MERL's policy
     /// gradient learner migrates into its evolutionary population).
     pub search: Search,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EvalSeeds {
+    Fresh,
+    Common,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -218,6 +230,7 @@ impl Default for IslandConfig {
             settle_bias: -0.75,
             sustainable_start: true,
             partners: true,
+            eval_seeds: EvalSeeds::Fresh,
             search: Search::Qd,
         }
     }

@@ -3,7 +3,7 @@
 //! scheduler (`Island::qd_iterations`) that runs the ask/tell loop.
 
 use crate::archive::{Archive, Entry, Insert};
-use crate::config::{IslandConfig, Search, TrainConfig};
+use crate::config::{EvalSeeds, IslandConfig, Search, TrainConfig};
 use crate::descriptor::island_rollout;
 use crate::parallel::par_map;
 use crate::pca::Pca;
@@ -18,6 +18,9 @@ use serde::{Deserialize, Serialize};
 pub struct Emitter<'a> {
     pub cfg: &'a IslandConfig,
 }
+
+/// The islands' evaluation seeds start here (the mainland's at 2^48, PPO draws its own).
+pub const FIRST_EVAL_SEED: u64 = 1 << 32;
 
 impl Emitter<'_> {
     /// One candidate from `archive`; it trains later (on any thread) from a copy of the island's
@@ -169,11 +172,24 @@ impl Island {
             pca: Pca::default(),
             noise,
             critic: None,
-            eval_seed: 1 << 32,
+            eval_seed: FIRST_EVAL_SEED,
             learner: None,
         };
         let _ = island.replace_population(scenario, policies, cfg, None, threads);
         island
+    }
+
+    /// The first of the `eval_episodes` seeds the next evaluation plays: fresh ones each time,
+    /// or under `islands.eval_seeds = "common"` the same ones for every evaluation of the run.
+    fn next_eval_seeds(&mut self, cfg: &TrainConfig) -> u64 {
+        match cfg.islands.eval_seeds {
+            EvalSeeds::Fresh => {
+                let seed = self.eval_seed;
+                self.eval_seed += cfg.islands.eval_episodes as u64;
+                seed
+            }
+            EvalSeeds::Common => FIRST_EVAL_SEED,
+        }
     }
 
     /// Whether this island keeps a single policy trained by PPO alone (the paper's comms).
@@ -199,11 +215,7 @@ impl Island {
         let episodes = cfg.islands.eval_episodes;
         let jobs: Vec<(Policy, u64)> = policies
             .into_iter()
-            .map(|p| {
-                let seed = self.eval_seed;
-                self.eval_seed += episodes as u64;
-                (p, seed)
-            })
+            .map(|p| (p, self.next_eval_seeds(cfg)))
             .collect();
         let mut entries: Vec<Entry> = par_map(threads, jobs, |(policy, seed)| {
             let ev = island_rollout(scenario, &policy, cfg, partners, episodes, seed);
@@ -241,8 +253,7 @@ impl Island {
                     .policy
                     .clone()
             });
-            let seed = self.eval_seed;
-            self.eval_seed += i.eval_episodes as u64;
+            let seed = self.next_eval_seeds(cfg);
             return vec![Candidate {
                 policy,
                 critic: self.critic.clone(),
@@ -252,8 +263,7 @@ impl Island {
             }];
         }
         if self.single(cfg) {
-            let seed = self.eval_seed;
-            self.eval_seed += i.eval_episodes as u64;
+            let seed = self.next_eval_seeds(cfg);
             return vec![Candidate {
                 policy: self.archive.entries[0].policy.clone(),
                 critic: self.critic.clone(),
@@ -270,8 +280,7 @@ impl Island {
         };
         (0..i.qd_iterations)
             .map(|_| {
-                let seed = self.eval_seed;
-                self.eval_seed += i.eval_episodes as u64;
+                let seed = self.next_eval_seeds(cfg);
                 emitter.ask(&self.archive, &self.critic, &mut self.noise, seed, updates)
             })
             .collect()

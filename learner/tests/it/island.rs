@@ -216,3 +216,32 @@ fn comms_descriptor_records_motion_or_place() {
     }
     assert_ne!(motion.descriptor[..2], place.descriptor[..2]);
 }
+
+/// Fresh evaluation seeds advance by `eval_episodes` with every candidate; common ones are the
+/// same block for every candidate of every step.
+#[test]
+fn eval_seeds_are_fresh_or_common() {
+    use learner::config::EvalSeeds;
+    use learner::island::FIRST_EVAL_SEED;
+    let scenario = Scenario::load("loose").unwrap();
+    let mut cfg = common::tiny();
+    let seeds = |cfg: &learner::TrainConfig| -> Vec<u64> {
+        let mut island = Island::new(&scenario, Species::Rover, cfg, Noise::new(3), 1);
+        let mut all: Vec<u64> = island.ask(cfg).iter().map(|c| c.eval_seed).collect();
+        all.extend(island.ask(cfg).iter().map(|c| c.eval_seed));
+        all
+    };
+    let fresh = seeds(&cfg);
+    assert_eq!(fresh.len(), 2 * cfg.islands.qd_iterations);
+    let r = cfg.islands.eval_episodes as u64;
+    for w in fresh.windows(2) {
+        assert_eq!(w[1], w[0] + r, "{fresh:?}");
+    }
+    // The population's own evaluations came first.
+    assert_eq!(
+        fresh[0],
+        FIRST_EVAL_SEED + cfg.islands.population as u64 * r
+    );
+    cfg.islands.eval_seeds = EvalSeeds::Common;
+    assert!(seeds(&cfg).iter().all(|&s| s == FIRST_EVAL_SEED));
+}

@@ -252,7 +252,7 @@ impl Default for MainlandConfig {
             export_candidates: 3,
             export_episodes: 64,
             composition: Composition::Sampled,
-            ranking: Ranking::Paired,
+            ranking: Ranking::Mean,
         }
     }
 }

@@ -97,9 +97,9 @@ pub const LEADERS: usize = 4;
 
 /// The checkpoint format this build writes and reads. Version 2 added the options beyond the
 /// paper; a version-1 checkpoint would resume under their new defaults, a different algorithm
-/// from the one it started with, so it is refused. Version 3 added `mainland.ranking`, whose
-/// default is now `paired`: a version-2 checkpoint is read with the ranking it ran under,
-/// `mean`, and resumes as it started.
+/// from the one it started with, so it is refused. Version 3 added `mainland.ranking`: a version-2
+/// checkpoint is read with the ranking it ran under, `mean`, whatever its config says (the
+/// builds between the option and this version wrote the field), and resumes as it started.
 pub const CHECKPOINT_VERSION: u32 = 3;
 
 fn first_checkpoint_version() -> u32 {

@@ -214,8 +214,8 @@ fn a_damaged_checkpoint_is_refused_with_its_path() {
 }
 
 /// A version-2 checkpoint predates `mainland.ranking` and ran under the mean ranking: it is
-/// read with that ranking whatever the field says (absent in such a file, it would take today's
-/// default), and resumes as it started.
+/// read with that ranking whatever the field says, and resumes as it started; a version-3 one
+/// keeps the ranking it names.
 #[test]
 fn a_version_2_checkpoint_resumes_under_the_mean_ranking() {
     use learner::config::Ranking;
@@ -223,16 +223,19 @@ fn a_version_2_checkpoint_resumes_under_the_mean_ranking() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("checkpoint.json");
     let scenario = Scenario::load("loose").unwrap();
-    let mut old = Mcaa::new(&scenario, common::tiny(), 1, 1).unwrap();
-    assert_eq!(old.cfg.mainland.ranking, Ranking::Paired, "today's default");
+    let mut cfg = common::tiny();
+    cfg.mainland.ranking = Ranking::Paired;
+    let mut old = Mcaa::new(&scenario, cfg.clone(), 1, 1).unwrap();
     old.format_version = 2;
     old.save_checkpoint(&path).unwrap();
     let run = Mcaa::load_checkpoint(&path).unwrap();
     assert_eq!(run.cfg.mainland.ranking, Ranking::Mean);
     assert_eq!(run.format_version, learner::mcaa::CHECKPOINT_VERSION);
-    let mut current = Mcaa::new(&scenario, common::tiny(), 1, 1).unwrap();
-    current.save_checkpoint(&path).unwrap();
-    current = Mcaa::load_checkpoint(&path).unwrap();
+    Mcaa::new(&scenario, cfg, 1, 1)
+        .unwrap()
+        .save_checkpoint(&path)
+        .unwrap();
+    let current = Mcaa::load_checkpoint(&path).unwrap();
     assert_eq!(current.cfg.mainland.ranking, Ranking::Paired);
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -280,6 +280,7 @@ pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
         seed,
         bundle: Some(args.bundle.display().to_string()),
         run_id: Some(bundle.meta.run_id.clone()),
+        species: Vec::new(),
         team,
         pois: scenario.poi_count(),
         team_fitness: MeanStd::of(&fitness),

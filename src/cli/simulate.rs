@@ -96,6 +96,9 @@ pub(crate) struct Report {
     pub bundle: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub run_id: Option<String>,
+    /// Species played by a built-in team instead (`--species`), as SPECIES=POLICY.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub species: Vec<String>,
     pub team: TeamSpec,
     pub pois: usize,
     pub team_fitness: MeanStd,
@@ -324,6 +327,11 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
         seed,
         bundle: args.bundle.as_ref().map(|p| p.display().to_string()),
         run_id: bundle.as_ref().map(|b| b.meta.run_id.clone()),
+        species: args
+            .species
+            .iter()
+            .map(|(s, k)| format!("{s}={}", kind_name(*k)))
+            .collect(),
         team,
         pois: scenario.poi_count(),
         team_fitness: MeanStd::of(&fitness),

@@ -268,6 +268,8 @@ fn species_played_by_other_teams_mix_exactly() {
     assert_eq!(all["fraction_visited"], greedy["fraction_visited"]);
     // Random rovers beside greedy drones and stations: neither team.
     let mixed = run(&["--policy", "greedy", "--species", "rover=random"]);
+    assert_eq!(mixed["species"], serde_json::json!(["rover=random"]));
+    assert!(greedy.get("species").is_none(), "{greedy}");
     let m = mean(&mixed, "team_fitness");
     assert!(m != mean(&greedy, "team_fitness") && m != mean(&random, "team_fitness"));
     for bad in ["rover", "rovers=greedy", "rover=clever"] {

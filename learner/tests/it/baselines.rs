@@ -155,16 +155,7 @@ fn every_baseline_is_the_same_on_one_or_two_threads() {
     let clockless = |run: &Mcaa| -> Vec<String> {
         run.history
             .iter()
-            .map(|m| {
-                let mut m = m.clone();
-                m.island_seconds = 0.0;
-                m.mainland_seconds = 0.0;
-                m.refine_seconds = 0.0;
-                m.pca_seconds = 0.0;
-                m.step_seconds = 0.0;
-                m.seconds = 0.0;
-                format!("{m:?}")
-            })
+            .map(|m| format!("{:?}", common::without_clock(m.clone())))
             .collect()
     };
     for cfg in [

@@ -1,7 +1,7 @@
 //! A training config small enough for a test: every phase runs, in seconds.
 
-use learner::TrainConfig;
 use learner::config::{IslandConfig, MainlandConfig};
+use learner::{Metrics, TrainConfig};
 use policies::PpoConfig;
 
 pub fn tiny() -> TrainConfig {
@@ -30,4 +30,15 @@ pub fn tiny() -> TrainConfig {
         },
         ..TrainConfig::default()
     }
+}
+
+/// A step's metrics with the wall-clock fields zeroed: what two runs of the same seed share.
+pub fn without_clock(mut m: Metrics) -> Metrics {
+    m.island_seconds = 0.0;
+    m.mainland_seconds = 0.0;
+    m.refine_seconds = 0.0;
+    m.pca_seconds = 0.0;
+    m.step_seconds = 0.0;
+    m.seconds = 0.0;
+    m
 }

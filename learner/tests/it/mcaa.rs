@@ -10,15 +10,7 @@ use learner::mcaa::EXPORT_SEED;
 use learner::{Mcaa, Metrics, TeamBalance};
 use policies::TeamBundle;
 
-fn without_clock(mut m: Metrics) -> Metrics {
-    m.island_seconds = 0.0;
-    m.mainland_seconds = 0.0;
-    m.refine_seconds = 0.0;
-    m.pca_seconds = 0.0;
-    m.step_seconds = 0.0;
-    m.seconds = 0.0;
-    m
-}
+use common::without_clock;
 
 /// The exported bundle played through its own controller on the export episodes: mean team
 /// fitness and fraction of POIs visited, by a path that shares nothing with the mainland's
@@ -254,12 +246,15 @@ fn staged_scenarios_switch_stage_every_stage_length_steps_and_hold_the_last() {
     assert_eq!(stages, vec![0, 0, 1, 1, 2, 2, 2, 2]);
 }
 
-/// Two ecological steps on 1, 2 and 3 threads: the same metrics, bundle and checkpoint.
+/// Two ecological steps on 1, 2 and 3 threads: the same metrics, bundle and checkpoint; and
+/// on 1 and 2 with every option beyond the defaults that this session's trials use (paired
+/// ranking, the comms descriptor of place, common island seeds).
 #[test]
 fn a_run_is_the_same_on_any_number_of_threads() {
+    use learner::config::{CommsDescriptor, EvalSeeds, Ranking};
     let scenario = Scenario::load("loose").unwrap();
-    let run = |threads| {
-        let mut r = Mcaa::new(&scenario, common::tiny(), 5, threads).unwrap();
+    let run_with = |cfg: learner::TrainConfig, threads| {
+        let mut r = Mcaa::new(&scenario, cfg, 5, threads).unwrap();
         let ms: Vec<Metrics> = (0..2)
             .map(|_| without_clock(r.step(|_| {}).unwrap()))
             .collect();
@@ -268,6 +263,7 @@ fn a_run_is_the_same_on_any_number_of_threads() {
         let state = serde_json::to_string(&r).unwrap();
         (ms, r.best_bundle().unwrap().unwrap().to_bytes(), state)
     };
+    let run = |threads| run_with(common::tiny(), threads);
     let one = run(1);
     let two = run(2);
     assert_eq!(one.0, two.0, "metrics");
@@ -275,6 +271,17 @@ fn a_run_is_the_same_on_any_number_of_threads() {
     assert!(one.2 == two.2, "checkpoints differ");
     let three = run(3);
     assert!(one.2 == three.2, "checkpoints differ at 3 threads");
+    let mut options = common::tiny();
+    options.mainland.ranking = Ranking::Paired;
+    options.islands.comms_descriptor = CommsDescriptor::Place;
+    options.islands.eval_seeds = EvalSeeds::Common;
+    let (a, b) = (run_with(options.clone(), 1), run_with(options, 2));
+    assert_eq!(a.0, b.0, "metrics with the options");
+    assert!(
+        a.1 == b.1 && a.2 == b.2,
+        "bundles or checkpoints differ with the options"
+    );
+    assert!(a.2 != one.2, "the options change the run");
 }
 
 /// f32 values JSON makes hard: shortest forms that are not exact, the extremes, subnormals (the

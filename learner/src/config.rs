@@ -311,6 +311,7 @@ impl TrainConfig {
         cfg.mainland.island_migration = 0.0;
         cfg.balance.species_fitness = SpeciesFitness::Credit;
         cfg.ppo.features = policies::Features::Log1p;
+        cfg.ppo.slot_input.clear();
         cfg.ppo.scale_rewards = false;
         cfg.ppo.reward = env_sim::RewardKind::Dense;
         cfg

@@ -36,9 +36,15 @@ pub fn island_rollout(
 ) -> IslandEval {
     let (reward, comms) = (cfg.ppo.reward, cfg.islands.comms_descriptor);
     let s = policy.spec.species;
-    let (mut batch, mut partners) =
-        policies::ppo::island_batch(scenario, s, reward, episodes, partners)
-            .expect("a resolved scenario");
+    let (mut batch, mut partners) = policies::ppo::island_batch(
+        scenario,
+        s,
+        policy.spec.slot_input,
+        reward,
+        episodes,
+        partners,
+    )
+    .expect("a resolved scenario");
     let mut out = batch.new_output();
     let mut actions = batch.new_actions();
     let seeds: Vec<u64> = (0..episodes as u64).map(|i| seed.wrapping_add(i)).collect();
@@ -53,7 +59,7 @@ pub fn island_rollout(
     let mut prev_x = batch.agents(s).x.clone();
     let mut prev_y = batch.agents(s).y.clone();
     for t in 0..steps {
-        policy.act_batch(&out.obs[s], &mut actions[s], &mut scratch);
+        policy.act_rows(&batch, &out, 0..rows, &mut actions[s], &mut scratch);
         for r in 0..rows {
             if !batch.agents(s).active[r] {
                 actions[s][r * ACTION_DIM..(r + 1) * ACTION_DIM].fill(0.0);

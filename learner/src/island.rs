@@ -145,8 +145,9 @@ impl Island {
         let single =
             s == Species::Comms && !cfg.islands.comms_qd && cfg.islands.search == Search::Qd;
         let n = if single { 1 } else { cfg.islands.population };
-        let spec =
-            PolicySpec::for_scenario(scenario, s, &cfg.ppo.hidden).with_features(cfg.ppo.features);
+        let spec = PolicySpec::for_scenario(scenario, s, &cfg.ppo.hidden)
+            .with_features(cfg.ppo.features)
+            .with_slot_input(cfg.ppo.slot_input.contains(&s));
         let policies: Vec<Policy> = (0..n)
             .map(|_| {
                 let mut p = Policy::new(spec.clone(), &mut noise);

@@ -53,6 +53,8 @@ pub enum AgentExit {
 struct SlotNode {
     agent_id: String,
     policy: usize,
+    /// Its place among its species' slots (what a slot-reading policy also sees).
+    slot: policies::SlotIndex,
     // Kept alive: the node owns the DDS entities' registrations.
     _node: Node,
     obs: Subscription<AgentObservation>,
@@ -77,8 +79,8 @@ impl AgentHost {
         bundle: &TeamBundle,
         slots: &[String],
     ) -> Result<AgentHost, AgentError> {
-        let wanted: Vec<&policies::bundle::Slot> = if slots.is_empty() {
-            bundle.meta.slots.iter().collect()
+        let wanted: Vec<usize> = if slots.is_empty() {
+            (0..bundle.meta.slots.len()).collect()
         } else {
             slots
                 .iter()
@@ -87,7 +89,7 @@ impl AgentHost {
                         .meta
                         .slots
                         .iter()
-                        .find(|s| &s.agent_id == name)
+                        .position(|s| &s.agent_id == name)
                         .ok_or_else(|| AgentError::UnknownSlot {
                             slot: name.clone(),
                             known: bundle
@@ -103,7 +105,8 @@ impl AgentHost {
         };
         let poll = Poll::new().map_err(|e| AgentError::Io(e.to_string()))?;
         let mut nodes = Vec::new();
-        for (k, slot) in wanted.iter().enumerate() {
+        for (k, &b) in wanted.iter().enumerate() {
+            let slot = &bundle.meta.slots[b];
             let mut node = topics::new_node(ctx, "/", &format!("mcaa_agent_{}", slot.agent_id))?;
             let mut obs = topics::subscription::<AgentObservation>(
                 &mut node,
@@ -116,6 +119,7 @@ impl AgentHost {
             nodes.push(SlotNode {
                 agent_id: slot.agent_id.clone(),
                 policy: slot.policy,
+                slot: bundle.slot_index(b),
                 _node: node,
                 obs,
                 act,
@@ -202,7 +206,7 @@ impl AgentHost {
         }
         let data = match &slot.last {
             Some((step, a)) if *step == obs.step => a.clone(),
-            _ => match self.policies[slot.policy].act(&obs.data, &mut self.scratch) {
+            _ => match self.policies[slot.policy].act(&obs.data, slot.slot, &mut self.scratch) {
                 Ok(a) => a,
                 Err(e) => {
                     // Never act on part of an observation: no answer, the simulator times out.

@@ -145,6 +145,17 @@ impl TeamBundle {
         TeamSpec::new(n(Species::Rover), n(Species::Drone), n(Species::Comms))
     }
 
+    /// Where slot `k` of the bundle stands among its species' agents: what a slot-reading
+    /// policy sees besides its observation.
+    pub fn slot_index(&self, k: usize) -> crate::SlotIndex {
+        let s = self.meta.slots[k].species;
+        let same = |x: &Slot| x.species == s;
+        crate::SlotIndex {
+            index: self.meta.slots[..k].iter().filter(|x| same(x)).count(),
+            count: self.meta.slots.iter().filter(|x| same(x)).count(),
+        }
+    }
+
     /// The policy index of each agent of each species, in agent order.
     pub fn slot_policies(&self) -> PerSpecies<Vec<usize>> {
         PerSpecies::from_fn(|s| {

@@ -45,7 +45,7 @@ pub mod team;
 pub use bundle::{BundleError, TeamBundle};
 pub use mlp::{Features, InputMap, Mlp, Scratch};
 pub use noise::Noise;
-pub use policy::{Critic, ObsLengthError, Policy, PolicySpec};
+pub use policy::{Critic, ObsLengthError, Policy, PolicySpec, SlotIndex};
 #[cfg(feature = "train")]
 pub use ppo::{Partners, PpoConfig, PpoTrainer, UpdateStats, evaluate_dense, island_team};
 pub use team::TeamController;

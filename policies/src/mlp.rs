@@ -577,6 +577,8 @@ pub struct Scratch {
     a: Vec<f32>,
     b: Vec<f32>,
     pub(crate) means: Vec<f32>,
+    /// Input rows gathered from observations (and slot codes).
+    pub(crate) input: Vec<f32>,
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 
 use crate::mlp::{Features, InputMap, Mlp, Scratch};
 use crate::noise::Noise;
-use env_sim::{ACTION_DIM, Scenario, Species};
+use env_sim::{ACTION_DIM, EnvBatch, Scenario, Species, StepOutput};
 use serde::{Deserialize, Serialize};
 
 /// What a policy's shape and interface are: everything a bundle must match.
@@ -20,6 +20,40 @@ pub struct PolicySpec {
     /// which all used `log1p`).
     #[serde(default)]
     pub features: Features,
+    /// The network reads one input beyond the observation: the agent's [`SlotIndex`] code, where it
+    /// stands among the agents of its species in its team (absent in bundles and checkpoints
+    /// before it, which had none).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub slot_input: bool,
+}
+
+/// Agent `index` of the `count` agents of one species in a team: agent ids `comms_0`, `comms_1`,
+/// ... of a bundle, rows of one episode in a batch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SlotIndex {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl SlotIndex {
+    /// The input a slot-reading network sees: (index + 1/2) / count, the slot's quantile in
+    /// (0, 1). A policy maps it to a place along a curve it learns, so the k-th of n stations
+    /// can go where the others do not, and n stations of any team spread along the same curve
+    /// (stations that start together and see the same thing otherwise act the same).
+    pub fn code(self) -> f32 {
+        (self.index as f32 + 0.5) / self.count.max(1) as f32
+    }
+
+    /// The slot of agent row `row` of species `s` in `batch`: its place among its episode's
+    /// agents of that species.
+    pub fn of_row(batch: &EnvBatch, s: Species, row: usize) -> SlotIndex {
+        let e = batch.agents(s).episode[row] as usize;
+        let range = batch.range(s, e);
+        SlotIndex {
+            index: row - range.start,
+            count: range.len(),
+        }
+    }
 }
 
 /// docs/LEARNER.md: two hidden layers of 64.
@@ -39,12 +73,49 @@ impl PolicySpec {
             low: s.action_low().to_vec(),
             high: s.action_high().to_vec(),
             features: Features::default(),
+            slot_input: false,
         }
     }
 
     pub fn with_features(mut self, features: Features) -> PolicySpec {
         self.features = features;
         self
+    }
+
+    pub fn with_slot_input(mut self, slot_input: bool) -> PolicySpec {
+        self.slot_input = slot_input;
+        self
+    }
+
+    /// The width of a network input row: the observation, and the slot code if read.
+    pub fn input_dim(&self) -> usize {
+        self.obs_dim + self.slot_input as usize
+    }
+
+    /// Appends the network input row of one observation of an agent in `slot` to `out`: the
+    /// observation as it is, then the slot code if this policy reads it.
+    pub fn push_input(&self, obs: &[f32], slot: SlotIndex, out: &mut Vec<f32>) {
+        out.extend_from_slice(obs);
+        if self.slot_input {
+            out.push(slot.code());
+        }
+    }
+
+    /// The input rows of agent rows `rows` of species `s` in `batch`, from `out`'s observations.
+    pub fn gather_inputs(
+        &self,
+        batch: &EnvBatch,
+        out: &StepOutput,
+        rows: impl IntoIterator<Item = usize>,
+        buf: &mut Vec<f32>,
+    ) {
+        let s = self.species;
+        let dim = batch.obs_dim(s);
+        buf.clear();
+        for row in rows {
+            let obs = &out.obs[s][row * dim..(row + 1) * dim];
+            self.push_input(obs, SlotIndex::of_row(batch, s, row), buf);
+        }
     }
 
     /// The input map of this observation layout: sensor channels, then energy and position.
@@ -60,14 +131,14 @@ impl PolicySpec {
     }
 
     pub fn actor_sizes(&self) -> Vec<usize> {
-        let mut v = vec![self.obs_dim];
+        let mut v = vec![self.input_dim()];
         v.extend(&self.hidden);
         v.push(self.act_dim);
         v
     }
 
     pub fn critic_sizes(&self) -> Vec<usize> {
-        let mut v = vec![self.obs_dim];
+        let mut v = vec![self.input_dim()];
         v.extend(&self.hidden);
         v.push(1);
         v
@@ -104,13 +175,14 @@ impl Policy {
         }
     }
 
-    /// The Gaussian mean (pre-squash) of each row of `obs`.
+    /// The Gaussian mean (pre-squash) of each input row of `obs` ([`PolicySpec::input_dim`]
+    /// wide: the observation, and the slot code if read).
     pub fn mean_batch(&self, obs: &[f32], means: &mut [f32], scratch: &mut Scratch) {
         self.actor
             .forward_rows(obs, self.spec.input_map(), scratch, means);
     }
 
-    /// Deterministic actions (the squashed mean) of each row of `obs`, for evaluation and
+    /// Deterministic actions (the squashed mean) of each input row of `obs`, for evaluation and
     /// deployment. A row's action is bit-identical whatever else shares the batch.
     pub fn act_batch(&self, obs: &[f32], actions: &mut [f32], scratch: &mut Scratch) {
         let a = self.spec.act_dim;
@@ -124,9 +196,14 @@ impl Policy {
         scratch.means = means;
     }
 
-    /// The deterministic action of one observation, refusing one of the wrong length rather
-    /// than acting on part of it: the entry point of an agent on a robot.
-    pub fn act(&self, obs: &[f32], scratch: &mut Scratch) -> Result<Vec<f32>, ObsLengthError> {
+    /// The deterministic action of one observation of the agent in `slot`, refusing one of the
+    /// wrong length rather than acting on part of it: the entry point of an agent on a robot.
+    pub fn act(
+        &self,
+        obs: &[f32],
+        slot: SlotIndex,
+        scratch: &mut Scratch,
+    ) -> Result<Vec<f32>, ObsLengthError> {
         if obs.len() != self.spec.obs_dim {
             return Err(ObsLengthError {
                 species: self.spec.species,
@@ -134,9 +211,29 @@ impl Policy {
                 got: obs.len(),
             });
         }
+        let mut input = std::mem::take(&mut scratch.input);
+        input.clear();
+        self.spec.push_input(obs, slot, &mut input);
         let mut action = vec![0.0; self.spec.act_dim];
-        self.act_batch(obs, &mut action, scratch);
+        self.act_batch(&input, &mut action, scratch);
+        scratch.input = input;
         Ok(action)
+    }
+
+    /// Deterministic actions of agent rows `rows` of this policy's species in `batch`, from
+    /// `out`'s observations, written into `actions` (rows of [`ACTION_DIM`], in `rows` order).
+    pub fn act_rows(
+        &self,
+        batch: &EnvBatch,
+        out: &StepOutput,
+        rows: impl IntoIterator<Item = usize>,
+        actions: &mut [f32],
+        scratch: &mut Scratch,
+    ) {
+        let mut input = std::mem::take(&mut scratch.input);
+        self.spec.gather_inputs(batch, out, rows, &mut input);
+        self.act_batch(&input, actions, scratch);
+        scratch.input = input;
     }
 
     /// log N(u; mean, exp(log_std)) summed over the action components.

@@ -7,7 +7,7 @@
 use crate::candle_net::TrainableMlp;
 use crate::mlp::Scratch;
 use crate::noise::Noise;
-use crate::policy::{Critic, Policy, PolicySpec};
+use crate::policy::{Critic, Policy, PolicySpec, SlotIndex};
 use crate::team::TeamController;
 use candle_core::{D, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
@@ -29,6 +29,11 @@ pub struct PpoConfig {
     pub value_coef: f32,
     /// How observations become network inputs (new policies; a retrained one keeps its own).
     pub features: crate::mlp::Features,
+    /// The species whose new policies also read their [`SlotIndex`] code (agent k of the n of its
+    /// species in the team, as (k + 1/2) / n): one policy can then send each of n stations
+    /// that start together to a place of its own. Empty, the default, is the paper's
+    /// networks, which see the observation alone. Not in the paper.
+    pub slot_input: Vec<Species>,
     /// Rewards divided by a running estimate of the standard deviation of the discounted
     /// return before GAE, so that the value loss and the learning rate mean the same on every
     /// species and scenario (dense rewards reach 30 per step on timed POIs). Not in the paper.
@@ -57,6 +62,7 @@ impl Default for PpoConfig {
             max_grad_norm: 0.5,
             value_coef: 0.5,
             features: crate::mlp::Features::Log1pSensors,
+            slot_input: Vec::new(),
             scale_rewards: true,
             reward: RewardKind::Increment,
             // docs/LEARNER.md's islands: 4 copies per update. One default for every reader: a
@@ -162,12 +168,15 @@ pub struct Partners {
 
 /// `episodes` copies of species `s`'s island world (the scenario's first stage) writing
 /// `reward`: the species alone, as many as the scenario's default team has (at least 4), with
-/// `partners`' other species beside it when given. Under the increment reward a world without
+/// `partners`' other species beside it when given. A species whose policy reads its slot
+/// (`slot_input`) plays as many agents as the partners' team has of it, if any, so that it
+/// trains on the slot codes it will see in that team. Under the increment reward a world without
 /// comms captures without them: a rover island alone has none, and what a rover's capture is
 /// worth to a team is then the mainland's question.
 pub fn island_batch(
     scenario: &Scenario,
     s: Species,
+    slot_input: bool,
     reward: RewardKind,
     episodes: usize,
     partners: Option<&Partners>,
@@ -175,7 +184,10 @@ pub fn island_batch(
     let mut world = scenario
         .stage(0)
         .map_err(|e| PpoError::Spec(e.to_string()))?;
-    let own = island_team(&world, s).count(s);
+    let own = match partners {
+        Some(p) if slot_input && !p.slots[s].is_empty() => p.slots[s].len(),
+        _ => island_team(&world, s).count(s),
+    };
     let count = |x: Species| match partners {
         _ if x == s => own,
         Some(p) => p.slots[x].len(),
@@ -235,7 +247,9 @@ impl PpoTrainer {
         seed: u64,
     ) -> Result<PpoTrainer, PpoError> {
         let mut noise = Noise::new(seed);
-        let spec = PolicySpec::for_scenario(scenario, s, &cfg.hidden).with_features(cfg.features);
+        let spec = PolicySpec::for_scenario(scenario, s, &cfg.hidden)
+            .with_features(cfg.features)
+            .with_slot_input(cfg.slot_input.contains(&s));
         let policy = Policy::new(spec.clone(), &mut noise);
         let critic = Critic::new(&spec, &mut noise);
         PpoTrainer::with_policy(scenario, policy, Some(critic), cfg, noise.fork())
@@ -264,7 +278,8 @@ impl PpoTrainer {
         cfg.validate().map_err(|(f, r)| PpoError::Config(f, r))?;
         let s = policy.spec.species;
         let want = PolicySpec::for_scenario(scenario, s, &policy.spec.hidden)
-            .with_features(policy.spec.features);
+            .with_features(policy.spec.features)
+            .with_slot_input(policy.spec.slot_input);
         if want != policy.spec {
             return Err(PpoError::Spec(format!(
                 "policy {:?}, island {:?}",
@@ -293,7 +308,14 @@ impl PpoTrainer {
                 weight_decay: 0.0,
             },
         )?;
-        let (batch, partners) = island_batch(scenario, s, cfg.reward, cfg.envs, partners)?;
+        let (batch, partners) = island_batch(
+            scenario,
+            s,
+            policy.spec.slot_input,
+            cfg.reward,
+            cfg.envs,
+            partners,
+        )?;
         let episode_seed = (noise.uniform() * 1e9) as u64;
         Ok(PpoTrainer {
             cfg,
@@ -347,7 +369,9 @@ impl PpoTrainer {
 
     fn rollout(&mut self) -> Result<Rollout, PpoError> {
         let s = self.species;
-        let dim = self.batch.obs_dim(s);
+        // Input rows: the observation, and the slot code if the policy reads it.
+        let obs_dim = self.batch.obs_dim(s);
+        let dim = self.policy.spec.input_dim();
         let rows = self.batch.agent_count(s);
         let steps = self.batch.scenario().steps as usize;
         let a = ACTION_DIM;
@@ -380,7 +404,11 @@ impl PpoTrainer {
             for r in 0..rows {
                 if self.batch.agents(s).active[r] {
                     live.push(r);
-                    live_obs.extend_from_slice(&out.obs[s][r * dim..(r + 1) * dim]);
+                    self.policy.spec.push_input(
+                        &out.obs[s][r * obs_dim..(r + 1) * obs_dim],
+                        SlotIndex::of_row(&self.batch, s, r),
+                        &mut live_obs,
+                    );
                 } else {
                     actions[s][r * a..(r + 1) * a].fill(0.0);
                 }
@@ -651,7 +679,7 @@ pub fn evaluate_reward(
     seed: u64,
 ) -> Result<f64, PpoError> {
     let s = policy.spec.species;
-    let (mut batch, _) = island_batch(scenario, s, reward, episodes, None)?;
+    let (mut batch, _) = island_batch(scenario, s, policy.spec.slot_input, reward, episodes, None)?;
     let mut out = batch.new_output();
     let mut actions = batch.new_actions();
     let seeds: Vec<u64> = (0..episodes as u64).map(|i| seed + i).collect();
@@ -660,7 +688,7 @@ pub fn evaluate_reward(
     let rows = batch.agent_count(s);
     let mut sum = 0.0f64;
     while !batch.is_done() {
-        policy.act_batch(&out.obs[s], &mut actions[s], &mut scratch);
+        policy.act_rows(&batch, &out, 0..rows, &mut actions[s], &mut scratch);
         for r in 0..rows {
             if !batch.agents(s).active[r] {
                 actions[s][r * ACTION_DIM..(r + 1) * ACTION_DIM].fill(0.0);

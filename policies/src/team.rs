@@ -12,7 +12,8 @@ pub struct TeamController {
     /// For each species, the policy index of each agent row of the batch.
     pub assignment: PerSpecies<Vec<usize>>,
     scratch: Scratch,
-    /// Per policy, the live rows of the species being acted for; gathered inputs and outputs.
+    /// Per policy, the live rows of the species being acted for; gathered input rows (observation
+    /// and slot code) and outputs.
     groups: Vec<Vec<usize>>,
     obs: Vec<f32>,
     act: Vec<f32>,
@@ -46,7 +47,6 @@ impl TeamController {
             groups.resize_with(self.policies.len(), Vec::new);
         }
         for s in Species::ALL {
-            let dim = batch.obs_dim(s);
             for g in groups.iter_mut() {
                 g.clear();
             }
@@ -61,11 +61,8 @@ impl TeamController {
                 if rows.is_empty() {
                     continue;
                 }
-                self.obs.clear();
-                for &row in rows {
-                    self.obs
-                        .extend_from_slice(&out.obs[s][row * dim..(row + 1) * dim]);
-                }
+                let spec = &self.policies[p].spec;
+                spec.gather_inputs(batch, out, rows.iter().copied(), &mut self.obs);
                 self.act.clear();
                 self.act.resize(rows.len() * ACTION_DIM, 0.0);
                 self.policies[p].act_batch(&self.obs, &mut self.act, &mut self.scratch);

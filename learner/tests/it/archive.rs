@@ -14,6 +14,7 @@ fn entry(bc: [f32; 2], reward: f64) -> Entry {
         low: vec![-1.0; 2],
         high: vec![1.0; 2],
         features: Default::default(),
+        slot_input: false,
     };
     Entry {
         policy: Policy::new(spec, &mut Noise::new(1)),

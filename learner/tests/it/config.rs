@@ -91,6 +91,11 @@ fn bad_configs_are_refused_with_the_field_and_the_reason() {
     );
     let e = refused("[balance]\nalpha = \"fast\"\n");
     assert!(e.contains("balance.alpha"), "{e}");
+    let e = refused("[ppo]\nslot_input = [\"station\"]\n");
+    assert!(e.contains("ppo.slot_input"), "{e}");
+    let ok = TrainConfig::from_toml("[ppo]\nslot_input = [\"comms\"]\n", "ok.toml").unwrap();
+    assert_eq!(ok.ppo.slot_input, [env_sim::Species::Comms]);
+    assert!(ok.with_paper_options().ppo.slot_input.is_empty());
     let e = refused("[mainland]\nranking = \"best\"\n");
     assert!(
         e.contains("mainland.ranking") && e.contains("paired"),

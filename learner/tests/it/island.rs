@@ -120,7 +120,8 @@ fn fresh_comms_start_away_from_the_settle_threshold() {
         let mut scratch = Scratch::default();
         for e in &island.archive.entries {
             let obs = vec![0.3f32; e.policy.spec.obs_dim];
-            let a = e.policy.act(&obs, &mut scratch).unwrap();
+            let slot = policies::SlotIndex { index: 0, count: 4 };
+            let a = e.policy.act(&obs, slot, &mut scratch).unwrap();
             // The rest of the head starts 100x smaller than its bias (last layer scaled 0.01).
             assert!(
                 (a[2] - want).abs() < 0.05,
@@ -160,7 +161,7 @@ fn an_island_holds_its_species_count_of_the_default_team_and_at_least_four() {
         (Species::Comms, 4),
     ] {
         let (batch, _) =
-            policies::ppo::island_batch(&scenario, s, cfg.reward, cfg.envs, None).unwrap();
+            policies::ppo::island_batch(&scenario, s, false, cfg.reward, cfg.envs, None).unwrap();
         assert_eq!(batch.agent_count(s), cfg.envs * want, "{s} island");
         for other in Species::ALL.into_iter().filter(|&x| x != s) {
             assert_eq!(batch.agent_count(other), 0, "{other} on the {s} island");

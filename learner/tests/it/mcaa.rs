@@ -247,8 +247,9 @@ fn staged_scenarios_switch_stage_every_stage_length_steps_and_hold_the_last() {
 }
 
 /// Two ecological steps on 1, 2 and 3 threads: the same metrics, bundle and checkpoint; and
-/// on 1 and 2 with every option beyond the defaults that this session's trials use (paired
-/// ranking, the comms descriptor of place, common island seeds).
+/// on 1 and 2 with every option beyond the defaults that the trials use (paired ranking, the
+/// comms descriptor of place, common island seeds, slot-reading comms), whose exported comms
+/// read their slots.
 #[test]
 fn a_run_is_the_same_on_any_number_of_threads() {
     use learner::config::{CommsDescriptor, EvalSeeds, Ranking};
@@ -275,6 +276,7 @@ fn a_run_is_the_same_on_any_number_of_threads() {
     options.mainland.ranking = Ranking::Paired;
     options.islands.comms_descriptor = CommsDescriptor::Place;
     options.islands.eval_seeds = EvalSeeds::Common;
+    options.ppo.slot_input = vec![env_sim::Species::Comms];
     let (a, b) = (run_with(options.clone(), 1), run_with(options, 2));
     assert_eq!(a.0, b.0, "metrics with the options");
     assert!(
@@ -282,6 +284,10 @@ fn a_run_is_the_same_on_any_number_of_threads() {
         "bundles or checkpoints differ with the options"
     );
     assert!(a.2 != one.2, "the options change the run");
+    let bundle = TeamBundle::from_bytes(&a.1).unwrap();
+    for p in &bundle.policies {
+        assert_eq!(p.spec.slot_input, p.spec.species == env_sim::Species::Comms);
+    }
 }
 
 /// f32 values JSON makes hard: shortest forms that are not exact, the extremes, subnormals (the

@@ -4,7 +4,7 @@ use candle_core::{Device, Tensor};
 use env_sim::{Scenario, Species};
 use policies::candle_net::TrainableMlp;
 use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
-use policies::{Features, Noise, Policy, Scratch};
+use policies::{Features, Noise, Policy, Scratch, SlotIndex};
 
 /// Observation-like rows: non-negative, mostly zeros for drones.
 fn rows(n: usize, dim: usize, density: f32, noise: &mut Noise) -> Vec<f32> {
@@ -209,11 +209,12 @@ fn act_refuses_a_wrong_length_observation() {
         &mut Noise::new(1),
     );
     let mut scratch = Scratch::default();
-    let err = p.act(&[0.0; 26], &mut scratch).unwrap_err();
+    let slot = SlotIndex { index: 0, count: 4 };
+    let err = p.act(&[0.0; 26], slot, &mut scratch).unwrap_err();
     assert_eq!((err.expected, err.got), (27, 26));
     assert!(err.to_string().contains("27 values, got 26"), "{err}");
-    assert!(p.act(&[0.0; 28], &mut scratch).is_err());
-    let a = p.act(&[0.5; 27], &mut scratch).unwrap();
+    assert!(p.act(&[0.0; 28], slot, &mut scratch).is_err());
+    let a = p.act(&[0.5; 27], slot, &mut scratch).unwrap();
     let mut batch = [0.0; 3];
     p.act_batch(&[0.5; 27], &mut batch, &mut scratch);
     assert_eq!(a, batch.to_vec());

@@ -4,3 +4,4 @@
 mod bundle;
 mod forward;
 mod ppo;
+mod slots;

@@ -1,0 +1,166 @@
+//! Slot-reading policies (`ppo.slot_input`): the slot code by hand, and an agent's action the
+//! same whether it acts alone from its bundle slot (a robot) or in a batch of other teams.
+
+use env_sim::{EnvBatch, PerSpecies, Scenario, Species, TeamSpec};
+use policies::bundle::TeamBundle;
+use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
+use policies::{Noise, Partners, Policy, Scratch, SlotIndex, TeamController};
+
+fn slot_reading(scenario: &Scenario, s: Species, seed: u64) -> Policy {
+    let mut p = Policy::new(
+        PolicySpec::for_scenario(scenario, s, &DEFAULT_HIDDEN).with_slot_input(true),
+        &mut Noise::new(seed),
+    );
+    // Larger last-layer weights than at init, so that the slot input moves the action.
+    for w in p.actor.layers.last_mut().unwrap().w.iter_mut() {
+        *w *= 100.0;
+    }
+    p
+}
+
+/// (k + 1/2) / n: the first of four stations 0.125, the last 0.875, one alone 0.5.
+#[test]
+fn the_slot_code_by_hand() {
+    let code = |index, count| SlotIndex { index, count }.code();
+    assert_eq!(code(0, 4), 0.125);
+    assert_eq!(code(3, 4), 0.875);
+    assert_eq!(code(0, 1), 0.5);
+    assert_eq!(code(2, 5), 0.5);
+}
+
+/// Episode 0 holds 3 stations, episode 1 two: rows 0, 1, 2 are slots 0..3 of 3, rows 3 and 4
+/// slots 0 and 1 of 2.
+#[test]
+fn a_rows_slot_is_its_place_in_its_own_episode() {
+    let scenario = Scenario::load("loose").unwrap();
+    let batch = EnvBatch::new(
+        &scenario,
+        vec![TeamSpec::new(2, 0, 3), TeamSpec::new(1, 1, 2)],
+    )
+    .unwrap();
+    let got: Vec<(usize, usize)> = (0..5)
+        .map(|r| {
+            let s = SlotIndex::of_row(&batch, Species::Comms, r);
+            (s.index, s.count)
+        })
+        .collect();
+    assert_eq!(got, [(0, 3), (1, 3), (2, 3), (0, 2), (1, 2)]);
+    assert_eq!(
+        SlotIndex::of_row(&batch, Species::Rover, 2),
+        SlotIndex { index: 0, count: 1 }
+    );
+}
+
+/// A bundle's slots count per species: comms_0 of 3 is slot 0 of 3, comms_2 slot 2 of 3, and
+/// the slot-reading spec survives the round trip; a spec without it writes no such field, so
+/// bundles of policies that read no slot are the bytes they were before.
+#[test]
+fn bundle_slots_and_the_spec_round_trip() {
+    let scenario = Scenario::load("loose").unwrap();
+    let rover = Policy::new(
+        PolicySpec::for_scenario(&scenario, Species::Rover, &DEFAULT_HIDDEN),
+        &mut Noise::new(1),
+    );
+    let comms = slot_reading(&scenario, Species::Comms, 2);
+    let bundle = TeamBundle::new(
+        "loose",
+        "slots",
+        vec![rover.clone(), comms],
+        PerSpecies([vec![0; 2], vec![], vec![1; 3]]),
+    )
+    .unwrap();
+    let at = |k: usize| {
+        let s = bundle.slot_index(k);
+        (bundle.meta.slots[k].agent_id.clone(), s.index, s.count)
+    };
+    assert_eq!(at(1), ("rover_1".into(), 1, 2));
+    assert_eq!(at(2), ("comms_0".into(), 0, 3));
+    assert_eq!(at(4), ("comms_2".into(), 2, 3));
+    let again = TeamBundle::from_bytes(&bundle.to_bytes()).unwrap();
+    assert!(again.policies[1].spec.slot_input);
+    assert_eq!(again.policies[1].spec.input_dim(), 28);
+    assert_eq!(again.policies, bundle.policies);
+    let json = serde_json::to_string(&rover.spec).unwrap();
+    assert!(!json.contains("slot_input"), "{json}");
+}
+
+/// Each action of a slot-reading team, from a batch of two teams, equals the one the same policy
+/// gives the observation alone at that slot (a robot's agent node), bit for bit; one observation
+/// in two slots gets two actions.
+#[test]
+fn a_slot_reading_team_acts_alone_as_in_a_batch() {
+    let scenario = Scenario::load("loose").unwrap();
+    let comms = slot_reading(&scenario, Species::Comms, 3);
+    let teams = vec![TeamSpec::new(0, 0, 4), TeamSpec::new(0, 0, 3)];
+    let mut batch = EnvBatch::new(&scenario, teams).unwrap();
+    let mut out = batch.new_output();
+    batch.reset(&[11, 12], &mut out).unwrap();
+    let rows = batch.agent_count(Species::Comms);
+    let mut controller = TeamController::new(
+        vec![comms.clone()],
+        PerSpecies([vec![], vec![], vec![0; rows]]),
+    );
+    let mut actions = batch.new_actions();
+    controller.act(&batch, &out, &mut actions);
+    let dim = batch.obs_dim(Species::Comms);
+    let obs = |r: usize| &out.obs[Species::Comms][r * dim..(r + 1) * dim];
+    let mut scratch = Scratch::default();
+    for r in 0..rows {
+        let alone = comms
+            .act(
+                obs(r),
+                SlotIndex::of_row(&batch, Species::Comms, r),
+                &mut scratch,
+            )
+            .unwrap();
+        let got = &actions[Species::Comms][r * 3..(r + 1) * 3];
+        assert_eq!(
+            alone.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            got.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            "row {r}"
+        );
+    }
+    let at = |index| {
+        comms
+            .act(
+                obs(0),
+                SlotIndex { index, count: 4 },
+                &mut Scratch::default(),
+            )
+            .unwrap()
+    };
+    assert_ne!(at(0), at(1), "one observation in slots 0 and 1");
+}
+
+/// With partners, a slot-reading species trains as many agents as the partners' team has of
+/// it (the codes it will see there); a policy that reads no slot keeps the island's own count.
+#[test]
+fn a_slot_reading_island_plays_the_partner_teams_count() {
+    let scenario = Scenario::load("loose").unwrap();
+    let rover = Policy::new(
+        PolicySpec::for_scenario(&scenario, Species::Rover, &DEFAULT_HIDDEN),
+        &mut Noise::new(4),
+    );
+    let comms = slot_reading(&scenario, Species::Comms, 5);
+    let partners = Partners {
+        policies: vec![rover, comms],
+        slots: PerSpecies([vec![0; 3], vec![], vec![1; 7]]),
+    };
+    let count = |slot_input| {
+        let (batch, _) = policies::ppo::island_batch(
+            &scenario,
+            Species::Comms,
+            slot_input,
+            env_sim::RewardKind::Increment,
+            2,
+            Some(&partners),
+        )
+        .unwrap();
+        (batch.team(0).comms, batch.team(0).rovers)
+    };
+    assert_eq!(count(true), (7, 3));
+    assert_eq!(
+        count(false),
+        (scenario.team.count(Species::Comms).max(4), 3)
+    );
+}

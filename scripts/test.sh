@@ -15,3 +15,11 @@ export RAYON_NUM_THREADS=1
 
 cargo test --workspace --all-targets --profile ci
 cargo test --workspace --doc --profile ci
+
+# The robot's agent node alone: inference only, and no candle in its build (a workspace build
+# unifies features and would hide a training type leaking into it).
+cargo build --profile ci -p nodes --bin mcaa-agent
+if cargo tree -p nodes -e normal --prefix none | grep -q '^candle'; then
+  echo "the agent node's build pulls in candle" >&2
+  exit 1
+fi

@@ -33,6 +33,7 @@
 pub mod bundle;
 #[cfg(feature = "train")]
 pub mod candle_net;
+#[cfg(feature = "train")]
 pub mod curiosity;
 pub mod mlp;
 pub mod noise;

@@ -267,6 +267,7 @@ pub struct Critic {
     pub reward_scale: f32,
     /// The curiosity module of an ICM learner (`ppo.curiosity` above 0), trained with the
     /// critic and carried with it.
+    #[cfg(feature = "train")]
     #[serde(default)]
     pub curiosity: Option<crate::curiosity::Curiosity>,
 }
@@ -276,6 +277,7 @@ impl Critic {
         Critic {
             net: Mlp::new(&spec.critic_sizes(), 1.0, noise),
             reward_scale: 0.0,
+            #[cfg(feature = "train")]
             curiosity: None,
         }
     }

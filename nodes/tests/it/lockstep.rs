@@ -1,4 +1,5 @@
-//! The same bundle, scenario and seeds over DDS and in process: every state equal, bit for bit.
+//! The same bundle, scenario and seeds over DDS and in process: every state equal, bit for bit,
+//! with stations that read their slot.
 
 use crate::common::*;
 use env_sim::scripted::run_episodes;
@@ -11,7 +12,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 fn a_team_over_dds_plays_exactly_the_in_process_episode() {
     let scenario = Scenario::load("loose").unwrap();
     let team = small_team();
-    let bundle = random_bundle(&scenario, team, 3);
+    // Stations that read their slot: each agent node knows its slot only from the bundle.
+    let bundle = slot_reading_bundle(&scenario, team, 3);
+    assert!(bundle.policies.iter().any(|p| p.spec.slot_input));
     let seeds = [11u64, 12];
 
     // In process: the bundle's controller over a batch of both episodes.

@@ -23,20 +23,25 @@ fn rows(n: usize, dim: usize, density: f32, noise: &mut Noise) -> Vec<f32> {
 fn fast_forward_matches_candle() {
     let scenario = Scenario::load("loose").unwrap();
     let mut noise = Noise::new(5);
-    for (s, density) in [
-        (Species::Rover, 0.5),
-        (Species::Drone, 0.03),
-        (Species::Comms, 0.5),
+    // Each species, and each with the slot code as one more input (the drone's sparse first
+    // layer then has one more state value).
+    for (s, density, slot_input) in [
+        (Species::Rover, 0.5, false),
+        (Species::Drone, 0.03, false),
+        (Species::Comms, 0.5, false),
+        (Species::Rover, 0.5, true),
+        (Species::Drone, 0.03, true),
+        (Species::Comms, 0.5, true),
     ] {
         let mut p = Policy::new(
-            PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN),
+            PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN).with_slot_input(slot_input),
             &mut noise,
         );
         // Larger last-layer weights than at init, so the outputs are not all near zero.
         for w in p.actor.layers.last_mut().unwrap().w.iter_mut() {
             *w *= 100.0;
         }
-        let dim = p.spec.obs_dim;
+        let dim = p.spec.input_dim();
         let n = 64;
         let obs = rows(n, dim, density, &mut noise);
         let mut fast = vec![0.0f32; n * 3];

@@ -113,8 +113,10 @@ impl PolicySpec {
         let dim = batch.obs_dim(s);
         buf.clear();
         for row in rows {
-            let obs = &out.obs[s][row * dim..(row + 1) * dim];
-            self.push_input(obs, SlotIndex::of_row(batch, s, row), buf);
+            buf.extend_from_slice(&out.obs[s][row * dim..(row + 1) * dim]);
+            if self.slot_input {
+                buf.push(SlotIndex::of_row(batch, s, row).code());
+            }
         }
     }
 
@@ -220,18 +222,24 @@ impl Policy {
         Ok(action)
     }
 
-    /// Deterministic actions of agent rows `rows` of this policy's species in `batch`, from
-    /// `out`'s observations, written into `actions` (rows of [`ACTION_DIM`], in `rows` order).
-    pub fn act_rows(
+    /// Deterministic actions of every agent row of this policy's species in `batch`, from
+    /// `out`'s observations, written into `actions` (rows of [`ACTION_DIM`]): straight from the
+    /// observations, or through gathered input rows when the policy reads its slot.
+    pub fn act_all(
         &self,
         batch: &EnvBatch,
         out: &StepOutput,
-        rows: impl IntoIterator<Item = usize>,
         actions: &mut [f32],
         scratch: &mut Scratch,
     ) {
+        let s = self.spec.species;
+        if !self.spec.slot_input {
+            self.act_batch(&out.obs[s], actions, scratch);
+            return;
+        }
         let mut input = std::mem::take(&mut scratch.input);
-        self.spec.gather_inputs(batch, out, rows, &mut input);
+        self.spec
+            .gather_inputs(batch, out, 0..batch.agent_count(s), &mut input);
         self.act_batch(&input, actions, scratch);
         scratch.input = input;
     }

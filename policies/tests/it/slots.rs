@@ -6,6 +6,13 @@ use policies::bundle::TeamBundle;
 use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
 use policies::{Noise, Partners, Policy, Scratch, SlotIndex, TeamController};
 
+fn plain(scenario: &Scenario, s: Species, seed: u64) -> Policy {
+    Policy::new(
+        PolicySpec::for_scenario(scenario, s, &DEFAULT_HIDDEN),
+        &mut Noise::new(seed),
+    )
+}
+
 fn slot_reading(scenario: &Scenario, s: Species, seed: u64) -> Policy {
     let mut p = Policy::new(
         PolicySpec::for_scenario(scenario, s, &DEFAULT_HIDDEN).with_slot_input(true),
@@ -57,10 +64,7 @@ fn a_rows_slot_is_its_place_in_its_own_episode() {
 #[test]
 fn bundle_slots_and_the_spec_round_trip() {
     let scenario = Scenario::load("loose").unwrap();
-    let rover = Policy::new(
-        PolicySpec::for_scenario(&scenario, Species::Rover, &DEFAULT_HIDDEN),
-        &mut Noise::new(1),
-    );
+    let rover = plain(&scenario, Species::Rover, 1);
     let comms = slot_reading(&scenario, Species::Comms, 2);
     let bundle = TeamBundle::new(
         "loose",
@@ -137,10 +141,7 @@ fn a_slot_reading_team_acts_alone_as_in_a_batch() {
 #[test]
 fn a_slot_reading_island_plays_the_partner_teams_count() {
     let scenario = Scenario::load("loose").unwrap();
-    let rover = Policy::new(
-        PolicySpec::for_scenario(&scenario, Species::Rover, &DEFAULT_HIDDEN),
-        &mut Noise::new(4),
-    );
+    let rover = plain(&scenario, Species::Rover, 4);
     let comms = slot_reading(&scenario, Species::Comms, 5);
     let partners = Partners {
         policies: vec![rover, comms],

@@ -1,8 +1,8 @@
 //! Inference agent-steps per second per species (a whole mainland generation: 32 teams of
 //! loose's default 10 rovers, 6 drones, 4 comms), the fast f32 path against candle's forward on
-//! the same rows, and PPO samples per second.
+//! the same rows, the mainland's kernels against each other, and PPO samples per second.
 //!
-//! `cargo bench -p policies --bench inference`
+//! `cargo bench -p policies --bench inference` (`-- mainland` for the kernels alone)
 
 use candle_core::{Device, Tensor};
 use criterion::{Criterion, Throughput, criterion_group};
@@ -130,6 +130,79 @@ fn mainland_rows(c: &mut Criterion) {
     group.finish();
 }
 
+/// The mainland kernels' ratio measured interleaved: rounds of the one-row kernel and of the
+/// blocked one taken turn about, so that a machine whose speed drifts (a shared host) slows
+/// both alike; the median and quartiles of the per-round ratios.
+fn mainland_ratio() {
+    let scenario = Scenario::load("loose").unwrap();
+    let (batch, out) = generation_obs(&scenario);
+    let mut noise = Noise::new(2);
+    let policies: Vec<Policy> = Species::ALL
+        .iter()
+        .flat_map(|&s| {
+            let spec = PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN)
+                .with_features(policies::Features::Log1pSensors);
+            (0..16).map(move |_| spec.clone()).collect::<Vec<_>>()
+        })
+        .map(|spec| Policy::new(spec, &mut noise))
+        .collect();
+    let assignment = env_sim::PerSpecies::from_fn(|s| {
+        (0..batch.agent_count(s))
+            .map(|_| s.index() * 16 + noise.below(16))
+            .collect::<Vec<usize>>()
+    });
+    let rows: usize = Species::ALL.iter().map(|&s| batch.agent_count(s)).sum();
+    let mut actions = batch.new_actions();
+    let mut scratch = Scratch::default();
+    let mut one_row = |actions: &mut env_sim::PerSpecies<Vec<f32>>| {
+        for s in Species::ALL {
+            let dim = batch.obs_dim(s);
+            for (r, &p) in assignment[s].iter().enumerate() {
+                let pol = &policies[p];
+                let mut u = [0.0f32; 3];
+                pol.actor.forward_row_axpy(
+                    &out.obs[s][r * dim..(r + 1) * dim],
+                    pol.spec.input_map(),
+                    &mut scratch,
+                    &mut u,
+                );
+                pol.squash(&u, &mut actions[s][r * 3..(r + 1) * 3]);
+            }
+        }
+    };
+    let mut controller = TeamController::new(policies.clone(), assignment.clone());
+    let time = |f: &mut dyn FnMut()| {
+        let start = std::time::Instant::now();
+        for _ in 0..4 {
+            f();
+        }
+        start.elapsed().as_secs_f64() / 4.0
+    };
+    let (mut ratios, mut old_rate, mut new_rate) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..400 {
+        let a = time(&mut || one_row(&mut actions));
+        let b = time(&mut || controller.act(&batch, &out, &mut actions));
+        ratios.push(a / b);
+        old_rate.push(rows as f64 / a);
+        new_rate.push(rows as f64 / b);
+    }
+    let quartiles = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        (v[n / 4], v[n / 2], v[3 * n / 4])
+    };
+    let (r1, r2, r3) = quartiles(&mut ratios);
+    let (_, o, _) = quartiles(&mut old_rate);
+    let (_, n, _) = quartiles(&mut new_rate);
+    println!(
+        "mainland/ratio: blocked kernel against the one-row kernel, {rows} rows, 400 interleaved \
+         rounds: median {r2:.2}x (quartiles {r1:.2}x to {r3:.2}x); median rates {:.3} M and {:.3} M \
+         rows/s",
+        o / 1e6,
+        n / 1e6
+    );
+}
+
 fn ppo(c: &mut Criterion) {
     let scenario = Scenario::load("loose").unwrap();
     let mut group = c.benchmark_group("ppo");
@@ -170,6 +243,17 @@ fn main() {
     // One thread, as the `mcaa` binary runs candle (see its main).
     // SAFETY: set before any thread starts.
     unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
+    let filters: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    if filters.is_empty()
+        || filters
+            .iter()
+            .any(|f| "mainland/ratio".contains(f.as_str()))
+    {
+        mainland_ratio();
+    }
     benches();
     Criterion::default().configure_from_args().final_summary();
 }

@@ -82,7 +82,8 @@ impl Mlp {
     ///
     /// Rows go through in blocks of [`BLOCK`], and within a block each weight is loaded once for
     /// every row: the register-blocked kernel below. Each output of each row is still
-    /// `b + x_0 w_0 + x_1 w_1 + ...` summed in increasing input order (a zero input adds +-0 in
+    /// `b + x_0 w_0 + x_1 w_1 + ...` summed in increasing input order, each product fused into
+    /// the running sum by one correctly rounded multiply-add (a zero input adds +-0 in
     /// the dense layers and is skipped in the sparse one: the same sum either way), the same
     /// operations on the same values whatever the block or batch, so a row's result is
     /// bit-identical to running it alone (batch size 1 on a robot, any size in the mainland).
@@ -94,47 +95,61 @@ impl Mlp {
         out: &mut [f32],
     ) {
         let d = self.input_dim();
-        let o = self.output_dim();
         assert_eq!(input.len() % d, 0, "input is not whole rows of {d}");
-        let rows = input.len() / d;
-        assert_eq!(out.len(), rows * o, "output is not {rows} rows of {o}");
+        self.forward_picked(input.chunks_exact(d), map, scratch, out)
+    }
+
+    /// [`Mlp::forward_rows`] of input rows taken where they lie (each [`Mlp::input_dim`] long):
+    /// a policy's agent rows straight from a batch's observations, without gathering them.
+    pub fn forward_picked<'a>(
+        &self,
+        rows: impl ExactSizeIterator<Item = &'a [f32]> + Clone,
+        map: InputMap,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) {
+        let d = self.input_dim();
+        let o = self.output_dim();
+        let n = rows.len();
+        assert_eq!(out.len(), n * o, "output is not {n} rows of {o}");
         let Scratch { a, b, .. } = scratch;
         let last = self.layers.len() - 1;
         let first = &self.layers[0];
+        // The kernels write every value of their output, so a buffer is only resized, never
+        // cleared first.
         let skip = if kernel::is_sparse(first) {
             // A wide, mostly-zero input (a drone's camera) goes straight from the observation
             // into the first layer: only its non-zero values are mapped and added.
-            b.clear();
-            b.resize(rows * first.outputs, 0.0);
-            kernel::sparse_first(first, input, map, b);
+            b.resize(n * first.outputs, 0.0);
+            kernel::sparse_first(first, rows, map, &mut b[..n * first.outputs]);
             if last != 0 {
-                kernel::tanh_all(b);
+                kernel::tanh_all(&mut b[..n * first.outputs]);
             }
             std::mem::swap(a, b);
+            a.truncate(n * first.outputs);
             1
         } else {
             a.clear();
-            for row in input.chunks_exact(d) {
-                map.extend(a, row);
-            }
+            kernel::map_rows(rows, d, map, a);
             0
         };
         for (l, layer) in self.layers.iter().enumerate().skip(skip) {
-            b.clear();
-            b.resize(rows * layer.outputs, 0.0);
-            kernel::dense(layer, a, rows, b);
+            b.resize(n * layer.outputs, 0.0);
+            kernel::dense(layer, a, n, &mut b[..n * layer.outputs]);
             if l != last {
-                kernel::tanh_all(b);
+                kernel::tanh_all(&mut b[..n * layer.outputs]);
             }
             std::mem::swap(a, b);
+            a.truncate(n * layer.outputs);
         }
         out.copy_from_slice(a);
     }
 }
 
 impl Mlp {
-    /// The previous kernel, one row at a time with an axpy per non-zero input: kept as the
-    /// reference the blocked kernel is tested and benchmarked against.
+    /// The first kernel, one row at a time with an axpy (a multiply, then an add) per non-zero
+    /// input, libm's log1p and the unfused tanh: kept as the baseline the blocked kernel is
+    /// benchmarked against.
     pub fn forward_row_axpy(
         &self,
         input: &[f32],
@@ -142,9 +157,59 @@ impl Mlp {
         scratch: &mut Scratch,
         out: &mut [f32],
     ) {
+        // The first kernel's input map called libm's log1pf.
+        let first_map = |i: usize, v: f32| {
+            if i >= map.sensors && map.features == Features::Log1pSensors {
+                2.0 * v - 1.0
+            } else if v != 0.0 {
+                v.ln_1p()
+            } else {
+                v
+            }
+        };
+        self.forward_row_with(
+            input,
+            first_map,
+            scratch,
+            out,
+            |d, x, w| *d += x * w,
+            tanh_unfused,
+        )
+    }
+
+    /// The plainest statement of what [`Mlp::forward_rows`] computes, one row at a time: each
+    /// output is its bias, then `fma(x_i, w_i, sum)` for every non-zero input in increasing
+    /// order. The reference the blocked kernel is tested against, bit for bit.
+    pub fn forward_row_reference(
+        &self,
+        input: &[f32],
+        map: InputMap,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+    ) {
+        let map = |i: usize, v: f32| map.apply(i, v);
+        self.forward_row_with(
+            input,
+            map,
+            scratch,
+            out,
+            |d, x, w| *d = x.mul_add(w, *d),
+            tanh,
+        )
+    }
+
+    fn forward_row_with(
+        &self,
+        input: &[f32],
+        map: impl Fn(usize, f32) -> f32,
+        scratch: &mut Scratch,
+        out: &mut [f32],
+        add_product: impl Fn(&mut f32, f32, f32),
+        activation: impl Fn(f32) -> f32,
+    ) {
         let Scratch { a, b, .. } = scratch;
         a.clear();
-        a.extend(input.iter().enumerate().map(|(i, &v)| map.apply(i, v)));
+        a.extend(input.iter().enumerate().map(|(i, &v)| map(i, v)));
         let last = self.layers.len() - 1;
         for (l, layer) in self.layers.iter().enumerate() {
             b.clear();
@@ -152,13 +217,13 @@ impl Mlp {
             for (&x, row) in a.iter().zip(layer.w.chunks_exact(layer.outputs)) {
                 if x != 0.0 {
                     for (d, &w) in b.iter_mut().zip(row) {
-                        *d += x * w;
+                        add_product(d, x, w);
                     }
                 }
             }
             if l != last {
                 for d in b.iter_mut() {
-                    *d = tanh(*d);
+                    *d = activation(*d);
                 }
             }
             std::mem::swap(a, b);
@@ -211,14 +276,24 @@ impl InputMap {
     /// Appends the network inputs of one observation row to `out`: [`InputMap::apply`] on each
     /// value, with runs of eight zero sensor values (most of a drone's camera) copied as zeros
     /// without looking at each.
+    #[inline(always)]
     pub fn extend(self, out: &mut Vec<f32>, row: &[f32]) {
         let sensors = self.sensors.min(row.len());
         let (head, state) = row.split_at(sensors);
         let mut chunks = head.chunks_exact(8);
         let mut i = 0;
         for c in &mut chunks {
-            if c.iter().all(|&v| v == 0.0) {
+            if all_zero(c) {
                 out.extend_from_slice(&[0.0; 8]);
+            } else if c.iter().all(|v| (0.0..f32::INFINITY).contains(v)) {
+                // Sensor values (log1p under every feature map), finite and >= 0 as densities
+                // always are: eight at once, the same values as `apply` one by one (log1p(+-0)
+                // is +-0).
+                let mut v = [0.0f32; 8];
+                for (o, &x) in v.iter_mut().zip(c) {
+                    *o = log1p_finite(x);
+                }
+                out.extend_from_slice(&v);
             } else {
                 out.extend(c.iter().enumerate().map(|(k, &v)| self.apply(i + k, v)));
             }
@@ -240,12 +315,21 @@ impl InputMap {
         if i >= self.sensors && self.features == Features::Log1pSensors {
             2.0 * v - 1.0
         } else if v != 0.0 {
-            // ln_1p(0) = 0: zeros (most of a drone's camera) skip the libm call.
-            v.ln_1p()
+            // log1p(0) = 0: zeros (most of a drone's camera) skip the work.
+            log1p(v)
         } else {
             v
         }
     }
+}
+
+/// Whether every value is +-0: an OR of the magnitude bits, without a branch per value, so that
+/// the compiler makes it a few vector instructions.
+#[inline(always)]
+fn all_zero(v: &[f32]) -> bool {
+    v.iter()
+        .fold(0u32, |acc, x| acc | (x.to_bits() & 0x7fff_ffff))
+        == 0
 }
 
 /// Rows per register block: 4 rows x 8 outputs of accumulators fit the 16 vector registers of
@@ -260,24 +344,75 @@ mod kernel {
     const SPARSE_INPUTS: usize = 256;
     const LANES: usize = 8;
 
-    /// `y = x W + b` for `rows` rows, dispatched to an AVX2 build of the same code where the CPU
-    /// has it. No FMA: a fused multiply-add rounds once where mul + add rounds twice, which would
-    /// make results depend on the CPU; plain mul and add give the same bits on every x86-64.
+    /// Whether this CPU runs the fused multiply-adds in hardware (AVX2 and FMA, x86-64 since
+    /// 2013).
+    #[cfg(target_arch = "x86_64")]
+    fn has_fma() -> bool {
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+    }
+
+    /// `y = x W + b` for `rows` rows, dispatched to an AVX2 + FMA build of the same code where
+    /// the CPU has it. Every product is added by a fused multiply-add (`mul_add`), which IEEE 754
+    /// defines as rounded once: one instruction where the CPU has FMA and the same bits from
+    /// libm's `fmaf` where it has not, so every machine computes the same actions (only slower
+    /// without it).
     pub fn dense(layer: &Layer, x: &[f32], rows: usize, y: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked just above.
+            if has_fma() {
+                // SAFETY: the CPU supports AVX2 and FMA, checked just above.
                 return unsafe { dense_avx2(layer, x, rows, y) };
             }
         }
         dense_generic(layer, x, rows, y)
     }
 
+    /// Every row's network inputs ([`super::InputMap::extend`]) appended to `out`, in an AVX2
+    /// build where the CPU has it (plain multiplies and adds: the same bits either way).
+    pub fn map_rows<'a>(
+        rows: impl Iterator<Item = &'a [f32]>,
+        d: usize,
+        map: super::InputMap,
+        out: &mut Vec<f32>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if has_fma() {
+                // SAFETY: as above.
+                return unsafe { map_rows_avx2(rows, d, map, out) };
+            }
+        }
+        map_rows_generic(rows, d, map, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn map_rows_avx2<'a>(
+        rows: impl Iterator<Item = &'a [f32]>,
+        d: usize,
+        map: super::InputMap,
+        out: &mut Vec<f32>,
+    ) {
+        map_rows_generic(rows, d, map, out)
+    }
+
+    #[inline(always)]
+    fn map_rows_generic<'a>(
+        rows: impl Iterator<Item = &'a [f32]>,
+        d: usize,
+        map: super::InputMap,
+        out: &mut Vec<f32>,
+    ) {
+        for row in rows {
+            assert_eq!(row.len(), d, "an input row is not {d} values");
+            map.extend(out, row);
+        }
+    }
+
     pub fn tanh_all(y: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx2") {
+            if has_fma() {
                 // SAFETY: as above.
                 return unsafe { tanh_avx2(y) };
             }
@@ -292,10 +427,15 @@ mod kernel {
 
     /// The first layer of raw observation rows `obs`, mapped by `map` on the fly; the same sums
     /// as mapping every value and then [`sparse_row`], value for value.
-    pub fn sparse_first(layer: &Layer, obs: &[f32], map: super::InputMap, y: &mut [f32]) {
+    pub fn sparse_first<'a>(
+        layer: &Layer,
+        obs: impl Iterator<Item = &'a [f32]>,
+        map: super::InputMap,
+        y: &mut [f32],
+    ) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx2") {
+            if has_fma() {
                 // SAFETY: as above.
                 return unsafe { sparse_first_avx2(layer, obs, map, y) };
             }
@@ -304,8 +444,13 @@ mod kernel {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn sparse_first_avx2(layer: &Layer, obs: &[f32], map: super::InputMap, y: &mut [f32]) {
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn sparse_first_avx2<'a>(
+        layer: &Layer,
+        obs: impl Iterator<Item = &'a [f32]>,
+        map: super::InputMap,
+        y: &mut [f32],
+    ) {
         sparse_first_generic(layer, obs, map, y)
     }
 
@@ -314,10 +459,16 @@ mod kernel {
     const SPARSE_TILE: usize = 4 * LANES;
 
     #[inline(always)]
-    fn sparse_first_generic(layer: &Layer, obs: &[f32], map: super::InputMap, y: &mut [f32]) {
+    pub(super) fn sparse_first_generic<'a>(
+        layer: &Layer,
+        obs: impl Iterator<Item = &'a [f32]>,
+        map: super::InputMap,
+        y: &mut [f32],
+    ) {
         let (n_in, n_out) = (layer.inputs, layer.outputs);
         let mut nz: Vec<(usize, f32)> = Vec::with_capacity(64);
-        for (row, yr) in obs.chunks_exact(n_in).zip(y.chunks_exact_mut(n_out)) {
+        for (row, yr) in obs.zip(y.chunks_exact_mut(n_out)) {
+            assert_eq!(row.len(), n_in, "an input row is not {n_in} values");
             // The row's non-zero network inputs, in input order.
             nz.clear();
             let mut keep = |i: usize, v: f32| {
@@ -334,49 +485,61 @@ mod kernel {
             }
             // Each output: its bias, then every kept input's product in input order.
             let mut c0 = 0;
+            while c0 + 2 * SPARSE_TILE <= n_out {
+                sparse_tile::<{ 2 * SPARSE_TILE }>(layer, &nz, c0, yr);
+                c0 += 2 * SPARSE_TILE;
+            }
             while c0 + SPARSE_TILE <= n_out {
-                let mut acc = [0.0f32; SPARSE_TILE];
-                acc.copy_from_slice(&layer.b[c0..c0 + SPARSE_TILE]);
-                for &(i, xv) in &nz {
-                    let w = &layer.w[i * n_out + c0..i * n_out + c0 + SPARSE_TILE];
-                    for (a, &wv) in acc.iter_mut().zip(w) {
-                        *a += xv * wv;
-                    }
-                }
-                yr[c0..c0 + SPARSE_TILE].copy_from_slice(&acc);
+                sparse_tile::<SPARSE_TILE>(layer, &nz, c0, yr);
                 c0 += SPARSE_TILE;
             }
             for (c, y) in yr.iter_mut().enumerate().skip(c0) {
                 let mut acc = layer.b[c];
                 for &(i, xv) in &nz {
-                    acc += xv * layer.w[i * n_out + c];
+                    acc = xv.mul_add(layer.w[i * n_out + c], acc);
                 }
                 *y = acc;
             }
         }
     }
 
+    /// Outputs `c0..c0 + W` of one row from its non-zero inputs `nz`: W / 8 accumulator vectors,
+    /// as many independent chains of multiply-adds (8 for a 64-wide layer).
+    #[inline(always)]
+    fn sparse_tile<const W: usize>(layer: &Layer, nz: &[(usize, f32)], c0: usize, yr: &mut [f32]) {
+        let n_out = layer.outputs;
+        let mut acc = [0.0f32; W];
+        acc.copy_from_slice(&layer.b[c0..c0 + W]);
+        for &(i, xv) in nz {
+            let w = &layer.w[i * n_out + c0..i * n_out + c0 + W];
+            for (a, &wv) in acc.iter_mut().zip(w) {
+                *a = xv.mul_add(wv, *a);
+            }
+        }
+        yr[c0..c0 + W].copy_from_slice(&acc);
+    }
+
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn dense_avx2(layer: &Layer, x: &[f32], rows: usize, y: &mut [f32]) {
         dense_generic(layer, x, rows, y)
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn tanh_avx2(y: &mut [f32]) {
         tanh_generic(y)
     }
 
     #[inline(always)]
-    fn tanh_generic(y: &mut [f32]) {
+    pub(super) fn tanh_generic(y: &mut [f32]) {
         for v in y.iter_mut() {
             *v = super::tanh(*v);
         }
     }
 
     #[inline(always)]
-    fn dense_generic(layer: &Layer, x: &[f32], rows: usize, y: &mut [f32]) {
+    pub(super) fn dense_generic(layer: &Layer, x: &[f32], rows: usize, y: &mut [f32]) {
         let (n_in, n_out) = (layer.inputs, layer.outputs);
         if n_in > SPARSE_INPUTS {
             for (xr, yr) in x
@@ -408,7 +571,7 @@ mod kernel {
         let full = rows / super::BLOCK * super::BLOCK;
         let mut r = 0;
         while r < full {
-            block::<{ super::BLOCK }>(
+            block::<{ super::BLOCK }, 2>(
                 layer,
                 &padded,
                 &bias_tail,
@@ -417,15 +580,15 @@ mod kernel {
             );
             r += super::BLOCK;
         }
-        while r < rows {
-            block::<1>(
-                layer,
-                &padded,
-                &bias_tail,
-                &x[r * n_in..],
-                &mut y[r * n_out..],
-            );
-            r += 1;
+        // The last rows in one smaller block, wider in outputs the fewer its rows: each
+        // accumulator is a chain of dependent multiply-adds, and a lone row with only two of
+        // them waits on the latency of each (a robot's batch of one, and a policy's last rows).
+        let (x, y) = (&x[r * n_in..], &mut y[r * n_out..]);
+        match rows - r {
+            3 => block::<3, 2>(layer, &padded, &bias_tail, x, y),
+            2 => block::<2, 4>(layer, &padded, &bias_tail, x, y),
+            1 => block::<1, 4>(layer, &padded, &bias_tail, x, y),
+            _ => {}
         }
     }
 
@@ -450,16 +613,24 @@ mod kernel {
                 *at = *bias[t];
             }
         }
-        let xs: [&[f32]; R] = std::array::from_fn(|r| &x[r * n_in..(r + 1) * n_in]);
+        if n_in == 0 {
+            return acc;
+        }
+        // Checked once here, so that the loop below indexes without a test per load (bounds
+        // checks and the registers they hold were a third of this loop's instructions).
+        assert!(x.len() >= R * n_in, "{R} rows of {n_in} inputs");
+        assert!(c0 + T * LANES <= stride && w.len() >= (n_in - 1) * stride + c0 + T * LANES);
         for i in 0..n_in {
-            let wrow = &w[i * stride + c0..i * stride + c0 + T * LANES];
+            // SAFETY: i * stride + c0 + T * LANES <= (n_in - 1) * stride + c0 + T * LANES <=
+            // w.len(), and r * n_in + i < R * n_in <= x.len(), both asserted above.
+            let wrow = unsafe { w.get_unchecked(i * stride + c0..i * stride + c0 + T * LANES) };
             let wv: [&[f32; LANES]; T] =
                 std::array::from_fn(|t| wrow[t * LANES..(t + 1) * LANES].try_into().unwrap());
-            for (a, xr) in acc.iter_mut().zip(&xs) {
-                let xv = xr[i];
+            for (r, a) in acc.iter_mut().enumerate() {
+                let xv = unsafe { *x.get_unchecked(r * n_in + i) };
                 for (at, wt) in a.iter_mut().zip(&wv) {
                     for j in 0..LANES {
-                        at[j] += xv * wt[j];
+                        at[j] = xv.mul_add(wt[j], at[j]);
                     }
                 }
             }
@@ -467,8 +638,9 @@ mod kernel {
         acc
     }
 
+    /// R rows through a layer, `T` runs of 8 outputs at a time (R x T accumulator vectors).
     #[inline(always)]
-    fn block<const R: usize>(
+    fn block<const R: usize, const T: usize>(
         layer: &Layer,
         padded: &[f32],
         bias_tail: &[f32; LANES],
@@ -478,16 +650,18 @@ mod kernel {
         let (n_in, n_out) = (layer.inputs, layer.outputs);
         let bias = |c: usize| -> &[f32; LANES] { layer.b[c..c + LANES].try_into().unwrap() };
         let mut c0 = 0;
-        while c0 + 2 * LANES <= n_out {
-            let acc = run::<R, 2>(&layer.w, n_out, c0, [bias(c0), bias(c0 + LANES)], n_in, x);
+        while c0 + T * LANES <= n_out {
+            let biases: [&[f32; LANES]; T] = std::array::from_fn(|t| bias(c0 + t * LANES));
+            let acc = run::<R, T>(&layer.w, n_out, c0, biases, n_in, x);
             for (r, a) in acc.iter().enumerate() {
-                let out = &mut y[r * n_out + c0..r * n_out + c0 + 2 * LANES];
-                out[..LANES].copy_from_slice(&a[0]);
-                out[LANES..].copy_from_slice(&a[1]);
+                let out = &mut y[r * n_out + c0..r * n_out + c0 + T * LANES];
+                for (o, at) in out.chunks_exact_mut(LANES).zip(a) {
+                    o.copy_from_slice(at);
+                }
             }
-            c0 += 2 * LANES;
+            c0 += T * LANES;
         }
-        if c0 + LANES <= n_out {
+        while c0 + LANES <= n_out {
             let acc = run::<R, 1>(&layer.w, n_out, c0, [bias(c0)], n_in, x);
             for (r, a) in acc.iter().enumerate() {
                 y[r * n_out + c0..r * n_out + c0 + LANES].copy_from_slice(&a[0]);
@@ -511,18 +685,35 @@ mod kernel {
         let n_out = layer.outputs;
         for_each_nonzero(x, |i, xv| {
             for (d, &wv) in y.iter_mut().zip(&layer.w[i * n_out..(i + 1) * n_out]) {
-                *d += xv * wv;
+                *d = xv.mul_add(wv, *d);
             }
         });
     }
 
-    /// `f(i, x[i])` for every non-zero `x[i]`, in order; runs of eight zeros cost one test.
+    /// `f(i, x[i])` for every non-zero `x[i]`, in order; runs of 32 zeros cost one test.
     #[inline(always)]
     pub(super) fn for_each_nonzero(x: &[f32], mut f: impl FnMut(usize, f32)) {
-        let mut chunks = x.chunks_exact(LANES);
+        const RUN: usize = 4 * LANES;
+        let mut runs = x.chunks_exact(RUN);
         let mut i0 = 0;
+        for run in &mut runs {
+            if !super::all_zero(run) {
+                for (k, c) in run.chunks_exact(LANES).enumerate() {
+                    if super::all_zero(c) {
+                        continue;
+                    }
+                    for (j, &v) in c.iter().enumerate() {
+                        if v != 0.0 {
+                            f(i0 + k * LANES + j, v);
+                        }
+                    }
+                }
+            }
+            i0 += RUN;
+        }
+        let mut chunks = runs.remainder().chunks_exact(LANES);
         for c in &mut chunks {
-            if !c.iter().all(|&v| v == 0.0) {
+            if !super::all_zero(c) {
                 for (k, &v) in c.iter().enumerate() {
                     if v != 0.0 {
                         f(i0 + k, v);
@@ -539,35 +730,106 @@ mod kernel {
     }
 }
 
+/// log(1 + x), within 3 f32 epsilons (relative) of libm's `log1pf` for x >= 0 (sensor densities
+/// and camera counts) in a few multiplies and adds, where libm's call was 9 % of mainland
+/// inference; libm's for x < 0. Plain multiplies and adds, so every build computes the same bits.
+#[inline]
+pub fn log1p(x: f32) -> f32 {
+    if x.is_nan() || x < 0.0 || x == f32::INFINITY {
+        return x.ln_1p();
+    }
+    log1p_finite(x)
+}
+
+/// [`log1p`] of a finite x >= 0, without a branch (selects only), so that a loop over a run of
+/// values becomes vector code.
+#[inline(always)]
+fn log1p_finite(x: f32) -> f32 {
+    // u = 1 + x rounded; log1p(x) = log(u) * x / (u - 1) corrects that rounding (Goldberg's
+    // "What every computer scientist should know", theorem 4), and is x itself when u = 1.
+    let u = 1.0 + x;
+    // u = m * 2^e with m in [sqrt(1/2), sqrt(2)); log(m) by Cephes' `logf` polynomial.
+    let bits = u.to_bits();
+    let e = ((bits >> 23) as i32) - 127;
+    let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    let high = m > std::f32::consts::SQRT_2;
+    let m = if high { m * 0.5 } else { m };
+    let e = if high { e + 1 } else { e };
+    let f = m - 1.0;
+    let z = f * f;
+    let mut p = 7.037_683_6e-2 * f - 1.151_461e-1;
+    p = p * f + 1.167_699_9e-1;
+    p = p * f - 1.242_014_1e-1;
+    p = p * f + 1.424_932_3e-1;
+    p = p * f - 1.666_805_8e-1;
+    p = p * f + 2.000_071_4e-1;
+    p = p * f - 2.499_999_4e-1;
+    p = p * f + 3.333_333_1e-1;
+    let fe = e as f32;
+    let y = p * f * z + (-2.121_944_4e-4 * fe) - 0.5 * z;
+    let log_u = f + y + 0.693_359_4 * fe;
+    if u == 1.0 { x } else { log_u * (x / (u - 1.0)) }
+}
+
+/// [`tanh`] of every value, in the vector kernel where the CPU has one.
+pub fn tanh_slice(y: &mut [f32]) {
+    kernel::tanh_all(y)
+}
+
+/// The range past which f32 tanh is +-1, and the odd numerator and even denominator of the
+/// rational approximation below.
+const TANH_CLAMP: f32 = 7.905_311;
+const TANH_P: [f32; 7] = [
+    4.893_524_6e-3,
+    6.372_619_3e-4,
+    1.485_722_4e-5,
+    5.122_297e-8,
+    -8.604_672e-11,
+    2.000_188e-13,
+    -2.760_768_5e-16,
+];
+const TANH_Q: [f32; 4] = [4.893_525e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+
 /// tanh as a rational function (the minimax approximation Eigen uses for f32, accurate to a few
-/// ulp), branch-free so that it vectorises: libm's tanh was most of a forward pass. Every build
-/// computes the same bits, since it uses only +, *, / and min/max.
+/// ulp), branch-free so that it vectorises: libm's tanh was most of a forward pass. Horner's rule
+/// by fused multiply-adds, correctly rounded by definition, so every build computes the same
+/// bits (one instruction each on a CPU with FMA).
 #[inline]
 pub fn tanh(x: f32) -> f32 {
-    const CLAMP: f32 = 7.905_311;
-    const A1: f32 = 4.893_524_6e-3;
-    const A3: f32 = 6.372_619_3e-4;
-    const A5: f32 = 1.485_722_4e-5;
-    const A7: f32 = 5.122_297e-8;
-    const A9: f32 = -8.604_672e-11;
-    const A11: f32 = 2.000_188e-13;
-    const A13: f32 = -2.760_768_5e-16;
-    const B0: f32 = 4.893_525e-3;
-    const B2: f32 = 2.268_434_6e-3;
-    const B4: f32 = 1.185_347_1e-4;
-    const B6: f32 = 1.198_258_4e-6;
-    let x = x.clamp(-CLAMP, CLAMP);
+    let x = x.clamp(-TANH_CLAMP, TANH_CLAMP);
     let x2 = x * x;
-    let mut p = x2 * A13 + A11;
-    p = x2 * p + A9;
-    p = x2 * p + A7;
-    p = x2 * p + A5;
-    p = x2 * p + A3;
-    p = x2 * p + A1;
+    let [a1, a3, a5, a7, a9, a11, a13] = TANH_P;
+    let [b0, b2, b4, b6] = TANH_Q;
+    let mut p = x2.mul_add(a13, a11);
+    p = x2.mul_add(p, a9);
+    p = x2.mul_add(p, a7);
+    p = x2.mul_add(p, a5);
+    p = x2.mul_add(p, a3);
+    p = x2.mul_add(p, a1);
     p *= x;
-    let mut q = x2 * B6 + B4;
-    q = x2 * q + B2;
-    q = x2 * q + B0;
+    let mut q = x2.mul_add(b6, b4);
+    q = x2.mul_add(q, b2);
+    q = x2.mul_add(q, b0);
+    p / q
+}
+
+/// [`tanh`] as the first kernel computed it, a multiply and an add per term: the benchmark
+/// baseline's activation (within an ulp or two of [`tanh`]).
+fn tanh_unfused(x: f32) -> f32 {
+    let x = x.clamp(-TANH_CLAMP, TANH_CLAMP);
+    let x2 = x * x;
+    let [a1, a3, a5, a7, a9, a11, a13] = TANH_P;
+    let [b0, b2, b4, b6] = TANH_Q;
+    let mut p = x2 * a13 + a11;
+    p = x2 * p + a9;
+    p = x2 * p + a7;
+    p = x2 * p + a5;
+    p = x2 * p + a3;
+    p = x2 * p + a1;
+    p *= x;
+    let mut q = x2 * b6 + b4;
+    q = x2 * q + b2;
+    q = x2 * q + b0;
     p / q
 }
 
@@ -583,6 +845,84 @@ pub struct Scratch {
 
 #[cfg(test)]
 mod tests {
+    use super::{InputMap, Layer, kernel};
+
+    fn layer(inputs: usize, outputs: usize, seed: u32) -> Layer {
+        // A fixed pseudo-random fill with every sign and a spread of magnitudes.
+        let mut state = seed;
+        let mut next = move || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
+        };
+        Layer {
+            inputs,
+            outputs,
+            w: (0..inputs * outputs).map(|_| next() * 0.3).collect(),
+            b: (0..outputs).map(|_| next() * 0.1).collect(),
+        }
+    }
+
+    /// The build chosen at run time (FMA instructions on this CPU) and the portable build (libm's
+    /// `fmaf` on a CPU without them) give the same bits: an action does not depend on the machine.
+    #[test]
+    fn hardware_and_portable_builds_compute_the_same_bits() {
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (n_in, n_out, rows) in [(27, 64, 7), (64, 64, 9), (64, 3, 5), (903, 64, 3)] {
+            let l = layer(n_in, n_out, (n_in * n_out) as u32);
+            let probe = layer(rows, n_in, 99);
+            // Inputs with zeros among them, as sensor densities and camera cells have.
+            let x: Vec<f32> = probe
+                .w
+                .iter()
+                .map(|&v| if v < 0.0 { 0.0 } else { v * 3.0 })
+                .collect();
+            let mut fast = vec![0.0f32; rows * n_out];
+            let mut portable = fast.clone();
+            kernel::dense(&l, &x, rows, &mut fast);
+            kernel::dense_generic(&l, &x, rows, &mut portable);
+            assert_eq!(bits(&fast), bits(&portable), "dense {n_in} -> {n_out}");
+            if kernel::is_sparse(&l) {
+                let map = InputMap {
+                    features: super::Features::Log1pSensors,
+                    sensors: n_in,
+                };
+                kernel::sparse_first(&l, x.chunks_exact(n_in), map, &mut fast);
+                kernel::sparse_first_generic(&l, x.chunks_exact(n_in), map, &mut portable);
+                assert_eq!(bits(&fast), bits(&portable), "sparse {n_in} -> {n_out}");
+            }
+            let mut t = fast.iter().map(|v| v * 4.0).collect::<Vec<_>>();
+            let mut u = t.clone();
+            kernel::tanh_all(&mut t);
+            kernel::tanh_generic(&mut u);
+            assert_eq!(bits(&t), bits(&u), "tanh");
+        }
+    }
+
+    #[test]
+    fn log1p_matches_libm() {
+        let mut worst = 0.0f32;
+        let mut x = 1e-30f32;
+        while x < 1e6 {
+            let (got, want) = (super::log1p(x), x.ln_1p());
+            worst = worst.max((got - want).abs() / want);
+            x *= 1.0001;
+        }
+        assert!(worst < 3.0 * f32::EPSILON, "worst relative error {worst}");
+        assert_eq!(super::log1p(0.0), 0.0);
+        assert_eq!(super::log1p(-0.5), (-0.5f32).ln_1p());
+        assert!(super::log1p(f32::NAN).is_nan());
+        assert_eq!(super::log1p(f32::INFINITY), f32::INFINITY);
+    }
+
+    /// `squash` row by row and the batched actions apply the same tanh.
+    #[test]
+    fn tanh_slice_equals_tanh() {
+        let mut v: Vec<f32> = (-4000..4000).map(|i| i as f32 * 3e-3).collect();
+        let want: Vec<u32> = v.iter().map(|&x| super::tanh(x).to_bits()).collect();
+        super::tanh_slice(&mut v);
+        assert_eq!(v.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), want);
+    }
+
     #[test]
     fn rational_tanh_matches_libm() {
         let mut worst = 0.0f32;

@@ -172,8 +172,16 @@ impl Policy {
     /// Maps a pre-squash sample into the action ranges.
     pub fn squash(&self, u: &[f32], action: &mut [f32]) {
         for c in 0..self.spec.act_dim {
+            action[c] = crate::mlp::tanh(u[c]);
+        }
+        self.stretch(action);
+    }
+
+    /// tanh values in [-1, 1] onto the action ranges.
+    fn stretch(&self, t: &mut [f32]) {
+        for c in 0..self.spec.act_dim {
             let (lo, hi) = (self.spec.low[c], self.spec.high[c]);
-            action[c] = lo + (hi - lo) * 0.5 * (u[c].tanh() + 1.0);
+            t[c] = lo + (hi - lo) * 0.5 * (t[c] + 1.0);
         }
     }
 
@@ -187,13 +195,30 @@ impl Policy {
     /// Deterministic actions (the squashed mean) of each input row of `obs`, for evaluation and
     /// deployment. A row's action is bit-identical whatever else shares the batch.
     pub fn act_batch(&self, obs: &[f32], actions: &mut [f32], scratch: &mut Scratch) {
+        let d = self.spec.input_dim();
+        assert_eq!(obs.len() % d, 0, "input is not whole rows of {d}");
+        self.act_picked(obs.chunks_exact(d), actions, scratch)
+    }
+
+    /// [`Policy::act_batch`] of input rows taken where they lie, each [`PolicySpec::input_dim`]
+    /// long: a policy's agents among a batch's rows, without copying their observations.
+    pub fn act_picked<'a>(
+        &self,
+        rows: impl ExactSizeIterator<Item = &'a [f32]> + Clone,
+        actions: &mut [f32],
+        scratch: &mut Scratch,
+    ) {
         let a = self.spec.act_dim;
         let mut means = std::mem::take(&mut scratch.means);
-        means.clear();
         means.resize(actions.len(), 0.0);
-        self.mean_batch(obs, &mut means, scratch);
-        for (u, act) in means.chunks_exact(a).zip(actions.chunks_exact_mut(a)) {
-            self.squash(u, act);
+        self.actor
+            .forward_picked(rows, self.spec.input_map(), scratch, &mut means);
+        // The squash's tanh over every row at once, in the vector kernel: the same bits as
+        // `squash` row by row.
+        crate::mlp::tanh_slice(&mut means);
+        for (t, act) in means.chunks_exact_mut(a).zip(actions.chunks_exact_mut(a)) {
+            self.stretch(t);
+            act.copy_from_slice(t);
         }
         scratch.means = means;
     }

@@ -61,11 +61,19 @@ impl TeamController {
                 if rows.is_empty() {
                     continue;
                 }
-                let spec = &self.policies[p].spec;
-                spec.gather_inputs(batch, out, rows.iter().copied(), &mut self.obs);
-                self.act.clear();
+                let policy = &self.policies[p];
                 self.act.resize(rows.len() * ACTION_DIM, 0.0);
-                self.policies[p].act_batch(&self.obs, &mut self.act, &mut self.scratch);
+                if policy.spec.slot_input {
+                    policy
+                        .spec
+                        .gather_inputs(batch, out, rows.iter().copied(), &mut self.obs);
+                    policy.act_batch(&self.obs, &mut self.act, &mut self.scratch);
+                } else {
+                    // Straight from the observations: no copy of a drone's 903 values per row.
+                    let (obs, dim) = (&out.obs[s], batch.obs_dim(s));
+                    let picked = rows.iter().map(|&r| &obs[r * dim..(r + 1) * dim]);
+                    policy.act_picked(picked, &mut self.act, &mut self.scratch);
+                }
                 for (j, &row) in rows.iter().enumerate() {
                     actions[s][row * ACTION_DIM..(row + 1) * ACTION_DIM]
                         .copy_from_slice(&self.act[j * ACTION_DIM..(j + 1) * ACTION_DIM]);

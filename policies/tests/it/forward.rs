@@ -122,7 +122,7 @@ fn test_policies(noise: &mut Noise) -> Vec<(Policy, f32)> {
     out
 }
 
-/// The blocked kernel gives every row exactly the bits of the previous one-row kernel, for batch
+/// The blocked kernel gives every row exactly the bits of the one-row reference, for batch
 /// sizes that fill whole blocks, leave a remainder, or are a single row.
 #[test]
 fn blocked_kernel_is_bit_identical_to_one_row_at_a_time_for_any_batch() {
@@ -134,7 +134,7 @@ fn blocked_kernel_is_bit_identical_to_one_row_at_a_time_for_any_batch() {
         let mut reference = vec![0.0f32; 64 * 3];
         let mut scratch = Scratch::default();
         for r in 0..64 {
-            p.actor.forward_row_axpy(
+            p.actor.forward_row_reference(
                 &obs[r * dim..(r + 1) * dim],
                 map,
                 &mut scratch,

@@ -9,7 +9,12 @@ use std::time::Instant;
 #[test]
 fn ppo_raises_the_dense_reward_of_loose_rovers() {
     let scenario = Scenario::load("loose").unwrap();
-    let mut ppo = PpoTrainer::new(&scenario, Species::Rover, PpoConfig::default(), 7).unwrap();
+    // Trained on the reward it is judged by (the default trains on the team's increments).
+    let cfg = PpoConfig {
+        reward: env_sim::RewardKind::Dense,
+        ..PpoConfig::default()
+    };
+    let mut ppo = PpoTrainer::new(&scenario, Species::Rover, cfg, 7).unwrap();
     let before = evaluate_dense(&scenario, ppo.policy(), 16, 1_000_000).unwrap();
     let start = Instant::now();
     let mut curve = Vec::new();

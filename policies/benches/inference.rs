@@ -76,54 +76,94 @@ fn inference(c: &mut Criterion) {
 }
 
 /// A mainland generation as the mainland runs it: 16 policies per species shared among the rows
-/// (each team draws its slots from the islands), the previous one-row axpy kernel against rows
-/// grouped by policy through the blocked kernel (`TeamController`).
+/// (each team draws its slots from the islands).
+struct Generation {
+    batch: EnvBatch,
+    out: env_sim::StepOutput,
+    policies: Vec<Policy>,
+    assignment: env_sim::PerSpecies<Vec<usize>>,
+}
+
+impl Generation {
+    fn new() -> Generation {
+        let scenario = Scenario::load("loose").unwrap();
+        let (batch, out) = generation_obs(&scenario);
+        let mut noise = Noise::new(2);
+        let policies: Vec<Policy> = Species::ALL
+            .iter()
+            .flat_map(|&s| {
+                let spec = PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN)
+                    .with_features(policies::Features::Log1pSensors);
+                (0..16).map(move |_| spec.clone()).collect::<Vec<_>>()
+            })
+            .map(|spec| Policy::new(spec, &mut noise))
+            .collect();
+        let assignment = env_sim::PerSpecies::from_fn(|s| {
+            (0..batch.agent_count(s))
+                .map(|_| s.index() * 16 + noise.below(16))
+                .collect::<Vec<usize>>()
+        });
+        Generation {
+            batch,
+            out,
+            policies,
+            assignment,
+        }
+    }
+
+    fn rows(&self) -> usize {
+        Species::ALL
+            .iter()
+            .map(|&s| self.batch.agent_count(s))
+            .sum()
+    }
+
+    /// Every row's action by the first kernel, as the mainland first ran it: one row at a time,
+    /// mul then add, libm's log1p and, in the squash, libm's tanh.
+    fn first_kernel(&self, scratch: &mut Scratch, actions: &mut env_sim::PerSpecies<Vec<f32>>) {
+        for s in Species::ALL {
+            let dim = self.batch.obs_dim(s);
+            for (r, &p) in self.assignment[s].iter().enumerate() {
+                let pol = &self.policies[p];
+                let mut u = [0.0f32; 3];
+                pol.actor.forward_row_axpy(
+                    &self.out.obs[s][r * dim..(r + 1) * dim],
+                    pol.spec.input_map(),
+                    scratch,
+                    &mut u,
+                );
+                for (c, a) in actions[s][r * 3..(r + 1) * 3].iter_mut().enumerate() {
+                    let (lo, hi) = (pol.spec.low[c], pol.spec.high[c]);
+                    *a = lo + (hi - lo) * 0.5 * (u[c].tanh() + 1.0);
+                }
+            }
+        }
+    }
+
+    fn controller(&self) -> TeamController {
+        TeamController::new(self.policies.clone(), self.assignment.clone())
+    }
+}
+
+/// The first one-row kernel against rows grouped by policy through the blocked kernel
+/// (`TeamController`), each timed alone.
 fn mainland_rows(c: &mut Criterion) {
-    let scenario = Scenario::load("loose").unwrap();
-    let (batch, out) = generation_obs(&scenario);
-    let mut noise = Noise::new(2);
+    let g = Generation::new();
+    let rows = g.rows();
     let mut group = c.benchmark_group("mainland");
-    let policies: Vec<Policy> = Species::ALL
-        .iter()
-        .flat_map(|&s| {
-            let spec = PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN)
-                .with_features(policies::Features::Log1pSensors);
-            (0..16).map(move |_| spec.clone()).collect::<Vec<_>>()
-        })
-        .map(|spec| Policy::new(spec, &mut noise))
-        .collect();
-    let assignment = env_sim::PerSpecies::from_fn(|s| {
-        (0..batch.agent_count(s))
-            .map(|_| s.index() * 16 + noise.below(16))
-            .collect::<Vec<usize>>()
-    });
-    let rows: usize = Species::ALL.iter().map(|&s| batch.agent_count(s)).sum();
     group.throughput(Throughput::Elements(rows as u64));
-    let mut actions = batch.new_actions();
+    let mut actions = g.batch.new_actions();
     group.bench_function(format!("axpy-per-row/{rows}rows"), |b| {
         let mut scratch = Scratch::default();
         b.iter(|| {
-            for s in Species::ALL {
-                let dim = batch.obs_dim(s);
-                for (r, &p) in assignment[s].iter().enumerate() {
-                    let pol = &policies[p];
-                    let mut u = [0.0f32; 3];
-                    pol.actor.forward_row_axpy(
-                        &out.obs[s][r * dim..(r + 1) * dim],
-                        pol.spec.input_map(),
-                        &mut scratch,
-                        &mut u,
-                    );
-                    pol.squash(&u, &mut actions[s][r * 3..(r + 1) * 3]);
-                }
-            }
+            g.first_kernel(&mut scratch, &mut actions);
             std::hint::black_box(actions[Species::Rover][0])
         })
     });
-    let mut controller = TeamController::new(policies.clone(), assignment.clone());
+    let mut controller = g.controller();
     group.bench_function(format!("blocked-by-policy/{rows}rows"), |b| {
         b.iter(|| {
-            controller.act(&batch, &out, &mut actions);
+            controller.act(&g.batch, &g.out, &mut actions);
             std::hint::black_box(actions[Species::Rover][0])
         })
     });
@@ -134,43 +174,11 @@ fn mainland_rows(c: &mut Criterion) {
 /// blocked one taken turn about, so that a machine whose speed drifts (a shared host) slows
 /// both alike; the median and quartiles of the per-round ratios.
 fn mainland_ratio() {
-    let scenario = Scenario::load("loose").unwrap();
-    let (batch, out) = generation_obs(&scenario);
-    let mut noise = Noise::new(2);
-    let policies: Vec<Policy> = Species::ALL
-        .iter()
-        .flat_map(|&s| {
-            let spec = PolicySpec::for_scenario(&scenario, s, &DEFAULT_HIDDEN)
-                .with_features(policies::Features::Log1pSensors);
-            (0..16).map(move |_| spec.clone()).collect::<Vec<_>>()
-        })
-        .map(|spec| Policy::new(spec, &mut noise))
-        .collect();
-    let assignment = env_sim::PerSpecies::from_fn(|s| {
-        (0..batch.agent_count(s))
-            .map(|_| s.index() * 16 + noise.below(16))
-            .collect::<Vec<usize>>()
-    });
-    let rows: usize = Species::ALL.iter().map(|&s| batch.agent_count(s)).sum();
-    let mut actions = batch.new_actions();
+    let g = Generation::new();
+    let rows = g.rows();
+    let mut actions = g.batch.new_actions();
     let mut scratch = Scratch::default();
-    let mut one_row = |actions: &mut env_sim::PerSpecies<Vec<f32>>| {
-        for s in Species::ALL {
-            let dim = batch.obs_dim(s);
-            for (r, &p) in assignment[s].iter().enumerate() {
-                let pol = &policies[p];
-                let mut u = [0.0f32; 3];
-                pol.actor.forward_row_axpy(
-                    &out.obs[s][r * dim..(r + 1) * dim],
-                    pol.spec.input_map(),
-                    &mut scratch,
-                    &mut u,
-                );
-                pol.squash(&u, &mut actions[s][r * 3..(r + 1) * 3]);
-            }
-        }
-    };
-    let mut controller = TeamController::new(policies.clone(), assignment.clone());
+    let mut controller = g.controller();
     let time = |f: &mut dyn FnMut()| {
         let start = std::time::Instant::now();
         for _ in 0..4 {
@@ -180,8 +188,8 @@ fn mainland_ratio() {
     };
     let (mut ratios, mut old_rate, mut new_rate) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..400 {
-        let a = time(&mut || one_row(&mut actions));
-        let b = time(&mut || controller.act(&batch, &out, &mut actions));
+        let a = time(&mut || g.first_kernel(&mut scratch, &mut actions));
+        let b = time(&mut || controller.act(&g.batch, &g.out, &mut actions));
         ratios.push(a / b);
         old_rate.push(rows as f64 / a);
         new_rate.push(rows as f64 / b);
@@ -195,9 +203,9 @@ fn mainland_ratio() {
     let (_, o, _) = quartiles(&mut old_rate);
     let (_, n, _) = quartiles(&mut new_rate);
     println!(
-        "mainland/ratio: blocked kernel against the one-row kernel, {rows} rows, 400 interleaved \
-         rounds: median {r2:.2}x (quartiles {r1:.2}x to {r3:.2}x); median rates {:.3} M and {:.3} M \
-         rows/s",
+        "mainland/ratio: blocked kernel against the first one-row kernel, {rows} rows, 400 \
+         interleaved rounds: median {r2:.2}x (quartiles {r1:.2}x to {r3:.2}x); median rates \
+         {:.3} M and {:.3} M rows/s",
         o / 1e6,
         n / 1e6
     );

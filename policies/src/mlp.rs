@@ -103,7 +103,7 @@ impl Mlp {
     /// a policy's agent rows straight from a batch's observations, without gathering them.
     pub fn forward_picked<'a>(
         &self,
-        rows: impl ExactSizeIterator<Item = &'a [f32]> + Clone,
+        rows: impl ExactSizeIterator<Item = &'a [f32]>,
         map: InputMap,
         scratch: &mut Scratch,
         out: &mut [f32],

@@ -204,7 +204,7 @@ impl Policy {
     /// long: a policy's agents among a batch's rows, without copying their observations.
     pub fn act_picked<'a>(
         &self,
-        rows: impl ExactSizeIterator<Item = &'a [f32]> + Clone,
+        rows: impl ExactSizeIterator<Item = &'a [f32]>,
         actions: &mut [f32],
         scratch: &mut Scratch,
     ) {

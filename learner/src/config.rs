@@ -314,6 +314,7 @@ impl TrainConfig {
         cfg.ppo.slot_input.clear();
         cfg.ppo.scale_rewards = false;
         cfg.ppo.reward = env_sim::RewardKind::Dense;
+        cfg.ppo.critic_time = false;
         cfg
     }
 

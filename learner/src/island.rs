@@ -79,7 +79,7 @@ impl Candidate {
             let mut noise = self.noise;
             let critic = self
                 .critic
-                .unwrap_or_else(|| Critic::new(&self.policy.spec, &mut noise));
+                .unwrap_or_else(|| Critic::new(&self.policy.spec, cfg.ppo.critic_time, &mut noise));
             (self.policy, critic)
         } else {
             let mut trainer = PpoTrainer::with_partners(

@@ -303,15 +303,23 @@ pub struct Critic {
     #[cfg(feature = "train")]
     #[serde(default)]
     pub curiosity: Option<crate::curiosity::Curiosity>,
+    /// The critic also reads the fraction of the episode gone, t / T, after the policy's
+    /// inputs (`ppo.critic_time`). The actor never does: it acts on the observation alone.
+    #[serde(default)]
+    pub time_input: bool,
 }
 
 impl Critic {
-    pub fn new(spec: &PolicySpec, noise: &mut Noise) -> Critic {
+    /// A fresh critic for `spec`'s policy, reading the episode's time too when `time_input`.
+    pub fn new(spec: &PolicySpec, time_input: bool, noise: &mut Noise) -> Critic {
+        let mut sizes = spec.critic_sizes();
+        sizes[0] += usize::from(time_input);
         Critic {
-            net: Mlp::new(&spec.critic_sizes(), 1.0, noise),
+            net: Mlp::new(&sizes, 1.0, noise),
             reward_scale: 0.0,
             #[cfg(feature = "train")]
             curiosity: None,
+            time_input,
         }
     }
 
@@ -352,7 +360,8 @@ impl Critic {
         self.reward_scale.max(1e-3)
     }
 
-    /// Values of each row of `obs`, with the policy's input map.
+    /// Values of each row of `obs` (with t / T appended to each row when the critic reads the
+    /// time), with the policy's input map.
     pub fn values(&self, obs: &[f32], map: InputMap, scratch: &mut Scratch, out: &mut [f32]) {
         self.net.forward_rows(obs, map, scratch, out);
     }

@@ -47,6 +47,14 @@ pub struct PpoConfig {
     /// eta of the intrinsic curiosity module (the ICM baseline): each transition's reward gains
     /// eta * 0.5 * ||f(phi(s), a) - phi(s')||^2 (see `curiosity`). 0, the default, is no module.
     pub curiosity: f32,
+    /// The critic also reads the fraction of the episode gone, t / T (the actor does not: it
+    /// acts on the observation alone, as the rules give it). Episodes end at a fixed T, so the
+    /// return still to come depends on the time left, which no observation holds; a critic
+    /// without it averages over every time an observation can occur, and a rover that burns
+    /// its energy early is judged against rovers that reach the same energy late (Pardo et
+    /// al. 2018, "Time limits in reinforcement learning"). Training-only: bundles and the
+    /// agent nodes are unchanged. `false` is the paper's critic.
+    pub critic_time: bool,
     pub hidden: Vec<usize>,
 }
 
@@ -69,6 +77,7 @@ impl Default for PpoConfig {
             // training config's `[ppo]` table takes its missing fields from here.
             envs: 4,
             curiosity: 0.0,
+            critic_time: false,
             hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
         }
     }
@@ -251,7 +260,7 @@ impl PpoTrainer {
             .with_features(cfg.features)
             .with_slot_input(cfg.slot_input.contains(&s));
         let policy = Policy::new(spec.clone(), &mut noise);
-        let critic = Critic::new(&spec, &mut noise);
+        let critic = Critic::new(&spec, cfg.critic_time, &mut noise);
         PpoTrainer::with_policy(scenario, policy, Some(critic), cfg, noise.fork())
     }
 
@@ -286,7 +295,11 @@ impl PpoTrainer {
                 policy.spec, want
             )));
         }
-        let critic = critic.unwrap_or_else(|| Critic::new(&policy.spec, &mut noise));
+        // A critic of the other kind (a run resumed under a changed `critic_time`) is
+        // replaced: it is a training aid, and the policy it judged carries over unchanged.
+        let critic = critic
+            .filter(|c| c.time_input == cfg.critic_time)
+            .unwrap_or_else(|| Critic::new(&policy.spec, cfg.critic_time, &mut noise));
         let device = Device::Cpu;
         let actor_vars = TrainableMlp::from_mlp(&policy.actor, &device)?;
         let critic_vars = TrainableMlp::from_mlp(&critic.net, &device)?;
@@ -397,8 +410,14 @@ impl PpoTrainer {
         let mut live_obs: Vec<f32> = Vec::with_capacity(rows * dim);
         let mut means: Vec<f32> = Vec::with_capacity(rows * a);
         let mut values: Vec<f32> = Vec::with_capacity(rows);
+        // With `critic_time`: the critic's rows (the inputs, then t / T) and, per sample, the
+        // time's network input for the optimiser.
+        let timed = self.critic.time_input;
+        let mut critic_obs: Vec<f32> = Vec::new();
+        let mut time_buf = vec![0.0f32; if timed { steps * rows } else { 0 }];
         let mut reward_sum = 0.0f64;
         for t in 0..steps {
+            let time = t as f32 / steps as f32;
             live.clear();
             live_obs.clear();
             for r in 0..rows {
@@ -420,8 +439,18 @@ impl PpoTrainer {
             self.policy
                 .actor
                 .forward_rows(&live_obs, map, &mut self.scratch, &mut means);
-            self.critic
-                .values(&live_obs, map, &mut self.scratch, &mut values);
+            if timed {
+                critic_obs.clear();
+                for row in live_obs.chunks_exact(dim) {
+                    critic_obs.extend_from_slice(row);
+                    critic_obs.push(time);
+                }
+                self.critic
+                    .values(&critic_obs, map, &mut self.scratch, &mut values);
+            } else {
+                self.critic
+                    .values(&live_obs, map, &mut self.scratch, &mut values);
+            }
             for (j, &r) in live.iter().enumerate() {
                 let k = t * rows + r;
                 let o = &live_obs[j * dim..(j + 1) * dim];
@@ -433,6 +462,9 @@ impl PpoTrainer {
                     *dst = map.apply(i, v);
                 }
                 value[k] = values[j];
+                if timed {
+                    time_buf[k] = map.apply(dim, time);
+                }
                 let mean = &means[j * a..(j + 1) * a];
                 let u = &mut u_buf[k * a..(k + 1) * a];
                 for c in 0..a {
@@ -506,6 +538,7 @@ impl PpoTrainer {
         let idx: Vec<usize> = (0..steps * rows).filter(|&k| valid[k]).collect();
         let mut roll = Rollout {
             obs: Vec::with_capacity(idx.len() * dim),
+            time: Vec::with_capacity(if timed { idx.len() } else { 0 }),
             u: Vec::with_capacity(idx.len() * a),
             logp: Vec::with_capacity(idx.len()),
             adv: Vec::with_capacity(idx.len()),
@@ -515,6 +548,9 @@ impl PpoTrainer {
         };
         for &k in &idx {
             roll.obs.extend_from_slice(&obs_buf[k * dim..(k + 1) * dim]);
+            if timed {
+                roll.time.push(time_buf[k]);
+            }
             roll.u.extend_from_slice(&u_buf[k * a..(k + 1) * a]);
             roll.logp.push(logp[k]);
             roll.adv.push(adv[k]);
@@ -542,6 +578,11 @@ impl PpoTrainer {
         let old_logp = Tensor::from_slice(&roll.logp, n, dev)?;
         let adv = Tensor::from_slice(&roll.adv, n, dev)?;
         let ret = Tensor::from_slice(&roll.returns, n, dev)?;
+        let time = if roll.time.is_empty() {
+            None
+        } else {
+            Some(Tensor::from_slice(&roll.time, (n, 1), dev)?)
+        };
         let half_log_tau = 0.5 * std::f64::consts::TAU.ln();
         let mut order: Vec<u32> = (0..n as u32).collect();
         let (mut pl_sum, mut vl_sum, mut count) = (0.0f64, 0.0f64, 0usize);
@@ -572,7 +613,14 @@ impl PpoTrainer {
                 let s1 = ratio.mul(&ad)?;
                 let s2 = ratio.clamp(1.0 - clip, 1.0 + clip)?.mul(&ad)?;
                 let policy_loss = s1.minimum(&s2)?.mean_all()?.neg()?;
-                let v = self.critic_vars.forward(&o)?.squeeze(1)?;
+                let v = match &time {
+                    Some(time) => {
+                        let co = Tensor::cat(&[&o, &time.index_select(&ix, 0)?], 1)?;
+                        self.critic_vars.forward(&co)?
+                    }
+                    None => self.critic_vars.forward(&o)?,
+                }
+                .squeeze(1)?;
                 let value_loss = v.sub(&rt)?.sqr()?.mean_all()?;
                 let loss = (&policy_loss + (&value_loss * self.cfg.value_coef as f64)?)?;
                 let mut grads = loss.backward()?;
@@ -652,6 +700,8 @@ pub fn gae(tr: &Trajectories<'_>, gamma: f32, lambda: f32) -> Vec<f32> {
 
 struct Rollout {
     obs: Vec<f32>,
+    /// The network input of each sample's t / T, for a critic that reads the time; else empty.
+    time: Vec<f32>,
     u: Vec<f32>,
     logp: Vec<f32>,
     adv: Vec<f32>,

@@ -89,3 +89,54 @@ fn bad_config_is_refused_with_its_field() {
         assert!(e.to_string().contains(field), "{e}");
     }
 }
+
+/// `critic_time`: the critic reads t / T after the policy's inputs, the actor does not, and a
+/// critic trained on a fixed 60-step horizon learns that less of the return is left late in the
+/// episode. A critic of the other kind handed to a trainer is replaced by one of its kind.
+#[test]
+fn a_time_reading_critic_learns_that_less_return_is_left_late() {
+    use policies::{Critic, Noise, Policy, PolicySpec, Scratch};
+    let scenario = Scenario::load("loose").unwrap();
+    let cfg = PpoConfig {
+        critic_time: true,
+        ..PpoConfig::default()
+    };
+    let mut ppo = PpoTrainer::new(&scenario, Species::Rover, cfg.clone(), 11).unwrap();
+    for _ in 0..12 {
+        ppo.update().unwrap();
+    }
+    let spec = ppo.policy().spec.clone();
+    let plain = PolicySpec::for_scenario(&scenario, Species::Rover, &cfg.hidden)
+        .with_features(cfg.features);
+    assert_eq!(spec, plain, "the actor's inputs do not change");
+    assert_eq!(ppo.policy().actor.input_dim(), spec.input_dim());
+    let critic = ppo.critic();
+    assert!(critic.time_input);
+    assert_eq!(critic.net.input_dim(), spec.input_dim() + 1);
+
+    // A rover at the centre with full energy and nothing in sight, early and late.
+    let mut obs = vec![0.0f32; spec.input_dim()];
+    let n = obs.len();
+    obs[n - 3] = 1.0;
+    obs[n - 2] = 0.5;
+    obs[n - 1] = 0.5;
+    let value_at = |t: f32| {
+        let mut row = obs.clone();
+        row.push(t);
+        let mut v = [0.0f32];
+        critic.values(&row, spec.input_map(), &mut Scratch::default(), &mut v);
+        v[0]
+    };
+    let (early, late) = (value_at(0.0), value_at(59.0 / 60.0));
+    eprintln!("value with full energy at t = 0: {early:.3}, at t = 59: {late:.3}");
+    assert!(early > late + 0.1, "early {early}, late {late}");
+
+    // Handed a critic without the time, the trainer starts a critic of its own kind.
+    let mut noise = Noise::new(5);
+    let policy = Policy::new(spec.clone(), &mut noise);
+    let old = Critic::new(&spec, false, &mut noise);
+    let retrained =
+        PpoTrainer::with_policy(&scenario, policy, Some(old), cfg, noise.fork()).unwrap();
+    assert!(retrained.critic().time_input);
+    assert_eq!(retrained.critic().net.input_dim(), spec.input_dim() + 1);
+}

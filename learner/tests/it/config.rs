@@ -96,6 +96,9 @@ fn bad_configs_are_refused_with_the_field_and_the_reason() {
     let ok = TrainConfig::from_toml("[ppo]\nslot_input = [\"comms\"]\n", "ok.toml").unwrap();
     assert_eq!(ok.ppo.slot_input, [env_sim::Species::Comms]);
     assert!(ok.with_paper_options().ppo.slot_input.is_empty());
+    let timed = TrainConfig::from_toml("[ppo]\ncritic_time = true\n", "ok.toml").unwrap();
+    assert!(timed.ppo.critic_time);
+    assert!(!timed.with_paper_options().ppo.critic_time);
     let e = refused("[mainland]\nranking = \"best\"\n");
     assert!(
         e.contains("mainland.ranking") && e.contains("paired"),

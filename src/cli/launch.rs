@@ -285,6 +285,7 @@ pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
         pois: scenario.poi_count(),
         team_fitness: MeanStd::of(&fitness),
         fraction_visited: MeanStd::of(&visited),
+        by_kind: Vec::new(),
     };
     Ok(report)
 }

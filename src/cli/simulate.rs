@@ -103,6 +103,101 @@ pub(crate) struct Report {
     pub pois: usize,
     pub team_fitness: MeanStd,
     pub fraction_visited: MeanStd,
+    /// What the team took of each kind of POI the scenario has (in-process runs only).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub by_kind: Vec<KindReport>,
+}
+
+/// One kind of POI (`vanilla`, `timed`, `low_power`; a timed low-power POI counts as
+/// low-power) over a run's episodes: where a team's points come from and where they are lost.
+#[derive(Serialize)]
+pub(crate) struct KindReport {
+    pub kind: &'static str,
+    /// POIs of the kind in an episode.
+    pub pois: usize,
+    /// The part of the team fitness they gave, per episode.
+    pub fitness: MeanStd,
+    /// Fraction of them visited.
+    pub visited: f64,
+    /// Over the visited ones, the best score over the POI's value on the state it was reached:
+    /// c / (sum of max(d, 1) over the capturing rovers), 1 when they stood within 1 of it.
+    pub closeness: f64,
+    /// Over the visited ones, the mean state on which the best score was first reached.
+    pub best_step: f64,
+}
+
+const KINDS: [&str; 3] = ["vanilla", "timed", "low_power"];
+
+/// Per kind of POI: each episode's fitness, and POIs, visits, closeness and best-step sums.
+#[derive(Default)]
+struct KindTally {
+    fitness: Vec<f64>,
+    pois: usize,
+    visited: usize,
+    closeness: f64,
+    best_step: f64,
+}
+
+fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; 3]) {
+    let pois = batch.pois();
+    let mut fitness = [0.0f64; 3];
+    let mut present = [false; 3];
+    for (kl, k) in batch.poi_range(e).enumerate() {
+        let spec = &pois.spec[kl];
+        let kind = if spec.low_power {
+            2
+        } else if spec.timed {
+            1
+        } else {
+            0
+        };
+        present[kind] = true;
+        let t = &mut tallies[kind];
+        t.pois += 1;
+        let best = pois.best[k] as f64;
+        fitness[kind] += best;
+        if best > 0.0 {
+            let step = pois.best_step[k];
+            let value = if spec.timed {
+                (spec.base_value - step as f32).max(0.0)
+            } else {
+                spec.base_value
+            };
+            t.visited += 1;
+            t.closeness += best / value as f64;
+            t.best_step += step as f64;
+        }
+    }
+    for kind in 0..3 {
+        if present[kind] {
+            tallies[kind].fitness.push(fitness[kind]);
+        }
+    }
+}
+
+fn kind_reports(tallies: &[KindTally; 3], episodes: u64) -> Vec<KindReport> {
+    tallies
+        .iter()
+        .zip(KINDS)
+        .filter(|(t, _)| t.pois > 0)
+        .map(|(t, kind)| {
+            let per_visit = |x: f64| {
+                if t.visited > 0 {
+                    x / t.visited as f64
+                } else {
+                    0.0
+                }
+            };
+            KindReport {
+                kind,
+                pois: t.pois / episodes.max(1) as usize,
+                fitness: MeanStd::of(&t.fitness),
+                visited: t.visited as f64 / t.pois as f64,
+                closeness: per_visit(t.closeness),
+                best_step: per_visit(t.best_step),
+            }
+        })
+        .collect()
 }
 
 impl Report {
@@ -126,6 +221,20 @@ impl Report {
             "POIs visited    {}  (fraction of {})",
             self.fraction_visited, self.pois
         );
+        if !self.by_kind.is_empty() {
+            println!("by POI kind     fitness            visited  closeness  best on state");
+            for k in &self.by_kind {
+                println!(
+                    "  {:<9} {:>2}  {:<18} {:<8.3} {:<10.3} {:.1}",
+                    k.kind,
+                    k.pois,
+                    k.fitness.to_string(),
+                    k.visited,
+                    k.closeness,
+                    k.best_step
+                );
+            }
+        }
         Ok(())
     }
 }
@@ -254,6 +363,7 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
 
     let mut fitness = Vec::with_capacity(args.episodes as usize);
     let mut visited = Vec::with_capacity(args.episodes as usize);
+    let mut kinds: [KindTally; 3] = Default::default();
     let mut first = 0u64;
     while first < args.episodes {
         let n = (args.episodes - first).min(batch_size as u64) as usize;
@@ -308,6 +418,7 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
             let s = batch.episode_score(e);
             fitness.push(s.team_fitness);
             visited.push(s.fraction_visited());
+            tally_kinds(&batch, e, &mut kinds);
         }
         first += n as u64;
     }
@@ -336,6 +447,7 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
         pois: scenario.poi_count(),
         team_fitness: MeanStd::of(&fitness),
         fraction_visited: MeanStd::of(&visited),
+        by_kind: kind_reports(&kinds, args.episodes),
     };
     Ok((report, label))
 }

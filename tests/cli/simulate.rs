@@ -278,3 +278,95 @@ fn species_played_by_other_teams_mix_exactly() {
         assert!(String::from_utf8_lossy(&out.stderr).contains(bad.split('=').last().unwrap()));
     }
 }
+
+/// `by_kind` splits the report by kind of POI, and every figure in it is recomputed here from the
+/// `--dump` of the same episodes: each POI's best score and the first state it was reached on,
+/// its value then (a timed POI's is 30 - t on `loose`).
+#[test]
+fn by_kind_figures_match_the_dump() {
+    let dir = common::temp_dir("sim-by-kind");
+    let dump = dir.join("dump.jsonl");
+    let r = report(&[
+        "--scenario",
+        "loose",
+        "--policy",
+        "greedy-basic",
+        "--episodes",
+        "6",
+        "--seed",
+        "40",
+        "--dump",
+        dump.to_str().unwrap(),
+    ]);
+    // Per episode and POI: (kind, best score, first state with that best, base value).
+    let mut pois: std::collections::BTreeMap<(u64, u64), (usize, f64, u64, f64)> =
+        Default::default();
+    for line in std::fs::read_to_string(&dump).unwrap().lines() {
+        let v: Value = serde_json::from_str(line).unwrap();
+        let (e, t) = (v["episode"].as_u64().unwrap(), v["step"].as_u64().unwrap());
+        for p in v["pois"].as_array().unwrap() {
+            let kind = if p["low_power"].as_bool().unwrap() {
+                2
+            } else if p["timed"].as_bool().unwrap() {
+                1
+            } else {
+                0
+            };
+            let best = p["best_score"].as_f64().unwrap();
+            let base = if kind == 1 { 30.0 } else { 10.0 };
+            let entry = pois
+                .entry((e, p["id"].as_u64().unwrap()))
+                .or_insert((kind, 0.0, 0, base));
+            if best > entry.1 {
+                entry.1 = best;
+                entry.2 = t;
+            }
+        }
+    }
+    let kinds = r["by_kind"].as_array().unwrap();
+    let names: Vec<&str> = kinds.iter().map(|k| k["kind"].as_str().unwrap()).collect();
+    assert_eq!(names, ["vanilla", "timed", "low_power"]);
+    let mut fitness_sum = 0.0;
+    for (kind, k) in kinds.iter().enumerate() {
+        assert_eq!(k["pois"], 8);
+        let mine: Vec<_> = pois.values().filter(|p| p.0 == kind).collect();
+        let visited: Vec<_> = mine.iter().filter(|p| p.1 > 0.0).collect();
+        let fitness = mine.iter().map(|p| p.1).sum::<f64>() / 6.0;
+        let closeness = visited
+            .iter()
+            .map(|p| {
+                let value = if kind == 1 { p.3 - p.2 as f64 } else { p.3 };
+                p.1 / value
+            })
+            .sum::<f64>()
+            / visited.len() as f64;
+        let best_step = visited.iter().map(|p| p.2 as f64).sum::<f64>() / visited.len() as f64;
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-4 * b.abs().max(1.0);
+        assert!(
+            close(k["fitness"]["mean"].as_f64().unwrap(), fitness),
+            "{k}: {fitness}"
+        );
+        assert!(
+            close(
+                k["visited"].as_f64().unwrap(),
+                visited.len() as f64 / mine.len() as f64
+            ),
+            "{k}"
+        );
+        assert!(
+            close(k["closeness"].as_f64().unwrap(), closeness),
+            "{k}: {closeness}"
+        );
+        assert!(
+            close(k["best_step"].as_f64().unwrap(), best_step),
+            "{k}: {best_step}"
+        );
+        assert!(closeness > 0.0 && closeness <= 1.0 + 1e-6, "{k}");
+        fitness_sum += k["fitness"]["mean"].as_f64().unwrap();
+    }
+    let total = mean(&r, "team_fitness");
+    assert!(
+        (fitness_sum - total).abs() < 1e-3,
+        "{fitness_sum} against {total}"
+    );
+}

@@ -42,6 +42,31 @@ pub struct PoiSpec {
     pub fixed: Option<[f32; 2]>,
 }
 
+impl PoiSpec {
+    /// Its value on state `t`: `max(V - t, 0)` when timed, else V.
+    #[inline]
+    pub fn value_at(&self, t: f32) -> f32 {
+        if self.timed {
+            (self.base_value - t).max(0.0)
+        } else {
+            self.base_value
+        }
+    }
+
+    /// The sensed kind: 0 vanilla, 1 timed, 2 low-power (a timed low-power POI is low-power),
+    /// the order of the POI channels in an observation.
+    #[inline]
+    pub fn kind(&self) -> usize {
+        if self.low_power {
+            2
+        } else if self.timed {
+            1
+        } else {
+            0
+        }
+    }
+}
+
 /// POI state of every episode; POI k of episode e is at index `e * n_pois + k`.
 #[derive(Clone, Debug, Default)]
 pub struct Pois {
@@ -252,19 +277,7 @@ impl EnvBatch {
         let poi_d2 = PerSpecies::from_fn(|s| {
             vec![0.0; teams.iter().map(|t| t.count(s)).max().unwrap_or(0) * n_pois]
         });
-        let poi_channel = pois
-            .spec
-            .iter()
-            .map(|s| {
-                if s.low_power {
-                    5
-                } else if s.timed {
-                    4
-                } else {
-                    3
-                }
-            })
-            .collect();
+        let poi_channel = pois.spec.iter().map(|s| 3 + s.kind()).collect();
         Ok(EnvBatch {
             any_low_power: pois.spec.iter().any(|s| s.low_power),
             poi_channel,
@@ -533,11 +546,7 @@ impl EnvBatch {
         let spec = &self.pois.spec;
         for values in self.pois.value.chunks_exact_mut(n) {
             for (v, spec) in values.iter_mut().zip(spec) {
-                *v = if spec.timed {
-                    (spec.base_value - t).max(0.0)
-                } else {
-                    spec.base_value
-                };
+                *v = spec.value_at(t);
             }
         }
     }

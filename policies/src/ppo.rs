@@ -418,6 +418,7 @@ impl PpoTrainer {
         let mut reward_sum = 0.0f64;
         for t in 0..steps {
             let time = t as f32 / steps as f32;
+            let time_input = map.apply(dim, time);
             live.clear();
             live_obs.clear();
             for r in 0..rows {
@@ -463,7 +464,7 @@ impl PpoTrainer {
                 }
                 value[k] = values[j];
                 if timed {
-                    time_buf[k] = map.apply(dim, time);
+                    time_buf[k] = time_input;
                 }
                 let mean = &means[j * a..(j + 1) * a];
                 let u = &mut u_buf[k * a..(k + 1) * a];

@@ -126,6 +126,7 @@ pub(crate) struct KindReport {
     pub best_step: f64,
 }
 
+/// Names of `PoiSpec::kind`.
 const KINDS: [&str; 3] = ["vanilla", "timed", "low_power"];
 
 /// Per kind of POI: each episode's fitness, and POIs, visits, closeness and best-step sums.
@@ -144,13 +145,7 @@ fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; 3]) {
     let mut present = [false; 3];
     for (kl, k) in batch.poi_range(e).enumerate() {
         let spec = &pois.spec[kl];
-        let kind = if spec.low_power {
-            2
-        } else if spec.timed {
-            1
-        } else {
-            0
-        };
+        let kind = spec.kind();
         present[kind] = true;
         let t = &mut tallies[kind];
         t.pois += 1;
@@ -158,11 +153,7 @@ fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; 3]) {
         fitness[kind] += best;
         if best > 0.0 {
             let step = pois.best_step[k];
-            let value = if spec.timed {
-                (spec.base_value - step as f32).max(0.0)
-            } else {
-                spec.base_value
-            };
+            let value = spec.value_at(step as f32);
             t.visited += 1;
             t.closeness += best / value as f64;
             t.best_step += step as f64;

@@ -30,6 +30,8 @@
 //! assert_eq!(again.team().comms, 4);
 //! ```
 
+#[cfg(feature = "train")]
+pub mod backprop;
 pub mod bundle;
 #[cfg(feature = "train")]
 pub mod candle_net;

@@ -4,13 +4,13 @@
 //! pass; the update runs on candle (clipped objective, value loss, global gradient-norm clip,
 //! normalised advantages, minibatches, epochs, Adam).
 
+use crate::backprop::{self, Adam, MlpGrad, Tape};
 use crate::candle_net::TrainableMlp;
-use crate::mlp::Scratch;
+use crate::mlp::{Mlp, Scratch};
 use crate::noise::Noise;
 use crate::policy::{Critic, Policy, PolicySpec, SlotIndex};
 use crate::team::TeamController;
 use candle_core::{D, Device, Tensor, Var};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use env_sim::{ACTION_DIM, EnvBatch, PerSpecies, RewardKind, Scenario, Species, TeamSpec};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -55,7 +55,21 @@ pub struct PpoConfig {
     /// al. 2018, "Time limits in reinforcement learning"). Training-only: bundles and the
     /// agent nodes are unchanged. `false` is the paper's critic.
     pub critic_time: bool,
+    /// What computes the update's gradients: `fused`, the hand-written passes of
+    /// [`crate::backprop`] (the default, several times faster at these sizes), or `candle`'s
+    /// autograd of the same loss (the reference they are tested against). Both feed the same
+    /// gradient clip and Adam step.
+    pub backend: Backend,
     pub hidden: Vec<usize>,
+}
+
+/// The source of PPO's gradients ([`PpoConfig::backend`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    #[default]
+    Fused,
+    Candle,
 }
 
 impl Default for PpoConfig {
@@ -78,6 +92,7 @@ impl Default for PpoConfig {
             envs: 4,
             curiosity: 0.0,
             critic_time: false,
+            backend: Backend::Fused,
             hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
         }
     }
@@ -233,17 +248,14 @@ pub struct PpoTrainer {
     species: Species,
     policy: Policy,
     critic: Critic,
-    actor_vars: TrainableMlp,
-    log_std: Var,
-    critic_vars: TrainableMlp,
-    opt: AdamW,
+    /// One Adam over the actor, its log std and the critic, in [`params_mut`] order.
+    adam: Adam,
     noise: Noise,
     batch: EnvBatch,
     /// The island's fixed teammates, if any.
     partners: Option<TeamController>,
     episode_seed: u64,
     updates: usize,
-    device: Device,
     scratch: Scratch,
 }
 
@@ -300,27 +312,12 @@ impl PpoTrainer {
         let critic = critic
             .filter(|c| c.time_input == cfg.critic_time)
             .unwrap_or_else(|| Critic::new(&policy.spec, cfg.critic_time, &mut noise));
-        let device = Device::Cpu;
-        let actor_vars = TrainableMlp::from_mlp(&policy.actor, &device)?;
-        let critic_vars = TrainableMlp::from_mlp(&critic.net, &device)?;
-        let log_std = Var::from_tensor(&Tensor::from_slice(
-            &policy.log_std,
-            policy.spec.act_dim,
-            &device,
-        )?)?;
-        let mut vars = actor_vars.vars();
-        vars.push(log_std.clone());
-        vars.extend(critic_vars.vars());
-        let opt = AdamW::new(
-            vars,
-            ParamsAdamW {
-                lr: cfg.lr,
-                beta1: 0.9,
-                beta2: 0.999,
-                eps: 1e-8,
-                weight_decay: 0.0,
-            },
-        )?;
+        let mut lengths = Vec::new();
+        let (mut p, mut c) = (policy.clone(), critic.clone());
+        for t in params_mut(&mut p, &mut c) {
+            lengths.push(t.len());
+        }
+        let adam = Adam::new(cfg.lr, lengths);
         let (batch, partners) = island_batch(
             scenario,
             s,
@@ -335,16 +332,12 @@ impl PpoTrainer {
             species: s,
             policy,
             critic,
-            actor_vars,
-            log_std,
-            critic_vars,
-            opt,
+            adam,
             noise,
             batch,
             partners,
             episode_seed,
             updates: 0,
-            device,
             scratch: Scratch::default(),
         })
     }
@@ -572,86 +565,340 @@ impl PpoTrainer {
         if n == 0 {
             return Ok((0.0, 0.0));
         }
-        let dev = &self.device;
-        let a = ACTION_DIM;
-        let obs = Tensor::from_slice(&roll.obs, (n, roll.dim), dev)?;
-        let u = Tensor::from_slice(&roll.u, (n, a), dev)?;
-        let old_logp = Tensor::from_slice(&roll.logp, n, dev)?;
-        let adv = Tensor::from_slice(&roll.adv, n, dev)?;
-        let ret = Tensor::from_slice(&roll.returns, n, dev)?;
-        let time = if roll.time.is_empty() {
-            None
-        } else {
-            Some(Tensor::from_slice(&roll.time, (n, 1), dev)?)
-        };
-        let half_log_tau = 0.5 * std::f64::consts::TAU.ln();
         let mut order: Vec<u32> = (0..n as u32).collect();
         let (mut pl_sum, mut vl_sum, mut count) = (0.0f64, 0.0f64, 0usize);
-        let vars: Vec<Var> = {
-            let mut v = self.actor_vars.vars();
-            v.push(self.log_std.clone());
-            v.extend(self.critic_vars.vars());
-            v
+        let mut minibatch = Minibatch::default();
+        let mut passes = Passes::default();
+        let mut grads = Gradients::zeros(&self.policy, &self.critic);
+        let mut candle = match self.cfg.backend {
+            Backend::Fused => None,
+            Backend::Candle => Some(CandleLoss::new(roll)?),
         };
         for _ in 0..self.cfg.epochs {
             self.noise.shuffle(&mut order);
             for mb in order.chunks(self.cfg.minibatch) {
-                let ix = Tensor::from_slice(mb, mb.len(), dev)?;
-                let o = obs.index_select(&ix, 0)?;
-                let uu = u.index_select(&ix, 0)?;
-                let olp = old_logp.index_select(&ix, 0)?;
-                let ad = adv.index_select(&ix, 0)?;
-                let rt = ret.index_select(&ix, 0)?;
-                let mean = self.actor_vars.forward(&o)?;
-                let log_std = self.log_std.as_tensor().unsqueeze(0)?;
-                let z = uu.sub(&mean)?.broadcast_mul(&log_std.neg()?.exp()?)?;
-                let lp = (z.sqr()? * -0.5)?
-                    .broadcast_sub(&log_std)?
-                    .affine(1.0, -half_log_tau)?
-                    .sum(D::Minus1)?;
-                let ratio = lp.sub(&olp)?.exp()?;
-                let clip = self.cfg.clip as f64;
-                let s1 = ratio.mul(&ad)?;
-                let s2 = ratio.clamp(1.0 - clip, 1.0 + clip)?.mul(&ad)?;
-                let policy_loss = s1.minimum(&s2)?.mean_all()?.neg()?;
-                let v = match &time {
-                    Some(time) => {
-                        let co = Tensor::cat(&[&o, &time.index_select(&ix, 0)?], 1)?;
-                        self.critic_vars.forward(&co)?
+                let (pl, vl) = match &mut candle {
+                    None => {
+                        minibatch.gather(roll, mb);
+                        fused_gradients(
+                            &self.policy,
+                            &self.critic,
+                            &minibatch,
+                            &self.cfg,
+                            &mut passes,
+                            &mut grads,
+                        )
                     }
-                    None => self.critic_vars.forward(&o)?,
-                }
-                .squeeze(1)?;
-                let value_loss = v.sub(&rt)?.sqr()?.mean_all()?;
-                let loss = (&policy_loss + (&value_loss * self.cfg.value_coef as f64)?)?;
-                let mut grads = loss.backward()?;
+                    Some(c) => {
+                        c.gradients(&self.policy, &self.critic, mb, &self.cfg, &mut grads)?
+                    }
+                };
                 // Global gradient-norm clip.
-                let mut sq = 0.0f64;
-                for var in &vars {
-                    if let Some(g) = grads.get(var) {
-                        sq += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
-                    }
-                }
-                let norm = sq.sqrt();
+                let norm = grads.square_norm().sqrt();
                 let max = self.cfg.max_grad_norm as f64;
                 if norm > max {
-                    let scale = max / (norm + 1e-6);
-                    for var in &vars {
-                        if let Some(g) = grads.remove(var) {
-                            grads.insert(var, (g * scale)?);
-                        }
-                    }
+                    grads.scale((max / (norm + 1e-6)) as f32);
                 }
-                self.opt.step(&grads)?;
-                pl_sum += policy_loss.to_scalar::<f32>()? as f64;
-                vl_sum += value_loss.to_scalar::<f32>()? as f64;
+                self.adam.step(
+                    params_mut(&mut self.policy, &mut self.critic),
+                    grads.tensors(),
+                );
+                pl_sum += pl;
+                vl_sum += vl;
                 count += 1;
             }
         }
-        self.actor_vars.write_back(&mut self.policy.actor)?;
-        self.critic_vars.write_back(&mut self.critic.net)?;
-        self.policy.log_std = self.log_std.as_tensor().to_vec1()?;
         Ok((pl_sum / count as f64, vl_sum / count as f64))
+    }
+}
+
+/// Every trained tensor, in the order of [`Gradients::tensors`]: the actor's layers (weights,
+/// then bias), its log std, the critic's layers.
+fn params_mut<'a>(
+    policy: &'a mut Policy,
+    critic: &'a mut Critic,
+) -> impl Iterator<Item = &'a mut [f32]> {
+    let layers = |m: &'a mut Mlp| {
+        m.layers
+            .iter_mut()
+            .flat_map(|l| [l.w.as_mut_slice(), l.b.as_mut_slice()])
+    };
+    layers(&mut policy.actor)
+        .chain(std::iter::once(policy.log_std.as_mut_slice()))
+        .chain(layers(&mut critic.net))
+}
+
+/// The gradient of one minibatch's PPO loss by every trained tensor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gradients {
+    pub actor: MlpGrad,
+    pub log_std: Vec<f32>,
+    pub critic: MlpGrad,
+}
+
+impl Gradients {
+    pub fn zeros(policy: &Policy, critic: &Critic) -> Gradients {
+        Gradients {
+            actor: MlpGrad::zeros(&policy.actor),
+            log_std: vec![0.0; policy.log_std.len()],
+            critic: MlpGrad::zeros(&critic.net),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.actor.clear();
+        self.log_std.fill(0.0);
+        self.critic.clear();
+    }
+
+    fn square_norm(&self) -> f64 {
+        self.actor.square_norm()
+            + self
+                .log_std
+                .iter()
+                .map(|&g| (g as f64).powi(2))
+                .sum::<f64>()
+            + self.critic.square_norm()
+    }
+
+    fn scale(&mut self, k: f32) {
+        self.actor.scale(k);
+        self.log_std.iter_mut().for_each(|g| *g *= k);
+        self.critic.scale(k);
+    }
+
+    /// In [`params_mut`] order.
+    pub fn tensors(&self) -> impl Iterator<Item = &[f32]> {
+        fn layers(g: &MlpGrad) -> impl Iterator<Item = &[f32]> {
+            g.w.iter()
+                .zip(&g.b)
+                .flat_map(|(w, b)| [w.as_slice(), b.as_slice()])
+        }
+        layers(&self.actor)
+            .chain(std::iter::once(self.log_std.as_slice()))
+            .chain(layers(&self.critic))
+    }
+}
+
+/// One minibatch gathered from a rollout.
+#[derive(Default)]
+struct Minibatch {
+    obs: Vec<f32>,
+    /// The critic's rows when it reads the time (the inputs, then t / T); else empty.
+    critic_in: Vec<f32>,
+    u: Vec<f32>,
+    old_logp: Vec<f32>,
+    adv: Vec<f32>,
+    ret: Vec<f32>,
+    rows: usize,
+}
+
+/// The hand-written passes' scratch, kept across minibatches.
+#[derive(Default)]
+struct Passes {
+    actor_tape: Tape,
+    critic_tape: Tape,
+    d_mean: Vec<f32>,
+    d_value: Vec<f32>,
+}
+
+impl Minibatch {
+    fn gather(&mut self, roll: &Rollout, mb: &[u32]) {
+        let (d, a) = (roll.dim, ACTION_DIM);
+        self.rows = mb.len();
+        for v in [
+            &mut self.obs,
+            &mut self.critic_in,
+            &mut self.u,
+            &mut self.old_logp,
+            &mut self.adv,
+            &mut self.ret,
+        ] {
+            v.clear();
+        }
+        for &i in mb {
+            let i = i as usize;
+            let o = &roll.obs[i * d..(i + 1) * d];
+            self.obs.extend_from_slice(o);
+            if !roll.time.is_empty() {
+                self.critic_in.extend_from_slice(o);
+                self.critic_in.push(roll.time[i]);
+            }
+            self.u.extend_from_slice(&roll.u[i * a..(i + 1) * a]);
+            self.old_logp.push(roll.logp[i]);
+            self.adv.push(roll.adv[i]);
+            self.ret.push(roll.returns[i]);
+        }
+    }
+}
+
+/// The clipped surrogate plus `value_coef` times the value loss on minibatch `mb`, its
+/// gradients written to `grads` by the hand-written passes; returns (policy loss, value loss).
+fn fused_gradients(
+    policy: &Policy,
+    critic: &Critic,
+    mb: &Minibatch,
+    cfg: &PpoConfig,
+    w: &mut Passes,
+    grads: &mut Gradients,
+) -> (f64, f64) {
+    let rows = mb.rows;
+    let a = ACTION_DIM;
+    let inv = 1.0 / rows as f32;
+    let half_log_tau = 0.5 * std::f32::consts::TAU.ln();
+    grads.clear();
+    backprop::forward(&policy.actor, &mb.obs, rows, &mut w.actor_tape);
+    let inv_std: Vec<f32> = policy.log_std.iter().map(|l| (-l).exp()).collect();
+    w.d_mean.clear();
+    w.d_mean.resize(rows * a, 0.0);
+    let clip = cfg.clip;
+    let mut pl = 0.0f64;
+    let mean = w.actor_tape.output();
+    for r in 0..rows {
+        let mut lp = 0.0f32;
+        let mut z = [0.0f32; ACTION_DIM];
+        for c in 0..a {
+            z[c] = (mb.u[r * a + c] - mean[r * a + c]) * inv_std[c];
+            lp += -0.5 * z[c] * z[c] - policy.log_std[c] - half_log_tau;
+        }
+        let ratio = (lp - mb.old_logp[r]).exp();
+        let adv = mb.adv[r];
+        let s1 = ratio * adv;
+        let s2 = ratio.clamp(1.0 - clip, 1.0 + clip) * adv;
+        pl += s1.min(s2) as f64;
+        // d(-min(s1, s2)) / d lp: the unclipped branch's, unless the clipped one is lower and
+        // the clamp holds the ratio at a bound (a zero derivative).
+        let inside = (1.0 - clip..=1.0 + clip).contains(&ratio);
+        let g_lp = if s1 <= s2 || inside {
+            -ratio * adv * inv
+        } else {
+            0.0
+        };
+        for c in 0..a {
+            w.d_mean[r * a + c] = g_lp * z[c] * inv_std[c];
+            grads.log_std[c] += g_lp * (z[c] * z[c] - 1.0);
+        }
+    }
+    let critic_in = if critic.time_input {
+        &mb.critic_in
+    } else {
+        &mb.obs
+    };
+    backprop::forward(&critic.net, critic_in, rows, &mut w.critic_tape);
+    let mut vl = 0.0f64;
+    w.d_value.clear();
+    for (&v, &ret) in w.critic_tape.output().iter().zip(&mb.ret) {
+        let e = v - ret;
+        vl += (e * e) as f64;
+        w.d_value.push(cfg.value_coef * 2.0 * e * inv);
+    }
+    backprop::backward(
+        &policy.actor,
+        &w.actor_tape,
+        &mut w.d_mean,
+        &mut grads.actor,
+    );
+    backprop::backward(
+        &critic.net,
+        &w.critic_tape,
+        &mut w.d_value,
+        &mut grads.critic,
+    );
+    (-pl / rows as f64, vl / rows as f64)
+}
+
+/// The same loss through candle's autograd: [`Backend::Candle`], the reference.
+struct CandleLoss {
+    obs: Tensor,
+    time: Option<Tensor>,
+    u: Tensor,
+    old_logp: Tensor,
+    adv: Tensor,
+    ret: Tensor,
+}
+
+impl CandleLoss {
+    fn new(roll: &Rollout) -> Result<CandleLoss, PpoError> {
+        let dev = &Device::Cpu;
+        let n = roll.returns.len();
+        Ok(CandleLoss {
+            obs: Tensor::from_slice(&roll.obs, (n, roll.dim), dev)?,
+            time: if roll.time.is_empty() {
+                None
+            } else {
+                Some(Tensor::from_slice(&roll.time, (n, 1), dev)?)
+            },
+            u: Tensor::from_slice(&roll.u, (n, ACTION_DIM), dev)?,
+            old_logp: Tensor::from_slice(&roll.logp, n, dev)?,
+            adv: Tensor::from_slice(&roll.adv, n, dev)?,
+            ret: Tensor::from_slice(&roll.returns, n, dev)?,
+        })
+    }
+
+    fn gradients(
+        &mut self,
+        policy: &Policy,
+        critic: &Critic,
+        mb: &[u32],
+        cfg: &PpoConfig,
+        grads: &mut Gradients,
+    ) -> Result<(f64, f64), PpoError> {
+        let dev = &Device::Cpu;
+        let actor = TrainableMlp::from_mlp(&policy.actor, dev)?;
+        let critic_net = TrainableMlp::from_mlp(&critic.net, dev)?;
+        let log_std_var = Var::from_tensor(&Tensor::from_slice(
+            &policy.log_std,
+            policy.log_std.len(),
+            dev,
+        )?)?;
+        let half_log_tau = 0.5 * std::f64::consts::TAU.ln();
+        let ix = Tensor::from_slice(mb, mb.len(), dev)?;
+        let o = self.obs.index_select(&ix, 0)?;
+        let uu = self.u.index_select(&ix, 0)?;
+        let olp = self.old_logp.index_select(&ix, 0)?;
+        let ad = self.adv.index_select(&ix, 0)?;
+        let rt = self.ret.index_select(&ix, 0)?;
+        let mean = actor.forward(&o)?;
+        let log_std = log_std_var.as_tensor().unsqueeze(0)?;
+        let z = uu.sub(&mean)?.broadcast_mul(&log_std.neg()?.exp()?)?;
+        let lp = (z.sqr()? * -0.5)?
+            .broadcast_sub(&log_std)?
+            .affine(1.0, -half_log_tau)?
+            .sum(D::Minus1)?;
+        let ratio = lp.sub(&olp)?.exp()?;
+        let clip = cfg.clip as f64;
+        let s1 = ratio.mul(&ad)?;
+        let s2 = ratio.clamp(1.0 - clip, 1.0 + clip)?.mul(&ad)?;
+        let policy_loss = s1.minimum(&s2)?.mean_all()?.neg()?;
+        let v = match &self.time {
+            Some(time) => {
+                let co = Tensor::cat(&[&o, &time.index_select(&ix, 0)?], 1)?;
+                critic_net.forward(&co)?
+            }
+            None => critic_net.forward(&o)?,
+        }
+        .squeeze(1)?;
+        let value_loss = v.sub(&rt)?.sqr()?.mean_all()?;
+        let loss = (&policy_loss + (&value_loss * cfg.value_coef as f64)?)?;
+        let store = loss.backward()?;
+        let read = |var: &Var, out: &mut Vec<f32>| -> Result<(), PpoError> {
+            *out = match store.get(var) {
+                Some(g) => g.flatten_all()?.to_vec1()?,
+                None => vec![0.0; out.len()],
+            };
+            Ok(())
+        };
+        for (net, g) in [(&actor, &mut grads.actor), (&critic_net, &mut grads.critic)] {
+            for l in 0..net.ws.len() {
+                read(&net.ws[l], &mut g.w[l])?;
+                read(&net.bs[l], &mut g.b[l])?;
+            }
+        }
+        read(&log_std_var, &mut grads.log_std)?;
+        Ok((
+            policy_loss.to_scalar::<f32>()? as f64,
+            value_loss.to_scalar::<f32>()? as f64,
+        ))
     }
 }
 
@@ -753,7 +1000,74 @@ pub fn evaluate_reward(
 
 #[cfg(test)]
 mod tests {
-    use super::{Trajectories, gae};
+    use super::*;
+
+    /// The hand-written gradients equal candle's autograd of the same loss, tensor by tensor,
+    /// for a rover (dense inputs), a drone (the sparse camera) and a critic that reads the
+    /// time, on a rollout's minibatch after some training has moved the ratios off 1 (so that
+    /// clipped samples occur).
+    #[test]
+    fn fused_gradients_equal_candles() {
+        let scenario = Scenario::load("loose").unwrap();
+        for (species, critic_time) in [
+            (Species::Rover, false),
+            (Species::Drone, false),
+            (Species::Comms, true),
+        ] {
+            let cfg = PpoConfig {
+                envs: 1,
+                critic_time,
+                lr: 3e-3,
+                ..PpoConfig::default()
+            };
+            let mut ppo = PpoTrainer::new(&scenario, species, cfg.clone(), 11).unwrap();
+            let roll = ppo.rollout().unwrap();
+            ppo.optimise(&roll).unwrap();
+            let mb: Vec<u32> = (0..roll.returns.len() as u32).step_by(3).collect();
+            let mut fused = Gradients::zeros(&ppo.policy, &ppo.critic);
+            let mut candle = fused.clone();
+            let mut minibatch = Minibatch::default();
+            minibatch.gather(&roll, &mb);
+            let (pl, vl) = fused_gradients(
+                &ppo.policy,
+                &ppo.critic,
+                &minibatch,
+                &cfg,
+                &mut Passes::default(),
+                &mut fused,
+            );
+            let (cpl, cvl) = CandleLoss::new(&roll)
+                .unwrap()
+                .gradients(&ppo.policy, &ppo.critic, &mb, &cfg, &mut candle)
+                .unwrap();
+            assert!(
+                (pl - cpl).abs() < 1e-5 * (1.0 + cpl.abs()),
+                "{species:?}: {pl} {cpl}"
+            );
+            assert!(
+                (vl - cvl).abs() < 1e-5 * (1.0 + cvl.abs()),
+                "{species:?}: {vl} {cvl}"
+            );
+            let mut tensors = 0;
+            for (k, (f, c)) in fused.tensors().zip(candle.tensors()).enumerate() {
+                assert_eq!(f.len(), c.len());
+                let norm = c.iter().map(|x| x * x).sum::<f32>().sqrt();
+                let diff = f
+                    .iter()
+                    .zip(c)
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f32>()
+                    .sqrt();
+                assert!(
+                    diff <= 1e-4 * norm + 1e-7,
+                    "{species:?} tensor {k}: |fused - candle| {diff}, |candle| {norm}"
+                );
+                tensors += 1;
+            }
+            assert_eq!(tensors, 2 * 3 + 1 + 2 * 3, "{species:?}");
+            assert!(fused.square_norm() > 0.0);
+        }
+    }
 
     /// By hand, gamma 0.9, lambda 0.5. Row 0 plays three steps: deltas 1.7 (last, no
     /// bootstrap), 0 + 0.9 x 0.3 - 0.4 = -0.13 and 1 + 0.9 x 0.4 - 0.5 = 0.86, so A = 1.7,

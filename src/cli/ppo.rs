@@ -70,20 +70,22 @@ pub fn run(args: PpoArgs) -> Result<()> {
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&csv_path)?);
     writeln!(
         csv,
-        "update,mean_reward_per_step,policy_loss,value_loss,samples,samples_per_second"
+        "update,mean_reward_per_step,policy_loss,value_loss,samples,samples_per_second,rollout_seconds,optimise_seconds"
     )?;
     let mut curve = Vec::new();
     for _ in 0..args.updates {
         let s = ppo.update()?;
         writeln!(
             csv,
-            "{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{}",
             s.update,
             s.mean_reward_per_step,
             s.policy_loss,
             s.value_loss,
             s.samples,
-            s.samples_per_second
+            s.samples_per_second,
+            s.rollout_seconds,
+            s.optimise_seconds
         )?;
         csv.flush()?;
         curve.push((s.update as f64, s.mean_reward_per_step));

@@ -32,7 +32,7 @@ fn ppo_writes_curve_plot_and_a_bundle_that_simulate_runs() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(
         lines[0],
-        "update,mean_reward_per_step,policy_loss,value_loss,samples,samples_per_second"
+        "update,mean_reward_per_step,policy_loss,value_loss,samples,samples_per_second,rollout_seconds,optimise_seconds"
     );
     assert_eq!(lines.len(), 4);
     // The curve is what the same trainer computes in this process from the same scenario, seed
@@ -53,7 +53,7 @@ fn ppo_writes_curve_plot_and_a_bundle_that_simulate_runs() {
     let lifetime = (scenario.start_energy(Species::Drone).unwrap() / max_cost) as usize;
     for (k, l) in lines[1..].iter().enumerate() {
         let cols: Vec<f64> = l.split(',').map(|c| c.parse().unwrap()).collect();
-        assert_eq!(cols.len(), 6);
+        assert_eq!(cols.len(), 8);
         let want = ppo.update().unwrap();
         assert_eq!(cols[0], (k + 1) as f64, "{l}");
         assert_eq!(
@@ -73,6 +73,8 @@ fn ppo_writes_curve_plot_and_a_bundle_that_simulate_runs() {
             "{samples} samples from 2 episodes of {drones} drones"
         );
         assert!(cols[5].is_finite() && cols[5] > 0.0, "{l}");
+        // The time split: both parts took some time, and neither is the whole update alone.
+        assert!(cols[6] > 0.0 && cols[7] > 0.0, "{l}");
     }
     let png = std::fs::read(out.join("curve.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");

@@ -2,7 +2,8 @@
 //! loose's default 10 rovers, 6 drones, 4 comms), the fast f32 path against candle's forward on
 //! the same rows, the mainland's kernels against each other, and PPO samples per second.
 //!
-//! `cargo bench -p policies --bench inference` (`-- mainland` for the kernels alone)
+//! `cargo bench -p policies --bench inference` (`-- mainland` for the kernels alone, `-- ppo`
+//! for PPO: its fused passes against candle's autograd, then samples per second)
 
 use candle_core::{Device, Tensor};
 use criterion::{Criterion, Throughput, criterion_group};
@@ -227,8 +228,8 @@ fn ppo(c: &mut Criterion) {
         group.bench_function(format!("{s}/update"), |b| {
             b.iter(|| trainer.update().unwrap().samples)
         });
-        // Where an update goes: the share of candle's optimisation (forward, backward, AdamW
-        // over 4 epochs of minibatches) against the rollout.
+        // Where an update goes: the share of the optimisation (forward, backward, Adam over 4
+        // epochs of minibatches) against the rollout.
         let (mut roll, mut opt) = (0.0, 0.0);
         for _ in 0..5 {
             let st = trainer.update().unwrap();
@@ -243,6 +244,43 @@ fn ppo(c: &mut Criterion) {
         );
     }
     group.finish();
+}
+
+/// PPO's optimisation time by gradient source, interleaved as above: a fused and a candle
+/// trainer from the same seed, one update each in turn, the median ratio of their
+/// optimisation times (the rollouts are the same code in both).
+fn ppo_ratio() {
+    use policies::ppo::Backend;
+    let scenario = Scenario::load("loose").unwrap();
+    for s in [Species::Rover, Species::Drone, Species::Comms] {
+        let trainer = |backend| {
+            let cfg = PpoConfig {
+                backend,
+                ..PpoConfig::default()
+            };
+            PpoTrainer::new(&scenario, s, cfg, 1).unwrap()
+        };
+        let (mut fused, mut candle) = (trainer(Backend::Fused), trainer(Backend::Candle));
+        let (mut ratios, mut f_ms, mut c_ms) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..12 {
+            let c = candle.update().unwrap().optimise_seconds;
+            let f = fused.update().unwrap().optimise_seconds;
+            ratios.push(c / f);
+            f_ms.push(f * 1e3);
+            c_ms.push(c * 1e3);
+        }
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        println!(
+            "ppo/ratio/{s}: candle's autograd against the fused passes, optimisation of one \
+             update, 12 interleaved rounds: median {:.2}x ({:.1} ms against {:.1} ms)",
+            median(&mut ratios),
+            median(&mut c_ms),
+            median(&mut f_ms)
+        );
+    }
 }
 
 criterion_group!(benches, inference, mainland_rows, ppo);
@@ -261,6 +299,9 @@ fn main() {
             .any(|f| "mainland/ratio".contains(f.as_str()))
     {
         mainland_ratio();
+    }
+    if filters.is_empty() || filters.iter().any(|f| "ppo/ratio".contains(f.as_str())) {
+        ppo_ratio();
     }
     benches();
     Criterion::default().configure_from_args().final_summary();

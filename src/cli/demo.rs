@@ -98,6 +98,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         stage_length: None,
         threads: None,
         ros: false,
+        save_every: super::train::SAVE_EVERY,
     })?;
 
     let domain = std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| "0".into());

@@ -366,6 +366,7 @@ fn train(
             .then_some(args.stage_length.unwrap_or(30)),
         threads: args.threads,
         ros: false,
+        save_every: super::train::SAVE_EVERY,
     })
 }
 

@@ -48,7 +48,17 @@ pub struct TrainArgs {
     /// `ROS_DOMAIN_ID` (localhost unless `ROS_AUTOMATIC_DISCOVERY_RANGE` says otherwise).
     #[arg(long)]
     pub ros: bool,
+    /// Write the checkpoint, metrics, plots and bundle after a step only once this many seconds
+    /// have passed since the last write (0: after every step), and always after the last step.
+    /// A checkpoint of `loose` is about 40 MB of JSON and the plots are redrawn whole: written
+    /// after every step they took as long as a step, out of the run's wall-clock budget. A run
+    /// killed between writes resumes from the last one and loses at most this much work.
+    #[arg(long, default_value_t = SAVE_EVERY)]
+    pub save_every: f64,
 }
+
+/// `--save-every`'s default, seconds.
+pub const SAVE_EVERY: f64 = 30.0;
 
 /// What `mcaa train` writes, by name.
 pub const CHECKPOINT: &str = "checkpoint.json";
@@ -60,6 +70,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
     }
     if args.iterations == Some(0) {
         bail!("--iterations must be at least 1");
+    }
+    if !(args.save_every >= 0.0 && args.save_every.is_finite()) {
+        bail!(
+            "--save-every must be a number of seconds, 0 or more, not {}",
+            args.save_every
+        );
     }
     if let Some(m) = args.minutes
         && !(m.is_finite() && m > 0.0)
@@ -166,6 +182,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
         None
     };
     let mut last_step = 0.0f64;
+    let mut last_save = Instant::now();
+    let mut saved = run.iteration;
     let mut summary = String::from("no step ran");
     while run.iteration < target {
         let spent = started.elapsed().as_secs_f64();
@@ -185,8 +203,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
             bar.set_message(format!("step {step_no}: {what}"));
         })?;
         last_step = t.elapsed().as_secs_f64();
-        run.save_checkpoint(&checkpoint)?;
-        write_outputs(&run, &args.out)?;
+        if last_save.elapsed().as_secs_f64() >= args.save_every || run.iteration >= target {
+            run.save_checkpoint(&checkpoint)?;
+            write_outputs(&run, &args.out)?;
+            last_save = Instant::now();
+            saved = run.iteration;
+        }
         if let Some((p, _)) = &progress {
             p.publish(progress_msg(&m));
         }
@@ -211,9 +233,13 @@ pub fn run(args: TrainArgs) -> Result<()> {
     if let Some((p, _)) = &progress {
         p.linger();
     }
-    // Also when no step ran (a resumed run already at its target): the outputs are rewritten
-    // from the checkpoint, so a newer `mcaa` redraws an older run's plots.
-    if !run.history.is_empty() {
+    if run.iteration != saved {
+        // The budget ended the run between two writes.
+        run.save_checkpoint(&checkpoint)?;
+        write_outputs(&run, &args.out)?;
+    } else if !run.history.is_empty() {
+        // Also when no step ran (a resumed run already at its target): the outputs are
+        // rewritten from the checkpoint, so a newer `mcaa` redraws an older run's plots.
         write_outputs(&run, &args.out)?;
     }
     let (best, visited) = run

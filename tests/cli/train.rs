@@ -65,7 +65,9 @@ fn train(cfg: &Path, out: &Path, iterations: usize) -> Command {
         .arg(cfg)
         .arg("--out")
         .arg(out)
-        .args(["--iterations", &iterations.to_string(), "--seed", "7"]);
+        .args(["--iterations", &iterations.to_string(), "--seed", "7"])
+        // After every step, so that a kill lands between known checkpoints.
+        .args(["--save-every", "0"]);
     c
 }
 
@@ -299,6 +301,60 @@ fn a_run_killed_anywhere_even_inside_a_checkpoint_write_resumes_as_if_never_inte
     // The run is loose's: resuming it as another scenario is refused.
     let err = refused("tight-3", &run, &["--iterations", "99", "--resume"]);
     assert!(err.contains("trains scenario `loose`"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--save-every` spaces the writes, never loses a step: a run that writes only at its end
+/// leaves what one writing after every step leaves, and a run its budget stops between writes
+/// still writes its last step.
+#[test]
+fn writes_spaced_by_save_every_lose_no_step() {
+    let dir = temp_dir("train-save-every");
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let every = dir.join("every");
+    let o = train(&cfg, &every, TARGET).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let spaced = |out: &Path, budget: &[&str]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_mcaa"));
+        c.args(["train", "--scenario", "loose", "--config"])
+            .arg(&cfg)
+            .arg("--out")
+            .arg(out)
+            .args(["--seed", "7", "--save-every", "3600"])
+            .args(budget);
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let end = dir.join("end");
+    spaced(&end, &["--iterations", &TARGET.to_string()]);
+    assert_ends_as(&end, &every, "written at the end only");
+    // A budget far shorter than a step: one step runs, and the budget stops the run before the
+    // next, an hour before its next write was due.
+    let cut = dir.join("cut");
+    spaced(&cut, &["--minutes", "0.0001"]);
+    let got = rows(&cut);
+    assert_eq!(got.len(), 1, "the budget's last step is written");
+    assert_eq!(learned(&got[0]), learned(&rows(&every)[0]));
+    let ckpt = Mcaa::load_checkpoint(&cut.join("checkpoint.json")).unwrap();
+    assert_eq!(ckpt.iteration, 1);
+    let o = mcaa(&[
+        "train",
+        "--scenario",
+        "loose",
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+        "--iterations",
+        "1",
+        "--save-every=-1",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "a negative --save-every is refused"
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--save-every must be"));
+    assert!(!dir.join("bad").exists(), "refused before any work");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -48,8 +48,9 @@ pub struct TrainArgs {
     /// `ROS_DOMAIN_ID` (localhost unless `ROS_AUTOMATIC_DISCOVERY_RANGE` says otherwise).
     #[arg(long)]
     pub ros: bool,
-    /// Write the checkpoint, metrics, plots and bundle after a step only once this many seconds
-    /// have passed since the last write (0: after every step), and always after the last step.
+    /// Write the checkpoint, metrics, plots and bundle after the first step, then after a step
+    /// only once this many seconds have passed since the last write (0: after every step), and
+    /// always after the last step.
     /// A checkpoint of `loose` is about 40 MB of JSON and the plots are redrawn whole: written
     /// after every step they took as long as a step, out of the run's wall-clock budget. A run
     /// killed between writes resumes from the last one and loses at most this much work.
@@ -183,7 +184,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     let mut last_step = 0.0f64;
     let mut last_save = Instant::now();
-    let mut saved = run.iteration;
+    let started_at = run.iteration;
+    let mut saved = started_at;
     let mut summary = String::from("no step ran");
     while run.iteration < target {
         let spent = started.elapsed().as_secs_f64();
@@ -203,7 +205,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
             bar.set_message(format!("step {step_no}: {what}"));
         })?;
         last_step = t.elapsed().as_secs_f64();
-        if last_save.elapsed().as_secs_f64() >= args.save_every || run.iteration >= target {
+        // The first step's outputs come at once, so that a new run shows itself early.
+        let first = saved == started_at;
+        if first || last_save.elapsed().as_secs_f64() >= args.save_every || run.iteration >= target
+        {
             run.save_checkpoint(&checkpoint)?;
             write_outputs(&run, &args.out)?;
             last_save = Instant::now();

@@ -304,9 +304,9 @@ fn a_run_killed_anywhere_even_inside_a_checkpoint_write_resumes_as_if_never_inte
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// `--save-every` spaces the writes, never loses a step: a run that writes only at its end
-/// leaves what one writing after every step leaves, and a run its budget stops between writes
-/// still writes its last step.
+/// `--save-every` spaces the writes, never loses a step: a run that writes only after its first
+/// and last steps leaves what one writing after every step leaves, and a run its budget stops
+/// between writes still writes its last step.
 #[test]
 fn writes_spaced_by_save_every_lose_no_step() {
     let dir = temp_dir("train-save-every");
@@ -329,15 +329,22 @@ fn writes_spaced_by_save_every_lose_no_step() {
     let end = dir.join("end");
     spaced(&end, &["--iterations", &TARGET.to_string()]);
     assert_ends_as(&end, &every, "written at the end only");
-    // A budget far shorter than a step: one step runs, and the budget stops the run before the
-    // next, an hour before its next write was due.
+    // A budget of a few steps: it stops the run between writes, an hour before the next was
+    // due, and the steps after the first write are written all the same.
     let cut = dir.join("cut");
-    spaced(&cut, &["--minutes", "0.0001"]);
+    let step = rows(&every)[1]["step_seconds"].as_f64().unwrap();
+    spaced(&cut, &["--minutes", &(6.0 * step / 60.0).to_string()]);
     let got = rows(&cut);
-    assert_eq!(got.len(), 1, "the budget's last step is written");
-    assert_eq!(learned(&got[0]), learned(&rows(&every)[0]));
+    assert!(got.len() >= 2, "{} steps in a budget of 6", got.len());
     let ckpt = Mcaa::load_checkpoint(&cut.join("checkpoint.json")).unwrap();
-    assert_eq!(ckpt.iteration, 1);
+    assert_eq!(
+        ckpt.iteration,
+        got.len(),
+        "the checkpoint and the metrics agree"
+    );
+    for (g, w) in got.iter().zip(rows(&every)) {
+        assert_eq!(learned(g), learned(&w));
+    }
     let o = mcaa(&[
         "train",
         "--scenario",

@@ -2,7 +2,8 @@
 //! pass for batched rollouts, PPO (the islands' gradient step), weight-space operators for the
 //! evolutionary parts, and frozen team bundles.
 //!
-//! Training (PPO on candle) is the default feature `train`; without it (`default-features =
+//! Training (PPO, with candle as the reference for its hand-written gradients and for the ICM
+//! baseline) is the default feature `train`; without it (`default-features =
 //! false`) the crate is inference only, with no candle in the build: what a robot's agent node
 //! needs.
 //!

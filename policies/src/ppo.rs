@@ -1,8 +1,9 @@
 //! PPO on the dense agent reward (eq. 10): the islands' gradient step.
 //!
 //! Rollouts run many copies of the island world at once through `EnvBatch`, with the f32 forward
-//! pass; the update runs on candle (clipped objective, value loss, global gradient-norm clip,
-//! normalised advantages, minibatches, epochs, Adam).
+//! pass; the update (clipped objective, value loss, global gradient-norm clip, normalised
+//! advantages, minibatches, epochs, Adam) takes its gradients from the hand-written passes of
+//! `backprop`, or from candle's autograd of the same loss (`PpoConfig::backend`).
 
 use crate::backprop::{self, Adam, MlpGrad, Tape};
 use crate::candle_net::TrainableMlp;
@@ -162,7 +163,7 @@ pub struct UpdateStats {
     pub value_loss: f64,
     pub samples: usize,
     pub samples_per_second: f64,
-    /// Where the update's time went: simulating and acting, then candle's optimisation.
+    /// Where the update's time went: simulating and acting, then the optimisation.
     pub rollout_seconds: f64,
     pub optimise_seconds: f64,
 }
@@ -312,12 +313,12 @@ impl PpoTrainer {
         let critic = critic
             .filter(|c| c.time_input == cfg.critic_time)
             .unwrap_or_else(|| Critic::new(&policy.spec, cfg.critic_time, &mut noise));
-        let mut lengths = Vec::new();
-        let (mut p, mut c) = (policy.clone(), critic.clone());
-        for t in params_mut(&mut p, &mut c) {
-            lengths.push(t.len());
-        }
-        let adam = Adam::new(cfg.lr, lengths);
+        let adam = Adam::new(
+            cfg.lr,
+            Gradients::zeros(&policy, &critic)
+                .tensors()
+                .map(<[f32]>::len),
+        );
         let (batch, partners) = island_batch(
             scenario,
             s,

@@ -85,7 +85,7 @@ pub fn forward(mlp: &Mlp, x: &[f32], rows: usize, tape: &mut Tape) {
 }
 
 /// Adds to `grad` the gradient of a loss whose derivative by the outputs of the pass on `tape`
-/// is `d_out` (`rows x outputs`, consumed as scratch). `wt` is scratch for transposed weights.
+/// is `d_out` (`rows x outputs`, consumed as scratch).
 pub fn backward(mlp: &Mlp, tape: &Tape, d_out: &mut Vec<f32>, grad: &mut MlpGrad) {
     let rows = tape.rows;
     let mut delta = std::mem::take(d_out);

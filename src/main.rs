@@ -33,7 +33,7 @@ enum Command {
     /// processes; report as `simulate` does.
     Launch(cli::launch::LaunchArgs),
     /// Serve one slot of a bundle (or every slot: the team host) as ROS 2 agent nodes.
-    Agent(nodes::agent_cli::AgentArgs),
+    Agent(cli::agent::AgentArgs),
     /// Record topics from ROS 2 (DDS) to a bag, as `ros2 bag record` does.
     Record(cli::record::RecordArgs),
     /// Bags: info, eval (re-score the episodes), render (PNG / GIF), recover, replay.
@@ -48,7 +48,7 @@ fn main() {
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
     }
     let cli = Cli::parse();
-    nodes::agent_cli::init_logging();
+    nodes::init_logging();
     let result = match cli.command {
         Command::Demo(args) => cli::demo::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
@@ -56,7 +56,7 @@ fn main() {
         Command::Train(args) => cli::train::run(args),
         Command::Experiment(args) => cli::experiment::run(args),
         Command::Launch(args) => cli::launch::run(args),
-        Command::Agent(args) => nodes::agent_cli::run(args),
+        Command::Agent(args) => cli::agent::run(args),
         Command::Record(args) => cli::record::run(args),
         Command::Bag(args) => cli::bag::run(args),
     };

@@ -64,13 +64,13 @@ fn main() {
     let mut messages = 0;
     let recorded = best_of(reps, || {
         let mut r = EpisodeRecorder::create(&fresh(), &info).unwrap();
-        play(&scenario, 1, true, |f| r.record(&f).unwrap());
+        play(&scenario, 1, true, |f| r.record(f.as_ref()).unwrap());
         messages = r.finish().unwrap().message_count;
     });
     let inline = best_of(reps, || {
         let mut w = BagWriter::create(&fresh(), BagOptions::default(), info.to_custom()).unwrap();
         play(&scenario, 1, true, |f| {
-            bags::episode::write_frame(&mut w, &f).unwrap()
+            bags::episode::write_frame(&mut w, f.as_ref()).unwrap()
         });
         w.finish().unwrap();
     });

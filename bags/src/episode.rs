@@ -5,12 +5,9 @@
 use crate::error::BagError;
 use crate::metadata::FileMetadata;
 use crate::writer::{BagOptions, BagWriter};
-use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState};
-use msgs::rosgraph_msgs::Clock;
 use msgs::topics;
-use msgs::visualization_msgs::MarkerArray;
-use msgs::{Frame, RosMessage};
-use std::collections::BTreeMap;
+use msgs::{FrameRef, TopicName};
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::mpsc::{SyncSender, sync_channel};
@@ -58,120 +55,67 @@ pub struct EpisodeRecorder {
 /// Encoded frames waiting for the writer (a frame of `loose` is about 40 KB).
 const QUEUE: usize = 64;
 
-#[derive(Clone, Copy)]
-enum Slot {
-    Action(usize),
-    Observation(usize),
-    Clock,
-    State,
-    Markers,
-}
-
 /// One frame's messages, encoded back to back.
 struct Encoded {
     buf: Vec<u8>,
-    /// (topic, end of its bytes in `buf`, publish time).
-    messages: Vec<(Slot, usize, u64)>,
+    /// (topic, type name, schema, end of its bytes in `buf`, publish time).
+    messages: Vec<(TopicName, &'static str, fn() -> String, usize, u64)>,
     /// The agent ids, when they differ from the previous frame's.
     agents: Option<Arc<Vec<String>>>,
 }
 
-/// Writes one frame's messages, in the order the simulator node publishes them: the actions
-/// that produced the state, the observations, `/clock`, `/env/state`, `/env/markers`.
-pub fn write_frame(w: &mut BagWriter, frame: &Frame) -> Result<(), BagError> {
-    for a in frame.actions.iter().flatten() {
-        w.write(&topics::action(&a.agent_id), a, a.header.stamp)?;
+/// Writes one frame's messages, in the order the simulator node publishes them
+/// ([`FrameRef::messages`]).
+pub fn write_frame(w: &mut BagWriter, frame: FrameRef<'_>) -> Result<(), BagError> {
+    for m in frame.messages() {
+        w.write_message(&m)?;
     }
-    for o in &frame.observations {
-        w.write(&topics::observation(&o.agent_id), o, o.header.stamp)?;
-    }
-    w.write(topics::CLOCK, &frame.clock, frame.clock.clock)?;
-    w.write(topics::ENV_STATE, &frame.state, frame.state.header.stamp)?;
-    w.write(
-        topics::ENV_MARKERS,
-        &frame.markers,
-        frame.state.header.stamp,
-    )
+    Ok(())
 }
 
-/// One state's messages, borrowed.
-struct Parts<'a> {
-    actions: &'a [Option<AgentAction>],
-    observations: &'a [AgentObservation],
-    clock: &'a Clock,
-    state: &'a EnvState,
-    markers: &'a MarkerArray,
-}
-
-fn encode(frame: &Parts<'_>, agents: Option<Arc<Vec<String>>>) -> Result<Encoded, BagError> {
+fn encode(frame: FrameRef<'_>, agents: Option<Arc<Vec<String>>>) -> Result<Encoded, BagError> {
     let mut e = Encoded {
         buf: Vec::with_capacity(64 * 1024),
         messages: Vec::with_capacity(2 * frame.observations.len() + 3),
         agents,
     };
-    fn put<M: serde::Serialize>(
-        e: &mut Encoded,
-        slot: Slot,
-        msg: &M,
-        publish: msgs::builtin_interfaces::Time,
-    ) -> Result<(), BagError> {
-        msgs::cdr::encode_into(&mut e.buf, msg)
-            .map_err(|err| BagError::Encode("a frame".into(), err.to_string()))?;
-        e.messages.push((slot, e.buf.len(), publish.as_nanos()));
-        Ok(())
+    for m in frame.messages() {
+        m.encode_into(&mut e.buf)
+            .map_err(|source| BagError::Encode {
+                what: m.type_name().to_string(),
+                source,
+            })?;
+        e.messages.push((
+            m.topic_name(),
+            m.type_name(),
+            m.schema(),
+            e.buf.len(),
+            m.publish_time().as_nanos(),
+        ));
     }
-    for (k, a) in frame.actions.iter().enumerate() {
-        if let Some(a) = a {
-            put(&mut e, Slot::Action(k), a, a.header.stamp)?;
-        }
-    }
-    for (k, o) in frame.observations.iter().enumerate() {
-        msgs::cdr::encode_observation_into(&mut e.buf, o);
-        let end = e.buf.len();
-        e.messages
-            .push((Slot::Observation(k), end, o.header.stamp.as_nanos()));
-    }
-    put(&mut e, Slot::Clock, frame.clock, frame.clock.clock)?;
-    put(&mut e, Slot::State, frame.state, frame.state.header.stamp)?;
-    put(
-        &mut e,
-        Slot::Markers,
-        frame.markers,
-        frame.state.header.stamp,
-    )?;
     Ok(e)
 }
 
-/// The writer's side: topic names per agent, made once.
+/// The writer's side: the agents' topic names, made once per team.
 fn write_encoded(
     w: &mut BagWriter,
-    names: &mut Vec<(String, String)>,
+    agents: &mut Arc<Vec<String>>,
+    names: &mut HashMap<(usize, &'static str), String>,
     e: &Encoded,
 ) -> Result<(), BagError> {
-    if let Some(agents) = &e.agents {
-        *names = agents
-            .iter()
-            .map(|id| (topics::action(id), topics::observation(id)))
-            .collect();
+    if let Some(a) = &e.agents {
+        *agents = a.clone();
+        names.clear();
     }
     let mut start = 0;
-    for &(slot, end, publish) in &e.messages {
+    for &(topic, type_name, schema, end, publish) in &e.messages {
         let data = &e.buf[start..end];
         start = end;
-        let (topic, type_name, schema): (&str, &str, fn() -> String) = match slot {
-            Slot::Action(k) => (&names[k].0, AgentAction::TYPE_NAME, AgentAction::schema),
-            Slot::Observation(k) => (
-                &names[k].1,
-                AgentObservation::TYPE_NAME,
-                AgentObservation::schema,
-            ),
-            Slot::Clock => (topics::CLOCK, Clock::TYPE_NAME, Clock::schema),
-            Slot::State => (topics::ENV_STATE, EnvState::TYPE_NAME, EnvState::schema),
-            Slot::Markers => (
-                topics::ENV_MARKERS,
-                MarkerArray::TYPE_NAME,
-                MarkerArray::schema,
-            ),
+        let topic: &str = match topic {
+            TopicName::World(t) => t,
+            TopicName::Agent { slot, leaf } => names
+                .entry((slot, leaf))
+                .or_insert_with(|| topics::agent_topic(&agents[slot], leaf)),
         };
         w.write_cdr(topic, type_name, schema, None, data, None, publish)?;
     }
@@ -185,9 +129,10 @@ impl EpisodeRecorder {
         let worker = std::thread::Builder::new()
             .name("bag-writer".into())
             .spawn(move || {
-                let mut names = Vec::new();
+                let mut agents = Arc::new(Vec::new());
+                let mut names = HashMap::new();
                 for e in rx {
-                    write_encoded(&mut writer, &mut names, &e)?;
+                    write_encoded(&mut writer, &mut agents, &mut names, &e)?;
                 }
                 writer.finish()
             })
@@ -204,34 +149,15 @@ impl EpisodeRecorder {
         self.tx = None;
         match self.worker.take().map(|w| w.join()) {
             Some(Ok(Err(e))) => e,
-            Some(Err(_)) => BagError::Corrupt("bag writer".into(), "the writer panicked".into()),
-            _ => BagError::Corrupt("bag writer".into(), "the writer stopped".into()),
+            Some(Err(_)) => BagError::WriterStopped("panicked"),
+            _ => BagError::WriterStopped("stopped"),
         }
     }
 
-    /// Records one state and the messages of it, in the order the simulator node publishes
-    /// them: the actions that produced it, the observations, `/clock`, `/env/state`,
-    /// `/env/markers`.
-    pub fn record(&mut self, frame: &Frame) -> Result<(), BagError> {
-        self.record_parts(
-            &frame.actions,
-            &frame.observations,
-            &frame.clock,
-            &frame.state,
-            &frame.markers,
-        )
-    }
-
-    /// [`EpisodeRecorder::record`] from borrowed parts (what the simulator node shows): encoded
-    /// from them directly, nothing copied first.
-    pub fn record_parts(
-        &mut self,
-        actions: &[Option<AgentAction>],
-        observations: &[AgentObservation],
-        clock: &Clock,
-        state: &EnvState,
-        markers: &MarkerArray,
-    ) -> Result<(), BagError> {
+    /// Records one state and its messages, in the order the simulator node publishes them
+    /// ([`FrameRef::messages`]): encoded from the borrowed frame directly, nothing copied first.
+    pub fn record(&mut self, frame: FrameRef<'_>) -> Result<(), BagError> {
+        let observations = frame.observations;
         let same = self.agents.as_ref().is_some_and(|a| {
             a.len() == observations.len()
                 && a.iter().zip(observations).all(|(x, o)| *x == o.agent_id)
@@ -243,14 +169,7 @@ impl EpisodeRecorder {
             self.agents = Some(Arc::new(ids));
             self.agents.clone()
         };
-        let parts = Parts {
-            actions,
-            observations,
-            clock,
-            state,
-            markers,
-        };
-        let encoded = encode(&parts, agents)?;
+        let encoded = encode(frame, agents)?;
         let Some(tx) = &self.tx else {
             return Err(self.failure());
         };
@@ -265,10 +184,7 @@ impl EpisodeRecorder {
         self.tx = None;
         match self.worker.take().map(|w| w.join()) {
             Some(Ok(r)) => r,
-            _ => Err(BagError::Corrupt(
-                "bag writer".into(),
-                "the writer panicked".into(),
-            )),
+            _ => Err(BagError::WriterStopped("panicked")),
         }
     }
 }

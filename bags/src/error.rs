@@ -21,8 +21,19 @@ pub enum BagError {
     Exists(PathBuf),
     #[error("{0}: {1}")]
     Io(PathBuf, std::io::Error),
-    #[error("cannot encode a message for {0}: {1}")]
-    Encode(String, String),
+    #[error("cannot encode a {what} message: {source}")]
+    Encode {
+        what: String,
+        #[source]
+        source: msgs::Error,
+    },
+    #[error("the bag writer {0}: the bag holds what it was given before")]
+    WriterStopped(&'static str),
+    #[error("nothing to draw: the episode has no states")]
+    NoStates,
+    /// plotters' errors are generic over their backend: what they said is kept as text.
+    #[error("cannot draw {path}: {reason}")]
+    Draw { path: PathBuf, reason: String },
     #[error("topic {0} was first recorded as {1}, not {2}")]
     TypeClash(String, String, String),
     #[error("{0}: {1}")]

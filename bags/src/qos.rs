@@ -2,15 +2,26 @@
 //! same text goes into the MCAP channel's metadata and `metadata.yaml`; `rosbags` compares the
 //! two and silently reads nothing from a channel where they differ.
 
+use msgs::topics::{Durability, INTERFACE_QOS, Qos, Reliability};
+
 /// The largest DDS duration, rosbag2's "infinite" (deadline, lifespan, lease).
 const INFINITE: &str = "sec: 9223372036\n    nsec: 854775807";
 
-/// The profile of every topic of the ROS interface: reliable, volatile, keep-last `depth`, as a
-/// YAML list of one entry with `indent` spaces before each line.
-pub fn offered_qos_profiles(depth: usize, indent: usize) -> String {
+/// `qos` as rosbag2 writes an offered profile: a YAML list of one entry with `indent` spaces
+/// before each line.
+pub fn offered_qos_profiles(qos: &Qos, indent: usize) -> String {
+    let depth = qos.depth;
+    let reliability = match qos.reliability {
+        Reliability::Reliable => "reliable",
+        Reliability::BestEffort => "best_effort",
+    };
+    let durability = match qos.durability {
+        Durability::Volatile => "volatile",
+        Durability::TransientLocal => "transient_local",
+    };
     let text = format!(
-        "- history: keep_last\n  depth: {depth}\n  reliability: reliable\n  \
-         durability: volatile\n  deadline:\n    {INFINITE}\n  lifespan:\n    {INFINITE}\n  \
+        "- history: keep_last\n  depth: {depth}\n  reliability: {reliability}\n  \
+         durability: {durability}\n  deadline:\n    {INFINITE}\n  lifespan:\n    {INFINITE}\n  \
          liveliness: automatic\n  liveliness_lease_duration:\n    {INFINITE}\n  \
          avoid_ros_namespace_conventions: false"
     );
@@ -21,7 +32,7 @@ pub fn offered_qos_profiles(depth: usize, indent: usize) -> String {
         .join("\n")
 }
 
-/// The interface's profile, as the MCAP channel metadata carries it.
+/// The interface's profile ([`INTERFACE_QOS`]), as the MCAP channel metadata carries it.
 pub fn interface_profile() -> String {
-    offered_qos_profiles(msgs::topics::QOS_DEPTH, 0)
+    offered_qos_profiles(&INTERFACE_QOS, 0)
 }

@@ -170,7 +170,7 @@ impl Bag {
         &self,
         mut f: impl FnMut(Recorded<'_>) -> Result<(), BagError>,
     ) -> Result<(), BagError> {
-        let corrupt = |e: mcap::McapError| BagError::Corrupt(self.path.clone(), e.to_string());
+        let corrupt = |e: mcap::McapError| BagError::Mcap(self.path.clone(), e);
         for m in mcap::MessageStream::new(&self.bytes).map_err(corrupt)? {
             let m = m.map_err(corrupt)?;
             let type_name = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());

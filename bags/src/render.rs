@@ -6,6 +6,7 @@
 //! is the last state with the whole trails; the GIF animates every state.
 
 use env_sim::{AgentState, EnvState, PoiState, Species};
+use crate::error::BagError;
 use msgs::markers;
 use msgs::std_msgs::ColorRGBA;
 use plotters::coord::Shift;
@@ -359,15 +360,22 @@ fn draw_frame(root: &Area, scene: &Scene, states: &[EnvState], t: usize) -> Draw
     legend(root, scene, state)
 }
 
-fn check(states: &[EnvState]) -> Result<(), String> {
+fn check(states: &[EnvState]) -> Result<(), BagError> {
     if states.is_empty() {
-        return Err("no states to draw".into());
+        return Err(BagError::NoStates);
     }
     Ok(())
 }
 
+fn drawn(path: &Path) -> impl FnOnce(Box<dyn std::error::Error>) -> BagError + '_ {
+    move |e| BagError::Draw {
+        path: path.into(),
+        reason: e.to_string(),
+    }
+}
+
 /// The last state of `states` (one episode) with the whole trails, as a PNG.
-pub fn render_png(states: &[EnvState], scene: &Scene, path: &Path) -> Result<(), String> {
+pub fn render_png(states: &[EnvState], scene: &Scene, path: &Path) -> Result<(), BagError> {
     check(states)?;
     register();
     let draw = || -> DrawResult {
@@ -376,7 +384,7 @@ pub fn render_png(states: &[EnvState], scene: &Scene, path: &Path) -> Result<(),
         area.present()?;
         Ok(())
     };
-    draw().map_err(|e| format!("cannot draw {}: {e}", path.display()))
+    draw().map_err(drawn(path))
 }
 
 /// Every state of `states` (one episode), `frame_ms` each, as an animated GIF; the last state
@@ -386,7 +394,7 @@ pub fn render_gif(
     scene: &Scene,
     path: &Path,
     frame_ms: u32,
-) -> Result<(), String> {
+) -> Result<(), BagError> {
     check(states)?;
     register();
     let draw = || -> DrawResult {
@@ -401,5 +409,5 @@ pub fn render_gif(
         }
         Ok(())
     };
-    draw().map_err(|e| format!("cannot draw {}: {e}", path.display()))
+    draw().map_err(drawn(path))
 }

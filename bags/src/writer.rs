@@ -215,8 +215,10 @@ impl BagWriter {
         msg: &M,
         publish: Time,
     ) -> Result<(), BagError> {
-        let data =
-            msgs::cdr::encode(msg).map_err(|e| BagError::Encode(topic.into(), e.to_string()))?;
+        let data = msgs::cdr::encode(msg).map_err(|source| BagError::Encode {
+            what: M::TYPE_NAME.into(),
+            source,
+        })?;
         self.write_cdr(
             topic,
             M::TYPE_NAME,
@@ -225,6 +227,25 @@ impl BagWriter {
             &data,
             None,
             publish.as_nanos(),
+        )
+    }
+
+    /// Records one message of a frame, on its topic at its simulation time.
+    pub fn write_message(&mut self, m: &msgs::FrameMessage<'_>) -> Result<(), BagError> {
+        let mut data = Vec::new();
+        m.encode_into(&mut data)
+            .map_err(|source| BagError::Encode {
+                what: m.type_name().into(),
+                source,
+            })?;
+        self.write_cdr(
+            &m.topic(),
+            m.type_name(),
+            m.schema(),
+            None,
+            &data,
+            None,
+            m.publish_time().as_nanos(),
         )
     }
 

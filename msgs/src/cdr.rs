@@ -9,31 +9,23 @@ use serde::de::DeserializeOwned;
 /// The encapsulation header of little-endian plain CDR.
 pub const CDR_LE: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
-#[derive(Debug, thiserror::Error)]
-pub enum CdrError {
-    #[error("{0} bytes is shorter than the 4-byte CDR header")]
-    TooShort(usize),
-    #[error("unknown CDR encapsulation {0:02x} {1:02x} (only plain CDR, 00 00 or 00 01, is read)")]
-    Encapsulation(u8, u8),
-    #[error("bad CDR payload: {0}")]
-    Payload(String),
-}
+use crate::Error;
 
 /// The message as a CDR payload with its header.
-pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, CdrError> {
+pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, Error> {
     let mut out = CDR_LE.to_vec();
     let body = cdr_encoding::to_vec::<T, LittleEndian>(msg)
-        .map_err(|e| CdrError::Payload(e.to_string()))?;
+        .map_err(Error::Payload)?;
     out.extend_from_slice(&body);
     Ok(out)
 }
 
 /// [`encode`] appended to `out`: one buffer can hold many messages, each from its own header
 /// on (CDR aligns relative to the start of the payload, so any offset in `out` will do).
-pub fn encode_into<T: Serialize>(out: &mut Vec<u8>, msg: &T) -> Result<(), CdrError> {
+pub fn encode_into<T: Serialize>(out: &mut Vec<u8>, msg: &T) -> Result<(), Error> {
     out.extend_from_slice(&CDR_LE);
     cdr_encoding::to_writer::<T, LittleEndian, _>(&mut *out, msg)
-        .map_err(|e| CdrError::Payload(e.to_string()))
+        .map_err(Error::Payload)
 }
 
 /// [`encode_into`] for an observation, written by hand: the same bytes (a test holds it to the
@@ -70,16 +62,16 @@ pub fn encode_observation_into(out: &mut Vec<u8>, o: &crate::mcaa_msgs::AgentObs
 
 /// A message from a CDR payload with its header, big- or little-endian; any bytes give a message
 /// or an error, never a panic.
-pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CdrError> {
+pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, Error> {
     if bytes.len() < 4 {
-        return Err(CdrError::TooShort(bytes.len()));
+        return Err(Error::TooShort(bytes.len()));
     }
     let body = &bytes[4..];
     let r = match (bytes[0], bytes[1]) {
         (0x00, 0x01) => cdr_encoding::from_bytes::<T, LittleEndian>(body),
         (0x00, 0x00) => cdr_encoding::from_bytes::<T, BigEndian>(body),
-        (a, b) => return Err(CdrError::Encapsulation(a, b)),
+        (a, b) => return Err(Error::Encapsulation(a, b)),
     };
     r.map(|(v, _)| v)
-        .map_err(|e| CdrError::Payload(e.to_string()))
+        .map_err(Error::Payload)
 }

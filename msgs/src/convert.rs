@@ -52,7 +52,7 @@ pub fn state_to_msg(state: &env_sim::EnvState, stamp: Time) -> mcaa_msgs::EnvSta
 }
 
 /// The simulator's state from its message; `Err` names an agent with an unknown species.
-pub fn state_from_msg(msg: &mcaa_msgs::EnvState) -> Result<env_sim::EnvState, String> {
+pub fn state_from_msg(msg: &mcaa_msgs::EnvState) -> Result<env_sim::EnvState, crate::Error> {
     let agents = msg
         .agents
         .iter()
@@ -60,7 +60,10 @@ pub fn state_from_msg(msg: &mcaa_msgs::EnvState) -> Result<env_sim::EnvState, St
             Ok(env_sim::AgentState {
                 agent_id: a.agent_id.clone(),
                 species: species::from_wire(a.species)
-                    .ok_or_else(|| format!("{}: unknown species {}", a.agent_id, a.species))?,
+                    .ok_or_else(|| crate::Error::UnknownSpecies {
+                    agent_id: a.agent_id.clone(),
+                    species: a.species,
+                })?,
                 x: a.x,
                 y: a.y,
                 z: a.z,
@@ -70,7 +73,7 @@ pub fn state_from_msg(msg: &mcaa_msgs::EnvState) -> Result<env_sim::EnvState, St
                 active: a.active,
             })
         })
-        .collect::<Result<Vec<_>, String>>()?;
+        .collect::<Result<Vec<_>, crate::Error>>()?;
     Ok(env_sim::EnvState {
         episode: msg.episode,
         step: msg.step,

@@ -1,7 +1,14 @@
 //! The messages of one state of an episode, built as the simulator node publishes them, so that
 //! what goes over DDS and what a bag records in-process (`mcaa simulate --record`) are the same
 //! messages, made by the same code.
+//!
+//! [`FrameRef`] is the one borrowed view of a state's messages: [`FrameRef::messages`] yields
+//! them in publication order with their topic, type and publish time. The simulator node
+//! publishes a frame, the recorders write one, and both take the order and the topics from
+//! here, so a new topic is added in this file (and given a publisher in the node) and nowhere
+//! else.
 
+use crate::RosMessage;
 use crate::builtin_interfaces::Time;
 use crate::mcaa_msgs::{AgentAction, AgentObservation, EnvState, species};
 use crate::rosgraph_msgs::Clock;
@@ -77,6 +84,17 @@ pub fn world(
 }
 
 impl Frame {
+    /// The frame's messages, borrowed.
+    pub fn as_ref(&self) -> FrameRef<'_> {
+        FrameRef {
+            actions: &self.actions,
+            observations: &self.observations,
+            clock: &self.clock,
+            state: &self.state,
+            markers: &self.markers,
+        }
+    }
+
     /// The frame of the current state of episode `e`, numbered `episode`; `actions` is the
     /// batch's action buffer that produced it (`None` on state 0). An in-process action answers
     /// the previous state's observation, so it carries that state's step and stamp, as an
@@ -118,6 +136,151 @@ impl Frame {
             markers,
             observations,
             actions,
+        }
+    }
+}
+
+/// Every message of one state, borrowed: what the simulator node shows its callback, what the
+/// recorders write.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameRef<'a> {
+    /// The actions that produced this state, in agent order (`None` on state 0, and over DDS
+    /// for an agent that did not answer).
+    pub actions: &'a [Option<AgentAction>],
+    /// In agent order (species-major).
+    pub observations: &'a [AgentObservation],
+    pub clock: &'a Clock,
+    pub state: &'a EnvState,
+    pub markers: &'a MarkerArray,
+}
+
+/// One message of a frame; `slot` is the agent's place in agent order.
+#[derive(Clone, Copy, Debug)]
+pub enum FrameMessage<'a> {
+    Action { slot: usize, msg: &'a AgentAction },
+    Observation { slot: usize, msg: &'a AgentObservation },
+    Clock(&'a Clock),
+    State(&'a EnvState),
+    /// Published at the state's stamp (a marker array's own stamps may be absent).
+    Markers { msg: &'a MarkerArray, stamp: Time },
+}
+
+impl<'a> FrameRef<'a> {
+    /// The messages in the order the simulator node publishes them: the actions that produced
+    /// the state (the agents' answers, which came first), the observations, `/clock`,
+    /// `/env/state`, `/env/markers`.
+    pub fn messages(&self) -> impl Iterator<Item = FrameMessage<'a>> + use<'a> {
+        let f = *self;
+        let actions = f
+            .actions
+            .iter()
+            .enumerate()
+            .filter_map(|(slot, a)| a.as_ref().map(|msg| FrameMessage::Action { slot, msg }));
+        let observations = f
+            .observations
+            .iter()
+            .enumerate()
+            .map(|(slot, msg)| FrameMessage::Observation { slot, msg });
+        let world = [
+            FrameMessage::Clock(f.clock),
+            FrameMessage::State(f.state),
+            FrameMessage::Markers {
+                msg: f.markers,
+                stamp: f.state.header.stamp,
+            },
+        ];
+        actions.chain(observations).chain(world)
+    }
+}
+
+/// Where a frame's message goes: a topic of the world, or one of an agent's own topics
+/// (`/<agent_id>/<leaf>`), which a writer can name once per agent rather than once per state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TopicName {
+    World(&'static str),
+    Agent { slot: usize, leaf: &'static str },
+}
+
+impl FrameMessage<'_> {
+    /// Its topic, by parts.
+    pub fn topic_name(&self) -> TopicName {
+        use crate::topics;
+        match self {
+            FrameMessage::Action { slot, .. } => TopicName::Agent {
+                slot: *slot,
+                leaf: topics::ACTION_LEAF,
+            },
+            FrameMessage::Observation { slot, .. } => TopicName::Agent {
+                slot: *slot,
+                leaf: topics::OBSERVATION_LEAF,
+            },
+            FrameMessage::Clock(_) => TopicName::World(topics::CLOCK),
+            FrameMessage::State(_) => TopicName::World(topics::ENV_STATE),
+            FrameMessage::Markers { .. } => TopicName::World(topics::ENV_MARKERS),
+        }
+    }
+
+    /// The topic it is published on.
+    pub fn topic(&self) -> std::borrow::Cow<'static, str> {
+        match (self.topic_name(), self) {
+            (TopicName::World(t), _) => t.into(),
+            (TopicName::Agent { leaf, .. }, FrameMessage::Action { msg, .. }) => {
+                crate::topics::agent_topic(&msg.agent_id, leaf).into()
+            }
+            (TopicName::Agent { leaf, .. }, FrameMessage::Observation { msg, .. }) => {
+                crate::topics::agent_topic(&msg.agent_id, leaf).into()
+            }
+            (TopicName::Agent { .. }, _) => unreachable!("only agents' messages have agent topics"),
+        }
+    }
+
+    /// `pkg/msg/Type`.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            FrameMessage::Action { .. } => AgentAction::TYPE_NAME,
+            FrameMessage::Observation { .. } => AgentObservation::TYPE_NAME,
+            FrameMessage::Clock(_) => Clock::TYPE_NAME,
+            FrameMessage::State(_) => EnvState::TYPE_NAME,
+            FrameMessage::Markers { .. } => MarkerArray::TYPE_NAME,
+        }
+    }
+
+    /// The `ros2msg` schema of its type (a function, so that a writer builds it once a
+    /// channel).
+    pub fn schema(&self) -> fn() -> String {
+        match self {
+            FrameMessage::Action { .. } => AgentAction::schema,
+            FrameMessage::Observation { .. } => AgentObservation::schema,
+            FrameMessage::Clock(_) => Clock::schema,
+            FrameMessage::State(_) => EnvState::schema,
+            FrameMessage::Markers { .. } => MarkerArray::schema,
+        }
+    }
+
+    /// The simulation time it belongs to: its bag publish time.
+    pub fn publish_time(&self) -> Time {
+        match self {
+            FrameMessage::Action { msg, .. } => msg.header.stamp,
+            FrameMessage::Observation { msg, .. } => msg.header.stamp,
+            FrameMessage::Clock(c) => c.clock,
+            FrameMessage::State(s) => s.header.stamp,
+            FrameMessage::Markers { stamp, .. } => *stamp,
+        }
+    }
+
+    /// Appends its CDR (header and payload) to `out`.
+    pub fn encode_into(&self, out: &mut Vec<u8>) -> Result<(), crate::Error> {
+        use crate::cdr::encode_into;
+        match self {
+            FrameMessage::Action { msg, .. } => encode_into(out, *msg),
+            // Observations are most of a frame's bytes: the hand-written encoder.
+            FrameMessage::Observation { msg, .. } => {
+                crate::cdr::encode_observation_into(out, msg);
+                Ok(())
+            }
+            FrameMessage::Clock(m) => encode_into(out, *m),
+            FrameMessage::State(m) => encode_into(out, *m),
+            FrameMessage::Markers { msg, .. } => encode_into(out, *msg),
         }
     }
 }

@@ -98,11 +98,6 @@ pub trait RosMessage:
     fn dds_type_name() -> String {
         format!("{}::msg::dds_::{}_", Self::PACKAGE, Self::NAME)
     }
-
-    /// The type name as ros2-client takes it.
-    fn message_type_name() -> ros2_client::MessageTypeName {
-        ros2_client::MessageTypeName::new(Self::PACKAGE, Self::NAME)
-    }
 }
 
 /// Declares a message once: the struct (fields in wire order, serde for CDR), its [`RosType`]
@@ -180,6 +175,7 @@ macro_rules! message {
             }
         }
 
+        #[cfg(feature = "dds")]
         impl ros2_client::Message for $name {}
     };
 }

@@ -337,11 +337,11 @@ fn env_state_cdr_by_hand() {
 fn bad_headers_are_refused() {
     assert!(matches!(
         cdr::decode::<AgentAction>(&[0, 1]),
-        Err(cdr::CdrError::TooShort(2))
+        Err(msgs::Error::TooShort(2))
     ));
     assert!(matches!(
         cdr::decode::<AgentAction>(&[0, 7, 0, 0, 1, 2, 3]),
-        Err(cdr::CdrError::Encapsulation(0, 7))
+        Err(msgs::Error::Encapsulation(0, 7))
     ));
     // A sequence length beyond the payload is an error, not an allocation of 4 G floats.
     let mut bytes = cdr::encode(&AgentAction::default()).unwrap();

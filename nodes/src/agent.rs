@@ -2,7 +2,8 @@
 //! would on a robot. One process can host one slot (`mcaa agent --slot rover_3`) or every slot of
 //! a team, each its own node (the team host).
 
-use crate::topics::{self, TopicError};
+use crate::Error;
+use crate::topics;
 use msgs::mcaa_msgs::{AgentAction, AgentObservation};
 use msgs::std_msgs::Header;
 use policies::{Policy, Scratch, TeamBundle};
@@ -11,18 +12,6 @@ use rustdds::mio1::{Events, Interest, Poll, Token};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-
-#[derive(Debug, thiserror::Error)]
-pub enum AgentError {
-    #[error("the bundle has no slot {slot:?}; its slots are {known}")]
-    UnknownSlot { slot: String, known: String },
-    #[error(transparent)]
-    Topic(#[from] TopicError),
-    #[error("{0}")]
-    Io(String),
-    #[error("no observation arrived within {0:?}: is the simulator running on this domain?")]
-    NoSimulator(Duration),
-}
 
 /// How long an agent waits: for the first observation, and once running, for the next one
 /// before it concludes the simulator is gone.
@@ -78,7 +67,7 @@ impl AgentHost {
         ctx: &ros2_client::Context,
         bundle: &TeamBundle,
         slots: &[String],
-    ) -> Result<AgentHost, AgentError> {
+    ) -> Result<AgentHost, Error> {
         let wanted: Vec<usize> = if slots.is_empty() {
             (0..bundle.meta.slots.len()).collect()
         } else {
@@ -90,7 +79,7 @@ impl AgentHost {
                         .slots
                         .iter()
                         .position(|s| &s.agent_id == name)
-                        .ok_or_else(|| AgentError::UnknownSlot {
+                        .ok_or_else(|| Error::UnknownSlot {
                             slot: name.clone(),
                             known: bundle
                                 .meta
@@ -103,7 +92,7 @@ impl AgentHost {
                 })
                 .collect::<Result<_, _>>()?
         };
-        let poll = Poll::new().map_err(|e| AgentError::Io(e.to_string()))?;
+        let poll = Poll::new().map_err(Error::io("cannot make a poll"))?;
         let mut nodes = Vec::new();
         for (k, &b) in wanted.iter().enumerate() {
             let slot = &bundle.meta.slots[b];
@@ -115,7 +104,7 @@ impl AgentHost {
             let act = topics::publisher::<AgentAction>(&mut node, &topics::action(&slot.agent_id))?;
             poll.registry()
                 .register(&mut obs, Token(k), Interest::READABLE)
-                .map_err(|e| AgentError::Io(e.to_string()))?;
+                .map_err(Error::io("cannot watch an observation topic"))?;
             nodes.push(SlotNode {
                 agent_id: slot.agent_id.clone(),
                 policy: slot.policy,
@@ -145,7 +134,7 @@ impl AgentHost {
         &mut self,
         stop: &Arc<AtomicBool>,
         timeouts: AgentTimeouts,
-    ) -> Result<AgentExit, AgentError> {
+    ) -> Result<AgentExit, Error> {
         let mut events = Events::with_capacity(64);
         let started = Instant::now();
         let mut last_obs: Option<Instant> = None;
@@ -155,7 +144,7 @@ impl AgentHost {
             }
             match last_obs {
                 None if started.elapsed() > timeouts.start => {
-                    return Err(AgentError::NoSimulator(timeouts.start));
+                    return Err(Error::NoSimulator(timeouts.start));
                 }
                 Some(t) if t.elapsed() > timeouts.idle => {
                     tracing::info!(
@@ -170,7 +159,10 @@ impl AgentHost {
             if let Err(e) = self.poll.poll(&mut events, Some(Duration::from_millis(50)))
                 && e.kind() != std::io::ErrorKind::Interrupted
             {
-                return Err(AgentError::Io(e.to_string()));
+                return Err(Error::Io {
+                    what: "waiting for observations",
+                    source: e,
+                });
             }
             for k in 0..self.slots.len() {
                 while let Some(obs) = self.take(k) {
@@ -188,7 +180,7 @@ impl AgentHost {
                 Ok(Some((msg, _))) => return Some(msg),
                 Ok(None) => return None,
                 Err(e) => {
-                    tracing::warn!(agent = %self.slots[k].agent_id, "undecodable observation: {e:?}");
+                    tracing::warn!(agent = %self.slots[k].agent_id, "undecodable observation: {e}");
                 }
             }
         }

@@ -28,18 +28,32 @@
 //! ```
 
 pub mod agent;
-pub mod agent_cli;
 pub mod context;
+mod error;
 pub mod progress;
 pub mod sim;
 pub mod topics;
+pub mod transport;
 
-pub use agent::{AgentError, AgentExit, AgentHost, AgentTimeouts};
-pub use context::{ContextError, DdsSettings, DiscoveryRange};
+pub use agent::{AgentExit, AgentHost, AgentTimeouts};
+pub use context::{DdsSettings, DiscoveryRange};
+pub use error::Error;
 /// `/env/markers`, built in `msgs` (bags draw them too).
 pub use msgs::markers;
 pub use progress::ProgressPublisher;
-pub use sim::{Lockstep, PublishedState, SimError, SimulatorNode};
+pub use sim::{Lockstep, PublishedState, Refusal, SimulatorNode};
+
+/// Logs to stderr, filtered by `RUST_LOG` (default `info`, with the DDS layers (`rustdds`,
+/// `ros2_client`) quiet: their chatter at info level drowns what a user reads).
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        tracing_subscriber::EnvFilter::new("info,rustdds=off,ros2_client=error")
+    });
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
 
 /// The process's flag set on SIGINT or SIGTERM, for loops that stop cleanly: the same flag for
 /// every caller (a process has one handler), installed on the first call.

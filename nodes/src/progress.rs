@@ -1,6 +1,7 @@
 //! `/learner/progress`: the learner's figures after each ecological step.
 
-use crate::topics::{self, TopicError};
+use crate::Error;
+use crate::topics;
 use msgs::mcaa_msgs::TrainingProgress;
 use ros2_client::{Node, Publisher};
 use std::time::Duration;
@@ -11,7 +12,7 @@ pub struct ProgressPublisher {
 }
 
 impl ProgressPublisher {
-    pub fn new(ctx: &ros2_client::Context) -> Result<ProgressPublisher, TopicError> {
+    pub fn new(ctx: &ros2_client::Context) -> Result<ProgressPublisher, Error> {
         let mut node = topics::new_node(ctx, "/", "mcaa_learner")?;
         let publisher = topics::publisher(&mut node, topics::LEARNER_PROGRESS)?;
         Ok(ProgressPublisher {

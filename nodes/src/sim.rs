@@ -9,11 +9,13 @@
 //! the zero action; an agent that misses `max_missed` steps in a row is marked inactive for the
 //! rest of the episode, as if its energy had run out.
 
-use crate::topics::{self, TopicError};
+use crate::Error;
+use crate::topics;
 use env_sim::{ACTION_DIM, EnvBatch, EpisodeScore, PerSpecies, Scenario, Species, TeamSpec};
 use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState};
 use msgs::rosgraph_msgs::Clock;
 use msgs::visualization_msgs::MarkerArray;
+use msgs::{FrameMessage, FrameRef};
 use ros2_client::{Node, Publisher, Subscription};
 use rustdds::mio1::{Events, Interest, Poll, Token};
 use std::sync::Arc;
@@ -44,18 +46,6 @@ impl Default for Lockstep {
     }
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum SimError {
-    #[error(transparent)]
-    Topic(#[from] TopicError),
-    #[error(transparent)]
-    Batch(#[from] env_sim::BatchError),
-    #[error("{0}")]
-    Io(String),
-    #[error("interrupted")]
-    Interrupted,
-}
-
 struct AgentLink {
     agent_id: String,
     species: Species,
@@ -71,14 +61,9 @@ pub struct PublishedState<'a> {
     pub batch: &'a EnvBatch,
     /// The observations and dense rewards of this state.
     pub out: &'a env_sim::StepOutput,
-    /// Observations in agent order (species-major), as published.
-    pub observations: &'a [AgentObservation],
-    /// The actions that produced this state, in agent order, as received (`None` on state 0 and
-    /// for agents that did not answer).
-    pub actions: &'a [Option<AgentAction>],
-    pub state: &'a EnvState,
-    pub clock: &'a Clock,
-    pub markers: &'a MarkerArray,
+    /// The state's messages as published (observations in agent order), with the actions that
+    /// produced it as received (`None` on state 0 and for agents that did not answer).
+    pub frame: FrameRef<'a>,
 }
 
 /// The simulator node of one scenario and team.
@@ -103,9 +88,9 @@ impl SimulatorNode {
         scenario: &Scenario,
         team: TeamSpec,
         lockstep: Lockstep,
-    ) -> Result<SimulatorNode, SimError> {
+    ) -> Result<SimulatorNode, Error> {
         let mut node = topics::new_node(ctx, "/", "mcaa_sim")?;
-        let poll = Poll::new().map_err(|e| SimError::Io(e.to_string()))?;
+        let poll = Poll::new().map_err(Error::io("cannot make a poll"))?;
         let mut agents = Vec::new();
         for s in Species::ALL {
             for i in 0..team.count(s) {
@@ -114,7 +99,7 @@ impl SimulatorNode {
                 let mut act = topics::subscription(&mut node, &topics::action(&agent_id))?;
                 poll.registry()
                     .register(&mut act, Token(agents.len()), Interest::READABLE)
-                    .map_err(|e| SimError::Io(e.to_string()))?;
+                    .map_err(Error::io("cannot watch an action topic"))?;
                 agents.push(AgentLink {
                     agent_id,
                     species: s,
@@ -151,7 +136,7 @@ impl SimulatorNode {
         seed: u64,
         stop: &Arc<AtomicBool>,
         mut on_state: impl FnMut(PublishedState<'_>),
-    ) -> Result<EpisodeScore, SimError> {
+    ) -> Result<EpisodeScore, Error> {
         let episode = self.episodes_played;
         let mut batch = EnvBatch::uniform(&self.scenario, self.team, 1)?;
         let mut out = batch.new_output();
@@ -178,7 +163,7 @@ impl SimulatorNode {
         }
         while !batch.is_done() {
             if stop.load(Ordering::Relaxed) {
-                return Err(SimError::Interrupted);
+                return Err(Error::Interrupted);
             }
             let t = batch.t();
             let timeout = if self.first_state_sent {
@@ -245,8 +230,9 @@ impl SimulatorNode {
         observations
     }
 
-    /// Publishes `/clock`, `/env/state` and `/env/markers` of the current state and shows it
-    /// to `on_state`.
+    /// Publishes the world's messages of the current state (`/clock`, `/env/state`,
+    /// `/env/markers`: the observations went out before, the actions are the agents') and shows
+    /// the whole frame to `on_state`.
     #[allow(clippy::too_many_arguments)]
     fn publish_world(
         &self,
@@ -258,23 +244,28 @@ impl SimulatorNode {
         on_state: &mut impl FnMut(PublishedState<'_>),
     ) {
         let (clock, state, markers) = msgs::frame::world(batch, 0, episode, &self.scenario);
-        let patience = Duration::from_millis(500);
-        let warn = |what: &str, e: String| tracing::warn!("cannot publish {what}: {e}");
-        topics::publish(&self.clock_pub, clock.clone(), patience)
-            .unwrap_or_else(|e| warn("/clock", e));
-        topics::publish(&self.state_pub, state.clone(), patience)
-            .unwrap_or_else(|e| warn(topics::ENV_STATE, e));
-        topics::publish(&self.markers_pub, markers.clone(), patience)
-            .unwrap_or_else(|e| warn(topics::ENV_MARKERS, e));
-        on_state(PublishedState {
-            batch,
-            out,
-            observations,
+        let frame = FrameRef {
             actions: received,
-            state: &state,
+            observations,
             clock: &clock,
+            state: &state,
             markers: &markers,
-        });
+        };
+        let patience = Duration::from_millis(500);
+        for m in frame.messages() {
+            let sent = match m {
+                FrameMessage::Action { .. } | FrameMessage::Observation { .. } => continue,
+                FrameMessage::Clock(c) => topics::publish(&self.clock_pub, c.clone(), patience),
+                FrameMessage::State(s) => topics::publish(&self.state_pub, s.clone(), patience),
+                FrameMessage::Markers { msg, .. } => {
+                    topics::publish(&self.markers_pub, msg.clone(), patience)
+                }
+            };
+            if let Err(e) = sent {
+                tracing::warn!("cannot publish {}: {e}", m.topic());
+            }
+        }
+        on_state(PublishedState { batch, out, frame });
     }
 
     /// Waits for the actions of step `t` from every active agent, until `timeout`.
@@ -286,7 +277,7 @@ impl SimulatorNode {
         t: u32,
         timeout: Duration,
         stop: &Arc<AtomicBool>,
-    ) -> Result<(Vec<Option<AgentAction>>, Vec<bool>), SimError> {
+    ) -> Result<(Vec<Option<AgentAction>>, Vec<bool>), Error> {
         let mut got: Vec<Option<AgentAction>> = vec![None; self.agents.len()];
         let mut heard = vec![false; self.agents.len()];
         let mut refused = vec![false; self.agents.len()];
@@ -312,7 +303,7 @@ impl SimulatorNode {
                 break;
             }
             if stop.load(Ordering::Relaxed) {
-                return Err(SimError::Interrupted);
+                return Err(Error::Interrupted);
             }
             let elapsed = start.elapsed();
             if elapsed >= timeout {
@@ -336,7 +327,10 @@ impl SimulatorNode {
             if let Err(e) = self.poll.poll(&mut events, Some(wait))
                 && e.kind() != std::io::ErrorKind::Interrupted
             {
-                return Err(SimError::Io(e.to_string()));
+                return Err(Error::Io {
+                    what: "waiting for actions",
+                    source: e,
+                });
             }
         }
         Ok((got, heard))
@@ -359,7 +353,7 @@ impl SimulatorNode {
                 Ok(Some((msg, _))) => msg,
                 Ok(None) => return,
                 Err(e) => {
-                    tracing::warn!(agent = %a.agent_id, "undecodable action: {e:?}");
+                    tracing::warn!(agent = %a.agent_id, "undecodable action: {e}");
                     continue;
                 }
             };
@@ -418,6 +412,28 @@ impl SimulatorNode {
     }
 }
 
+/// Why an action was refused: the agent then acts with the zero action for that step.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Refusal {
+    #[error("addressed from {0:?}")]
+    OtherAgent(String),
+    #[error("for step {0}, stale")]
+    Stale(u32),
+    #[error("stamped {0:?}, from another episode")]
+    OtherEpisode(msgs::builtin_interfaces::Time),
+    #[error("{0} values, want {ACTION_DIM}")]
+    Length(usize),
+    #[error("component {component} is {value}")]
+    NotFinite { component: usize, value: f32 },
+    #[error("component {component} = {value} outside [{low}, {high}]")]
+    OutOfRange {
+        component: usize,
+        value: f32,
+        low: f32,
+        high: f32,
+    },
+}
+
 /// Why an action for step `t` (the observation stamped `stamp`) cannot be used, if it cannot.
 /// An action carries its observation's stamp (episodes reuse step numbers); a zero stamp (a
 /// peer that leaves the header empty) is matched on the step alone.
@@ -427,32 +443,34 @@ pub fn check_action(
     t: u32,
     stamp: msgs::builtin_interfaces::Time,
     msg: &AgentAction,
-) -> Result<(), String> {
+) -> Result<(), Refusal> {
     if msg.agent_id != agent_id {
-        return Err(format!("addressed from {:?}", msg.agent_id));
+        return Err(Refusal::OtherAgent(msg.agent_id.clone()));
     }
     if msg.step != t {
-        return Err(format!("for step {}, stale", msg.step));
+        return Err(Refusal::Stale(msg.step));
     }
     if msg.header.stamp != stamp && msg.header.stamp.as_nanos() != 0 {
-        return Err(format!(
-            "stamped {:?}, from another episode",
-            msg.header.stamp
-        ));
+        return Err(Refusal::OtherEpisode(msg.header.stamp));
     }
     if msg.data.len() != ACTION_DIM {
-        return Err(format!("{} values, want {ACTION_DIM}", msg.data.len()));
+        return Err(Refusal::Length(msg.data.len()));
     }
     let (lo, hi) = (s.action_low(), s.action_high());
     for (c, &v) in msg.data.iter().enumerate() {
         if !v.is_finite() {
-            return Err(format!("component {c} is {v}"));
+            return Err(Refusal::NotFinite {
+                component: c,
+                value: v,
+            });
         }
         if v < lo[c] || v > hi[c] {
-            return Err(format!(
-                "component {c} = {v} outside [{}, {}]",
-                lo[c], hi[c]
-            ));
+            return Err(Refusal::OutOfRange {
+                component: c,
+                value: v,
+                low: lo[c],
+                high: hi[c],
+            });
         }
     }
     Ok(())

@@ -1,75 +1,102 @@
 //! The topics of the ROS interface, their QoS, and typed publishers and subscriptions on them.
 
+use crate::Error;
+use crate::error::without_data;
 use msgs::RosMessage;
+use msgs::topics::{Durability as D, Qos, Reliability as R};
 use ros2_client::{
-    Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
+    MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription,
     qos::{Durability, History, WhenFull},
 };
 
-/// Reliable, volatile, keep-last [`QOS_DEPTH`]: the interface's QoS for every topic.
-pub fn qos() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: QOS_DEPTH })
-}
-
 pub use msgs::topics::{
-    CLOCK, ENV_MARKERS, ENV_STATE, LEARNER_PROGRESS, QOS_DEPTH, action, observation,
+    CLOCK, ENV_MARKERS, ENV_STATE, INTERFACE_QOS, LEARNER_PROGRESS, QOS_DEPTH, action, observation,
 };
 
-#[derive(Debug, thiserror::Error)]
-pub enum TopicError {
-    #[error("bad ROS name {0:?}: {1}")]
-    Name(String, String),
-    #[error("cannot create {0}: {1}")]
-    Create(String, String),
+/// A message the nodes can put on a DDS topic.
+pub trait WireMessage: RosMessage + ros2_client::Message {}
+impl<M: RosMessage + ros2_client::Message> WireMessage for M {}
+
+/// `qos` as ros2-client's profile: the one definition ([`INTERFACE_QOS`] for the interface)
+/// that the bags also write as `offered_qos_profiles`.
+pub fn profile(qos: &Qos) -> QosProfile {
+    let p = QosProfile::publisher_default();
+    let p = match qos.reliability {
+        R::Reliable => p.reliability_reliable(WhenFull::DEFAULT),
+        R::BestEffort => p.reliability_best_effort(),
+    };
+    p.durability(match qos.durability {
+        D::Volatile => Durability::Volatile,
+        D::TransientLocal => Durability::TransientLocal,
+    })
+    .history(History::KeepLast { depth: qos.depth })
+}
+
+/// The interface's QoS for every topic: [`INTERFACE_QOS`].
+pub fn qos() -> QosProfile {
+    profile(&INTERFACE_QOS)
+}
+
+/// The type name as ros2-client takes it.
+pub fn type_name<M: RosMessage>() -> MessageTypeName {
+    MessageTypeName::new(M::PACKAGE, M::NAME)
 }
 
 /// A node without rosout and parameter services (a lockstep loop has no spinner to serve them).
-pub fn new_node(
-    ctx: &ros2_client::Context,
-    namespace: &str,
-    name: &str,
-) -> Result<Node, TopicError> {
-    let node_name = NodeName::new(namespace, name)
-        .map_err(|e| TopicError::Name(format!("{namespace}/{name}"), format!("{e:?}")))?;
+pub fn new_node(ctx: &ros2_client::Context, namespace: &str, name: &str) -> Result<Node, Error> {
+    let full = format!("{namespace}/{name}");
+    let node_name = NodeName::new(namespace, name).map_err(|source| Error::Name {
+        name: full.clone(),
+        source,
+    })?;
     ctx.new_node(
         node_name,
         NodeOptions::new()
             .enable_rosout(false)
             .start_parameter_services(false),
     )
-    .map_err(|e| TopicError::Create(format!("node {name}"), format!("{e:?}")))
+    .map_err(|source| Error::Node { name: full, source })
 }
 
-fn topic<M: RosMessage>(node: &mut Node, name: &str) -> Result<rustdds::Topic, TopicError> {
-    let n = Name::parse(name).map_err(|e| TopicError::Name(name.into(), format!("{e:?}")))?;
-    node.create_topic(&n, M::message_type_name(), &qos())
-        .map_err(|e| TopicError::Create(name.into(), format!("{e:?}")))
+fn endpoint(topic: &str, what: &'static str) -> impl FnOnce(ros2_client::CreateError) -> Error {
+    let topic = topic.to_string();
+    move |source| Error::Endpoint {
+        topic,
+        what,
+        source,
+    }
 }
 
-pub fn publisher<M: RosMessage>(node: &mut Node, name: &str) -> Result<Publisher<M>, TopicError> {
+fn topic<M: RosMessage>(node: &mut Node, name: &str) -> Result<rustdds::Topic, Error> {
+    let n = Name::parse(name).map_err(|source| Error::Name {
+        name: name.into(),
+        source,
+    })?;
+    node.create_topic(&n, type_name::<M>(), &qos())
+        .map_err(endpoint(name, "topic"))
+}
+
+pub fn publisher<M: WireMessage>(node: &mut Node, name: &str) -> Result<Publisher<M>, Error> {
     let t = topic::<M>(node, name)?;
     node.create_publisher(&t, None)
-        .map_err(|e| TopicError::Create(name.into(), format!("{e:?}")))
+        .map_err(endpoint(name, "publisher"))
 }
 
-pub fn subscription<M: RosMessage + 'static>(
+pub fn subscription<M: WireMessage + 'static>(
     node: &mut Node,
     name: &str,
-) -> Result<Subscription<M>, TopicError> {
+) -> Result<Subscription<M>, Error> {
     let t = topic::<M>(node, name)?;
     node.create_subscription(&t, None)
-        .map_err(|e| TopicError::Create(name.into(), format!("{e:?}")))
+        .map_err(endpoint(name, "subscription"))
 }
 
 /// Publishes, retrying while the writer's history is full (`WouldBlock`), up to `patience`.
-pub fn publish<M: RosMessage>(
+pub fn publish<M: WireMessage>(
     p: &Publisher<M>,
     msg: M,
     patience: std::time::Duration,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let start = std::time::Instant::now();
     let mut msg = msg;
     loop {
@@ -79,7 +106,12 @@ pub fn publish<M: RosMessage>(
                 msg = data;
                 std::thread::sleep(std::time::Duration::from_micros(200));
             }
-            Err(e) => return Err(format!("{e:?}")),
+            Err(e) => {
+                return Err(Error::Publish {
+                    type_name: M::TYPE_NAME,
+                    source: without_data(e),
+                });
+            }
         }
     }
 }

@@ -290,7 +290,7 @@ pub(crate) fn render_to(
     };
     if let Err(e) = r {
         let _ = std::fs::remove_file(&tmp);
-        return Err(anyhow::Error::msg(e));
+        return Err(e.into());
     }
     std::fs::rename(&tmp, out).with_context(|| format!("cannot write {}", out.display()))?;
     Ok((episode, states.len()))

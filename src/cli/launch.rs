@@ -213,8 +213,7 @@ pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
         let score = sim
             .run_episode(episode_seed(seed, i), &stop, |p| {
                 if let (Some(r), None) = (recorder.as_mut(), &record_error)
-                    && let Err(e) =
-                        r.record_parts(p.actions, p.observations, p.clock, p.state, p.markers)
+                    && let Err(e) = r.record(p.frame)
                 {
                     record_error = Some(e);
                 }
@@ -234,7 +233,7 @@ pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
                 for s in Species::ALL {
                     for j in b.range(s, 0) {
                         if let Some(a) = line.actions.as_mut() {
-                            let applied = p.actions[k]
+                            let applied = p.frame.actions[k]
                                 .as_ref()
                                 .map(|m| [m.data[0], m.data[1], m.data[2]])
                                 .unwrap_or([0.0; 3]);
@@ -253,7 +252,7 @@ pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
                 }
             })
             .map_err(|e| match e {
-                nodes::SimError::Interrupted => anyhow::anyhow!("interrupted"),
+                nodes::Error::Interrupted => anyhow::anyhow!("interrupted"),
                 e => e.into(),
             })?;
         if let Some(e) = io_error.take() {

@@ -1,3 +1,6 @@
+/// `mcaa agent`: the command line of `mcaa-agent`, the same file in both binaries.
+#[path = "../../nodes/src/bin/mcaa-agent/args.rs"]
+pub mod agent;
 pub mod bag;
 pub mod demo;
 pub mod experiment;
@@ -9,4 +12,3 @@ pub mod replay;
 pub mod simulate;
 pub mod stats;
 pub mod train;
-pub mod wire;

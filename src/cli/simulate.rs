@@ -382,7 +382,7 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
                     &scenario,
                     played.actions,
                 );
-                if let Err(e) = r.record(&frame) {
+                if let Err(e) = r.record(frame.as_ref()) {
                     record_error = Some(e);
                 }
             }

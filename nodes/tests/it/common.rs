@@ -39,7 +39,7 @@ pub fn slot_reading_bundle(scenario: &Scenario, team: TeamSpec, seed: u64) -> Te
 
 /// A context on loopback, on `domain` (distinct per test, so concurrent tests never meet).
 pub fn context(domain: u16) -> ros2_client::Context {
-    nodes::agent_cli::init_logging();
+    nodes::init_logging();
     nodes::DdsSettings {
         domain_id: domain,
         range: nodes::DiscoveryRange::Localhost,

@@ -3,7 +3,7 @@
 use crate::common::*;
 use env_sim::Scenario;
 use msgs::mcaa_msgs::{AgentAction, AgentObservation};
-use nodes::{AgentError, AgentExit, AgentHost, AgentTimeouts, Lockstep, SimulatorNode, topics};
+use nodes::{AgentExit, AgentHost, AgentTimeouts, Lockstep, SimulatorNode, topics};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -187,7 +187,7 @@ fn agents_exit_cleanly_when_the_simulator_goes_away() {
             },
         )
         .unwrap_err();
-    assert!(matches!(e, AgentError::NoSimulator(_)), "{e}");
+    assert!(matches!(e, nodes::Error::NoSimulator(_)), "{e}");
 }
 
 #[test]

@@ -43,7 +43,7 @@ fn a_team_over_dds_plays_exactly_the_in_process_episode() {
                 got.push(serde_json::to_string(&p.batch.snapshot(0, e as u32)).unwrap());
                 // The message carries the same state.
                 assert_eq!(
-                    &msgs::state_from_msg(p.state).unwrap(),
+                    &msgs::state_from_msg(p.frame.state).unwrap(),
                     &p.batch.snapshot(0, e as u32)
                 );
             })

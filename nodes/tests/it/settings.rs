@@ -45,3 +45,55 @@ fn the_agent_node_builds_without_candle() {
     let candle: Vec<&str> = tree.lines().filter(|l| l.contains("candle")).collect();
     assert!(candle.is_empty(), "candle in the agent's build: {candle:?}");
 }
+
+/// One QoS definition, `msgs::topics::INTERFACE_QOS`, reaches DDS and bags alike: the nodes'
+/// ros2-client profile and the bags' `offered_qos_profiles` say the same reliability, durability
+/// and depth, for the interface's profile and for any other.
+#[test]
+fn nodes_and_bags_take_the_qos_from_one_definition() {
+    use msgs::topics::{Durability, INTERFACE_QOS, Qos, Reliability};
+    use ros2_client::qos::{self as q, History};
+    // The interface's profile, by hand: what rclcpp, rclpy and rosbag2 default to.
+    assert_eq!(
+        (
+            INTERFACE_QOS.reliability,
+            INTERFACE_QOS.durability,
+            INTERFACE_QOS.depth
+        ),
+        (Reliability::Reliable, Durability::Volatile, 10)
+    );
+    let other = Qos {
+        reliability: Reliability::BestEffort,
+        durability: Durability::TransientLocal,
+        depth: 3,
+    };
+    for (qos, reliable, transient) in [(INTERFACE_QOS, true, false), (other, false, true)] {
+        let p = nodes::topics::profile(&qos);
+        assert_eq!(
+            matches!(p.reliability, q::Reliability::Reliable { .. }),
+            reliable
+        );
+        assert_eq!(p.durability == q::Durability::TransientLocal, transient);
+        assert_eq!(p.history, History::KeepLast { depth: qos.depth });
+        let yaml = bags::qos::offered_qos_profiles(&qos, 0);
+        let field = |name: &str| {
+            yaml.lines()
+                .find_map(|l| l.trim_start_matches("- ").trim().strip_prefix(name))
+                .unwrap_or_else(|| panic!("no {name} in {yaml}"))
+                .to_string()
+        };
+        let want_rel = if reliable { "reliable" } else { "best_effort" };
+        let want_dur = if transient { "transient_local" } else { "volatile" };
+        assert_eq!(field("reliability: "), want_rel);
+        assert_eq!(field("durability: "), want_dur);
+        assert_eq!(field("depth: "), qos.depth.to_string());
+        assert_eq!(field("history: "), "keep_last");
+    }
+    // The nodes' topics are on the interface's profile.
+    assert_eq!(nodes::topics::qos(), nodes::topics::profile(&INTERFACE_QOS));
+    // A bag written by `bags` offers it on every channel.
+    assert_eq!(
+        bags::qos::interface_profile(),
+        bags::qos::offered_qos_profiles(&INTERFACE_QOS, 0)
+    );
+}

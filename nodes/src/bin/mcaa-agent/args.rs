@@ -1,7 +1,8 @@
-//! `mcaa agent` and `mcaa-agent`: one slot of a bundle as an agent node, or every slot (the team
-//! host), until the simulator goes away or SIGINT / SIGTERM.
+//! The agent's command line, shared by `mcaa-agent` and `mcaa agent` (the root binary includes
+//! this file): one slot of a bundle as an agent node, or every slot (the team host), until the
+//! simulator goes away or SIGINT / SIGTERM.
 
-use crate::{AgentExit, AgentHost, AgentTimeouts, DdsSettings};
+use nodes::{AgentExit, AgentHost, AgentTimeouts, DdsSettings};
 use anyhow::{Context as _, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -30,7 +31,7 @@ pub fn run(args: AgentArgs) -> Result<()> {
     let settings = DdsSettings::from_env()?;
     let ctx = settings.context()?;
     let mut host = AgentHost::new(&ctx, &bundle, &args.slot)?;
-    let stop = crate::stop_on_signals();
+    let stop = nodes::stop_on_signals();
     tracing::info!(
         domain = settings.domain_id,
         "serving {} on {:?} discovery",
@@ -46,16 +47,4 @@ pub fn run(args: AgentArgs) -> Result<()> {
         AgentExit::SimulatorGone => tracing::info!("simulator gone: exiting"),
     }
     Ok(())
-}
-
-/// Logs to stderr, filtered by `RUST_LOG` (default `info`, with the DDS layers (`rustdds`,
-/// `ros2_client`) quiet: their chatter at info level drowns what a user reads).
-pub fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-        tracing_subscriber::EnvFilter::new("info,rustdds=off,ros2_client=error")
-    });
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .try_init();
 }

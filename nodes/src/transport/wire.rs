@@ -1,14 +1,14 @@
-//! The message types a bag can carry over DDS, by name: `mcaa record` subscribes to a
-//! discovered topic of one of them, `mcaa bag replay` publishes one of them again. A type
-//! outside this list (another package's) is skipped with a warning.
+//! The message types a bag can carry over DDS, by name: the recorder subscribes to a discovered
+//! topic of one of them, the player publishes one of them again. A type outside this list
+//! (another package's) is skipped with a warning.
 
+use crate::Error;
+use crate::topics::{self, WireMessage};
 use bags::{BagError, BagWriter};
-use msgs::RosMessage;
 use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState, TrainingProgress};
 use msgs::rosgraph_msgs::Clock;
 use msgs::topics::SimStamped;
 use msgs::visualization_msgs::MarkerArray;
-use nodes::topics::{self, TopicError};
 use ros2_client::{Node, Publisher, Subscription};
 use std::time::Duration;
 
@@ -18,12 +18,12 @@ pub trait Tap {
     fn drain(&mut self, bag: &mut BagWriter) -> Result<usize, BagError>;
 }
 
-struct TypedTap<M: RosMessage> {
+struct TypedTap<M: WireMessage> {
     topic: String,
     sub: Subscription<M>,
 }
 
-impl<M: RosMessage + SimStamped + 'static> Tap for TypedTap<M> {
+impl<M: WireMessage + SimStamped + 'static> Tap for TypedTap<M> {
     fn drain(&mut self, bag: &mut BagWriter) -> Result<usize, BagError> {
         let mut n = 0;
         loop {
@@ -33,7 +33,7 @@ impl<M: RosMessage + SimStamped + 'static> Tap for TypedTap<M> {
                     n += 1;
                 }
                 Ok(None) => return Ok(n),
-                Err(e) => tracing::warn!(topic = %self.topic, "undecodable sample: {e:?}"),
+                Err(e) => tracing::warn!(topic = %self.topic, "undecodable sample: {e}"),
             }
         }
     }
@@ -41,37 +41,37 @@ impl<M: RosMessage + SimStamped + 'static> Tap for TypedTap<M> {
 
 /// A publisher of CDR bytes of one type.
 pub trait Player {
-    fn publish(&self, cdr: &[u8]) -> Result<(), String>;
+    fn publish(&self, cdr: &[u8]) -> Result<(), Error>;
 }
 
-struct TypedPlayer<M: RosMessage> {
+struct TypedPlayer<M: WireMessage> {
     publisher: Publisher<M>,
 }
 
-impl<M: RosMessage> Player for TypedPlayer<M> {
-    fn publish(&self, cdr: &[u8]) -> Result<(), String> {
-        let msg: M = msgs::cdr::decode(cdr).map_err(|e| e.to_string())?;
+impl<M: WireMessage> Player for TypedPlayer<M> {
+    fn publish(&self, cdr: &[u8]) -> Result<(), Error> {
+        let msg: M = msgs::cdr::decode(cdr).map_err(|source| Error::Decode {
+            type_name: M::TYPE_NAME,
+            source,
+        })?;
         topics::publish(&self.publisher, msg, Duration::from_secs(1))
     }
 }
 
-type TapMaker = fn(&mut Node, &str) -> Result<Box<dyn Tap>, TopicError>;
-type PlayerMaker = fn(&mut Node, &str) -> Result<Box<dyn Player>, TopicError>;
+type TapMaker = fn(&mut Node, &str) -> Result<Box<dyn Tap>, Error>;
+type PlayerMaker = fn(&mut Node, &str) -> Result<Box<dyn Player>, Error>;
 
-fn tap<M: RosMessage + SimStamped + 'static>(
+fn tap<M: WireMessage + SimStamped + 'static>(
     node: &mut Node,
     topic: &str,
-) -> Result<Box<dyn Tap>, TopicError> {
+) -> Result<Box<dyn Tap>, Error> {
     Ok(Box::new(TypedTap::<M> {
         topic: topic.into(),
         sub: topics::subscription::<M>(node, topic)?,
     }))
 }
 
-fn player<M: RosMessage + 'static>(
-    node: &mut Node,
-    topic: &str,
-) -> Result<Box<dyn Player>, TopicError> {
+fn player<M: WireMessage + 'static>(node: &mut Node, topic: &str) -> Result<Box<dyn Player>, Error> {
     Ok(Box::new(TypedPlayer::<M> {
         publisher: topics::publisher::<M>(node, topic)?,
     }))
@@ -82,8 +82,8 @@ fn known() -> [(&'static str, String, TapMaker, PlayerMaker); 6] {
     macro_rules! entry {
         ($t:ty) => {
             (
-                <$t>::TYPE_NAME,
-                <$t>::dds_type_name(),
+                <$t as msgs::RosMessage>::TYPE_NAME,
+                <$t as msgs::RosMessage>::dds_type_name(),
                 tap::<$t> as TapMaker,
                 player::<$t> as PlayerMaker,
             )
@@ -104,7 +104,7 @@ pub fn tap_for(
     node: &mut Node,
     topic: &str,
     dds_type: &str,
-) -> Option<Result<Box<dyn Tap>, TopicError>> {
+) -> Option<Result<Box<dyn Tap>, Error>> {
     known()
         .into_iter()
         .find(|k| k.1 == dds_type)
@@ -116,7 +116,7 @@ pub fn player_for(
     node: &mut Node,
     topic: &str,
     type_name: &str,
-) -> Option<Result<Box<dyn Player>, TopicError>> {
+) -> Option<Result<Box<dyn Player>, Error>> {
     known()
         .into_iter()
         .find(|k| k.0 == type_name)

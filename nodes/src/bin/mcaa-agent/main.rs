@@ -3,6 +3,8 @@
 
 use clap::Parser;
 
+mod args;
+
 #[derive(Parser)]
 #[command(
     version,
@@ -10,12 +12,12 @@ use clap::Parser;
 )]
 struct Cli {
     #[command(flatten)]
-    args: nodes::agent_cli::AgentArgs,
+    args: args::AgentArgs,
 }
 
 fn main() -> std::process::ExitCode {
-    nodes::agent_cli::init_logging();
-    match nodes::agent_cli::run(Cli::parse().args) {
+    nodes::init_logging();
+    match args::run(Cli::parse().args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

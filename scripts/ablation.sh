@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The ablation table of the README: on `loose`, the default config, each option beyond the paper
+# The ablation table of docs/RESULTS.md: on `loose`, the default config, each option beyond the paper
 # turned off alone, and the paper's configuration; every run trains for MINUTES on one thread
 # (two runs side by side on a 2-core machine), its exported team is then scored on 100 seeds
 # that training never saw.

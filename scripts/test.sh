@@ -23,3 +23,10 @@ if cargo tree -p nodes -e normal --prefix none | grep -q '^candle'; then
   echo "the agent node's build pulls in candle" >&2
   exit 1
 fi
+
+# The bags read and write bytes: they build with no DDS crate (msgs' DDS glue is its `dds`
+# feature, which only the nodes turn on).
+if cargo tree -p bags -e normal --prefix none | grep -qE '^(rustdds|ros2-client) '; then
+  echo "the bags' build pulls in a DDS crate" >&2
+  exit 1
+fi

@@ -58,10 +58,19 @@ const QUEUE: usize = 64;
 /// One frame's messages, encoded back to back.
 struct Encoded {
     buf: Vec<u8>,
-    /// (topic, type name, schema, end of its bytes in `buf`, publish time).
-    messages: Vec<(TopicName, &'static str, fn() -> String, usize, u64)>,
+    messages: Vec<Placed>,
     /// The agent ids, when they differ from the previous frame's.
     agents: Option<Arc<Vec<String>>>,
+}
+
+/// Where one encoded message goes.
+struct Placed {
+    topic: TopicName,
+    type_name: &'static str,
+    schema: fn() -> String,
+    /// The end of its bytes in the frame's buffer.
+    end: usize,
+    publish_ns: u64,
 }
 
 /// Writes one frame's messages, in the order the simulator node publishes them
@@ -85,13 +94,13 @@ fn encode(frame: FrameRef<'_>, agents: Option<Arc<Vec<String>>>) -> Result<Encod
                 what: m.type_name().to_string(),
                 source,
             })?;
-        e.messages.push((
-            m.topic_name(),
-            m.type_name(),
-            m.schema(),
-            e.buf.len(),
-            m.publish_time().as_nanos(),
-        ));
+        e.messages.push(Placed {
+            topic: m.topic_name(),
+            type_name: m.type_name(),
+            schema: m.schema(),
+            end: e.buf.len(),
+            publish_ns: m.publish_time().as_nanos(),
+        });
     }
     Ok(e)
 }
@@ -108,16 +117,16 @@ fn write_encoded(
         names.clear();
     }
     let mut start = 0;
-    for &(topic, type_name, schema, end, publish) in &e.messages {
-        let data = &e.buf[start..end];
-        start = end;
-        let topic: &str = match topic {
+    for p in &e.messages {
+        let data = &e.buf[start..p.end];
+        start = p.end;
+        let topic: &str = match p.topic {
             TopicName::World(t) => t,
             TopicName::Agent { slot, leaf } => names
                 .entry((slot, leaf))
                 .or_insert_with(|| topics::agent_topic(&agents[slot], leaf)),
         };
-        w.write_cdr(topic, type_name, schema, None, data, None, publish)?;
+        w.write_cdr(topic, p.type_name, p.schema, None, data, None, p.publish_ns)?;
     }
     Ok(())
 }

@@ -96,3 +96,20 @@ impl SimStamped for crate::visualization_msgs::MarkerArray {
             .unwrap_or_default()
     }
 }
+
+/// Calls `$m!(Type)` for every message type that the interface puts on a topic, and gathers
+/// the results in an array: the one list of what `mcaa record` can subscribe to and `mcaa bag
+/// replay` can publish. A type added to the interface is added here, beside its `SimStamped`.
+#[macro_export]
+macro_rules! topic_types {
+    ($m:ident) => {
+        [
+            $m!($crate::rosgraph_msgs::Clock),
+            $m!($crate::mcaa_msgs::EnvState),
+            $m!($crate::visualization_msgs::MarkerArray),
+            $m!($crate::mcaa_msgs::AgentObservation),
+            $m!($crate::mcaa_msgs::AgentAction),
+            $m!($crate::mcaa_msgs::TrainingProgress),
+        ]
+    };
+}

@@ -5,10 +5,7 @@
 use crate::Error;
 use crate::topics::{self, WireMessage};
 use bags::{BagError, BagWriter};
-use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState, TrainingProgress};
-use msgs::rosgraph_msgs::Clock;
 use msgs::topics::SimStamped;
-use msgs::visualization_msgs::MarkerArray;
 use ros2_client::{Node, Publisher, Subscription};
 use std::time::Duration;
 
@@ -77,8 +74,8 @@ fn player<M: WireMessage + 'static>(node: &mut Node, topic: &str) -> Result<Box<
     }))
 }
 
-/// (ROS type name, DDS type name, subscribe, publish) of every type a bag can carry.
-fn known() -> [(&'static str, String, TapMaker, PlayerMaker); 6] {
+/// (ROS type name, DDS type name, subscribe, publish) of every type of the interface's topics.
+fn known() -> impl IntoIterator<Item = (&'static str, String, TapMaker, PlayerMaker)> {
     macro_rules! entry {
         ($t:ty) => {
             (
@@ -89,14 +86,7 @@ fn known() -> [(&'static str, String, TapMaker, PlayerMaker); 6] {
             )
         };
     }
-    [
-        entry!(Clock),
-        entry!(EnvState),
-        entry!(MarkerArray),
-        entry!(AgentObservation),
-        entry!(AgentAction),
-        entry!(TrainingProgress),
-    ]
+    msgs::topic_types!(entry)
 }
 
 /// A recording subscription to `topic` of DDS type `dds_type`, if the type is known.

@@ -70,7 +70,7 @@ fn main() {
     let inline = best_of(reps, || {
         let mut w = BagWriter::create(&fresh(), BagOptions::default(), info.to_custom()).unwrap();
         play(&scenario, 1, true, |f| {
-            bags::episode::write_frame(&mut w, f.as_ref()).unwrap()
+            bags::write_frame(&mut w, f.as_ref()).unwrap()
         });
         w.finish().unwrap();
     });

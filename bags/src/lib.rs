@@ -26,19 +26,20 @@
 //! # std::fs::remove_dir_all(&dir).unwrap();
 //! ```
 
-pub mod episode;
-pub mod error;
+mod episode;
+mod error;
 pub mod eval;
-pub mod metadata;
+mod metadata;
 pub mod qos;
-pub mod reader;
-pub mod recover;
+mod reader;
+mod recover;
 pub mod render;
-pub mod writer;
+mod writer;
 
-pub use episode::{EpisodeRecorder, RunInfo};
+pub use episode::{EpisodeRecorder, RunInfo, write_frame};
 pub use error::BagError;
-pub use metadata::FileMetadata;
-pub use reader::{Bag, Recorded, TopicSummary};
+pub use eval::{EpisodeCheck, Evaluation, eval};
+pub use metadata::{FileMetadata, TopicMetadata};
+pub use reader::{Bag, Recorded, TopicSummary, mcap_file};
 pub use recover::{Recovery, recover};
 pub use writer::{BagOptions, BagWriter};

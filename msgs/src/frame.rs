@@ -29,58 +29,61 @@ pub struct Frame {
     pub actions: Vec<Option<AgentAction>>,
 }
 
-/// The simulation time of the current state of `batch`, in episode number `episode`.
-pub fn stamp(batch: &EnvBatch, episode: u32, scenario: &Scenario) -> Time {
-    crate::sim_time(episode, batch.t(), scenario.steps)
-}
-
-/// The observation of agent `index` (within its species) of species `s` in episode `e`.
-pub fn observation(
-    batch: &EnvBatch,
-    out: &StepOutput,
-    e: usize,
-    s: Species,
-    index: usize,
-    stamp: Time,
-) -> AgentObservation {
-    let dim = batch.obs_dim(s);
-    let i = batch.range(s, e).start + index;
-    AgentObservation {
-        header: Header::world(stamp),
-        agent_id: env_sim::snapshot::agent_id(s, index),
-        species: species::of(s),
-        step: batch.t(),
-        data: out.obs[s][i * dim..(i + 1) * dim].to_vec(),
-        done: batch.is_done(),
+// The parts of a frame, made one at a time (what the simulator node publishes as it goes).
+impl Frame {
+    /// The simulation time of the current state of `batch`, in episode number `episode`.
+    pub fn stamp(batch: &EnvBatch, episode: u32, scenario: &Scenario) -> Time {
+        crate::sim_time(episode, batch.t(), scenario.steps)
     }
-}
 
-/// Every agent's observation of the current state of episode `e`, in agent order.
-pub fn observations(
-    batch: &EnvBatch,
-    out: &StepOutput,
-    e: usize,
-    stamp: Time,
-) -> Vec<AgentObservation> {
-    let team = batch.team(e);
-    Species::ALL
-        .into_iter()
-        .flat_map(|s| (0..team.count(s)).map(move |i| (s, i)))
-        .map(|(s, i)| observation(batch, out, e, s, i, stamp))
-        .collect()
-}
+    /// The observation of agent `index` (within its species) of species `s` in episode `e`.
+    pub fn observation(
+        batch: &EnvBatch,
+        out: &StepOutput,
+        e: usize,
+        s: Species,
+        index: usize,
+        stamp: Time,
+    ) -> AgentObservation {
+        let dim = batch.obs_dim(s);
+        let i = batch.range(s, e).start + index;
+        AgentObservation {
+            header: Header::world(stamp),
+            agent_id: env_sim::snapshot::agent_id(s, index),
+            species: species::of(s),
+            step: batch.t(),
+            data: out.obs[s][i * dim..(i + 1) * dim].to_vec(),
+            done: batch.is_done(),
+        }
+    }
 
-/// `/clock`, `/env/state` and `/env/markers` of the current state of episode `e`.
-pub fn world(
-    batch: &EnvBatch,
-    e: usize,
-    episode: u32,
-    scenario: &Scenario,
-) -> (Clock, EnvState, MarkerArray) {
-    let stamp = stamp(batch, episode, scenario);
-    let state = crate::state_to_msg(&batch.snapshot(e, episode), stamp);
-    let markers = crate::markers::of_state(&state, scenario);
-    (Clock { clock: stamp }, state, markers)
+    /// Every agent's observation of the current state of episode `e`, in agent order.
+    pub fn observations(
+        batch: &EnvBatch,
+        out: &StepOutput,
+        e: usize,
+        stamp: Time,
+    ) -> Vec<AgentObservation> {
+        let team = batch.team(e);
+        Species::ALL
+            .into_iter()
+            .flat_map(|s| (0..team.count(s)).map(move |i| (s, i)))
+            .map(|(s, i)| Frame::observation(batch, out, e, s, i, stamp))
+            .collect()
+    }
+
+    /// `/clock`, `/env/state` and `/env/markers` of the current state of episode `e`.
+    pub fn world(
+        batch: &EnvBatch,
+        e: usize,
+        episode: u32,
+        scenario: &Scenario,
+    ) -> (Clock, EnvState, MarkerArray) {
+        let stamp = Frame::stamp(batch, episode, scenario);
+        let state = crate::state_to_msg(&batch.snapshot(e, episode), stamp);
+        let markers = crate::markers::of_state(&state, scenario);
+        (Clock { clock: stamp }, state, markers)
+    }
 }
 
 impl Frame {
@@ -107,8 +110,8 @@ impl Frame {
         scenario: &Scenario,
         actions: Option<&PerSpecies<Vec<f32>>>,
     ) -> Frame {
-        let (clock, state, markers) = world(batch, e, episode, scenario);
-        let observations = observations(batch, out, e, clock.clock);
+        let (clock, state, markers) = Frame::world(batch, e, episode, scenario);
+        let observations = Frame::observations(batch, out, e, clock.clock);
         let actions = match actions {
             None => vec![None; observations.len()],
             Some(buf) => {

@@ -31,16 +31,16 @@
 pub mod cdr;
 mod convert;
 mod error;
-pub mod frame;
+mod frame;
 pub mod markers;
-pub mod message;
-pub mod standard;
+mod message;
+mod standard;
 pub mod topics;
 
 pub use convert::{sim_time, state_from_msg, state_to_msg};
 pub use error::Error;
 pub use frame::{Frame, FrameMessage, FrameRef, TopicName};
-pub use message::{Field, RosMessage, RosType};
+pub use message::{Field, MessageDef, RosMessage, RosType};
 pub use standard::{
     builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs, visualization_msgs,
 };

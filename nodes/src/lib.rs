@@ -27,11 +27,11 @@
 //! println!("team fitness {}", score.team_fitness);
 //! ```
 
-pub mod agent;
-pub mod context;
+mod agent;
+mod context;
 mod error;
-pub mod progress;
-pub mod sim;
+mod progress;
+mod sim;
 pub mod topics;
 pub mod transport;
 
@@ -41,7 +41,7 @@ pub use error::Error;
 /// `/env/markers`, built in `msgs` (bags draw them too).
 pub use msgs::markers;
 pub use progress::ProgressPublisher;
-pub use sim::{Lockstep, PublishedState, Refusal, SimulatorNode};
+pub use sim::{Lockstep, PublishedState, Refusal, SimulatorNode, check_action};
 
 /// Logs to stderr, filtered by `RUST_LOG` (default `info`, with the DDS layers (`rustdds`,
 /// `ros2_client`) quiet: their chatter at info level drowns what a user reads).

@@ -202,11 +202,11 @@ impl SimulatorNode {
         out: &env_sim::StepOutput,
         stamp: msgs::builtin_interfaces::Time,
     ) -> AgentObservation {
-        msgs::frame::observation(batch, out, 0, a.species, a.index, stamp)
+        msgs::Frame::observation(batch, out, 0, a.species, a.index, stamp)
     }
 
     fn stamp(&self, batch: &EnvBatch, episode: u32) -> msgs::builtin_interfaces::Time {
-        msgs::frame::stamp(batch, episode, &self.scenario)
+        msgs::Frame::stamp(batch, episode, &self.scenario)
     }
 
     /// Publishes every agent's observation of the current state.
@@ -243,7 +243,7 @@ impl SimulatorNode {
         received: &[Option<AgentAction>],
         on_state: &mut impl FnMut(PublishedState<'_>),
     ) {
-        let (clock, state, markers) = msgs::frame::world(batch, 0, episode, &self.scenario);
+        let (clock, state, markers) = msgs::Frame::world(batch, 0, episode, &self.scenario);
         let frame = FrameRef {
             actions: received,
             observations,

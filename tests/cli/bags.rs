@@ -307,7 +307,7 @@ fn complete_chunks(file: &Path) -> (u64, u64) {
 }
 
 fn mcap_of(dir: &Path) -> PathBuf {
-    bags::reader::mcap_file(dir).unwrap()
+    bags::mcap_file(dir).unwrap()
 }
 
 #[test]

@@ -82,14 +82,7 @@ fn adam_generic(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: [f32;
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn affine_avx2(
-    w: &[f32],
-    b: &[f32],
-    inputs: usize,
-    x: &[f32],
-    rows: usize,
-    y: &mut [f32],
-) {
+unsafe fn affine_avx2(w: &[f32], b: &[f32], inputs: usize, x: &[f32], rows: usize, y: &mut [f32]) {
     affine_generic(w, b, inputs, x, rows, y)
 }
 
@@ -158,9 +151,7 @@ pub(super) fn affine_generic(
     y: &mut [f32],
 ) {
     let outputs = b.len();
-    assert!(
-        w.len() == inputs * outputs && x.len() == rows * inputs && y.len() == rows * outputs
-    );
+    assert!(w.len() == inputs * outputs && x.len() == rows * inputs && y.len() == rows * outputs);
     let mut nz: Vec<(usize, f32)> = Vec::with_capacity(inputs);
     for (xr, yr) in x.chunks_exact(inputs).zip(y.chunks_exact_mut(outputs)) {
         let sparse = inputs > SPARSE_INPUTS;
@@ -191,9 +182,7 @@ pub(super) fn outer_generic(
     outputs: usize,
     g: &mut [f32],
 ) {
-    assert!(
-        x.len() == rows * inputs && d.len() == rows * outputs && g.len() == inputs * outputs
-    );
+    assert!(x.len() == rows * inputs && d.len() == rows * outputs && g.len() == inputs * outputs);
     if inputs > SPARSE_INPUTS {
         // The camera: most columns are empty; gather each one's non-zero rows.
         let mut nz: Vec<(usize, f32)> = Vec::with_capacity(rows);

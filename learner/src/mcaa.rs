@@ -78,9 +78,7 @@ pub enum TrainError {
     #[error(transparent)]
     Scenario(#[from] env_sim::ScenarioError),
     #[error(transparent)]
-    Ppo(#[from] policies::ppo::PpoError),
-    #[error(transparent)]
-    Bundle(#[from] policies::BundleError),
+    Policies(#[from] policies::Error),
     #[error("checkpoint {0}: {1}")]
     Checkpoint(String, String),
     #[error("invalid training config: field `{0}`: {1}")]

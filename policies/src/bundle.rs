@@ -6,6 +6,7 @@
 //! `mcaa.bundle` holds [`BundleMeta`] as JSON. Slots name their policy by index, so policies
 //! shared by several slots are stored once.
 
+use crate::Error;
 use crate::mlp::{Layer, Mlp};
 use crate::policy::{Policy, PolicySpec};
 use crate::team::TeamController;
@@ -16,7 +17,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 pub const FORMAT_VERSION: u32 = 1;
-const META_KEY: &str = "mcaa.bundle";
+pub(crate) const META_KEY: &str = "mcaa.bundle";
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -50,24 +51,9 @@ pub struct Slot {
     pub policy: usize,
 }
 
-/// A bundle that cannot be used, and why.
-#[derive(Debug, thiserror::Error)]
-pub enum BundleError {
-    #[error("cannot read bundle {0}: {1}")]
-    Io(String, std::io::Error),
-    #[error("not a valid safetensors file (truncated or corrupt): {0}")]
-    Corrupt(String),
-    #[error("no `{META_KEY}` metadata: this safetensors file is not an mcaa team bundle")]
-    NoMetadata,
-    #[error("bundle metadata is malformed: {0}")]
-    BadMetadata(String),
-    #[error("bundle format version {found}; this build reads version {FORMAT_VERSION}")]
-    FormatVersion { found: u32 },
-    #[error("bundle is inconsistent: {0}")]
-    Invalid(String),
-    #[error("bundle does not fit scenario `{scenario}`: {reason}")]
-    Mismatch { scenario: String, reason: String },
-}
+/// A bundle that cannot be used, and why: the crate's [`Error`] (its bundle variants), by the
+/// name it had before there was one error type.
+pub type BundleError = Error;
 
 /// A frozen team: policies and the slot each agent fills.
 #[derive(Clone, Debug, PartialEq)]
@@ -76,8 +62,8 @@ pub struct TeamBundle {
     pub policies: Vec<Policy>,
 }
 
-fn invalid<T>(msg: String) -> Result<T, BundleError> {
-    Err(BundleError::Invalid(msg))
+fn invalid<T>(msg: String) -> Result<T, Error> {
+    Err(Error::Invalid(msg))
 }
 
 impl TeamBundle {
@@ -87,7 +73,7 @@ impl TeamBundle {
         run_id: &str,
         policies: Vec<Policy>,
         slot_policy: PerSpecies<Vec<usize>>,
-    ) -> Result<TeamBundle, BundleError> {
+    ) -> Result<TeamBundle, Error> {
         let mut slots = Vec::new();
         for (s, ps) in slot_policy.iter() {
             for (i, &p) in ps.iter().enumerate() {
@@ -168,7 +154,7 @@ impl TeamBundle {
         })
     }
 
-    fn validate(&self) -> Result<(), BundleError> {
+    fn validate(&self) -> Result<(), Error> {
         let m = &self.meta;
         if m.policies.len() != self.policies.len() {
             return invalid(format!(
@@ -256,9 +242,9 @@ impl TeamBundle {
     }
 
     /// Refuses a bundle whose observation or action sizes or ranges differ from the scenario's.
-    pub fn check_fits(&self, scenario: &Scenario) -> Result<(), BundleError> {
+    pub fn check_fits(&self, scenario: &Scenario) -> Result<(), Error> {
         let mismatch = |reason: String| {
-            Err(BundleError::Mismatch {
+            Err(Error::Mismatch {
                 scenario: scenario.name.clone(),
                 reason,
             })
@@ -286,11 +272,11 @@ impl TeamBundle {
     }
 
     /// A controller for `batch`, every episode of which must have this bundle's team.
-    pub fn controller(&self, batch: &EnvBatch) -> Result<TeamController, BundleError> {
+    pub fn controller(&self, batch: &EnvBatch) -> Result<TeamController, Error> {
         self.check_fits(batch.scenario())?;
         let team = self.team();
         if let Some(e) = (0..batch.episodes()).find(|&e| batch.team(e) != team) {
-            return Err(BundleError::Mismatch {
+            return Err(Error::Mismatch {
                 scenario: batch.scenario().name.clone(),
                 reason: format!(
                     "episode {e} has team {:?}, the bundle {:?}",
@@ -353,40 +339,38 @@ impl TeamBundle {
         std::fs::rename(&tmp, path)
     }
 
-    pub fn load(path: &Path) -> Result<TeamBundle, BundleError> {
-        let bytes =
-            std::fs::read(path).map_err(|e| BundleError::Io(path.display().to_string(), e))?;
+    pub fn load(path: &Path) -> Result<TeamBundle, Error> {
+        let bytes = std::fs::read(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         TeamBundle::from_bytes(&bytes)
     }
 
-    pub fn from_bytes(bytes: &[u8]) -> Result<TeamBundle, BundleError> {
-        let (_, header) =
-            SafeTensors::read_metadata(bytes).map_err(|e| BundleError::Corrupt(e.to_string()))?;
-        let st =
-            SafeTensors::deserialize(bytes).map_err(|e| BundleError::Corrupt(e.to_string()))?;
+    pub fn from_bytes(bytes: &[u8]) -> Result<TeamBundle, Error> {
+        let (_, header) = SafeTensors::read_metadata(bytes).map_err(Error::Corrupt)?;
+        let st = SafeTensors::deserialize(bytes).map_err(Error::Corrupt)?;
         let json = header
             .metadata()
             .as_ref()
             .and_then(|m| m.get(META_KEY))
-            .ok_or(BundleError::NoMetadata)?;
+            .ok_or(Error::NoMetadata)?;
         #[derive(Deserialize)]
         struct Version {
             format_version: u32,
         }
-        let v: Version =
-            serde_json::from_str(json).map_err(|e| BundleError::BadMetadata(e.to_string()))?;
+        let v: Version = serde_json::from_str(json).map_err(Error::BadMetadata)?;
         if v.format_version != FORMAT_VERSION {
-            return Err(BundleError::FormatVersion {
+            return Err(Error::FormatVersion {
                 found: v.format_version,
             });
         }
-        let meta: BundleMeta =
-            serde_json::from_str(json).map_err(|e| BundleError::BadMetadata(e.to_string()))?;
+        let meta: BundleMeta = serde_json::from_str(json).map_err(Error::BadMetadata)?;
         let mut used = 0usize;
-        let mut read = |name: String, shape: Vec<usize>| -> Result<Vec<f32>, BundleError> {
+        let mut read = |name: String, shape: Vec<usize>| -> Result<Vec<f32>, Error> {
             let t = st
                 .tensor(&name)
-                .map_err(|_| BundleError::Invalid(format!("tensor `{name}` is missing")))?;
+                .map_err(|_| Error::Invalid(format!("tensor `{name}` is missing")))?;
             if t.dtype() != Dtype::F32 {
                 return invalid(format!("tensor `{name}` is {:?}, not F32", t.dtype()));
             }

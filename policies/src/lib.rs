@@ -38,6 +38,7 @@ pub mod bundle;
 pub mod candle_net;
 #[cfg(feature = "train")]
 pub mod curiosity;
+mod error;
 pub mod mlp;
 pub mod noise;
 pub mod operators;
@@ -47,9 +48,10 @@ pub mod ppo;
 pub mod team;
 
 pub use bundle::{BundleError, TeamBundle};
+pub use error::{Error, ObsLengthError};
 pub use mlp::{Features, InputMap, Mlp, Scratch};
 pub use noise::Noise;
-pub use policy::{Critic, ObsLengthError, Policy, PolicySpec, SlotIndex};
+pub use policy::{Critic, Policy, PolicySpec, SlotIndex};
 #[cfg(feature = "train")]
 pub use ppo::{Partners, PpoConfig, PpoTrainer, UpdateStats, evaluate_dense, island_team};
 pub use team::TeamController;

@@ -1,5 +1,6 @@
 //! The Gaussian MLP policy of one species, and its critic.
 
+pub use crate::error::ObsLengthError;
 use crate::mlp::{Features, InputMap, Mlp, Scratch};
 use crate::noise::Noise;
 use env_sim::{ACTION_DIM, EnvBatch, Scenario, Species, StepOutput};
@@ -278,15 +279,6 @@ impl Policy {
         }
         lp
     }
-}
-
-/// An observation of the wrong length for a policy.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("a {species} observation has {expected} values, got {got}")]
-pub struct ObsLengthError {
-    pub species: Species,
-    pub expected: usize,
-    pub got: usize,
 }
 
 /// The value function of PPO: same body, one output.

@@ -5,6 +5,7 @@
 //! advantages, minibatches, epochs, Adam) takes its gradients from the hand-written passes of
 //! `backprop`, or from candle's autograd of the same loss (`PpoConfig::backend`).
 
+use crate::Error;
 use crate::backprop::{self, Adam, MlpGrad, Tape};
 use crate::candle_net::TrainableMlp;
 use crate::mlp::{Mlp, Scratch};
@@ -168,17 +169,8 @@ pub struct UpdateStats {
     pub optimise_seconds: f64,
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum PpoError {
-    #[error("PPO config: field `{0}`: {1}")]
-    Config(String, String),
-    #[error(transparent)]
-    Batch(#[from] env_sim::BatchError),
-    #[error("tensor: {0}")]
-    Candle(#[from] candle_core::Error),
-    #[error("policy does not fit the island: {0}")]
-    Spec(String),
-}
+/// PPO's errors: the crate's [`Error`], by the name it had before there was one error type.
+pub type PpoError = Error;
 
 /// Fixed teammates on an island: the other species of a team, driven by frozen policies, so a
 /// species can learn in the world its team will make (beyond the paper, whose islands hold one
@@ -205,10 +197,8 @@ pub fn island_batch(
     reward: RewardKind,
     episodes: usize,
     partners: Option<&Partners>,
-) -> Result<(EnvBatch, Option<TeamController>), PpoError> {
-    let mut world = scenario
-        .stage(0)
-        .map_err(|e| PpoError::Spec(e.to_string()))?;
+) -> Result<(EnvBatch, Option<TeamController>), Error> {
+    let mut world = scenario.stage(0).map_err(Error::IslandStage)?;
     let own = match partners {
         Some(p) if slot_input && !p.slots[s].is_empty() => p.slots[s].len(),
         _ => island_team(&world, s).count(s),
@@ -267,7 +257,7 @@ impl PpoTrainer {
         s: Species,
         cfg: PpoConfig,
         seed: u64,
-    ) -> Result<PpoTrainer, PpoError> {
+    ) -> Result<PpoTrainer, Error> {
         let mut noise = Noise::new(seed);
         let spec = PolicySpec::for_scenario(scenario, s, &cfg.hidden)
             .with_features(cfg.features)
@@ -284,7 +274,7 @@ impl PpoTrainer {
         critic: Option<Critic>,
         cfg: PpoConfig,
         noise: Noise,
-    ) -> Result<PpoTrainer, PpoError> {
+    ) -> Result<PpoTrainer, Error> {
         PpoTrainer::with_partners(scenario, policy, critic, None, cfg, noise)
     }
 
@@ -296,17 +286,18 @@ impl PpoTrainer {
         partners: Option<&Partners>,
         cfg: PpoConfig,
         mut noise: Noise,
-    ) -> Result<PpoTrainer, PpoError> {
-        cfg.validate().map_err(|(f, r)| PpoError::Config(f, r))?;
+    ) -> Result<PpoTrainer, Error> {
+        cfg.validate()
+            .map_err(|(field, reason)| Error::Config { field, reason })?;
         let s = policy.spec.species;
         let want = PolicySpec::for_scenario(scenario, s, &policy.spec.hidden)
             .with_features(policy.spec.features)
             .with_slot_input(policy.spec.slot_input);
         if want != policy.spec {
-            return Err(PpoError::Spec(format!(
-                "policy {:?}, island {:?}",
-                policy.spec, want
-            )));
+            return Err(Error::IslandSpec {
+                policy: Box::new(policy.spec),
+                island: Box::new(want),
+            });
         }
         // A critic of the other kind (a run resumed under a changed `critic_time`) is
         // replaced: it is a training aid, and the policy it judged carries over unchanged.
@@ -354,7 +345,7 @@ impl PpoTrainer {
     }
 
     /// One rollout of `envs` episodes and one optimisation over it.
-    pub fn update(&mut self) -> Result<UpdateStats, PpoError> {
+    pub fn update(&mut self) -> Result<UpdateStats, Error> {
         let start = Instant::now();
         let roll = self.rollout()?;
         let rollout_seconds = start.elapsed().as_secs_f64();
@@ -374,7 +365,7 @@ impl PpoTrainer {
         })
     }
 
-    fn rollout(&mut self) -> Result<Rollout, PpoError> {
+    fn rollout(&mut self) -> Result<Rollout, Error> {
         let s = self.species;
         // Input rows: the observation, and the slot code if the policy reads it.
         let obs_dim = self.batch.obs_dim(s);
@@ -561,7 +552,7 @@ impl PpoTrainer {
         Ok(roll)
     }
 
-    fn optimise(&mut self, roll: &Rollout) -> Result<(f64, f64), PpoError> {
+    fn optimise(&mut self, roll: &Rollout) -> Result<(f64, f64), Error> {
         let n = roll.returns.len();
         if n == 0 {
             return Ok((0.0, 0.0));
@@ -819,7 +810,7 @@ struct CandleLoss {
 }
 
 impl CandleLoss {
-    fn new(roll: &Rollout) -> Result<CandleLoss, PpoError> {
+    fn new(roll: &Rollout) -> Result<CandleLoss, Error> {
         let dev = &Device::Cpu;
         let n = roll.returns.len();
         Ok(CandleLoss {
@@ -843,7 +834,7 @@ impl CandleLoss {
         mb: &[u32],
         cfg: &PpoConfig,
         grads: &mut Gradients,
-    ) -> Result<(f64, f64), PpoError> {
+    ) -> Result<(f64, f64), Error> {
         let dev = &Device::Cpu;
         let actor = TrainableMlp::from_mlp(&policy.actor, dev)?;
         let critic_net = TrainableMlp::from_mlp(&critic.net, dev)?;
@@ -882,7 +873,7 @@ impl CandleLoss {
         let value_loss = v.sub(&rt)?.sqr()?.mean_all()?;
         let loss = (&policy_loss + (&value_loss * cfg.value_coef as f64)?)?;
         let store = loss.backward()?;
-        let read = |var: &Var, out: &mut Vec<f32>| -> Result<(), PpoError> {
+        let read = |var: &Var, out: &mut Vec<f32>| -> Result<(), Error> {
             *out = match store.get(var) {
                 Some(g) => g.flatten_all()?.to_vec1()?,
                 None => vec![0.0; out.len()],
@@ -966,7 +957,7 @@ pub fn evaluate_dense(
     policy: &Policy,
     episodes: usize,
     seed: u64,
-) -> Result<f64, PpoError> {
+) -> Result<f64, Error> {
     evaluate_reward(scenario, policy, RewardKind::Dense, episodes, seed)
 }
 
@@ -976,7 +967,7 @@ pub fn evaluate_reward(
     reward: RewardKind,
     episodes: usize,
     seed: u64,
-) -> Result<f64, PpoError> {
+) -> Result<f64, Error> {
     let s = policy.spec.species;
     let (mut batch, _) = island_batch(scenario, s, policy.spec.slot_input, reward, episodes, None)?;
     let mut out = batch.new_output();

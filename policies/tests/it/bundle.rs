@@ -61,7 +61,7 @@ fn truncated_and_random_files_are_refused() {
     let bytes = loose_bundle().to_bytes();
     for cut in [0, 7, 100, bytes.len() / 2, bytes.len() - 1] {
         match TeamBundle::from_bytes(&bytes[..cut]) {
-            Err(BundleError::Corrupt(msg)) => assert!(!msg.is_empty()),
+            Err(BundleError::Corrupt(e)) => assert!(!e.to_string().is_empty()),
             other => panic!("cut at {cut}: {other:?}"),
         }
     }

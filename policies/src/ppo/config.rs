@@ -1,0 +1,137 @@
+//! PPO's hyperparameters: [`PpoConfig`] (a training config's `[ppo]` table, docs/LEARNER.md's
+//! defaults), its validation, and [`Backend`], the choice of what computes the gradients. Apart
+//! from the trainer because the learner's config reads, writes and validates it on its own.
+
+use env_sim::{RewardKind, Species};
+use serde::{Deserialize, Serialize};
+
+/// PPO hyperparameters; defaults are docs/LEARNER.md's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    pub gamma: f32,
+    pub gae_lambda: f32,
+    pub clip: f32,
+    pub lr: f64,
+    pub epochs: usize,
+    pub minibatch: usize,
+    pub max_grad_norm: f32,
+    pub value_coef: f32,
+    /// How observations become network inputs (new policies; a retrained one keeps its own).
+    pub features: crate::mlp::Features,
+    /// The species whose new policies also read their [`SlotIndex`](crate::SlotIndex) code (agent k of the n of its
+    /// species in the team, as (k + 1/2) / n): one policy can then send each of n stations
+    /// that start together to a place of its own. Empty, the default, is the paper's
+    /// networks, which see the observation alone. Not in the paper.
+    pub slot_input: Vec<Species>,
+    /// Rewards divided by a running estimate of the standard deviation of the discounted
+    /// return before GAE, so that the value loss and the learning rate mean the same on every
+    /// species and scenario (dense rewards reach 30 per step on timed POIs). Not in the paper.
+    pub scale_rewards: bool,
+    /// The reward trained on: `dense` (eq. 10, the paper's) or `increment` (the team-fitness
+    /// gains credited to the agents that earned them; see `env_sim::RewardKind`). Under
+    /// `increment` the island world captures without comms (rovers are alone there).
+    pub reward: RewardKind,
+    /// Environment copies rolled out together per update (one episode each).
+    pub envs: usize,
+    /// eta of the intrinsic curiosity module (the ICM baseline): each transition's reward gains
+    /// eta * 0.5 * ||f(phi(s), a) - phi(s')||^2 (see `curiosity`). 0, the default, is no module.
+    pub curiosity: f32,
+    /// The critic also reads the fraction of the episode gone, t / T (the actor does not: it
+    /// acts on the observation alone, as the rules give it). Episodes end at a fixed T, so the
+    /// return still to come depends on the time left, which no observation holds; a critic
+    /// without it averages over every time an observation can occur, and a rover that burns
+    /// its energy early is judged against rovers that reach the same energy late (Pardo et
+    /// al. 2018, "Time limits in reinforcement learning"). Training-only: bundles and the
+    /// agent nodes are unchanged. `false` is the paper's critic.
+    pub critic_time: bool,
+    /// What computes the update's gradients: `fused`, the hand-written passes of
+    /// [`crate::backprop`] (the default, several times faster at these sizes), or `candle`'s
+    /// autograd of the same loss (the reference they are tested against). Both feed the same
+    /// gradient clip and Adam step.
+    pub backend: Backend,
+    pub hidden: Vec<usize>,
+}
+
+/// The source of PPO's gradients ([`PpoConfig::backend`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    #[default]
+    Fused,
+    Candle,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        PpoConfig {
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            clip: 0.2,
+            lr: 3e-4,
+            epochs: 4,
+            minibatch: 256,
+            max_grad_norm: 0.5,
+            value_coef: 0.5,
+            features: crate::mlp::Features::Log1pSensors,
+            slot_input: Vec::new(),
+            scale_rewards: true,
+            reward: RewardKind::Increment,
+            // docs/LEARNER.md's islands: 4 copies per update. One default for every reader: a
+            // training config's `[ppo]` table takes its missing fields from here.
+            envs: 4,
+            curiosity: 0.0,
+            critic_time: false,
+            backend: Backend::Fused,
+            hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
+        }
+    }
+}
+
+impl PpoConfig {
+    /// (field, reason) of the first bad value.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let unit = |f: &str, v: f32| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err((f.to_string(), format!("{v} is not in [0, 1]")))
+            }
+        };
+        unit("gamma", self.gamma)?;
+        unit("gae_lambda", self.gae_lambda)?;
+        if !(self.clip > 0.0 && self.clip < 1.0) {
+            return Err(("clip".into(), format!("{} is not in (0, 1)", self.clip)));
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return Err(("lr".into(), format!("{} must be positive", self.lr)));
+        }
+        for (f, v) in [
+            ("epochs", self.epochs),
+            ("minibatch", self.minibatch),
+            ("envs", self.envs),
+        ] {
+            if v == 0 {
+                return Err((f.into(), "must be at least 1".into()));
+            }
+        }
+        // Written so that NaN is refused too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
+        if !(self.max_grad_norm > 0.0) {
+            return Err(("max_grad_norm".into(), "must be positive".into()));
+        }
+        if !(self.curiosity.is_finite() && self.curiosity >= 0.0) {
+            return Err((
+                "curiosity".into(),
+                format!("{} must be a non-negative number", self.curiosity),
+            ));
+        }
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return Err((
+                "hidden".into(),
+                format!("{:?}: needs at least one layer, none empty", self.hidden),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -7,6 +7,9 @@
 //! false`) the crate is inference only, with no candle in the build: what a robot's agent node
 //! needs.
 //!
+//! Errors: one type for the crate, [`Error`] (`error.rs`), as candle has one; `PpoError` and
+//! `BundleError` are its older names.
+//!
 //! ```
 //! use env_sim::{Scenario, Species};
 //! use policies::{PpoConfig, PpoTrainer, TeamBundle, evaluate_dense};
@@ -29,6 +32,18 @@
 //!     PerSpecies([vec![], vec![], vec![0; 4]])).unwrap();
 //! let again = TeamBundle::from_bytes(&bundle.to_bytes()).unwrap();
 //! assert_eq!(again.team().comms, 4);
+//!
+//! // Every fallible call returns the one `policies::Error`, its cause in typed fields.
+//! let bad = PpoConfig { clip: 2.0, ..PpoConfig::default() };
+//! match PpoTrainer::new(&scenario, Species::Rover, bad, 7) {
+//!     Err(e @ policies::Error::Config { .. }) => {
+//!         assert_eq!(e.to_string(), "PPO config: field `clip`: 2 is not in (0, 1)")
+//!     }
+//!     _ => panic!("a clip of 2 is refused"),
+//! }
+//! let junk = TeamBundle::from_bytes(b"not a bundle").unwrap_err();
+//! assert!(matches!(junk, policies::Error::Corrupt(_)));
+//! assert!(std::error::Error::source(&junk).is_some());
 //! ```
 
 #[cfg(feature = "train")]
@@ -48,10 +63,15 @@ pub mod ppo;
 pub mod team;
 
 pub use bundle::{BundleError, TeamBundle};
+#[cfg(feature = "train")]
+pub use candle_net::TrainableMlp;
 pub use error::{Error, ObsLengthError};
 pub use mlp::{Features, InputMap, Mlp, Scratch};
 pub use noise::Noise;
-pub use policy::{Critic, Policy, PolicySpec, SlotIndex};
+pub use policy::{Critic, DEFAULT_HIDDEN, Policy, PolicySpec, SlotIndex};
 #[cfg(feature = "train")]
-pub use ppo::{Partners, PpoConfig, PpoTrainer, UpdateStats, evaluate_dense, island_team};
+pub use ppo::{
+    Backend, Partners, PpoConfig, PpoError, PpoTrainer, UpdateStats, evaluate_dense,
+    evaluate_reward, island_batch, island_team,
+};
 pub use team::TeamController;

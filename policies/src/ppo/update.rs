@@ -120,7 +120,7 @@ impl Gradients {
         self.critic.scale(k);
     }
 
-    /// In [`params_mut`] order.
+    /// In the order of `params_mut` (every trained tensor).
     pub fn tensors(&self) -> impl Iterator<Item = &[f32]> {
         fn layers(g: &MlpGrad) -> impl Iterator<Item = &[f32]> {
             g.w.iter()

@@ -6,8 +6,8 @@
 //! update, and it multiplied every drone camera's 900 mostly-zero inputs in full. Here a
 //! minibatch's forward pass keeps its activations on a [`Tape`], the backward pass walks it back,
 //! and both skip zero inputs, which is exact: they add +0. Every sum runs in a fixed order on one
-//! thread, so an update is a pure function of its inputs. `ppo::tests` checks these gradients
-//! against candle's autograd of the same loss.
+//! thread, so an update is a pure function of its inputs. `ppo::update::tests` checks these
+//! gradients against candle's autograd of the same loss.
 
 use crate::mlp::{Mlp, tanh_slice};
 

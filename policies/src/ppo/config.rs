@@ -19,10 +19,10 @@ pub struct PpoConfig {
     pub value_coef: f32,
     /// How observations become network inputs (new policies; a retrained one keeps its own).
     pub features: crate::mlp::Features,
-    /// The species whose new policies also read their [`SlotIndex`](crate::SlotIndex) code (agent k of the n of its
-    /// species in the team, as (k + 1/2) / n): one policy can then send each of n stations
-    /// that start together to a place of its own. Empty, the default, is the paper's
-    /// networks, which see the observation alone. Not in the paper.
+    /// The species whose new policies also read their [`SlotIndex`](crate::SlotIndex) code
+    /// (agent k of the n of its species in the team, as (k + 1/2) / n): one policy can then send
+    /// each of n stations that start together to a place of its own. Empty, the default, is the
+    /// paper's networks, which see the observation alone. Not in the paper.
     pub slot_input: Vec<Species>,
     /// Rewards divided by a running estimate of the standard deviation of the discounted
     /// return before GAE, so that the value loss and the learning rate mean the same on every

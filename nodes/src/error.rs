@@ -53,7 +53,7 @@ pub enum Error {
     #[error(transparent)]
     Sim(#[from] env_sim::BatchError),
     #[error(transparent)]
-    Bundle(#[from] policies::BundleError),
+    Policies(#[from] policies::Error),
     #[error(transparent)]
     Bag(#[from] bags::BagError),
     #[error("cannot decode a {type_name} sample: {source}")]

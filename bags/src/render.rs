@@ -5,8 +5,8 @@
 //! timed yellow, low-power teal, faint until detected) with a green ring once captured. The PNG
 //! is the last state with the whole trails; the GIF animates every state.
 
-use env_sim::{AgentState, EnvState, PoiState, Species};
 use crate::error::BagError;
+use env_sim::{AgentState, EnvState, PoiState, Species};
 use msgs::markers;
 use msgs::std_msgs::ColorRGBA;
 use plotters::coord::Shift;

@@ -14,8 +14,7 @@ use crate::Error;
 /// The message as a CDR payload with its header.
 pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, Error> {
     let mut out = CDR_LE.to_vec();
-    let body = cdr_encoding::to_vec::<T, LittleEndian>(msg)
-        .map_err(Error::Payload)?;
+    let body = cdr_encoding::to_vec::<T, LittleEndian>(msg).map_err(Error::Payload)?;
     out.extend_from_slice(&body);
     Ok(out)
 }
@@ -24,8 +23,7 @@ pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, Error> {
 /// on (CDR aligns relative to the start of the payload, so any offset in `out` will do).
 pub fn encode_into<T: Serialize>(out: &mut Vec<u8>, msg: &T) -> Result<(), Error> {
     out.extend_from_slice(&CDR_LE);
-    cdr_encoding::to_writer::<T, LittleEndian, _>(&mut *out, msg)
-        .map_err(Error::Payload)
+    cdr_encoding::to_writer::<T, LittleEndian, _>(&mut *out, msg).map_err(Error::Payload)
 }
 
 /// [`encode_into`] for an observation, written by hand: the same bytes (a test holds it to the
@@ -72,6 +70,5 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, Error> {
         (0x00, 0x00) => cdr_encoding::from_bytes::<T, BigEndian>(body),
         (a, b) => return Err(Error::Encapsulation(a, b)),
     };
-    r.map(|(v, _)| v)
-        .map_err(Error::Payload)
+    r.map(|(v, _)| v).map_err(Error::Payload)
 }

@@ -59,10 +59,11 @@ pub fn state_from_msg(msg: &mcaa_msgs::EnvState) -> Result<env_sim::EnvState, cr
         .map(|a| {
             Ok(env_sim::AgentState {
                 agent_id: a.agent_id.clone(),
-                species: species::from_wire(a.species)
-                    .ok_or_else(|| crate::Error::UnknownSpecies {
-                    agent_id: a.agent_id.clone(),
-                    species: a.species,
+                species: species::from_wire(a.species).ok_or_else(|| {
+                    crate::Error::UnknownSpecies {
+                        agent_id: a.agent_id.clone(),
+                        species: a.species,
+                    }
                 })?,
                 x: a.x,
                 y: a.y,

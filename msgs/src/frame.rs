@@ -160,12 +160,21 @@ pub struct FrameRef<'a> {
 /// One message of a frame; `slot` is the agent's place in agent order.
 #[derive(Clone, Copy, Debug)]
 pub enum FrameMessage<'a> {
-    Action { slot: usize, msg: &'a AgentAction },
-    Observation { slot: usize, msg: &'a AgentObservation },
+    Action {
+        slot: usize,
+        msg: &'a AgentAction,
+    },
+    Observation {
+        slot: usize,
+        msg: &'a AgentObservation,
+    },
     Clock(&'a Clock),
     State(&'a EnvState),
     /// Published at the state's stamp (a marker array's own stamps may be absent).
-    Markers { msg: &'a MarkerArray, stamp: Time },
+    Markers {
+        msg: &'a MarkerArray,
+        stamp: Time,
+    },
 }
 
 impl<'a> FrameRef<'a> {
@@ -223,41 +232,51 @@ impl FrameMessage<'_> {
         }
     }
 
+    /// The agent it is from or for, if it is an agent's.
+    pub fn agent_id(&self) -> Option<&str> {
+        match self {
+            FrameMessage::Action { msg, .. } => Some(&msg.agent_id),
+            FrameMessage::Observation { msg, .. } => Some(&msg.agent_id),
+            _ => None,
+        }
+    }
+
     /// The topic it is published on.
     pub fn topic(&self) -> std::borrow::Cow<'static, str> {
-        match (self.topic_name(), self) {
+        match (self.topic_name(), self.agent_id()) {
             (TopicName::World(t), _) => t.into(),
-            (TopicName::Agent { leaf, .. }, FrameMessage::Action { msg, .. }) => {
-                crate::topics::agent_topic(&msg.agent_id, leaf).into()
+            (TopicName::Agent { leaf, .. }, Some(id)) => {
+                crate::topics::agent_topic(id, leaf).into()
             }
-            (TopicName::Agent { leaf, .. }, FrameMessage::Observation { msg, .. }) => {
-                crate::topics::agent_topic(&msg.agent_id, leaf).into()
+            (TopicName::Agent { .. }, None) => {
+                unreachable!("only agents' messages have agent topics")
             }
-            (TopicName::Agent { .. }, _) => unreachable!("only agents' messages have agent topics"),
+        }
+    }
+
+    /// Its type's name and `ros2msg` schema (a function, so that a writer builds it once a
+    /// channel).
+    fn type_info(&self) -> (&'static str, fn() -> String) {
+        fn of<M: RosMessage>() -> (&'static str, fn() -> String) {
+            (M::TYPE_NAME, M::schema)
+        }
+        match self {
+            FrameMessage::Action { .. } => of::<AgentAction>(),
+            FrameMessage::Observation { .. } => of::<AgentObservation>(),
+            FrameMessage::Clock(_) => of::<Clock>(),
+            FrameMessage::State(_) => of::<EnvState>(),
+            FrameMessage::Markers { .. } => of::<MarkerArray>(),
         }
     }
 
     /// `pkg/msg/Type`.
     pub fn type_name(&self) -> &'static str {
-        match self {
-            FrameMessage::Action { .. } => AgentAction::TYPE_NAME,
-            FrameMessage::Observation { .. } => AgentObservation::TYPE_NAME,
-            FrameMessage::Clock(_) => Clock::TYPE_NAME,
-            FrameMessage::State(_) => EnvState::TYPE_NAME,
-            FrameMessage::Markers { .. } => MarkerArray::TYPE_NAME,
-        }
+        self.type_info().0
     }
 
-    /// The `ros2msg` schema of its type (a function, so that a writer builds it once a
-    /// channel).
+    /// The `ros2msg` schema of its type.
     pub fn schema(&self) -> fn() -> String {
-        match self {
-            FrameMessage::Action { .. } => AgentAction::schema,
-            FrameMessage::Observation { .. } => AgentObservation::schema,
-            FrameMessage::Clock(_) => Clock::schema,
-            FrameMessage::State(_) => EnvState::schema,
-            FrameMessage::Markers { .. } => MarkerArray::schema,
-        }
+        self.type_info().1
     }
 
     /// The simulation time it belongs to: its bag publish time.

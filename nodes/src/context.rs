@@ -33,10 +33,7 @@ impl DdsSettings {
     }
 
     /// The settings from the two variables' values (`None`: unset).
-    pub fn from_values(
-        domain: Option<&str>,
-        range: Option<&str>,
-    ) -> Result<DdsSettings, Error> {
+    pub fn from_values(domain: Option<&str>, range: Option<&str>) -> Result<DdsSettings, Error> {
         let domain_id = match domain.map(str::trim) {
             None | Some("") => 0,
             Some(v) => v

@@ -42,7 +42,7 @@ pub fn play(
     let mut node = crate::topics::new_node(ctx, "/", "mcaa_bag_player")?;
     let mut players: HashMap<String, Box<dyn Player>> = HashMap::new();
     for t in bag.topics() {
-        match wire::player_for(&mut node, &t.name, &t.type_name) {
+        match wire::by_type_name(&t.type_name).map(|k| k.player(&mut node, &t.name)) {
             Some(p) => {
                 players.insert(t.name.clone(), p?);
             }

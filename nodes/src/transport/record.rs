@@ -67,12 +67,13 @@ impl Recorder {
             let Some(name) = ros_name(&t.name) else {
                 continue;
             };
-            if self.seen.contains(&name) || (!self.wanted.is_empty() && !self.wanted.contains(&name))
+            if self.seen.contains(&name)
+                || (!self.wanted.is_empty() && !self.wanted.contains(&name))
             {
                 continue;
             }
             self.seen.insert(name.clone());
-            match wire::tap_for(&mut self.node, &name, &t.type_name) {
+            match wire::by_dds_type(&t.type_name).map(|k| k.tap(&mut self.node, &name)) {
                 Some(Ok(tap)) => {
                     tracing::info!(topic = %name, "recording");
                     self.taps.push(tap);

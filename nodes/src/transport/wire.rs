@@ -68,47 +68,56 @@ fn tap<M: WireMessage + SimStamped + 'static>(
     }))
 }
 
-fn player<M: WireMessage + 'static>(node: &mut Node, topic: &str) -> Result<Box<dyn Player>, Error> {
+fn player<M: WireMessage + 'static>(
+    node: &mut Node,
+    topic: &str,
+) -> Result<Box<dyn Player>, Error> {
     Ok(Box::new(TypedPlayer::<M> {
         publisher: topics::publisher::<M>(node, topic)?,
     }))
 }
 
-/// (ROS type name, DDS type name, subscribe, publish) of every type of the interface's topics.
-fn known() -> impl IntoIterator<Item = (&'static str, String, TapMaker, PlayerMaker)> {
+/// One type of the interface's topics: its names, and how to subscribe and publish it.
+pub struct Known {
+    ros_type: &'static str,
+    dds_type: String,
+    tap: TapMaker,
+    player: PlayerMaker,
+}
+
+/// The entry of every type in `msgs::topic_types!` that `pick` accepts, the first.
+fn known(pick: impl Fn(&Known) -> bool) -> Option<Known> {
     macro_rules! entry {
         ($t:ty) => {
-            (
-                <$t as msgs::RosMessage>::TYPE_NAME,
-                <$t as msgs::RosMessage>::dds_type_name(),
-                tap::<$t> as TapMaker,
-                player::<$t> as PlayerMaker,
-            )
+            Known {
+                ros_type: <$t as msgs::RosMessage>::TYPE_NAME,
+                dds_type: <$t as msgs::RosMessage>::dds_type_name(),
+                tap: tap::<$t>,
+                player: player::<$t>,
+            }
         };
     }
-    msgs::topic_types!(entry)
+    msgs::topic_types!(entry).into_iter().find(pick)
 }
 
-/// A recording subscription to `topic` of DDS type `dds_type`, if the type is known.
-pub fn tap_for(
-    node: &mut Node,
-    topic: &str,
-    dds_type: &str,
-) -> Option<Result<Box<dyn Tap>, Error>> {
-    known()
-        .into_iter()
-        .find(|k| k.1 == dds_type)
-        .map(|k| (k.2)(node, topic))
+/// The entry of DDS type `dds_type` (`pkg::msg::dds_::Type_`), if the type is known.
+pub fn by_dds_type(dds_type: &str) -> Option<Known> {
+    known(|k| k.dds_type == dds_type)
 }
 
-/// A publisher on `topic` of ROS type `type_name` (`pkg/msg/Type`), if the type is known.
-pub fn player_for(
-    node: &mut Node,
-    topic: &str,
-    type_name: &str,
-) -> Option<Result<Box<dyn Player>, Error>> {
-    known()
-        .into_iter()
-        .find(|k| k.0 == type_name)
-        .map(|k| (k.3)(node, topic))
+/// The entry of ROS type `type_name` (`pkg/msg/Type`), if the type is known.
+pub fn by_type_name(type_name: &str) -> Option<Known> {
+    known(|k| k.ros_type == type_name)
+}
+
+impl Known {
+    /// A subscription to `topic` that records what it takes.
+    pub fn tap(&self, node: &mut Node, topic: &str) -> Result<Box<dyn Tap>, Error> {
+        (self.tap)(node, topic)
+    }
+
+    /// A publisher on `topic` of CDR bytes.
+    pub fn player(&self, node: &mut Node, topic: &str) -> Result<Box<dyn Player>, Error> {
+        (self.player)(node, topic)
+    }
 }

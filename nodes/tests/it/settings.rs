@@ -83,7 +83,11 @@ fn nodes_and_bags_take_the_qos_from_one_definition() {
                 .to_string()
         };
         let want_rel = if reliable { "reliable" } else { "best_effort" };
-        let want_dur = if transient { "transient_local" } else { "volatile" };
+        let want_dur = if transient {
+            "transient_local"
+        } else {
+            "volatile"
+        };
         assert_eq!(field("reliability: "), want_rel);
         assert_eq!(field("durability: "), want_dur);
         assert_eq!(field("depth: "), qos.depth.to_string());

@@ -2,9 +2,9 @@
 //! this file): one slot of a bundle as an agent node, or every slot (the team host), until the
 //! simulator goes away or SIGINT / SIGTERM.
 
-use nodes::{AgentExit, AgentHost, AgentTimeouts, DdsSettings};
 use anyhow::{Context as _, Result};
 use clap::Args;
+use nodes::{AgentExit, AgentHost, AgentTimeouts, DdsSettings};
 use std::path::PathBuf;
 use std::time::Duration;
 

@@ -4,7 +4,7 @@
 use crate::balance::TeamBalance;
 use crate::config::{BalanceRule, Composition, SpeciesFitness, TrainConfig};
 use crate::island::{Island, QdReport};
-use crate::mainland::{KeptTeam, TeamSnapshot, evolve};
+use crate::mainland::{KeptTeam, MainlandOutcome, TeamSnapshot, evolve};
 use crate::parallel::{available_threads, par_map};
 use env_sim::{PerSpecies, Scenario, Species};
 use policies::{Noise, Partners, Policy, TeamBundle};
@@ -71,6 +71,22 @@ pub enum Phase {
     Island(Species),
     Mainland,
     Refine,
+}
+
+/// The islands after QD, for the step's metrics: per island its archive's size and coverage,
+/// and its best agent reward.
+struct IslandSummary {
+    archive: Vec<(usize, usize)>,
+    reward: Vec<f64>,
+}
+
+/// Where a step's wall time went, seconds.
+struct StepSeconds {
+    island: f64,
+    mainland: f64,
+    refine: f64,
+    pca: f64,
+    step: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -258,25 +274,70 @@ impl Mcaa {
         let start = Instant::now();
         let stage = self.stage_index();
         let scenario = self.scenario.stage(stage)?;
-        // Every island's candidates of this step, trained together on the threads.
         let threads = self.threads.max(1);
+        let partners = self.island_partners();
+        let partners = partners.as_ref();
+        let islands = self.islands_phase(&scenario, partners, threads, &mut progress)?;
+        let island_seconds = start.elapsed().as_secs_f64();
+
+        progress(Phase::Mainland);
+        let t = Instant::now();
+        let mut out = self.mainland_phase(&scenario, threads);
+        self.rebalance(&out);
+        let mainland_seconds = t.elapsed().as_secs_f64();
+
+        progress(Phase::Refine);
+        let t = Instant::now();
+        let refined = std::mem::take(&mut out.refined);
+        let pca_seconds = self.refine_phase(&scenario, refined, partners, threads);
+        let refine_seconds = t.elapsed().as_secs_f64();
+
+        let candidates = std::mem::take(&mut out.candidates);
+        let validation = self.validation_phase(&scenario, stage, candidates, threads);
+        self.choose_export();
+        self.iteration += 1;
+        let step_seconds = start.elapsed().as_secs_f64();
+        self.elapsed += step_seconds;
+        let seconds = StepSeconds {
+            island: island_seconds,
+            mainland: mainland_seconds,
+            refine: refine_seconds,
+            pca: pca_seconds,
+            step: step_seconds,
+        };
+        let m = self.metrics(stage, &islands, &out, validation, seconds);
+        self.history.push(m.clone());
+        Ok(m)
+    }
+
+    /// The last step's best team, to partner the islands' other species, if they take partners.
+    fn island_partners(&self) -> Option<Partners> {
+        self.partners
+            .as_ref()
+            .filter(|_| self.cfg.islands.partners)
+            .map(|t| Partners {
+                policies: t.policies.clone(),
+                slots: t.slots.clone(),
+            })
+    }
+
+    /// Every island's candidates of this step, trained together on the threads, then told back
+    /// to their islands; the archives as QD left them.
+    fn islands_phase(
+        &mut self,
+        scenario: &Scenario,
+        partners: Option<&Partners>,
+        threads: usize,
+        progress: &mut impl FnMut(Phase),
+    ) -> Result<IslandSummary, TrainError> {
         let mut jobs = Vec::new();
         for (i, island) in self.islands.iter_mut().enumerate() {
             progress(Phase::Island(island.species));
             jobs.extend(island.ask(&self.cfg).into_iter().map(|c| (i, c)));
         }
         let cfg = &self.cfg;
-        let partners: Option<Partners> = self
-            .partners
-            .as_ref()
-            .filter(|_| cfg.islands.partners)
-            .map(|t| Partners {
-                policies: t.policies.clone(),
-                slots: t.slots.clone(),
-            });
-        let partners = partners.as_ref();
         let trained = par_map(threads, jobs, |(i, c)| {
-            (i, c.train(&scenario, cfg, partners))
+            (i, c.train(scenario, cfg, partners))
         });
         let mut per_island: Vec<Vec<_>> = (0..self.islands.len()).map(|_| Vec::new()).collect();
         for (i, t) in trained {
@@ -286,7 +347,6 @@ impl Mcaa {
         for (island, t) in self.islands.iter_mut().zip(per_island) {
             reports.push(island.tell(t, &self.cfg));
         }
-        let island_seconds = start.elapsed().as_secs_f64();
         // The archives as QD left them: refinement replaces them by the mainland's P policies.
         let lambda = self.cfg.islands.lambda;
         let archive: Vec<(usize, usize)> = self
@@ -294,7 +354,7 @@ impl Mcaa {
             .iter()
             .map(|i| (i.archive.len(), i.archive.coverage(lambda)))
             .collect();
-        let island_reward: Vec<f64> = self
+        let reward: Vec<f64> = self
             .islands
             .iter()
             .map(|i| {
@@ -305,9 +365,12 @@ impl Mcaa {
                     .fold(0.0, f64::max)
             })
             .collect();
+        Ok(IslandSummary { archive, reward })
+    }
 
-        progress(Phase::Mainland);
-        let t = Instant::now();
+    /// G mainland generations on the islands' populations (and migrants), from the kept elites;
+    /// the elites to keep replace the old.
+    fn mainland_phase(&mut self, scenario: &Scenario, threads: usize) -> MainlandOutcome {
         let populations = PerSpecies::from_fn(|s| {
             self.islands[s.index()]
                 .population()
@@ -323,8 +386,8 @@ impl Mcaa {
                 .collect::<Vec<Policy>>()
         });
         let mu = self.mu();
-        let out = evolve(
-            &scenario,
+        let mut out = evolve(
+            scenario,
             &populations,
             &migrants,
             std::mem::take(&mut self.kept),
@@ -334,7 +397,12 @@ impl Mcaa {
             &mut self.mainland_seed,
             threads,
         );
-        self.kept = out.kept;
+        self.kept = std::mem::take(&mut out.kept);
+        out
+    }
+
+    /// The mu update (eq. 3) by the configured rule, from the mainland's species fitness.
+    fn rebalance(&mut self, out: &MainlandOutcome) {
         let b = &self.cfg.balance;
         match (self.cfg.mainland.composition, b.rule, b.species_fitness) {
             // A fixed composition is never rebalanced.
@@ -355,21 +423,38 @@ impl Mcaa {
                 );
             }
         }
-        let mainland_seconds = t.elapsed().as_secs_f64();
+    }
 
-        progress(Phase::Refine);
-        let t = Instant::now();
-        let mut refined = out.refined;
+    /// Behaviour refinement: the best teams' policies back to their islands; the seconds spent
+    /// fitting PCAs.
+    fn refine_phase(
+        &mut self,
+        scenario: &Scenario,
+        mut refined: PerSpecies<Vec<Policy>>,
+        partners: Option<&Partners>,
+        threads: usize,
+    ) -> f64 {
         let mut pca_seconds = 0.0;
         for island in &mut self.islands {
             let back = std::mem::take(&mut refined[island.species]);
             if !back.is_empty() {
                 pca_seconds +=
-                    island.replace_population(&scenario, back, &self.cfg, partners, threads);
+                    island.replace_population(scenario, back, &self.cfg, partners, threads);
             }
         }
-        let refine_seconds = t.elapsed().as_secs_f64();
+        pca_seconds
+    }
 
+    /// The mainland's candidates scored on the held-out validation episodes: the best partners
+    /// the islands next step, and those among the stage's [`LEADERS`] best are scored on the
+    /// export episodes. The best candidate's validation fitness and POIs visited.
+    fn validation_phase(
+        &mut self,
+        scenario: &Scenario,
+        stage: usize,
+        candidates: Vec<TeamSnapshot>,
+        threads: usize,
+    ) -> (f64, f64) {
         // A new stage is a new problem: the exported team is the best of the current stage.
         let new_stage = self.history.last().is_some_and(|m| m.stage != stage + 1);
         if new_stage {
@@ -377,15 +462,14 @@ impl Mcaa {
             self.best = None;
         }
         let m = &self.cfg.mainland;
-        let validated: Vec<(TeamSnapshot, (f64, f64))> = out
-            .candidates
+        let validated: Vec<(TeamSnapshot, (f64, f64))> = candidates
             .into_iter()
             .map(|team| {
-                let v = team.evaluate(&scenario, m.validation_episodes, VALIDATION_SEED, threads);
+                let v = team.evaluate(scenario, m.validation_episodes, VALIDATION_SEED, threads);
                 (team, v)
             })
             .collect();
-        let (validation_fitness, validation_visited) = validated[0].1;
+        let best = validated[0].1;
         self.partners = Some(validated[0].0.clone());
         for (team, (v, _)) in validated {
             let worst = self
@@ -397,7 +481,7 @@ impl Mcaa {
                 continue;
             }
             let (export, export_visited) =
-                team.evaluate(&scenario, m.export_episodes, EXPORT_SEED, threads);
+                team.evaluate(scenario, m.export_episodes, EXPORT_SEED, threads);
             self.leaders.push(BestTeam {
                 team,
                 validation: v,
@@ -408,6 +492,12 @@ impl Mcaa {
                 .sort_by(|a, b| b.validation.total_cmp(&a.validation));
             self.leaders.truncate(LEADERS);
         }
+        best
+    }
+
+    /// The team to export: of the leaders, the best on the export episodes (on a tie, the
+    /// better validated).
+    fn choose_export(&mut self) {
         self.best = self
             .leaders
             .iter()
@@ -417,15 +507,24 @@ impl Mcaa {
                     .then(b.validation.total_cmp(&a.validation))
             })
             .cloned();
+    }
+
+    /// The step's row of metrics, after the step (iteration, elapsed time and mu updated).
+    fn metrics(
+        &self,
+        stage: usize,
+        islands: &IslandSummary,
+        out: &MainlandOutcome,
+        (validation_fitness, validation_visited): (f64, f64),
+        seconds: StepSeconds,
+    ) -> Metrics {
         let (export_fitness, export_visited) = self
             .best
             .as_ref()
             .map_or((0.0, 0.0), |b| (b.export, b.export_visited));
-        self.iteration += 1;
-        let step_seconds = start.elapsed().as_secs_f64();
-        self.elapsed += step_seconds;
         let mu = self.mu();
-        let m = Metrics {
+        let (archive, island_reward) = (&islands.archive, &islands.reward);
+        Metrics {
             iteration: self.iteration,
             stage: stage + 1,
             best_team_fitness: out.best_fitness,
@@ -451,15 +550,13 @@ impl Mcaa {
             species_fitness_comms: out.species_fitness[2],
             first_generation_best: out.generation_best[0],
             last_generation_best: *out.generation_best.last().unwrap(),
-            island_seconds,
-            mainland_seconds,
-            refine_seconds,
-            pca_seconds,
-            step_seconds,
+            island_seconds: seconds.island,
+            mainland_seconds: seconds.mainland,
+            refine_seconds: seconds.refine,
+            pca_seconds: seconds.pca,
+            step_seconds: seconds.step,
             seconds: self.elapsed,
-        };
-        self.history.push(m.clone());
-        Ok(m)
+        }
     }
 
     /// The best team found so far, frozen.

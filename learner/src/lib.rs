@@ -25,6 +25,7 @@ pub mod archive;
 pub mod balance;
 pub mod config;
 pub mod descriptor;
+pub mod error;
 pub mod island;
 pub mod mainland;
 pub mod mcaa;
@@ -33,4 +34,5 @@ pub mod pca;
 
 pub use balance::TeamBalance;
 pub use config::TrainConfig;
+pub use error::{Error, Result};
 pub use mcaa::{Mcaa, Metrics, Phase, TrainError};

@@ -89,19 +89,8 @@ struct StepSeconds {
     step: f64,
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum TrainError {
-    #[error(transparent)]
-    Scenario(#[from] env_sim::ScenarioError),
-    #[error(transparent)]
-    Ppo(#[from] policies::ppo::PpoError),
-    #[error(transparent)]
-    Bundle(#[from] policies::BundleError),
-    #[error("checkpoint {0}: {1}")]
-    Checkpoint(String, String),
-    #[error("invalid training config: field `{0}`: {1}")]
-    Config(String, String),
-}
+/// The learner's errors under their first name.
+pub type TrainError = crate::Error;
 
 /// Seeds of the held-out validation episodes: far from every training seed (islands count from
 /// 2^32, the mainland from 2^48, PPO draws its own).
@@ -148,16 +137,13 @@ static CHECKPOINT_WRITES: std::sync::atomic::AtomicUsize = std::sync::atomic::At
 
 impl CheckpointFault {
     /// The fault this write is to simulate, if [`FAULT_CHECKPOINT`] names it. Counts the write.
+    /// An unknown value is returned as the error.
     fn from_env() -> Result<Option<CheckpointFault>, String> {
         let nth = CHECKPOINT_WRITES.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
         let Ok(value) = std::env::var(FAULT_CHECKPOINT) else {
             return Ok(None);
         };
-        let refused = || {
-            format!(
-                "{FAULT_CHECKPOINT}={value}: expected partial, before-rename or after-rename, optionally :N"
-            )
-        };
+        let refused = || value.clone();
         let (point, at) = match value.split_once(':') {
             Some((p, n)) => (p, n.parse::<usize>().map_err(|_| refused())?),
             None => (value.as_str(), 1),
@@ -224,7 +210,8 @@ impl Mcaa {
         seed: u64,
         threads: usize,
     ) -> Result<Mcaa, TrainError> {
-        cfg.validate().map_err(|(f, r)| TrainError::Config(f, r))?;
+        cfg.validate()
+            .map_err(|(field, reason)| TrainError::Config { field, reason })?;
         let mut noise = Noise::new(seed);
         let stage0 = scenario.stage(0)?;
         let forks: Vec<(Species, Noise)> =
@@ -583,34 +570,43 @@ impl Mcaa {
     /// Test hook: [`FAULT_CHECKPOINT`] simulates a crash inside this write.
     pub fn save_checkpoint(&self, path: &Path) -> Result<(), TrainError> {
         use std::io::Write;
-        let err = |e: String| TrainError::Checkpoint(path.display().to_string(), e);
-        let fault = CheckpointFault::from_env().map_err(err)?;
-        let bytes = serde_json::to_vec(self).map_err(|e| err(e.to_string()))?;
-        let back: Mcaa = serde_json::from_slice(&bytes).map_err(|e| {
-            err(format!(
-                "the state would not read back ({e}): a NaN or infinite number? Not written"
-            ))
+        let path_buf = || path.to_path_buf();
+        let io = |source| TrainError::CheckpointIo {
+            path: path_buf(),
+            source,
+        };
+        let fault = CheckpointFault::from_env().map_err(|value| TrainError::FaultHook {
+            path: path_buf(),
+            value,
         })?;
-        if serde_json::to_vec(&back).map_err(|e| err(e.to_string()))? != bytes {
-            return Err(err(
-                "the state does not read back as itself: not written".into()
-            ));
+        let encode = |source| TrainError::CheckpointEncode {
+            path: path_buf(),
+            source,
+        };
+        let bytes = serde_json::to_vec(self).map_err(encode)?;
+        let back: Mcaa =
+            serde_json::from_slice(&bytes).map_err(|source| TrainError::CheckpointNotFinite {
+                path: path_buf(),
+                source,
+            })?;
+        if serde_json::to_vec(&back).map_err(encode)? != bytes {
+            return Err(TrainError::CheckpointNotItself { path: path_buf() });
         }
         let tmp = path.with_extension("json.tmp");
         {
-            let mut f = std::fs::File::create(&tmp).map_err(|e| err(e.to_string()))?;
+            let mut f = std::fs::File::create(&tmp).map_err(io)?;
             if fault == Some(CheckpointFault::Partial) {
                 let _ = f.write_all(&bytes[..bytes.len() / 2]);
                 let _ = f.sync_all();
                 std::process::abort();
             }
-            f.write_all(&bytes).map_err(|e| err(e.to_string()))?;
-            f.sync_all().map_err(|e| err(e.to_string()))?;
+            f.write_all(&bytes).map_err(io)?;
+            f.sync_all().map_err(io)?;
         }
         if fault == Some(CheckpointFault::BeforeRename) {
             std::process::abort();
         }
-        std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))?;
+        std::fs::rename(&tmp, path).map_err(io)?;
         if fault == Some(CheckpointFault::AfterRename) {
             std::process::abort();
         }
@@ -618,19 +614,26 @@ impl Mcaa {
     }
 
     pub fn load_checkpoint(path: &Path) -> Result<Mcaa, TrainError> {
-        let err = |e: String| TrainError::Checkpoint(path.display().to_string(), e);
-        let f = std::fs::File::open(path).map_err(|e| err(e.to_string()))?;
-        let mut run: Mcaa = serde_json::from_reader(std::io::BufReader::new(f))
-            .map_err(|e| err(format!("unreadable: {e}")))?;
+        let f = std::fs::File::open(path).map_err(|source| TrainError::CheckpointIo {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut run: Mcaa =
+            serde_json::from_reader(std::io::BufReader::new(f)).map_err(|source| {
+                TrainError::CheckpointUnreadable {
+                    path: path.to_path_buf(),
+                    source,
+                }
+            })?;
         if run.format_version == 2 {
             run.cfg.mainland.ranking = crate::config::Ranking::Mean;
             run.format_version = CHECKPOINT_VERSION;
         }
         if run.format_version != CHECKPOINT_VERSION {
-            return Err(err(format!(
-                "checkpoint format {} was written by another mcaa version (this one reads {CHECKPOINT_VERSION}): start a new run",
-                run.format_version
-            )));
+            return Err(TrainError::CheckpointVersion {
+                path: path.to_path_buf(),
+                found: run.format_version,
+            });
         }
         Ok(run)
     }

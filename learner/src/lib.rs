@@ -31,8 +31,11 @@ pub mod mainland;
 pub mod mcaa;
 pub mod parallel;
 pub mod pca;
+pub mod plot;
+pub mod run;
 
 pub use balance::TeamBalance;
 pub use config::TrainConfig;
 pub use error::{Error, Result};
 pub use mcaa::{Mcaa, Metrics, Phase, TrainError};
+pub use run::{RunEvent, RunOptions, Trained, train};

@@ -5,7 +5,6 @@
 
 use super::launch::{AgentsMode, LaunchArgs};
 use super::simulate::{PolicyKind, Report, SimulateArgs};
-use super::train::TrainArgs;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -87,19 +86,9 @@ pub fn run(args: DemoArgs) -> Result<()> {
             learner::parallel::available_threads()
         ),
     );
-    super::train::run(TrainArgs {
-        scenario: SCENARIO.into(),
-        config: None,
-        out: train_dir.clone(),
-        iterations: None,
-        minutes: Some(args.minutes),
-        seed: Some(args.seed),
-        resume: false,
-        stage_length: None,
-        threads: None,
-        ros: false,
-        save_every: super::train::SAVE_EVERY,
-    })?;
+    let mut run = learner::RunOptions::new(SCENARIO, &train_dir);
+    (run.minutes, run.seed) = (Some(args.minutes), Some(args.seed));
+    super::train::run_options(&run, false)?;
 
     let domain = std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| "0".into());
     heading(

@@ -7,14 +7,14 @@
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use learner::{Mcaa, Metrics, TrainConfig};
+use learner::{Mcaa, Metrics, RunOptions, TrainConfig};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::plot::{Band, Series, band_chart, line_chart};
 use super::simulate::{PolicyKind, SimulateArgs};
-use super::train::{BUNDLE, CHECKPOINT, TrainArgs};
+use super::train::{BUNDLE, CHECKPOINT};
 
 #[derive(Args)]
 pub struct ExperimentArgs {
@@ -354,10 +354,8 @@ fn train(
     minutes: Option<f64>,
     resume: bool,
 ) -> Result<()> {
-    super::train::run(TrainArgs {
-        scenario: scenario.into(),
+    let opts = RunOptions {
         config: Some(config.to_path_buf()),
-        out: dir.to_path_buf(),
         iterations,
         minutes,
         seed: Some(seed),
@@ -365,9 +363,9 @@ fn train(
         stage_length: (args.experiment == Experiment::Adapt)
             .then_some(args.stage_length.unwrap_or(30)),
         threads: args.threads,
-        ros: false,
-        save_every: super::train::SAVE_EVERY,
-    })
+        ..RunOptions::new(scenario, dir)
+    };
+    super::train::run_options(&opts, false).map(drop)
 }
 
 /// Team fitness (mean, sd), POIs visited and team of a team on the unseen episodes.

@@ -31,6 +31,7 @@ pub mod mainland;
 pub mod mcaa;
 pub mod parallel;
 pub mod pca;
+pub mod play;
 pub mod plot;
 pub mod run;
 
@@ -38,4 +39,5 @@ pub use balance::TeamBalance;
 pub use config::TrainConfig;
 pub use error::{Error, Result};
 pub use mcaa::{Mcaa, Metrics, Phase, TrainError};
+pub use play::{BuiltIn, Play, Played, Player, play};
 pub use run::{RunEvent, RunOptions, Trained, train};

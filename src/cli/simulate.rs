@@ -3,11 +3,9 @@
 use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use env_sim::scripted::{
-    GreedyBasicTeam, GreedyTeam, MixedTeam, OracleTeam, PlayedState, RandomTeam, TeamPolicy,
-    run_episodes_with,
-};
-use env_sim::{EnvBatch, EnvState, PerSpecies, Scenario, Species, TeamSpec, episode_seed};
+use env_sim::scripted::PlayedState;
+use env_sim::{EnvState, Scenario, Species, TeamSpec};
+use learner::{BuiltIn, Player};
 use policies::TeamBundle;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -126,50 +124,10 @@ pub(crate) struct KindReport {
     pub best_step: f64,
 }
 
-/// Names of `PoiSpec::kind`.
-const KINDS: [&str; 3] = ["vanilla", "timed", "low_power"];
-
-/// Per kind of POI: each episode's fitness, and POIs, visits, closeness and best-step sums.
-#[derive(Default)]
-struct KindTally {
-    fitness: Vec<f64>,
-    pois: usize,
-    visited: usize,
-    closeness: f64,
-    best_step: f64,
-}
-
-fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; 3]) {
-    let pois = batch.pois();
-    let mut fitness = [0.0f64; 3];
-    let mut present = [false; 3];
-    for (kl, k) in batch.poi_range(e).enumerate() {
-        let spec = &pois.spec[kl];
-        let kind = spec.kind();
-        present[kind] = true;
-        let t = &mut tallies[kind];
-        t.pois += 1;
-        let best = pois.best[k] as f64;
-        fitness[kind] += best;
-        if best > 0.0 {
-            let step = pois.best_step[k];
-            let value = spec.value_at(step as f32);
-            t.visited += 1;
-            t.closeness += best / value as f64;
-            t.best_step += step as f64;
-        }
-    }
-    for kind in 0..3 {
-        if present[kind] {
-            tallies[kind].fitness.push(fitness[kind]);
-        }
-    }
-}
-
-fn kind_reports(tallies: &[KindTally; 3], episodes: u64) -> Vec<KindReport> {
+fn kind_reports(tallies: &[learner::play::KindTally; 3], episodes: u64) -> Vec<KindReport> {
     tallies
         .iter()
-        .zip(KINDS)
+        .zip(learner::play::KINDS)
         .filter(|(t, _)| t.pois > 0)
         .map(|(t, kind)| {
             let per_visit = |x: f64| {
@@ -321,7 +279,6 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
         }
         None => None,
     };
-    let team = bundle.as_ref().map(|b| b.team()).unwrap_or(scenario.team);
     let policy_kind = if bundle.is_some() {
         PolicyKind::Bundle
     } else {
@@ -350,68 +307,57 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
         seed,
         "simulate",
     )?;
-    let batch_size = if recorder.is_some() { 1 } else { args.batch };
-
-    let mut fitness = Vec::with_capacity(args.episodes as usize);
-    let mut visited = Vec::with_capacity(args.episodes as usize);
-    let mut kinds: [KindTally; 3] = Default::default();
-    let mut first = 0u64;
-    while first < args.episodes {
-        let n = (args.episodes - first).min(batch_size as u64) as usize;
-        let seeds: Vec<u64> = (0..n as u64)
-            .map(|i| episode_seed(seed, first + i))
-            .collect();
-        let mut batch = EnvBatch::uniform(&scenario, team, n)?;
-        let random_seed = seed.wrapping_add(first);
-        let mut policy: Box<dyn TeamPolicy> = match &bundle {
-            Some(b) => Box::new(b.controller(&batch)?),
-            None => built_in(args.policy, &scenario, random_seed),
-        };
-        if !args.species.is_empty() {
-            policy = mixed(policy, &args.species, &scenario, random_seed);
+    let swaps: Vec<(Species, BuiltIn)> = args
+        .species
+        .iter()
+        .map(|&(s, kind)| (s, built_in(kind)))
+        .collect();
+    let what = learner::Play {
+        scenario: &scenario,
+        player: match &bundle {
+            Some(b) => Player::Bundle(b),
+            None => Player::BuiltIn(built_in(args.policy)),
+        },
+        swaps: &swaps,
+        episodes: args.episodes,
+        seed,
+        // A recording plays one episode at a time.
+        batch: if recorder.is_some() { 1 } else { args.batch },
+    };
+    let mut io_error = None;
+    let mut record_error = None;
+    let played = learner::play(&what, |played, first| {
+        if let (Some(r), None) = (recorder.as_mut(), &record_error) {
+            let frame = msgs::Frame::of(
+                played.batch,
+                played.out,
+                0,
+                first as u32,
+                &scenario,
+                played.actions,
+            );
+            if let Err(e) = r.record(&frame) {
+                record_error = Some(e);
+            }
         }
-        let mut io_error = None;
-        let mut record_error = None;
-        run_episodes_with(&mut batch, policy.as_mut(), &seeds, |played| {
-            if let (Some(r), None) = (recorder.as_mut(), &record_error) {
-                let frame = msgs::Frame::of(
-                    played.batch,
-                    played.out,
-                    0,
-                    first as u32,
-                    &scenario,
-                    played.actions,
-                );
-                if let Err(e) = r.record(&frame) {
-                    record_error = Some(e);
+        if let (Some(w), None) = (dump.as_mut(), &io_error) {
+            for e in 0..played.batch.episodes() {
+                let line = DumpLine::of(played, e, (first + e as u64) as u32);
+                let r = serde_json::to_writer(&mut *w, &line)
+                    .map_err(std::io::Error::from)
+                    .and_then(|_| w.write_all(b"\n"));
+                if let Err(err) = r {
+                    io_error = Some(err);
+                    break;
                 }
             }
-            if let (Some(w), None) = (dump.as_mut(), &io_error) {
-                for e in 0..played.batch.episodes() {
-                    let line = DumpLine::of(&played, e, (first + e as u64) as u32);
-                    let r = serde_json::to_writer(&mut *w, &line)
-                        .map_err(std::io::Error::from)
-                        .and_then(|_| w.write_all(b"\n"));
-                    if let Err(err) = r {
-                        io_error = Some(err);
-                        break;
-                    }
-                }
-            }
-        })?;
-        if let Some(err) = io_error {
-            return Err(err).context("cannot write the dump");
         }
-        if let Some(e) = record_error {
-            return Err(e).context("cannot record the bag");
-        }
-        for e in 0..n {
-            let s = batch.episode_score(e);
-            fitness.push(s.team_fitness);
-            visited.push(s.fraction_visited());
-            tally_kinds(&batch, e, &mut kinds);
-        }
-        first += n as u64;
+    })?;
+    if let Some(err) = io_error {
+        return Err(err).context("cannot write the dump");
+    }
+    if let Some(e) = record_error {
+        return Err(e).context("cannot record the bag");
     }
     if let Some(mut w) = dump {
         w.flush().context("cannot write the dump")?;
@@ -419,6 +365,7 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
     if let Some(r) = recorder {
         r.finish()?;
     }
+    let team = played.team;
 
     let report = Report {
         scenario: full.name.clone(),
@@ -436,51 +383,21 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
             .collect(),
         team,
         pois: scenario.poi_count(),
-        team_fitness: MeanStd::of(&fitness),
-        fraction_visited: MeanStd::of(&visited),
-        by_kind: kind_reports(&kinds, args.episodes),
+        team_fitness: MeanStd::of(&played.fitness),
+        fraction_visited: MeanStd::of(&played.visited),
+        by_kind: kind_reports(&played.kinds, args.episodes),
     };
     Ok((report, label))
 }
 
-/// A built-in team; `seed` seeds the random one.
-fn built_in(kind: PolicyKind, scenario: &Scenario, seed: u64) -> Box<dyn TeamPolicy> {
+/// The library's built-in team of a kind (`Bundle` is never asked for one: the oracle).
+fn built_in(kind: PolicyKind) -> BuiltIn {
     match kind {
-        PolicyKind::Random => Box::new(RandomTeam::new(seed)),
-        PolicyKind::Greedy => Box::new(GreedyTeam::new(scenario)),
-        PolicyKind::GreedyBasic => Box::new(GreedyBasicTeam::new(scenario)),
-        PolicyKind::Oracle | PolicyKind::Bundle => Box::new(OracleTeam::new()),
+        PolicyKind::Random => BuiltIn::Random,
+        PolicyKind::Greedy => BuiltIn::Greedy,
+        PolicyKind::GreedyBasic => BuiltIn::GreedyBasic,
+        PolicyKind::Oracle | PolicyKind::Bundle => BuiltIn::Oracle,
     }
-}
-
-/// `base` with the species in `swaps` played by built-in teams instead (a species named twice
-/// by the last); one member per distinct team.
-fn mixed(
-    base: Box<dyn TeamPolicy>,
-    swaps: &[(Species, PolicyKind)],
-    scenario: &Scenario,
-    seed: u64,
-) -> Box<dyn TeamPolicy> {
-    let mut choice: PerSpecies<Option<PolicyKind>> = PerSpecies([None; 3]);
-    for &(s, kind) in swaps {
-        choice[s] = Some(kind);
-    }
-    let mut kinds: Vec<Option<PolicyKind>> = Vec::new();
-    for (_, &c) in choice.iter() {
-        if !kinds.contains(&c) {
-            kinds.push(c);
-        }
-    }
-    let mut base = Some(base);
-    let members = kinds
-        .iter()
-        .map(|k| match k {
-            Some(kind) => built_in(*kind, scenario, seed),
-            None => base.take().expect("one member for the base"),
-        })
-        .collect();
-    let source = PerSpecies::from_fn(|s| kinds.iter().position(|k| *k == choice[s]).unwrap());
-    Box::new(MixedTeam::new(members, source))
 }
 
 fn kind_name(kind: PolicyKind) -> String {

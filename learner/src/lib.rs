@@ -19,6 +19,32 @@
 //! assert!((run.mu().iter().sum::<f64>() - 1.0).abs() < 1e-12);
 //! let bundle = run.best_bundle().unwrap().expect("a best team after a step");
 //! bundle.check_fits(&scenario).unwrap();
+//!
+//! // The bundle played and scored on fresh episodes, as `mcaa simulate --bundle` does.
+//! let what = learner::Play {
+//!     scenario: &scenario,
+//!     player: learner::Player::Bundle(&bundle),
+//!     swaps: &[],
+//!     episodes: 3,
+//!     seed: 7,
+//!     batch: 2,
+//! };
+//! let played = learner::play(&what, |_state, _first| {}).unwrap();
+//! assert_eq!((played.fitness.len(), played.team), (3, bundle.team()));
+//! ```
+//!
+//! A whole run as `mcaa train` makes one, its checkpoint, metrics, plots and bundle in `out`:
+//!
+//! ```no_run
+//! let mut opts = learner::RunOptions::new("loose", "/tmp/mcaa-run");
+//! opts.iterations = Some(3);
+//! let done = learner::train(&opts, |event| {
+//!     if let learner::RunEvent::Stepped { metrics, .. } = event {
+//!         println!("step {}: {:.1}", metrics.iteration, metrics.best_team_fitness);
+//!     }
+//! })?;
+//! println!("exported team: {:?}", done.export());
+//! # Ok::<(), learner::Error>(())
 //! ```
 
 pub mod archive;

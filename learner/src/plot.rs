@@ -315,3 +315,55 @@ pub fn band_chart(
         },
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both kinds of chart draw, their legends widening the picture beside the plot area.
+    /// `MCAA_KEEP_PLOTS=1` keeps the pictures (in the temporary directory) to look at.
+    #[test]
+    fn charts_draw_with_their_legends_beside_the_plot() {
+        let dir = std::env::temp_dir().join(format!("mcaa-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let steps = |f: fn(f64) -> f64| (1..=12).map(|i| (i as f64, f(i as f64))).collect();
+        let line = dir.join("line.png");
+        line_chart(
+            &line,
+            "lines",
+            "ecological step",
+            "y",
+            &[
+                Series::new("rising", steps(|x| x)),
+                Series::new("a long name for a flat series", steps(|_| 6.0)),
+            ],
+        )
+        .unwrap();
+        let band = dir.join("band.png");
+        let points = (1..=12)
+            .map(|i| (i as f64, i as f64, i as f64 - 1.0, i as f64 + 2.0))
+            .collect();
+        band_chart(
+            &band,
+            "bands",
+            "ecological step",
+            "y",
+            &[Band {
+                name: "method",
+                points,
+            }],
+            &[("scripted greedy team", 4.0)],
+        )
+        .unwrap();
+        for png in [&line, &band] {
+            let bytes = std::fs::read(png).unwrap();
+            // The PNG header's width (IHDR, big-endian at byte 16).
+            let width = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+            assert!(width > PLOT.0, "{}: {width} px", png.display());
+            assert!(!png.with_extension("tmp.png").exists());
+        }
+        if std::env::var_os("MCAA_KEEP_PLOTS").is_none() {
+            std::fs::remove_dir_all(&dir).ok();
+        }
+    }
+}

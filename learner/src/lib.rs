@@ -19,18 +19,51 @@
 //! assert!((run.mu().iter().sum::<f64>() - 1.0).abs() < 1e-12);
 //! let bundle = run.best_bundle().unwrap().expect("a best team after a step");
 //! bundle.check_fits(&scenario).unwrap();
+//!
+//! // The bundle played and scored on fresh episodes, as `mcaa simulate --bundle` does.
+//! let what = learner::Play {
+//!     scenario: &scenario,
+//!     player: learner::Player::Bundle(&bundle),
+//!     swaps: &[],
+//!     episodes: 3,
+//!     seed: 7,
+//!     batch: 2,
+//! };
+//! let played = learner::play(&what, |_state, _first| {}).unwrap();
+//! assert_eq!((played.fitness.len(), played.team), (3, bundle.team()));
+//! ```
+//!
+//! A whole run as `mcaa train` makes one, its checkpoint, metrics, plots and bundle in `out`:
+//!
+//! ```no_run
+//! let mut opts = learner::RunOptions::new("loose", "/tmp/mcaa-run");
+//! opts.iterations = Some(3);
+//! let done = learner::train(&opts, |event| {
+//!     if let learner::RunEvent::Stepped { metrics, .. } = event {
+//!         println!("step {}: {:.1}", metrics.iteration, metrics.best_team_fitness);
+//!     }
+//! })?;
+//! println!("exported team: {:?}", done.export());
+//! # Ok::<(), learner::Error>(())
 //! ```
 
 pub mod archive;
 pub mod balance;
 pub mod config;
 pub mod descriptor;
+pub mod error;
 pub mod island;
 pub mod mainland;
 pub mod mcaa;
 pub mod parallel;
 pub mod pca;
+pub mod play;
+pub mod plot;
+pub mod run;
 
 pub use balance::TeamBalance;
 pub use config::TrainConfig;
+pub use error::{Error, Result};
 pub use mcaa::{Mcaa, Metrics, Phase, TrainError};
+pub use play::{BuiltIn, Play, Played, Player, play};
+pub use run::{RunEvent, RunOptions, Trained, train};

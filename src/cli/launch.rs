@@ -7,7 +7,7 @@ use super::simulate::{DumpLine, PolicyKind, Report};
 use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use env_sim::{Species, episode_seed};
+use env_sim::episode_seed;
 use nodes::{DdsSettings, Lockstep, SimulatorNode};
 use policies::TeamBundle;
 use std::io::{BufWriter, Write};
@@ -221,29 +221,14 @@ pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
                 if io_error.is_some() {
                     return;
                 }
-                let b = p.batch;
-                let credit = b.individual_fitness(0);
-                let mut line = DumpLine {
-                    state: b.snapshot(0, i as u32),
-                    actions: (b.t() > 0).then(Vec::new),
-                    reward: Vec::new(),
-                    credit: Vec::new(),
-                };
-                let mut k = 0;
-                for s in Species::ALL {
-                    for j in b.range(s, 0) {
-                        if let Some(a) = line.actions.as_mut() {
-                            let applied = p.frame.actions[k]
-                                .as_ref()
-                                .map(|m| [m.data[0], m.data[1], m.data[2]])
-                                .unwrap_or([0.0; 3]);
-                            a.push(applied);
-                        }
-                        line.reward.push(p.out.reward[s][j]);
-                        line.credit.push(credit[s][j]);
-                        k += 1;
-                    }
-                }
+                let received = p.frame.actions;
+                let applied = (p.batch.t() > 0).then_some(|k: usize, _, _| {
+                    received[k]
+                        .as_ref()
+                        .map(|m| [m.data[0], m.data[1], m.data[2]])
+                        .unwrap_or([0.0; 3])
+                });
+                let line = DumpLine::new(p.batch, p.out, 0, i as u32, applied);
                 let r = serde_json::to_writer(&mut *w, &line)
                     .map_err(std::io::Error::from)
                     .and_then(|_| w.write_all(b"\n"));

@@ -3,8 +3,7 @@
 use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use env_sim::scripted::PlayedState;
-use env_sim::{EnvState, Scenario, Species, TeamSpec};
+use env_sim::{EnvBatch, EnvState, Scenario, Species, TeamSpec};
 use learner::{BuiltIn, Player};
 use policies::TeamBundle;
 use serde::Serialize;
@@ -200,23 +199,34 @@ pub(crate) struct DumpLine {
 }
 
 impl DumpLine {
-    fn of(played: &PlayedState<'_>, e: usize, episode: u32) -> DumpLine {
-        let b = played.batch;
-        let credit = b.individual_fitness(e);
+    /// The line of episode `e` of `batch`, numbered `episode`. `action(k, s, i)` is the action
+    /// that produced the state of the `k`-th agent in agent order (species `s`, row `i` of the
+    /// batch); `None` on state 0. `simulate` reads the batch's action buffer, `launch` the
+    /// actions received over DDS: one line format, written by this function alone.
+    pub(crate) fn new(
+        batch: &EnvBatch,
+        out: &env_sim::StepOutput,
+        e: usize,
+        episode: u32,
+        action: Option<impl Fn(usize, Species, usize) -> [f32; 3]>,
+    ) -> DumpLine {
+        let credit = batch.individual_fitness(e);
         let mut line = DumpLine {
-            state: b.snapshot(e, episode),
-            actions: played.actions.map(|_| Vec::new()),
+            state: batch.snapshot(e, episode),
+            actions: action.is_some().then(Vec::new),
             reward: Vec::new(),
             credit: Vec::new(),
         };
+        let mut k = 0;
         for s in Species::ALL {
-            let r = b.range(s, e);
+            let r = batch.range(s, e);
             for i in r.clone() {
-                if let (Some(all), Some(a)) = (played.actions, line.actions.as_mut()) {
-                    a.push(all[s][i * 3..i * 3 + 3].try_into().unwrap());
+                if let (Some(action), Some(a)) = (&action, line.actions.as_mut()) {
+                    a.push(action(k, s, i));
                 }
-                line.reward.push(played.out.reward[s][i]);
+                line.reward.push(out.reward[s][i]);
                 line.credit.push(credit[s][i - r.start]);
+                k += 1;
             }
         }
         line
@@ -342,7 +352,18 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
         }
         if let (Some(w), None) = (dump.as_mut(), &io_error) {
             for e in 0..played.batch.episodes() {
-                let line = DumpLine::of(played, e, (first + e as u64) as u32);
+                let buffer = played.actions.map(|all| {
+                    move |_, s: Species, i: usize| -> [f32; 3] {
+                        all[s][i * 3..i * 3 + 3].try_into().unwrap()
+                    }
+                });
+                let line = DumpLine::new(
+                    played.batch,
+                    played.out,
+                    e,
+                    (first + e as u64) as u32,
+                    buffer,
+                );
                 let r = serde_json::to_writer(&mut *w, &line)
                     .map_err(std::io::Error::from)
                     .and_then(|_| w.write_all(b"\n"));

@@ -4,12 +4,21 @@
 //! and so are the observation, action and reward buffers, so a policy reads a whole species across
 //! all episodes as one contiguous matrix. Episodes may have different team compositions (the
 //! mainland evaluates sampled teams together); all share the scenario and step in lockstep.
+//!
+//! This file holds the batch's state and the dynamics of a step: (a) actions, clamped and paid
+//! for, (b) detection, POI values; then [`EnvBatch::step`] hands the new state to the sensors
+//! (`observe.rs`, (c)), the reward (`reward.rs`) and the scoring (`score.rs`, (d)). Those files
+//! add `impl EnvBatch` blocks that read the batch's `pub(crate)` fields directly, in the hot loop,
+//! without accessors.
 
 use crate::reward::RewardKind;
 use crate::rng::EpisodeRng;
 use crate::scenario::{Scenario, TeamSpec};
 use crate::species::*;
 use std::ops::Range;
+
+pub use crate::observe::quadrant;
+pub use crate::score::EpisodeScore;
 
 /// Marks "no agent" in credit and detector slots.
 pub const NO_AGENT: u32 = u32::MAX;
@@ -111,55 +120,42 @@ pub enum BatchError {
     SeedCount(usize, usize),
 }
 
-/// The per-episode result of scoring.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EpisodeScore {
-    /// phi = sum over POIs of the best score (eq. 8).
-    pub team_fitness: f64,
-    pub pois_visited: usize,
-    pub pois_total: usize,
-}
-
-impl EpisodeScore {
-    pub fn fraction_visited(&self) -> f64 {
-        self.pois_visited as f64 / self.pois_total.max(1) as f64
-    }
-}
-
 /// Hot copies of the scenario's numbers.
 #[derive(Clone, Debug)]
-struct Params {
-    width: f32,
-    height: f32,
-    start_square: f32,
-    steps: u32,
-    observe_position: bool,
-    require_comms: bool,
-    start_energy: PerSpecies<Option<f32>>,
-    rover_initial_radius: f32,
-    rover_fixed_radius: Option<f32>,
+pub(crate) struct Params {
+    pub(crate) width: f32,
+    pub(crate) height: f32,
+    pub(crate) start_square: f32,
+    pub(crate) steps: u32,
+    pub(crate) observe_position: bool,
+    pub(crate) require_comms: bool,
+    pub(crate) start_energy: PerSpecies<Option<f32>>,
+    pub(crate) rover_initial_radius: f32,
+    pub(crate) rover_fixed_radius: Option<f32>,
 }
 
+/// Many episodes of one scenario, stepped in lockstep. The fields other files of the crate work
+/// on (`observe.rs`, `score.rs`, `reward.rs`) are `pub(crate)`.
 #[derive(Clone, Debug)]
 pub struct EnvBatch {
     scenario: Scenario,
-    p: Params,
-    teams: Vec<TeamSpec>,
+    pub(crate) p: Params,
+    pub(crate) teams: Vec<TeamSpec>,
     /// `offsets[s][e]..offsets[s][e + 1]` are the agents of species s in episode e.
     offsets: PerSpecies<Vec<usize>>,
-    agents: PerSpecies<Agents>,
-    pois: Pois,
-    n_pois: usize,
+    pub(crate) agents: PerSpecies<Agents>,
+    pub(crate) pois: Pois,
+    pub(crate) n_pois: usize,
     /// Sensor channel of each POI: 3 vanilla, 4 timed, 5 low-power.
-    poi_channel: Vec<usize>,
-    max_coupling: usize,
+    pub(crate) poi_channel: Vec<usize>,
+    pub(crate) max_coupling: usize,
     any_low_power: bool,
     seeds: Vec<u64>,
     rngs: Vec<EpisodeRng>,
-    t: u32,
+    pub(crate) t: u32,
     started: bool,
     /// (distance, rover index) of the rovers covering one POI; reused, never reallocated.
-    scratch: Vec<(f32, u32)>,
+    pub(crate) scratch: Vec<(f32, u32)>,
     /// Squared distances from each agent of one episode to each POI, row per agent: computed once
     /// per state and shared by the sensors, the dense reward and the scoring.
     poi_d2: PerSpecies<Vec<f32>>,
@@ -175,23 +171,6 @@ fn clamp_finite(v: f32, lo: f32, hi: f32) -> f32 {
     // A non-finite action component (a diverged policy, a malformed message) counts as 0.
     let v = if v.is_finite() { v } else { 0.0 };
     v.clamp(lo, hi)
-}
-
-/// Quadrant of a relative position: NE, NW, SW, SE = 0..4. A point on an axis belongs to the
-/// quadrant counter-clockwise of it; the origin to NE.
-#[inline]
-pub fn quadrant(dx: f32, dy: f32) -> usize {
-    // Branch-free: the quadrant of a sensed entity is unpredictable, a mispredicted branch per
-    // sensed entity was a fifth of the step time. Upper half: dy > 0, or the +x axis and the
-    // origin; there NE unless strictly west or on the +y axis. Lower half: SW when strictly west.
-    let upper = (dy > 0.0) | ((dy == 0.0) & (dx >= 0.0));
-    let east_upper = (dx > 0.0) | ((dx == 0.0) & (dy == 0.0));
-    let west_lower = dx < 0.0;
-    if upper {
-        1 - east_upper as usize
-    } else {
-        3 - west_lower as usize
-    }
 }
 
 impl EnvBatch {
@@ -621,6 +600,9 @@ impl EnvBatch {
         }
     }
 
+    /// Steps (c) and (d) of a state, episode by episode: the distances, the sensors and the
+    /// dense reward (`observe.rs`, `reward.rs`), the scoring (`score.rs`), then the increment
+    /// reward when the batch writes it.
     fn observe_and_score(&mut self, out: &mut StepOutput) {
         for s in Species::ALL {
             let dim = self.obs_dim(s);
@@ -661,281 +643,10 @@ impl EnvBatch {
         self.poi_d2 = d2;
     }
 
-    fn fill_poi_d2(&self, e: usize, d2: &mut PerSpecies<Vec<f32>>) {
-        let n = self.n_pois;
-        let pr = self.poi_range(e);
-        let (px, py) = (&self.pois.x[pr.clone()], &self.pois.y[pr]);
-        for s in Species::ALL {
-            let a = &self.agents[s];
-            let r = self.range(s, e);
-            for (row, i) in d2[s].chunks_exact_mut(n).zip(r) {
-                let (x, y) = (a.x[i], a.y[i]);
-                for ((d, &qx), &qy) in row.iter_mut().zip(px).zip(py) {
-                    let dx = qx - x;
-                    let dy = qy - y;
-                    *d = dx * dx + dy * dy;
-                }
-            }
-        }
-    }
-
-    fn observe_episode(&self, e: usize, d2: &PerSpecies<Vec<f32>>, out: &mut StepOutput) {
-        let n = self.n_pois;
-        for s in Species::ALL {
-            let dim = self.obs_dim(s);
-            let r = self.range(s, e);
-            for i in r.clone() {
-                let row = &d2[s][(i - r.start) * n..(i - r.start + 1) * n];
-                let obs = &mut out.obs[s][i * dim..(i + 1) * dim];
-                match s {
-                    Species::Drone => self.drone_obs(i, e, obs),
-                    _ => self.density_obs(s, i, e, row, obs),
-                }
-                out.reward[s][i] = self.dense_reward(s, i, e, row);
-            }
-        }
-    }
-
-    /// Rover and comms sensors: quadrant densities (eq. 4, 5), energy, own position.
-    fn density_obs(&self, s: Species, i: usize, e: usize, poi_d2: &[f32], out: &mut [f32]) {
-        out.fill(0.0);
-        let me = &self.agents[s];
-        if !me.active[i] {
-            return;
-        }
-        let (x, y, r) = (me.x[i], me.y[i], me.radius[i]);
-        let r2 = r * r;
-        let cells: &mut [f32; DENSITY_OBS_DIM - 1] =
-            (&mut out[..DENSITY_OBS_DIM - 1]).try_into().unwrap();
-        for (ch, other) in Species::ALL.into_iter().enumerate() {
-            let a = &self.agents[other];
-            let range = self.range(other, e);
-            let me_here = if other == s {
-                i - range.start
-            } else {
-                usize::MAX
-            };
-            let (xs, ys, active) = (&a.x[range.clone()], &a.y[range.clone()], &a.active[range]);
-            for (j, ((&ax, &ay), &on)) in xs.iter().zip(ys).zip(active).enumerate() {
-                let dx = ax - x;
-                let dy = ay - y;
-                let d2 = dx * dx + dy * dy;
-                if d2 <= r2 && on && j != me_here {
-                    cells[quadrant(dx, dy) * 6 + ch] += 1.0 / d2.sqrt().max(1.0);
-                }
-            }
-        }
-        let pr = self.poi_range(e);
-        let pois = &self.pois;
-        let visible = &pois.ground_value[pr.clone()];
-        for (k, (&d2, &v)) in poi_d2.iter().zip(visible).enumerate() {
-            if d2 <= r2 && v >= 0.0 {
-                let dx = pois.x[pr.start + k] - x;
-                let dy = pois.y[pr.start + k] - y;
-                cells[quadrant(dx, dy) * 6 + self.poi_channel[k]] += v / d2.sqrt().max(1.0);
-            }
-        }
-        out[24] = self.energy_fraction(s, i);
-        if self.p.observe_position {
-            out[25] = x / self.p.width;
-            out[26] = y / self.p.height;
-        }
-    }
-
-    /// Drone camera: per-channel counts on the 15 x 15 grid, inside the footprint only.
-    fn drone_obs(&self, i: usize, e: usize, out: &mut [f32]) {
-        out.fill(0.0);
-        let me = &self.agents[Species::Drone];
-        if !me.active[i] {
-            return;
-        }
-        let (x, y, h) = (me.x[i], me.y[i], me.radius[i]);
-        let cells = DRONE_GRID * DRONE_GRID;
-        let mut put = |ch: usize, dx: f32, dy: f32| {
-            if dx.abs() <= h && dy.abs() <= h {
-                let col = (((dx + DRONE_GRID_HALF) / DRONE_CELL) as usize).min(DRONE_GRID - 1);
-                let row = (((dy + DRONE_GRID_HALF) / DRONE_CELL) as usize).min(DRONE_GRID - 1);
-                out[ch * cells + row * DRONE_GRID + col] += 1.0;
-            }
-        };
-        // Channel order: rovers, POIs, comms, drones.
-        for (ch, s) in [
-            (0, Species::Rover),
-            (2, Species::Comms),
-            (3, Species::Drone),
-        ] {
-            let a = &self.agents[s];
-            for j in self.range(s, e) {
-                if (s == Species::Drone && j == i) || !a.active[j] {
-                    continue;
-                }
-                put(ch, a.x[j] - x, a.y[j] - y);
-            }
-        }
-        for k in self.poi_range(e) {
-            put(1, self.pois.x[k] - x, self.pois.y[k] - y);
-        }
-        out[cells * DRONE_CHANNELS] = self.energy_fraction(Species::Drone, i);
-        if self.p.observe_position {
-            out[cells * DRONE_CHANNELS + 1] = x / self.p.width;
-            out[cells * DRONE_CHANNELS + 2] = y / self.p.height;
-        }
-    }
-
-    /// Eq. 10: the best value-over-distance of any POI with value left.
-    fn dense_reward(&self, s: Species, i: usize, e: usize, poi_d2: &[f32]) -> f32 {
-        if !self.agents[s].active[i] {
-            return 0.0;
-        }
-        let pr = self.poi_range(e);
-        // Drones count every POI; ground agents only those they can see (`ground_value` is
-        // negative for an undetected low-power POI, which `max(0)` drops).
-        let values = if s == Species::Drone {
-            &self.pois.value[pr.clone()]
-        } else {
-            &self.pois.ground_value[pr.clone()]
-        };
-        // Maximised in squared form, v^2 / max(d^2, 1), so that the loop has no square root and
-        // no branch and vectorises; one square root at the end.
-        let mut best = 0.0f32;
-        for (&d2, &v) in poi_d2.iter().zip(values) {
-            let v = v.max(0.0);
-            best = best.max(v * v / d2.max(1.0));
-        }
-        best.sqrt()
-    }
-
-    /// Eq. 8 on the current state of episode `e`: each POI's score, and the running best with
-    /// its credit.
-    fn score_episode(&mut self, e: usize, d2: &PerSpecies<Vec<f32>>) {
-        let n = self.n_pois;
-        let mc = self.max_coupling;
-        let require_comms = self.p.require_comms;
-        let rr = self.range(Species::Rover, e);
-        let cr = self.range(Species::Comms, e);
-        let rover_radius = &self.agents[Species::Rover].radius[rr.clone()];
-        let rover_active = &self.agents[Species::Rover].active[rr];
-        let comms_radius = &self.agents[Species::Comms].radius[cr.clone()];
-        // Stations never run dry, but one lost to the simulator (`deactivate`) covers nothing.
-        let comms_active = &self.agents[Species::Comms].active[cr];
-        let (rd2, cd2) = (&d2[Species::Rover], &d2[Species::Comms]);
-        let pois = &mut self.pois;
-        let scratch = &mut self.scratch;
-        for kl in 0..n {
-            let k = e * n + kl;
-            let spec = pois.spec[kl];
-            let v = pois.value[k];
-            if v <= 0.0 || (spec.low_power && !pois.detected[k]) {
-                continue;
-            }
-            let c = spec.coupling as usize;
-            scratch.clear();
-            for (j, (&o, &on)) in rover_radius.iter().zip(rover_active).enumerate() {
-                let dd = rd2[j * n + kl];
-                if dd <= o * o && on {
-                    scratch.push((dd.sqrt(), j as u32));
-                }
-            }
-            if scratch.len() < c {
-                continue;
-            }
-            let mut station = NO_AGENT;
-            if require_comms {
-                let mut best_d2 = f32::INFINITY;
-                for (j, (&r, &on)) in comms_radius.iter().zip(comms_active).enumerate() {
-                    let dd = cd2[j * n + kl];
-                    if on && dd <= r * r && dd < best_d2 {
-                        best_d2 = dd;
-                        station = j as u32;
-                    }
-                }
-                if station == NO_AGENT {
-                    continue;
-                }
-            }
-            let score = capture_score(v, c, scratch);
-            if score > pois.best[k] {
-                pois.best[k] = score;
-                pois.best_step[k] = self.t;
-                pois.credit_comms[k] = station;
-                let slots = &mut pois.credit_rovers[k * mc..(k + 1) * mc];
-                slots.fill(NO_AGENT);
-                for (slot, (_, j)) in slots.iter_mut().zip(&scratch[..c]) {
-                    *slot = *j;
-                }
-            }
-        }
-    }
-
     /// Marks agent `i` (batch-wide index) of species `s` inactive for the rest of its episode,
     /// as if its energy had run out: a robot lost to the simulator (a node that stopped
     /// answering) counts for nothing from the next step on.
     pub fn deactivate(&mut self, s: Species, i: usize) {
         self.agents[s].active[i] = false;
     }
-
-    /// Team fitness (eq. 8) and POIs visited of episode `e` so far.
-    pub fn episode_score(&self, e: usize) -> EpisodeScore {
-        let best = &self.pois.best[self.poi_range(e)];
-        EpisodeScore {
-            team_fitness: best.iter().map(|&b| b as f64).sum(),
-            pois_visited: best.iter().filter(|&&b| b > 0.0).count(),
-            pois_total: self.n_pois,
-        }
-    }
-
-    /// Individual fitness (eq. 9 credit) of every agent of episode `e`, species by species in
-    /// agent order.
-    pub fn individual_fitness(&self, e: usize) -> PerSpecies<Vec<f64>> {
-        let mut f = PerSpecies::from_fn(|s| vec![0.0f64; self.teams[e].count(s)]);
-        let mc = self.max_coupling;
-        for k in self.poi_range(e) {
-            let b = self.pois.best[k] as f64;
-            if b <= 0.0 {
-                continue;
-            }
-            for &j in &self.pois.credit_rovers[k * mc..(k + 1) * mc] {
-                if j != NO_AGENT {
-                    f[Species::Rover][j as usize] += b;
-                }
-            }
-            let c = self.pois.credit_comms[k];
-            if c != NO_AGENT {
-                f[Species::Comms][c as usize] += b;
-            }
-            let d = self.pois.detected_by_drone[k];
-            if d != NO_AGENT {
-                f[Species::Drone][d as usize] += b;
-            }
-        }
-        f
-    }
-
-    /// Species fitness in episode `e`: the sum of its members' credit (eq. 1).
-    pub fn species_fitness(&self, e: usize) -> PerSpecies<f64> {
-        let f = self.individual_fitness(e);
-        PerSpecies::from_fn(|s| f[s].iter().sum())
-    }
-}
-
-/// Eq. 8's score of a POI of current value `v` and coupling `c` (at least 1), given the active
-/// rovers within their radius of it as (distance, index), at least `c` of them: `v c` over the
-/// summed `max(d, 1)` of the `c` closest. Leaves those `c` first in `in_range`, closest first,
-/// ties to the lower index, for the credit. The batch and [`EnvState::poi_scores`]
-/// (recomputing from a recorded state) share it, so both give the same bits.
-///
-/// [`EnvState::poi_scores`]: crate::EnvState::poi_scores
-pub(crate) fn capture_score(v: f32, c: usize, in_range: &mut [(f32, u32)]) -> f32 {
-    if c == 1 {
-        let m = in_range
-            .iter()
-            .copied()
-            .reduce(|a, b| if b.0 < a.0 { b } else { a })
-            .unwrap();
-        in_range[0] = m;
-    } else {
-        in_range.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    }
-    let sum: f32 = in_range[..c].iter().map(|(d, _)| d.max(1.0)).sum();
-    v * c as f32 / sum
 }

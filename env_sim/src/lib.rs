@@ -33,9 +33,11 @@
 //! ```
 
 pub mod batch;
+pub mod observe;
 pub mod reward;
 pub mod rng;
 pub mod scenario;
+pub mod score;
 pub mod scripted;
 pub mod snapshot;
 pub mod species;

@@ -1,5 +1,7 @@
 //! The per-step reward a batch writes into [`StepOutput::reward`]: eq. 10's dense reward, or the
-//! team-fitness increments credited to the agents that earned them (beyond the paper).
+//! team-fitness increments credited to the agents that earned them (beyond the paper). Both are
+//! here, the dense one written while observing, the increments after scoring; `batch.rs` only
+//! holds which one is chosen ([`RewardKind`]).
 //!
 //! Eq. 10 pays an agent every step for standing near the most valuable POI, so a rover trained on
 //! it parks on the first POI it reaches: with ten rovers, at most ten POIs, the 0.4 of POIs
@@ -31,6 +33,29 @@ pub enum RewardKind {
 }
 
 impl EnvBatch {
+    /// Eq. 10: the best value-over-distance of any POI with value left.
+    pub(crate) fn dense_reward(&self, s: Species, i: usize, e: usize, poi_d2: &[f32]) -> f32 {
+        if !self.agents[s].active[i] {
+            return 0.0;
+        }
+        let pr = self.poi_range(e);
+        // Drones count every POI; ground agents only those they can see (`ground_value` is
+        // negative for an undetected low-power POI, which `max(0)` drops).
+        let values = if s == Species::Drone {
+            &self.pois.value[pr.clone()]
+        } else {
+            &self.pois.ground_value[pr.clone()]
+        };
+        // Maximised in squared form, v^2 / max(d^2, 1), so that the loop has no square root and
+        // no branch and vectorises; one square root at the end.
+        let mut best = 0.0f32;
+        for (&d2, &v) in poi_d2.iter().zip(values) {
+            let v = v.max(0.0);
+            best = best.max(v * v / d2.max(1.0));
+        }
+        best.sqrt()
+    }
+
     /// Overwrites episode `e`'s rewards with the increments of the state just scored.
     /// `prev_best` holds the POIs' running best before this state, `d2` the squared
     /// agent-POI distances of this state.

@@ -136,7 +136,7 @@ impl EnvState {
                 if require_comms && !covered {
                     return 0.0;
                 }
-                crate::batch::capture_score(p.value, c, &mut in_range)
+                crate::score::capture_score(p.value, c, &mut in_range)
             })
             .collect()
     }

@@ -5,7 +5,7 @@
 //! timed yellow, low-power teal, faint until detected) with a green ring once captured. The PNG
 //! is the last state with the whole trails; the GIF animates every state.
 
-use env_sim::{AgentState, EnvState, PoiState, Species};
+use env_sim::{AgentState, EnvState, PoiKind, PoiState, Species};
 use msgs::markers;
 use msgs::std_msgs::ColorRGBA;
 use plotters::coord::Shift;
@@ -85,14 +85,12 @@ impl View {
 
 fn draw_poi(area: &Area, v: &View, p: &PoiState) -> DrawResult {
     let c = v.px(p.x, p.y);
-    let base = if p.low_power {
-        markers::LOW_POWER
-    } else if p.timed {
-        markers::TIMED
-    } else {
-        markers::VANILLA
+    let base = match p.kind() {
+        PoiKind::LowPower => markers::LOW_POWER,
+        PoiKind::Timed => markers::TIMED,
+        PoiKind::Vanilla => markers::VANILLA,
     };
-    let faint = (p.low_power && !p.detected) || (p.value <= 0.0 && p.best_score <= 0.0);
+    let faint = p.hidden() || (p.value <= 0.0 && p.best_score <= 0.0);
     let fill = colour(base).mix(if faint { 0.35 } else { 1.0 });
     let r = 6;
     if p.timed {

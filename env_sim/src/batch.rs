@@ -18,6 +18,7 @@ use crate::species::*;
 use std::ops::Range;
 
 pub use crate::observe::quadrant;
+pub use crate::poi::PoiSpec;
 pub use crate::score::EpisodeScore;
 
 /// Marks "no agent" in credit and detector slots.
@@ -39,41 +40,6 @@ pub struct Agents {
     pub settled: Vec<bool>,
     /// Index of the episode each agent belongs to.
     pub episode: Vec<u32>,
-}
-
-/// What does not change about a POI between episodes.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PoiSpec {
-    pub base_value: f32,
-    pub coupling: u32,
-    pub timed: bool,
-    pub low_power: bool,
-    pub fixed: Option<[f32; 2]>,
-}
-
-impl PoiSpec {
-    /// Its value on state `t`: `max(V - t, 0)` when timed, else V.
-    #[inline]
-    pub fn value_at(&self, t: f32) -> f32 {
-        if self.timed {
-            (self.base_value - t).max(0.0)
-        } else {
-            self.base_value
-        }
-    }
-
-    /// The sensed kind: 0 vanilla, 1 timed, 2 low-power (a timed low-power POI is low-power),
-    /// the order of the POI channels in an observation.
-    #[inline]
-    pub fn kind(&self) -> usize {
-        if self.low_power {
-            2
-        } else if self.timed {
-            1
-        } else {
-            0
-        }
-    }
 }
 
 /// POI state of every episode; POI k of episode e is at index `e * n_pois + k`.
@@ -146,7 +112,7 @@ pub struct EnvBatch {
     pub(crate) agents: PerSpecies<Agents>,
     pub(crate) pois: Pois,
     pub(crate) n_pois: usize,
-    /// Sensor channel of each POI: 3 vanilla, 4 timed, 5 low-power.
+    /// Sensor channel of each POI ([`crate::PoiKind::channel`]).
     pub(crate) poi_channel: Vec<usize>,
     pub(crate) max_coupling: usize,
     any_low_power: bool,
@@ -256,7 +222,7 @@ impl EnvBatch {
         let poi_d2 = PerSpecies::from_fn(|s| {
             vec![0.0; teams.iter().map(|t| t.count(s)).max().unwrap_or(0) * n_pois]
         });
-        let poi_channel = pois.spec.iter().map(|s| 3 + s.kind()).collect();
+        let poi_channel = pois.spec.iter().map(|s| s.kind().channel()).collect();
         Ok(EnvBatch {
             any_low_power: pois.spec.iter().any(|s| s.low_power),
             poi_channel,
@@ -540,8 +506,11 @@ impl EnvBatch {
             .zip(p.detected.chunks_exact(n))
         {
             for k in 0..n {
-                let hidden = p.spec[k].low_power && !detected[k];
-                ground[k] = if hidden { -1.0 } else { value[k] };
+                ground[k] = if p.spec[k].hidden(detected[k]) {
+                    -1.0
+                } else {
+                    value[k]
+                };
             }
         }
     }
@@ -558,7 +527,7 @@ impl EnvBatch {
         let d0 = self.offsets[Species::Drone][e];
         let r0 = self.offsets[Species::Rover][e];
         for k in e * self.n_pois..(e + 1) * self.n_pois {
-            if !pois.spec[k - e * self.n_pois].low_power || pois.detected[k] {
+            if !pois.spec[k - e * self.n_pois].hidden(pois.detected[k]) {
                 continue;
             }
             let mut best = (f32::INFINITY, NO_AGENT);
@@ -588,7 +557,7 @@ impl EnvBatch {
             }
             let o = rovers.radius[i];
             for k in e * self.n_pois..(e + 1) * self.n_pois {
-                if !pois.spec[k - e * self.n_pois].low_power || pois.detected[k] {
+                if !pois.spec[k - e * self.n_pois].hidden(pois.detected[k]) {
                     continue;
                 }
                 let dx = pois.x[k] - rovers.x[i];

@@ -34,6 +34,7 @@
 
 pub mod batch;
 pub mod observe;
+pub mod poi;
 pub mod reward;
 pub mod rng;
 pub mod scenario;
@@ -43,6 +44,7 @@ pub mod snapshot;
 pub mod species;
 
 pub use batch::{BatchError, EnvBatch, EpisodeScore, NO_AGENT, StepOutput};
+pub use poi::{PoiKind, PoiSpec};
 pub use reward::RewardKind;
 pub use scenario::{PoiGroup, Scenario, ScenarioError, TeamSpec};
 pub use snapshot::{AgentState, EnvState, PoiState};

@@ -92,7 +92,7 @@ impl EnvBatch {
                 let dy = ay - y;
                 let d2 = dx * dx + dy * dy;
                 if d2 <= r2 && on && j != me_here {
-                    cells[quadrant(dx, dy) * 6 + ch] += 1.0 / d2.sqrt().max(1.0);
+                    cells[quadrant(dx, dy) * DENSITY_CHANNELS + ch] += 1.0 / d2.sqrt().max(1.0);
                 }
             }
         }
@@ -103,13 +103,14 @@ impl EnvBatch {
             if d2 <= r2 && v >= 0.0 {
                 let dx = pois.x[pr.start + k] - x;
                 let dy = pois.y[pr.start + k] - y;
-                cells[quadrant(dx, dy) * 6 + self.poi_channel[k]] += v / d2.sqrt().max(1.0);
+                cells[quadrant(dx, dy) * DENSITY_CHANNELS + self.poi_channel[k]] +=
+                    v / d2.sqrt().max(1.0);
             }
         }
-        out[24] = self.energy_fraction(s, i);
+        out[DENSITY_OBS_DIM - 1] = self.energy_fraction(s, i);
         if self.p.observe_position {
-            out[25] = x / self.p.width;
-            out[26] = y / self.p.height;
+            out[DENSITY_OBS_DIM] = x / self.p.width;
+            out[DENSITY_OBS_DIM + 1] = y / self.p.height;
         }
     }
 

@@ -4,6 +4,7 @@
 //! is checked completely before any work starts: an unknown field, a bad number or a POI that the
 //! default team can never capture is refused with the field's path and the reason.
 
+use crate::poi::PoiKind;
 use crate::species::Species;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -157,6 +158,13 @@ pub struct PoiGroup {
     /// Fixed positions, one per POI of the group.
     #[serde(default)]
     pub positions: Option<Vec<[f32; 2]>>,
+}
+
+impl PoiGroup {
+    /// The sensed kind of its POIs ([`PoiKind::of`]).
+    pub fn kind(&self) -> PoiKind {
+        PoiKind::of(self.timed, self.low_power)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

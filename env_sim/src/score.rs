@@ -47,7 +47,7 @@ impl EnvBatch {
             let k = e * n + kl;
             let spec = pois.spec[kl];
             let v = pois.value[k];
-            if v <= 0.0 || (spec.low_power && !pois.detected[k]) {
+            if !spec.capturable(v, pois.detected[k]) {
                 continue;
             }
             let c = spec.coupling as usize;

@@ -2,6 +2,7 @@
 //! interface, so a dump, a bag and a topic all read the same.
 
 use crate::batch::EnvBatch;
+use crate::poi::PoiKind;
 use crate::species::Species;
 use serde::{Deserialize, Serialize};
 
@@ -102,6 +103,23 @@ impl EnvBatch {
     }
 }
 
+impl PoiState {
+    /// Its sensed kind ([`PoiKind::of`]).
+    pub fn kind(&self) -> PoiKind {
+        PoiKind::of(self.timed, self.low_power)
+    }
+
+    /// Whether rovers and comms cannot sense it on this state ([`crate::poi::hidden`]).
+    pub fn hidden(&self) -> bool {
+        crate::poi::hidden(self.low_power, self.detected)
+    }
+
+    /// Whether it can be captured on this state ([`crate::poi::capturable`]).
+    pub fn capturable(&self) -> bool {
+        crate::poi::capturable(self.value, self.low_power, self.detected)
+    }
+}
+
 impl EnvState {
     /// Each POI's score s_k on this state (eq. 8), recomputed from the recorded positions,
     /// radii and values alone: what `mcaa bag eval` checks a recording's `best_score` and
@@ -115,7 +133,7 @@ impl EnvState {
         self.pois
             .iter()
             .map(|p| {
-                if p.value <= 0.0 || (p.low_power && !p.detected) {
+                if !p.capturable() {
                     return 0.0;
                 }
                 in_range.clear();

@@ -1,5 +1,6 @@
 //! The three species of the asymmetric rover domain and what is fixed about each.
 
+use crate::poi::PoiKind;
 use serde::{Deserialize, Serialize};
 use std::ops::{Index, IndexMut};
 
@@ -15,8 +16,11 @@ pub enum Species {
 /// Every action has three components (rover: dx, dy, o; drone: dx, dy, dz; comms: dx, dy, settle).
 pub const ACTION_DIM: usize = 3;
 
+/// Channels of each quadrant of a rover or comms sensor: one per species (rovers, drones,
+/// comms), then one per POI kind ([`PoiKind::channel`]).
+pub const DENSITY_CHANNELS: usize = Species::ALL.len() + PoiKind::COUNT;
 /// Rover and comms sensors: 4 quadrants x 6 channels, then the energy fraction.
-pub const DENSITY_OBS_DIM: usize = 4 * 6 + 1;
+pub const DENSITY_OBS_DIM: usize = 4 * DENSITY_CHANNELS + 1;
 /// Drone camera: a 15 x 15 grid of 2-unit cells centred on the drone.
 pub const DRONE_GRID: usize = 15;
 pub const DRONE_CELL: f32 = 2.0;

@@ -67,15 +67,15 @@ pub fn of_state(state: &EnvState, scenario: &env_sim::Scenario) -> MarkerArray {
         };
         m.color = if p.best_score > 0.0 {
             CAPTURED
-        } else if p.low_power {
-            ColorRGBA {
-                a: if p.detected { 1.0 } else { 0.35 },
-                ..LOW_POWER
-            }
-        } else if p.timed {
-            TIMED
         } else {
-            VANILLA
+            match env_sim::PoiKind::of(p.timed, p.low_power) {
+                env_sim::PoiKind::LowPower => ColorRGBA {
+                    a: if p.detected { 1.0 } else { 0.35 },
+                    ..LOW_POWER
+                },
+                env_sim::PoiKind::Timed => TIMED,
+                env_sim::PoiKind::Vanilla => VANILLA,
+            }
         };
         markers.push(m);
     }

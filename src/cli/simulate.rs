@@ -7,7 +7,7 @@ use env_sim::scripted::{
     GreedyBasicTeam, GreedyTeam, MixedTeam, OracleTeam, PlayedState, RandomTeam, TeamPolicy,
     run_episodes_with,
 };
-use env_sim::{EnvBatch, EnvState, PerSpecies, Scenario, Species, TeamSpec, episode_seed};
+use env_sim::{EnvBatch, EnvState, PerSpecies, PoiKind, Scenario, Species, TeamSpec, episode_seed};
 use policies::TeamBundle;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -126,9 +126,6 @@ pub(crate) struct KindReport {
     pub best_step: f64,
 }
 
-/// Names of `PoiSpec::kind`.
-const KINDS: [&str; 3] = ["vanilla", "timed", "low_power"];
-
 /// Per kind of POI: each episode's fitness, and POIs, visits, closeness and best-step sums.
 #[derive(Default)]
 struct KindTally {
@@ -139,13 +136,13 @@ struct KindTally {
     best_step: f64,
 }
 
-fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; 3]) {
+fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; PoiKind::COUNT]) {
     let pois = batch.pois();
-    let mut fitness = [0.0f64; 3];
-    let mut present = [false; 3];
+    let mut fitness = [0.0f64; PoiKind::COUNT];
+    let mut present = [false; PoiKind::COUNT];
     for (kl, k) in batch.poi_range(e).enumerate() {
         let spec = &pois.spec[kl];
-        let kind = spec.kind();
+        let kind = spec.kind().index();
         present[kind] = true;
         let t = &mut tallies[kind];
         t.pois += 1;
@@ -159,17 +156,17 @@ fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; 3]) {
             t.best_step += step as f64;
         }
     }
-    for kind in 0..3 {
+    for kind in 0..PoiKind::COUNT {
         if present[kind] {
             tallies[kind].fitness.push(fitness[kind]);
         }
     }
 }
 
-fn kind_reports(tallies: &[KindTally; 3], episodes: u64) -> Vec<KindReport> {
+fn kind_reports(tallies: &[KindTally; PoiKind::COUNT], episodes: u64) -> Vec<KindReport> {
     tallies
         .iter()
-        .zip(KINDS)
+        .zip(PoiKind::ALL)
         .filter(|(t, _)| t.pois > 0)
         .map(|(t, kind)| {
             let per_visit = |x: f64| {
@@ -180,7 +177,7 @@ fn kind_reports(tallies: &[KindTally; 3], episodes: u64) -> Vec<KindReport> {
                 }
             };
             KindReport {
-                kind,
+                kind: kind.name(),
                 pois: t.pois / episodes.max(1) as usize,
                 fitness: MeanStd::of(&t.fitness),
                 visited: t.visited as f64 / t.pois as f64,
@@ -354,7 +351,7 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
 
     let mut fitness = Vec::with_capacity(args.episodes as usize);
     let mut visited = Vec::with_capacity(args.episodes as usize);
-    let mut kinds: [KindTally; 3] = Default::default();
+    let mut kinds: [KindTally; PoiKind::COUNT] = Default::default();
     let mut first = 0u64;
     while first < args.episodes {
         let n = (args.episodes - first).min(batch_size as u64) as usize;

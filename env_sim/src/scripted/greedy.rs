@@ -1,7 +1,10 @@
 use super::{QUADRANT_DIR, TeamPolicy, Walls, step_towards};
 use crate::batch::{EnvBatch, StepOutput, quadrant};
+use crate::poi::PoiKind;
 use crate::scenario::Scenario;
-use crate::species::{ACTION_DIM, DRONE_OBS_DIM, PerSpecies, Species};
+use crate::species::{
+    ACTION_DIM, DENSITY_CHANNELS, DENSITY_OBS_DIM, DRONE_OBS_DIM, PerSpecies, Species,
+};
 
 /// The strongest team a script on a learned policy's information can be: the bar.
 ///
@@ -32,9 +35,9 @@ pub struct GreedyTeam {
     require_comms: bool,
     start_energy: PerSpecies<Option<f32>>,
     initial_radius: f32,
-    /// Base value of the POIs of each sensed channel (vanilla, timed, low-power); 0 when the
+    /// Base value of the POIs of each sensed channel (by [`PoiKind::index`]); 0 when the
     /// scenario has none.
-    values: [f32; 3],
+    values: [f32; PoiKind::COUNT],
     coupling: usize,
     /// The plan of each episode: where its stations settle and when.
     plans: Vec<Plan>,
@@ -108,16 +111,10 @@ const MEETING_DISTANCE: f32 = 7.0;
 
 impl GreedyTeam {
     pub fn new(scenario: &Scenario) -> Self {
-        let mut values = [0.0f32; 3];
+        let mut values = [0.0f32; PoiKind::COUNT];
         let mut coupling = 1;
         for g in &scenario.pois {
-            let channel = if g.low_power {
-                2
-            } else if g.timed {
-                1
-            } else {
-                0
-            };
+            let channel = g.kind().index();
             values[channel] = values[channel].max(g.value);
             coupling = coupling.max(g.coupling as usize);
         }
@@ -215,8 +212,8 @@ impl GreedyTeam {
 
     /// The value on state `t` of the POIs sensed on `channel`.
     fn value(&self, channel: usize, t: u32) -> f32 {
-        if channel == 1 {
-            (self.values[1] - t as f32).max(0.0)
+        if channel == PoiKind::Timed.index() {
+            (self.values[channel] - t as f32).max(0.0)
         } else {
             self.values[channel]
         }
@@ -234,7 +231,7 @@ impl GreedyTeam {
 
     fn rover(&self, obs: &[f32], mem: &mut Memory, act: &mut [f32]) {
         let plan = &self.plans[mem.episode];
-        let pos = self.position(obs, 25, mem);
+        let pos = self.position(obs, DENSITY_OBS_DIM, mem);
         mem.pos = pos;
         let t = self.t;
         let pack = mem.slot % plan.packs.max(1);
@@ -326,7 +323,8 @@ impl GreedyTeam {
             self.pack_radius()
         } else {
             // Alone, a rover spends what it has: a slow step leaves room for a wider radius.
-            ((self.budget(Species::Rover, obs[24]) - 0.3 * v) / 0.5).clamp(3.0, 10.0)
+            ((self.budget(Species::Rover, obs[DENSITY_OBS_DIM - 1]) - 0.3 * v) / 0.5)
+                .clamp(3.0, 10.0)
         };
         act.copy_from_slice(&[dx, dy, o]);
         mem.radius = o;
@@ -402,9 +400,10 @@ impl GreedyTeam {
 
     /// (quadrant, channel, density) of each POI channel, with the cells that hold a POI already
     /// served zeroed: its signal would pull the rover back.
-    fn sensed(&self, obs: &[f32], mem: &Memory) -> [(usize, usize, f32); 12] {
-        let mut rho: [[f32; 3]; 4] =
-            std::array::from_fn(|q| std::array::from_fn(|c| obs[q * 6 + 3 + c]));
+    fn sensed(&self, obs: &[f32], mem: &Memory) -> [(usize, usize, f32); 4 * PoiKind::COUNT] {
+        let mut rho: [[f32; PoiKind::COUNT]; 4] = std::array::from_fn(|q| {
+            std::array::from_fn(|c| obs[q * DENSITY_CHANNELS + PoiKind::ALL[c].channel()])
+        });
         for k in &mem.known {
             let (dx, dy) = (k.pos[0] - mem.pos[0], k.pos[1] - mem.pos[1]);
             if (dx * dx + dy * dy).sqrt() <= mem.radius + 1.5 {
@@ -416,11 +415,12 @@ impl GreedyTeam {
                 }
             }
         }
-        std::array::from_fn(|i| (i / 3, i % 3, rho[i / 3][i % 3]))
+        const N: usize = PoiKind::COUNT;
+        std::array::from_fn(|i| (i / N, i % N, rho[i / N][i % N]))
     }
 
     fn comms(&self, obs: &[f32], mem: &mut Memory, act: &mut [f32]) {
-        let pos = self.position(obs, 25, mem);
+        let pos = self.position(obs, DENSITY_OBS_DIM, mem);
         mem.pos = pos;
         let plan = &self.plans[mem.episode];
         let target = plan.covers[mem.slot];

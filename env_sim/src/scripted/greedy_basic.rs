@@ -1,7 +1,10 @@
 use super::{QUADRANT_DIR, TeamPolicy, Walls, step_towards};
 use crate::batch::{EnvBatch, StepOutput};
+use crate::poi::PoiKind;
 use crate::scenario::Scenario;
-use crate::species::{ACTION_DIM, DRONE_OBS_DIM, PerSpecies, Species};
+use crate::species::{
+    ACTION_DIM, DENSITY_CHANNELS, DENSITY_OBS_DIM, DRONE_OBS_DIM, PerSpecies, Species,
+};
 
 /// Each agent acts on its own observation vector and on what it remembers of earlier ones.
 ///
@@ -80,10 +83,14 @@ impl GreedyBasicTeam {
     }
 
     fn rover(&self, obs: &[f32], mem: &mut Memory, act: &mut [f32]) {
-        let pos = self.position(obs, 25, mem);
+        let pos = self.position(obs, DENSITY_OBS_DIM, mem);
         mem.pos = pos;
-        let value: [f32; 4] =
-            std::array::from_fn(|q| obs[q * 6 + 3] + obs[q * 6 + 4] + obs[q * 6 + 5]);
+        let value: [f32; 4] = std::array::from_fn(|q| {
+            PoiKind::ALL
+                .iter()
+                .map(|k| obs[q * DENSITY_CHANNELS + k.channel()])
+                .sum()
+        });
         let best = (0..4)
             .max_by(|&a, &b| value[a].total_cmp(&value[b]))
             .unwrap();
@@ -115,13 +122,14 @@ impl GreedyBasicTeam {
         };
         let (dx, dy) = step_towards(dir, speed);
         let v = (dx * dx + dy * dy).sqrt();
-        let o = ((self.budget(Species::Rover, obs[24]) - 0.3 * v) / 0.5).clamp(3.0, 10.0);
+        let o = ((self.budget(Species::Rover, obs[DENSITY_OBS_DIM - 1]) - 0.3 * v) / 0.5)
+            .clamp(3.0, 10.0);
         act.copy_from_slice(&[dx, dy, o]);
         mem.pos = self.walls().moved(mem.pos, dx, dy);
     }
 
     fn comms(&self, obs: &[f32], mem: &mut Memory, act: &mut [f32]) {
-        let pos = self.position(obs, 25, mem);
+        let pos = self.position(obs, DENSITY_OBS_DIM, mem);
         mem.pos = pos;
         let (cx, cy) = (self.width / 2.0, self.height / 2.0);
         let out = ((pos[0] - cx).powi(2) + (pos[1] - cy).powi(2)).sqrt();
@@ -136,7 +144,7 @@ impl GreedyBasicTeam {
         // Outwards, pushed away from the other stations it senses.
         let mut dir = mem.heading;
         for (q, d) in QUADRANT_DIR.iter().enumerate() {
-            let density = obs[q * 6 + 2];
+            let density = obs[q * DENSITY_CHANNELS + Species::Comms.index()];
             dir[0] -= density * d[0];
             dir[1] -= density * d[1];
         }

@@ -115,11 +115,7 @@ impl OracleTeam {
                     None => continue,
                 };
                 let spec = &pois.spec[kl];
-                let value = if spec.timed {
-                    (spec.base_value - t - steps).max(0.0)
-                } else {
-                    spec.base_value
-                };
+                let value = spec.value_at(t + steps);
                 let gain = value / (steps + 1.0);
                 if gain > 0.0 && best.is_none_or(|(g, _)| gain > g) {
                     best = Some((gain, k));
@@ -171,7 +167,7 @@ impl OracleTeam {
         let steps_left = (sc.steps - batch.t()).max(1) as f32;
         let mut targets: Vec<usize> = pr
             .clone()
-            .filter(|&k| pois.spec[k - pr.start].low_power && !pois.detected[k])
+            .filter(|&k| pois.spec[k - pr.start].hidden(pois.detected[k]))
             .collect();
         for i in dr {
             let act = &mut actions[i * ACTION_DIM..(i + 1) * ACTION_DIM];

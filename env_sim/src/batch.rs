@@ -11,12 +11,14 @@
 //! add `impl EnvBatch` blocks that read the batch's `pub(crate)` fields directly, in the hot loop,
 //! without accessors.
 
+use crate::error::{Error, Result};
 use crate::reward::RewardKind;
 use crate::rng::EpisodeRng;
 use crate::scenario::{Scenario, TeamSpec};
 use crate::species::*;
 use std::ops::Range;
 
+pub use crate::error::BatchError;
 pub use crate::observe::quadrant;
 pub use crate::poi::PoiSpec;
 pub use crate::score::EpisodeScore;
@@ -75,17 +77,6 @@ pub struct StepOutput {
     pub reward: PerSpecies<Vec<f32>>,
 }
 
-/// A batch that cannot be built.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum BatchError {
-    #[error("scenario `{0}` has stages: pick one with Scenario::stage(n) first")]
-    Staged(String),
-    #[error("a batch needs at least one episode")]
-    Empty,
-    #[error("{0} seeds given for {1} episodes")]
-    SeedCount(usize, usize),
-}
-
 /// Hot copies of the scenario's numbers.
 #[derive(Clone, Debug)]
 pub(crate) struct Params {
@@ -141,12 +132,14 @@ fn clamp_finite(v: f32, lo: f32, hi: f32) -> f32 {
 
 impl EnvBatch {
     /// One episode per team. Call [`EnvBatch::reset`] before stepping.
-    pub fn new(scenario: &Scenario, teams: Vec<TeamSpec>) -> Result<EnvBatch, BatchError> {
+    pub fn new(scenario: &Scenario, teams: Vec<TeamSpec>) -> Result<EnvBatch> {
         if scenario.is_staged() {
-            return Err(BatchError::Staged(scenario.name.clone()));
+            return Err(Error::Staged {
+                scenario: scenario.name.clone(),
+            });
         }
         if teams.is_empty() {
-            return Err(BatchError::Empty);
+            return Err(Error::NoEpisodes);
         }
         let p = Params {
             width: scenario.world.width,
@@ -256,7 +249,7 @@ impl EnvBatch {
     }
 
     /// `n` episodes of the same team.
-    pub fn uniform(scenario: &Scenario, team: TeamSpec, n: usize) -> Result<EnvBatch, BatchError> {
+    pub fn uniform(scenario: &Scenario, team: TeamSpec, n: usize) -> Result<EnvBatch> {
         EnvBatch::new(scenario, vec![team; n])
     }
 
@@ -331,9 +324,12 @@ impl EnvBatch {
     }
 
     /// Places every episode anew from its seed and produces state 0.
-    pub fn reset(&mut self, seeds: &[u64], out: &mut StepOutput) -> Result<(), BatchError> {
+    pub fn reset(&mut self, seeds: &[u64], out: &mut StepOutput) -> Result<()> {
         if seeds.len() != self.episodes() {
-            return Err(BatchError::SeedCount(seeds.len(), self.episodes()));
+            return Err(Error::SeedCount {
+                seeds: seeds.len(),
+                episodes: self.episodes(),
+            });
         }
         self.t = 0;
         self.started = true;

@@ -31,8 +31,28 @@
 //! // Team fitness is the sum of the POIs' best scores; a visited POI scored above 0.
 //! assert!(scores.iter().all(|s| (s.team_fitness > 0.0) == (s.pois_visited > 0)));
 //! ```
+//!
+//! A POI's kind is what the sensors and the pictures tell apart: low-power before timed before
+//! vanilla. A refused scenario names the field and the reason:
+//!
+//! ```
+//! use env_sim::{Error, PoiKind, Scenario};
+//!
+//! let loose = Scenario::load("loose").unwrap();
+//! let kinds: Vec<PoiKind> = loose.pois.iter().map(|g| g.kind()).collect();
+//! assert_eq!(kinds, PoiKind::ALL);
+//! assert_eq!(PoiKind::of(true, true), PoiKind::LowPower);
+//! assert_eq!(PoiKind::Timed.name(), "timed");
+//!
+//! let e = Scenario::from_toml("name = \"x\"\n[[pois]]\ncount = 1\nvalue = -1.0\n", "x.toml")
+//!     .unwrap_err();
+//! assert!(matches!(e, Error::Field { .. }));
+//! assert_eq!(e.field(), Some("pois[0].value"));
+//! assert_eq!(e.to_string(), "scenario `x.toml`: field `pois[0].value`: -1 must be a positive number");
+//! ```
 
 pub mod batch;
+pub mod error;
 pub mod observe;
 pub mod poi;
 pub mod reward;
@@ -43,10 +63,11 @@ pub mod scripted;
 pub mod snapshot;
 pub mod species;
 
-pub use batch::{BatchError, EnvBatch, EpisodeScore, NO_AGENT, StepOutput};
+pub use batch::{EnvBatch, EpisodeScore, NO_AGENT, StepOutput};
+pub use error::{BatchError, Error, Result, ScenarioError};
 pub use poi::{PoiKind, PoiSpec};
 pub use reward::RewardKind;
-pub use scenario::{PoiGroup, Scenario, ScenarioError, TeamSpec};
+pub use scenario::{PoiGroup, Scenario, TeamSpec};
 pub use snapshot::{AgentState, EnvState, PoiState};
 pub use species::{ACTION_DIM, PerSpecies, Species};
 

@@ -4,6 +4,7 @@
 //! is checked completely before any work starts: an unknown field, a bad number or a POI that the
 //! default team can never capture is refused with the field's path and the reason.
 
+use crate::error::{Error, Result};
 use crate::poi::PoiKind;
 use crate::species::Species;
 use serde::{Deserialize, Serialize};
@@ -19,15 +20,8 @@ pub const PRESETS: [(&str, &str); 6] = [
     ("classic", include_str!("../scenarios/classic.toml")),
 ];
 
-/// Why a scenario was refused: the field (a TOML path such as `pois[2].coupling`) and the reason.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("scenario `{source_name}`: field `{field}`: {reason}")]
-pub struct ScenarioError {
-    /// The preset name or file path the scenario came from.
-    pub source_name: String,
-    pub field: String,
-    pub reason: String,
-}
+/// The old name of a scenario refusal, now [`Error`].
+pub use crate::error::ScenarioError;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -278,47 +272,34 @@ impl TeamSpec {
 
 impl Scenario {
     /// A preset by name, or a TOML file by path.
-    pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
+    pub fn load(name_or_path: &str) -> Result<Scenario> {
         if let Some((_, text)) = PRESETS.iter().find(|(n, _)| *n == name_or_path) {
             return Scenario::from_toml(text, name_or_path);
         }
         let path = Path::new(name_or_path);
         if !path.exists() {
-            let names: Vec<&str> = PRESETS.iter().map(|(n, _)| *n).collect();
-            return Err(ScenarioError {
-                source_name: name_or_path.into(),
-                field: "(scenario)".into(),
-                reason: format!("not a preset ({}) and no such file", names.join(", ")),
+            return Err(Error::Unknown {
+                name: name_or_path.into(),
             });
         }
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
             source_name: name_or_path.into(),
-            field: "(file)".into(),
-            reason: format!("cannot read: {e}"),
+            source,
         })?;
         Scenario::from_toml(&text, name_or_path)
     }
 
     /// Parse and validate TOML text; `source_name` names it in errors.
-    pub fn from_toml(text: &str, source_name: &str) -> Result<Scenario, ScenarioError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| {
-            let field = e
+    pub fn from_toml(text: &str, source_name: &str) -> Result<Scenario> {
+        let scenario: Scenario = toml::from_str(text).map_err(|source| Error::Toml {
+            source_name: source_name.into(),
+            field: source
                 .span()
                 .map(|span| toml_field_at(text, span.start))
-                .unwrap_or_else(|| "(file)".into());
-            ScenarioError {
-                source_name: source_name.into(),
-                field,
-                reason: e.message().trim().to_string(),
-            }
+                .unwrap_or_else(|| "(file)".into()),
+            source,
         })?;
-        scenario
-            .validate()
-            .map_err(|(field, reason)| ScenarioError {
-                source_name: source_name.into(),
-                field,
-                reason,
-            })?;
+        scenario.validate_as(source_name)?;
         Ok(scenario)
     }
 
@@ -336,28 +317,14 @@ impl Scenario {
 
     /// The single-stage scenario of stage `index` (0-based); a scenario without stages is its own
     /// stage 0.
-    pub fn stage(&self, index: usize) -> Result<Scenario, ScenarioError> {
-        if !self.is_staged() {
-            if index == 0 {
-                return Ok(self.clone());
-            }
-            return Err(ScenarioError {
-                source_name: self.name.clone(),
-                field: "stages".into(),
-                reason: format!(
-                    "stage {} asked for, but the scenario has no stages",
-                    index + 1
-                ),
-            });
+    pub fn stage(&self, index: usize) -> Result<Scenario> {
+        if !self.is_staged() && index == 0 {
+            return Ok(self.clone());
         }
-        let stage = self.stages.get(index).ok_or_else(|| ScenarioError {
-            source_name: self.name.clone(),
-            field: "stages".into(),
-            reason: format!(
-                "stage {} asked for, but the scenario has {} stages",
-                index + 1,
-                self.stages.len()
-            ),
+        let stage = self.stages.get(index).ok_or_else(|| Error::NoSuchStage {
+            scenario: self.name.clone(),
+            index,
+            stages: self.stages.len(),
         })?;
         let mut s = self.clone();
         s.pois = stage.pois.clone();
@@ -384,9 +351,15 @@ impl Scenario {
         }
     }
 
-    /// Checks every field; returns (field path, reason) of the first problem.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let err = |f: &str, r: String| Err((f.to_string(), r));
+    /// Checks every field; refuses the first problem with its field path and the reason
+    /// ([`Error::Field`], the scenario named by its `name`).
+    pub fn validate(&self) -> Result<()> {
+        self.validate_as(&self.name)
+    }
+
+    /// [`Scenario::validate`], the refusal naming `source_name`.
+    fn validate_as(&self, source_name: &str) -> Result<()> {
+        let err = |f: &str, r: String| Err(Error::refused(source_name, f, r));
         if self.name.trim().is_empty() {
             return err("name", "must not be empty".into());
         }
@@ -432,7 +405,8 @@ impl Scenario {
             };
             for (j, p) in self.start.of(sp).iter().enumerate() {
                 if !self.inside(*p) {
-                    return Err((
+                    return Err(Error::refused(
+                        source_name,
                         format!("{field}[{j}]"),
                         format!(
                             "{p:?} lies outside the {}x{} world",
@@ -480,10 +454,10 @@ impl Scenario {
                 return err("stage_length", "must be at least 1".into());
             }
             for (i, st) in self.stages.iter().enumerate() {
-                self.validate_pois(&st.pois, &format!("stages[{i}].pois"))?;
+                self.validate_pois(source_name, &st.pois, &format!("stages[{i}].pois"))?;
             }
         } else {
-            self.validate_pois(&self.pois, "pois")?;
+            self.validate_pois(source_name, &self.pois, "pois")?;
         }
         Ok(())
     }
@@ -495,20 +469,33 @@ impl Scenario {
             && (0.0..=self.world.height).contains(&p[1])
     }
 
-    fn validate_pois(&self, groups: &[PoiGroup], path: &str) -> Result<(), (String, String)> {
+    fn validate_pois(&self, source_name: &str, groups: &[PoiGroup], path: &str) -> Result<()> {
         if groups.iter().map(|g| g.count).sum::<usize>() == 0 {
-            return Err((path.into(), "there are no POIs".into()));
+            return Err(Error::refused(
+                source_name,
+                path,
+                "there are no POIs".into(),
+            ));
         }
         for (i, g) in groups.iter().enumerate() {
             let f = |name: &str| format!("{path}[{i}].{name}");
             if !(g.value.is_finite() && g.value > 0.0) {
-                return Err((f("value"), format!("{} must be a positive number", g.value)));
+                return Err(Error::refused(
+                    source_name,
+                    f("value"),
+                    format!("{} must be a positive number", g.value),
+                ));
             }
             if g.coupling == 0 {
-                return Err((f("coupling"), "must be at least 1".into()));
+                return Err(Error::refused(
+                    source_name,
+                    f("coupling"),
+                    "must be at least 1".into(),
+                ));
             }
             if g.coupling as usize > self.team.rovers {
-                return Err((
+                return Err(Error::refused(
+                    source_name,
                     f("coupling"),
                     format!(
                         "{} is larger than the default team's {} rovers, so these POIs can never be captured",
@@ -518,14 +505,16 @@ impl Scenario {
             }
             if let Some(ps) = &g.positions {
                 if ps.len() != g.count {
-                    return Err((
+                    return Err(Error::refused(
+                        source_name,
                         f("positions"),
                         format!("{} positions given for count = {}", ps.len(), g.count),
                     ));
                 }
                 for (j, p) in ps.iter().enumerate() {
                     if !self.inside(*p) {
-                        return Err((
+                        return Err(Error::refused(
+                            source_name,
                             format!("{path}[{i}].positions[{j}]"),
                             format!(
                                 "{p:?} lies outside the {}x{} world",

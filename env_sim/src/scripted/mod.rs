@@ -102,7 +102,7 @@ pub fn run_episodes(
     policy: &mut dyn TeamPolicy,
     seeds: &[u64],
     mut on_state: impl FnMut(&EnvBatch),
-) -> Result<(), crate::batch::BatchError> {
+) -> crate::Result<()> {
     run_episodes_with(batch, policy, seeds, |step| on_state(step.batch))
 }
 
@@ -123,7 +123,7 @@ pub fn run_episodes_with(
     policy: &mut dyn TeamPolicy,
     seeds: &[u64],
     mut on_state: impl FnMut(PlayedState<'_>),
-) -> Result<(), crate::batch::BatchError> {
+) -> crate::Result<()> {
     let mut out = batch.new_output();
     let mut actions = batch.new_actions();
     batch.reset(seeds, &mut out)?;

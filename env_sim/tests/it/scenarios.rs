@@ -79,10 +79,10 @@ fn observe_position_false_gives_the_paper_sizes() {
 #[test]
 fn unknown_field_is_named() {
     let e = refused(&format!("name = \"x\"\nsteps = 60\nspeed = 3\n{POI}"));
-    assert!(e.reason.contains("unknown field `speed`"), "{e}");
-    assert!(e.field.contains("speed"), "{e}");
+    assert!(e.reason().unwrap().contains("unknown field `speed`"), "{e}");
+    assert!(e.field().unwrap().contains("speed"), "{e}");
     let e = refused(&format!("name = \"x\"\n[world]\nwidht = 3.0\n{POI}"));
-    assert!(e.reason.contains("widht"), "{e}");
+    assert!(e.reason().unwrap().contains("widht"), "{e}");
 }
 
 #[test]
@@ -138,8 +138,8 @@ fn bad_numbers_are_refused_with_their_field() {
     ];
     for (toml, field, reason) in cases {
         let e = refused(&toml);
-        assert_eq!(e.field, field, "{e}");
-        assert!(e.reason.contains(reason), "{e}");
+        assert_eq!(e.field().unwrap(), field, "{e}");
+        assert!(e.reason().unwrap().contains(reason), "{e}");
         assert!(
             e.to_string().contains("bad.toml"),
             "the message names the file: {e}"
@@ -152,15 +152,17 @@ fn a_default_team_that_can_never_capture_is_refused() {
     let e = refused(
         "name = \"x\"\n[team]\nrovers = 2\ndrones = 1\ncomms = 1\n[[pois]]\ncount = 1\nvalue = 1.0\ncoupling = 3\n",
     );
-    assert_eq!(e.field, "pois[0].coupling");
+    assert_eq!(e.field().unwrap(), "pois[0].coupling");
     assert!(
-        e.reason.contains("larger than the default team's 2 rovers"),
+        e.reason()
+            .unwrap()
+            .contains("larger than the default team's 2 rovers"),
         "{e}"
     );
     let e = refused(&format!(
         "name = \"x\"\n[team]\nrovers = 2\ndrones = 1\ncomms = 0\n{POI}"
     ));
-    assert_eq!(e.field, "team.comms");
+    assert_eq!(e.field().unwrap(), "team.comms");
     // Without the comms requirement the same team is fine.
     Scenario::from_toml(
         &format!(
@@ -172,7 +174,7 @@ fn a_default_team_that_can_never_capture_is_refused() {
     let e = refused(&format!(
         "name = \"x\"\n[team]\nrovers = 0\ndrones = 3\ncomms = 1\n{POI}"
     ));
-    assert_eq!(e.field, "team.rovers");
+    assert_eq!(e.field().unwrap(), "team.rovers");
 }
 
 #[test]
@@ -180,18 +182,18 @@ fn stages_are_checked_each() {
     let e = refused(
         "name = \"x\"\n[[stages]]\n[[stages.pois]]\ncount = 1\nvalue = 1.0\n[[stages]]\n[[stages.pois]]\ncount = 1\nvalue = 1.0\ncoupling = 99\n",
     );
-    assert_eq!(e.field, "stages[1].pois[0].coupling");
+    assert_eq!(e.field().unwrap(), "stages[1].pois[0].coupling");
     let e = refused(&format!(
         "name = \"x\"\n{POI}[[stages]]\n[[stages.pois]]\ncount = 1\nvalue = 1.0\n"
     ));
-    assert_eq!(e.field, "pois");
+    assert_eq!(e.field().unwrap(), "pois");
 }
 
 #[test]
 fn unknown_names_and_missing_files_are_refused() {
     let e = Scenario::load("no-such-preset").unwrap_err();
     assert!(
-        e.reason.contains("not a preset") && e.reason.contains("loose"),
+        e.reason().unwrap().contains("not a preset") && e.reason().unwrap().contains("loose"),
         "{e}"
     );
     let dir = std::env::temp_dir().join(format!("mcaa-scenario-{}", std::process::id()));
@@ -203,6 +205,64 @@ fn unknown_names_and_missing_files_are_refused() {
     )
     .unwrap();
     let e = Scenario::load(p.to_str().unwrap()).unwrap_err();
-    assert!(e.field.contains("count"), "{e}");
+    assert!(e.field().unwrap().contains("count"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn refusals_keep_their_cause_and_their_text() {
+    use std::error::Error as _;
+    // A directory exists but does not read as a file: the I/O error stays the source.
+    let dir = std::env::temp_dir().join(format!("mcaa-scenario-dir-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let e = Scenario::load(dir.to_str().unwrap()).unwrap_err();
+    assert!(matches!(e, env_sim::Error::Read { .. }), "{e:?}");
+    assert_eq!(e.field(), Some("(file)"));
+    let io = e
+        .source()
+        .unwrap()
+        .downcast_ref::<std::io::Error>()
+        .unwrap();
+    assert_eq!(
+        e.to_string(),
+        format!(
+            "scenario `{}`: field `(file)`: cannot read: {io}",
+            dir.display()
+        )
+    );
+    std::fs::remove_dir_all(&dir).ok();
+    // The parser's error too; the message keeps its short form.
+    let e = refused(&format!("name = \"x\"\nspeed = 3\n{POI}"));
+    assert!(e.source().unwrap().is::<toml::de::Error>(), "{e:?}");
+    assert_eq!(
+        e.to_string(),
+        format!(
+            "scenario `bad.toml`: field `{}`: {}",
+            e.field().unwrap(),
+            e.reason().unwrap()
+        )
+    );
+    // Stages asked for that are not there.
+    let loose = Scenario::load("loose").unwrap();
+    assert_eq!(
+        loose.stage(1).unwrap_err().to_string(),
+        "scenario `loose`: field `stages`: stage 2 asked for, but the scenario has no stages"
+    );
+    let adapt = Scenario::load("adapt").unwrap();
+    let e = adapt.stage(adapt.stage_count()).unwrap_err();
+    assert_eq!(
+        e.reason().unwrap(),
+        format!(
+            "stage {} asked for, but the scenario has {} stages",
+            adapt.stage_count() + 1,
+            adapt.stage_count()
+        )
+    );
+    // Batch errors carry no field.
+    let e = env_sim::EnvBatch::new(&adapt, vec![adapt.team]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "scenario `adapt` has stages: pick one with Scenario::stage(n) first"
+    );
+    assert_eq!((e.field(), e.reason()), (None, None));
 }

@@ -28,12 +28,13 @@ pub enum Error {
         reason: String,
     },
     /// The text is not a scenario: bad TOML, an unknown field, a wrong type. `field` names the
-    /// key around the parser's position (`table.key (line N)`).
+    /// key around the parser's position (`table.key (line N)`). The parser's error is boxed: it
+    /// is large, and every `Result` of the crate would carry its size.
     #[error("scenario `{source_name}`: field `{field}`: {}", toml_reason(.source))]
     Toml {
         source_name: String,
         field: String,
-        source: toml::de::Error,
+        source: Box<toml::de::Error>,
     },
     /// Neither a preset name nor an existing file.
     #[error("scenario `{name}`: field `(scenario)`: {}", unknown_reason())]

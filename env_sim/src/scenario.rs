@@ -297,7 +297,7 @@ impl Scenario {
                 .span()
                 .map(|span| toml_field_at(text, span.start))
                 .unwrap_or_else(|| "(file)".into()),
-            source,
+            source: Box::new(source),
         })?;
         scenario.validate_as(source_name)?;
         Ok(scenario)

@@ -233,7 +233,11 @@ fn refusals_keep_their_cause_and_their_text() {
     std::fs::remove_dir_all(&dir).ok();
     // The parser's error too; the message keeps its short form.
     let e = refused(&format!("name = \"x\"\nspeed = 3\n{POI}"));
-    assert!(e.source().unwrap().is::<toml::de::Error>(), "{e:?}");
+    assert!(e.source().is_some(), "{e:?}");
+    assert!(
+        matches!(&e, env_sim::Error::Toml { source, .. } if source.message().contains("speed")),
+        "{e:?}"
+    );
     assert_eq!(
         e.to_string(),
         format!(

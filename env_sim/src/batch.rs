@@ -158,13 +158,7 @@ impl EnvBatch {
         let mut spec = Vec::new();
         for g in &scenario.pois {
             for j in 0..g.count {
-                spec.push(PoiSpec {
-                    base_value: g.value,
-                    coupling: g.coupling,
-                    timed: g.timed,
-                    low_power: g.low_power,
-                    fixed: g.positions.as_ref().map(|ps| ps[j]),
-                });
+                spec.push(PoiSpec::of_group(g, j));
             }
         }
         let n_pois = spec.len();

@@ -6,10 +6,13 @@
 //! *low-power* (rovers and comms cannot sense it, and it cannot be captured, until it is
 //! detected). Its *kind* is what a sensor reports and what a picture colours: one of the three
 //! [`PoiKind`]s, low-power before timed before vanilla ([`PoiKind::of`]), so a timed low-power POI
-//! is of kind low-power. Adding a kind means a variant of [`PoiKind`] with its flag (here), the
-//! flag in the scenario file (`PoiGroup`) and the recorded state (`PoiState`), and whatever the
-//! compiler then points at: the `match`es on the kind that pick a colour or a script's heuristic.
+//! is of kind low-power. Adding a kind means a variant of [`PoiKind`] and its place in
+//! [`PoiKind::of`], a flag in [`PoiSpec`] (here), in the scenario file (`PoiGroup`) and in the
+//! recorded state (`PoiState`, and its message), and whatever the compiler then points at: the
+//! `match`es on the kind that pick a colour (`msgs` markers, `bags` pictures). The observation
+//! layout (`DENSITY_CHANNELS`), the scripted teams and `simulate`'s split by kind follow.
 
+use crate::scenario::PoiGroup;
 use crate::species::Species;
 use serde::{Deserialize, Serialize};
 
@@ -98,6 +101,17 @@ pub struct PoiSpec {
 }
 
 impl PoiSpec {
+    /// POI `j` of scenario group `g`.
+    pub fn of_group(g: &PoiGroup, j: usize) -> PoiSpec {
+        PoiSpec {
+            base_value: g.value,
+            coupling: g.coupling,
+            timed: g.timed,
+            low_power: g.low_power,
+            fixed: g.positions.as_ref().map(|ps| ps[j]),
+        }
+    }
+
     /// Its value on state `t`: `max(V - t, 0)` when timed, else V.
     #[inline]
     pub fn value_at(&self, t: f32) -> f32 {

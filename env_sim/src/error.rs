@@ -2,9 +2,10 @@
 //! batch that cannot be built or reset. One enum for the crate, as candle has one: each variant
 //! carries typed fields (the scenario, the field path, the numbers), an underlying error (a
 //! file's, the TOML parser's) stays reachable through [`std::error::Error::source`], and the
-//! message is made from the fields when it is shown, never stored as text.
+//! message is written from the fields when it is shown (a validation's reason is the only text
+//! stored, and no error is flattened into a string).
 //!
-//! A scenario refusal reads `scenario `<source>`: field `<path>`: <reason>`; [`Error::field`] and
+//! A scenario refusal reads ``scenario `SOURCE`: field `PATH`: REASON``; [`Error::field`] and
 //! [`Error::reason`] give its two parts, which tests and callers match on.
 
 use crate::scenario::PRESETS;

@@ -3,7 +3,7 @@
 //!
 //! Split from `batch.rs` so that the sensors read as one piece, apart from the dynamics that move
 //! the agents and the scoring that judges the state. The squared agent-POI distances are computed
-//! here once per state ([`EnvBatch::fill_poi_d2`]) and shared by the sensors, the dense reward
+//! here once per state (`EnvBatch::fill_poi_d2`) and shared by the sensors, the dense reward
 //! (`reward.rs`) and the scoring (`score.rs`).
 
 use crate::batch::{EnvBatch, StepOutput};

@@ -3,7 +3,7 @@
 //! fitness (eq. 1).
 //!
 //! Split from `batch.rs` so that the scoring rules sit together, and with them
-//! [`capture_score`], which [`EnvState::poi_scores`] shares to recompute a recorded state's
+//! `capture_score`, which [`EnvState::poi_scores`] shares to recompute a recorded state's
 //! scores with the same bits.
 //!
 //! [`EnvState::poi_scores`]: crate::EnvState::poi_scores

@@ -29,6 +29,12 @@ pub enum BagError {
     },
     #[error("the bag writer {0}: the bag holds what it was given before")]
     WriterStopped(&'static str),
+    #[error("{}: its scenario: {source}", path.display())]
+    Scenario {
+        path: PathBuf,
+        #[source]
+        source: env_sim::Error,
+    },
     #[error("nothing to draw: the episode has no states")]
     NoStates,
     /// plotters' errors are generic over their backend: what they said is kept as text.

@@ -11,9 +11,7 @@ pub type BoxedError = Box<dyn std::error::Error + Send + Sync + 'static>;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error(transparent)]
-    Scenario(#[from] env_sim::ScenarioError),
-    #[error(transparent)]
-    Batch(#[from] env_sim::BatchError),
+    Sim(#[from] env_sim::Error),
     #[error(transparent)]
     Policies(#[from] policies::Error),
     /// A config file that does not parse or validate.

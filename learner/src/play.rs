@@ -8,7 +8,7 @@ use env_sim::scripted::{
     GreedyBasicTeam, GreedyTeam, MixedTeam, OracleTeam, PlayedState, RandomTeam, TeamPolicy,
     run_episodes_with,
 };
-use env_sim::{EnvBatch, PerSpecies, Scenario, Species, TeamSpec, episode_seed};
+use env_sim::{EnvBatch, PerSpecies, PoiKind, Scenario, Species, TeamSpec, episode_seed};
 use policies::TeamBundle;
 
 /// A built-in scripted team.
@@ -55,9 +55,6 @@ pub struct Play<'a> {
     pub batch: usize,
 }
 
-/// Names of `PoiSpec::kind`.
-pub const KINDS: [&str; 3] = ["vanilla", "timed", "low_power"];
-
 /// One kind of POI over the episodes: each episode's fitness from it, and POIs, visits,
 /// closeness and best-step sums.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -80,17 +77,17 @@ pub struct Played {
     /// Per episode, in order.
     pub fitness: Vec<f64>,
     pub visited: Vec<f64>,
-    /// Per kind of POI, in the order of [`KINDS`].
-    pub kinds: [KindTally; 3],
+    /// Per kind of POI, in the order of [`PoiKind::ALL`].
+    pub kinds: [KindTally; PoiKind::COUNT],
 }
 
-fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; 3]) {
+fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; PoiKind::COUNT]) {
     let pois = batch.pois();
-    let mut fitness = [0.0f64; 3];
-    let mut present = [false; 3];
+    let mut fitness = [0.0f64; PoiKind::COUNT];
+    let mut present = [false; PoiKind::COUNT];
     for (kl, k) in batch.poi_range(e).enumerate() {
         let spec = &pois.spec[kl];
-        let kind = spec.kind();
+        let kind = spec.kind().index();
         present[kind] = true;
         let t = &mut tallies[kind];
         t.pois += 1;
@@ -104,7 +101,7 @@ fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; 3]) {
             t.best_step += step as f64;
         }
     }
-    for kind in 0..3 {
+    for kind in 0..PoiKind::COUNT {
         if present[kind] {
             tallies[kind].fitness.push(fitness[kind]);
         }
@@ -152,7 +149,7 @@ pub fn play(what: &Play, mut on_state: impl FnMut(&PlayedState<'_>, u64)) -> Res
     let batch_size = what.batch.max(1);
     let mut fitness = Vec::with_capacity(what.episodes as usize);
     let mut visited = Vec::with_capacity(what.episodes as usize);
-    let mut kinds: [KindTally; 3] = Default::default();
+    let mut kinds: [KindTally; PoiKind::COUNT] = Default::default();
     let mut first = 0u64;
     while first < what.episodes {
         let n = (what.episodes - first).min(batch_size as u64) as usize;

@@ -51,7 +51,7 @@ pub enum Error {
     #[error("no observation arrived within {0:?}: is the simulator running on this domain?")]
     NoSimulator(Duration),
     #[error(transparent)]
-    Sim(#[from] env_sim::BatchError),
+    Sim(#[from] env_sim::Error),
     #[error(transparent)]
     Policies(#[from] policies::Error),
     #[error(transparent)]

@@ -3,7 +3,7 @@
 use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use env_sim::{EnvBatch, EnvState, Scenario, Species, TeamSpec};
+use env_sim::{EnvBatch, EnvState, PoiKind, Scenario, Species, TeamSpec};
 use learner::{BuiltIn, Player};
 use policies::TeamBundle;
 use serde::Serialize;
@@ -123,10 +123,13 @@ pub(crate) struct KindReport {
     pub best_step: f64,
 }
 
-fn kind_reports(tallies: &[learner::play::KindTally; 3], episodes: u64) -> Vec<KindReport> {
+fn kind_reports(
+    tallies: &[learner::play::KindTally; PoiKind::COUNT],
+    episodes: u64,
+) -> Vec<KindReport> {
     tallies
         .iter()
-        .zip(learner::play::KINDS)
+        .zip(PoiKind::ALL.map(PoiKind::name))
         .filter(|(t, _)| t.pois > 0)
         .map(|(t, kind)| {
             let per_visit = |x: f64| {

@@ -3,7 +3,7 @@
 //! `cargo bench -p env_sim --bench step`; the figure is elements (agent-steps) per second.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use env_sim::rng::EpisodeRng;
+use env_sim::EpisodeRng;
 use env_sim::{EnvBatch, Scenario, Species};
 
 /// Episodes stepped together, as the learner's rollouts do.

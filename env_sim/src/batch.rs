@@ -18,10 +18,7 @@ use crate::scenario::{Scenario, TeamSpec};
 use crate::species::*;
 use std::ops::Range;
 
-pub use crate::error::BatchError;
-pub use crate::observe::quadrant;
-pub use crate::poi::PoiSpec;
-pub use crate::score::EpisodeScore;
+use crate::poi::PoiSpec;
 
 /// Marks "no agent" in credit and detector slots.
 pub const NO_AGENT: u32 = u32::MAX;

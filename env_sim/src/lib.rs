@@ -51,25 +51,28 @@
 //! assert_eq!(e.to_string(), "scenario `x.toml`: field `pois[0].value`: -1 must be a positive number");
 //! ```
 
-pub mod batch;
-pub mod error;
-pub mod observe;
-pub mod poi;
-pub mod reward;
-pub mod rng;
-pub mod scenario;
-pub mod score;
+mod batch;
+mod error;
+mod observe;
+mod poi;
+mod reward;
+mod rng;
+mod scenario;
+mod score;
 pub mod scripted;
-pub mod snapshot;
-pub mod species;
+mod snapshot;
+mod species;
 
-pub use batch::{EnvBatch, EpisodeScore, NO_AGENT, StepOutput};
+pub use batch::{EnvBatch, NO_AGENT, StepOutput};
+pub use observe::quadrant;
 pub use error::{BatchError, Error, Result, ScenarioError};
 pub use poi::{PoiKind, PoiSpec};
 pub use reward::RewardKind;
-pub use scenario::{PoiGroup, Scenario, TeamSpec};
-pub use snapshot::{AgentState, EnvState, PoiState};
-pub use species::{ACTION_DIM, PerSpecies, Species};
+pub use scenario::{PoiGroup, Scenario, TeamSpec, toml_field_at};
+pub use score::EpisodeScore;
+pub use rng::EpisodeRng;
+pub use snapshot::{AgentState, EnvState, PoiState, agent_id};
+pub use species::{ACTION_DIM, DENSITY_OBS_DIM, DRONE_OBS_DIM, PerSpecies, Species};
 
 /// The seed of episode `i` of a run started with `run_seed`: consecutive, so runs on disjoint seed
 /// ranges never share an episode.

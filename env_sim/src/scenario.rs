@@ -21,7 +21,6 @@ pub const PRESETS: [(&str, &str); 6] = [
 ];
 
 /// The old name of a scenario refusal, now [`Error`].
-pub use crate::error::ScenarioError;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -376,7 +376,7 @@ impl TrainConfig {
             source_name: source_name.into(),
             field: e
                 .span()
-                .map(|s| env_sim::scenario::toml_field_at(text, s.start))
+                .map(|s| env_sim::toml_field_at(text, s.start))
                 .unwrap_or_else(|| "(file)".into()),
             reason: e.message().trim().to_string(),
         })?;

@@ -49,7 +49,7 @@ impl Frame {
         let i = batch.range(s, e).start + index;
         AgentObservation {
             header: Header::world(stamp),
-            agent_id: env_sim::snapshot::agent_id(s, index),
+            agent_id: env_sim::agent_id(s, index),
             species: species::of(s),
             step: batch.t(),
             data: out.obs[s][i * dim..(i + 1) * dim].to_vec(),
@@ -125,7 +125,7 @@ impl Frame {
                         let j = batch.range(s, e).start + i;
                         Some(AgentAction {
                             header: Header::world(answered),
-                            agent_id: env_sim::snapshot::agent_id(s, i),
+                            agent_id: env_sim::agent_id(s, i),
                             step: t,
                             data: buf[s][j * ACTION_DIM..(j + 1) * ACTION_DIM].to_vec(),
                         })

@@ -94,7 +94,7 @@ impl SimulatorNode {
         let mut agents = Vec::new();
         for s in Species::ALL {
             for i in 0..team.count(s) {
-                let agent_id = env_sim::snapshot::agent_id(s, i);
+                let agent_id = env_sim::agent_id(s, i);
                 let obs = topics::publisher(&mut node, &topics::observation(&agent_id))?;
                 let mut act = topics::subscription(&mut node, &topics::action(&agent_id))?;
                 poll.registry()

@@ -78,7 +78,7 @@ impl TeamBundle {
         for (s, ps) in slot_policy.iter() {
             for (i, &p) in ps.iter().enumerate() {
                 slots.push(Slot {
-                    agent_id: env_sim::snapshot::agent_id(s, i),
+                    agent_id: env_sim::agent_id(s, i),
                     species: s,
                     policy: p,
                 });
@@ -225,7 +225,7 @@ impl TeamBundle {
                     slot.agent_id, slot.species, pm.spec.species
                 ));
             }
-            let want = env_sim::snapshot::agent_id(slot.species, next[slot.species]);
+            let want = env_sim::agent_id(slot.species, next[slot.species]);
             if slot.agent_id != want {
                 return invalid(format!(
                     "slot {k} is `{}`, expected `{want}` (ids run 0.. per species, species by species)",

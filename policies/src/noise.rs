@@ -1,6 +1,6 @@
 //! Seeded Gaussian noise for sampling actions, mutating weights and initialising networks.
 
-use env_sim::rng::EpisodeRng;
+use env_sim::EpisodeRng;
 
 /// A seeded stream of standard normal and uniform numbers (Box-Muller on the episode RNG, which
 /// is pinned in `env_sim`, so a seed means the same numbers on every build).

@@ -124,8 +124,8 @@ impl PolicySpec {
     /// The input map of this observation layout: sensor channels, then energy and position.
     pub fn input_map(&self) -> InputMap {
         let sensors = match self.species {
-            Species::Drone => env_sim::species::DRONE_OBS_DIM - 1,
-            Species::Rover | Species::Comms => env_sim::species::DENSITY_OBS_DIM - 1,
+            Species::Drone => env_sim::DRONE_OBS_DIM - 1,
+            Species::Rover | Species::Comms => env_sim::DENSITY_OBS_DIM - 1,
         };
         InputMap {
             sensors: sensors.min(self.obs_dim),

@@ -1,5 +1,6 @@
 use super::{QUADRANT_DIR, TeamPolicy, Walls, step_towards};
-use crate::batch::{EnvBatch, StepOutput, quadrant};
+use crate::batch::{EnvBatch, StepOutput};
+use crate::observe::quadrant;
 use crate::poi::PoiKind;
 use crate::scenario::Scenario;
 use crate::species::{

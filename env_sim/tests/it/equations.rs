@@ -1,7 +1,7 @@
 //! Every equation of docs/RULES.md on a world laid out by hand, with the arithmetic in comments.
 
 use crate::common::*;
-use env_sim::{Species, batch::quadrant};
+use env_sim::{Species, quadrant};
 
 const ROVER: Species = Species::Rover;
 const DRONE: Species = Species::Drone;

@@ -36,7 +36,7 @@ pub fn island_rollout(
 ) -> IslandEval {
     let (reward, comms) = (cfg.ppo.reward, cfg.islands.comms_descriptor);
     let s = policy.spec.species;
-    let (mut batch, mut partners) = policies::ppo::island_batch(
+    let (mut batch, mut partners) = policies::island_batch(
         scenario,
         s,
         policy.spec.slot_input,

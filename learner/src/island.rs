@@ -9,7 +9,7 @@ use crate::parallel::par_map;
 use crate::pca::Pca;
 use env_sim::{Scenario, Species};
 use policies::operators::mutate;
-use policies::policy::PolicySpec;
+use policies::PolicySpec;
 use policies::{Critic, Noise, Partners, Policy, PpoTrainer};
 use serde::{Deserialize, Serialize};
 
@@ -73,7 +73,7 @@ impl Candidate {
         scenario: &Scenario,
         cfg: &TrainConfig,
         partners: Option<&Partners>,
-    ) -> Result<Trained, policies::ppo::PpoError> {
+    ) -> Result<Trained, policies::PpoError> {
         let (policy, critic) = if self.updates == 0 {
             // Mutation alone: no trainer (the critic passes through, or a fresh one).
             let mut noise = self.noise;
@@ -340,7 +340,7 @@ impl Island {
         scenario: &Scenario,
         cfg: &TrainConfig,
         threads: usize,
-    ) -> Result<QdReport, policies::ppo::PpoError> {
+    ) -> Result<QdReport, policies::PpoError> {
         let candidates = self.ask(cfg);
         let trained = par_map(threads, candidates, |c| c.train(scenario, cfg, None))
             .into_iter()

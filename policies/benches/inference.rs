@@ -9,8 +9,8 @@ use candle_core::{Device, Tensor};
 use criterion::{Criterion, Throughput, criterion_group};
 use env_sim::scripted::{GreedyTeam, TeamPolicy};
 use env_sim::{EnvBatch, Scenario, Species};
-use policies::candle_net::TrainableMlp;
-use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
+use policies::TrainableMlp;
+use policies::{DEFAULT_HIDDEN, PolicySpec};
 use policies::{Noise, Policy, PpoConfig, PpoTrainer, Scratch, TeamController};
 
 const TEAMS: usize = 32;
@@ -250,7 +250,7 @@ fn ppo(c: &mut Criterion) {
 /// trainer from the same seed, one update each in turn, the median ratio of their
 /// optimisation times (the rollouts are the same code in both).
 fn ppo_ratio() {
-    use policies::ppo::Backend;
+    use policies::Backend;
     let scenario = Scenario::load("loose").unwrap();
     for s in [Species::Rover, Species::Drone, Species::Comms] {
         let trainer = |backend| {

@@ -47,20 +47,20 @@
 //! ```
 
 #[cfg(feature = "train")]
-pub mod backprop;
-pub mod bundle;
+mod backprop;
+mod bundle;
 #[cfg(feature = "train")]
-pub mod candle_net;
+mod candle_net;
 #[cfg(feature = "train")]
-pub mod curiosity;
+mod curiosity;
 mod error;
-pub mod mlp;
-pub mod noise;
+mod mlp;
+mod noise;
 pub mod operators;
-pub mod policy;
+mod policy;
 #[cfg(feature = "train")]
-pub mod ppo;
-pub mod team;
+mod ppo;
+mod team;
 
 pub use bundle::{BundleError, TeamBundle};
 #[cfg(feature = "train")]

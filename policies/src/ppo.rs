@@ -24,7 +24,7 @@ mod update;
 
 pub use config::{Backend, PpoConfig};
 pub use island::{Partners, evaluate_dense, evaluate_reward, island_batch, island_team};
-pub use update::{Gradients, Trajectories, gae};
+pub use update::Gradients;
 
 use crate::Error;
 use crate::backprop::Adam;

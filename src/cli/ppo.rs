@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use env_sim::{PerSpecies, Scenario, Species};
 use indicatif::{ProgressBar, ProgressStyle};
-use policies::policy::PolicySpec;
+use policies::PolicySpec;
 use policies::{Noise, Policy, PpoConfig, PpoTrainer, TeamBundle, evaluate_dense};
 use std::io::Write;
 use std::path::PathBuf;

@@ -4,7 +4,7 @@ use super::breed::*;
 use super::evaluate::*;
 use super::*;
 use crate::config::Crossover;
-use policies::policy::PolicySpec;
+use policies::PolicySpec;
 
 /// By hand: team A has played 6 episodes (adjusted mean 100), B 3 (80), C none. On this
 /// generation's seeds they score 110, 95 and 120: the seeds are 12.5 easier than before

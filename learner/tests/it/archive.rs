@@ -2,7 +2,7 @@
 
 use learner::archive::{Archive, Entry, Insert};
 use learner::pca::Pca;
-use policies::policy::PolicySpec;
+use policies::PolicySpec;
 use policies::{Noise, Policy};
 
 fn entry(bc: [f32; 2], reward: f64) -> Entry {

@@ -5,7 +5,7 @@ use crate::common;
 use env_sim::{Scenario, Species};
 use learner::archive::Archive;
 use learner::island::{Emitter, Island};
-use policies::policy::PolicySpec;
+use policies::PolicySpec;
 use policies::{Noise, Policy, PpoConfig, PpoTrainer, Scratch};
 
 #[test]
@@ -161,7 +161,7 @@ fn an_island_holds_its_species_count_of_the_default_team_and_at_least_four() {
         (Species::Comms, 4),
     ] {
         let (batch, _) =
-            policies::ppo::island_batch(&scenario, s, false, cfg.reward, cfg.envs, None).unwrap();
+            policies::island_batch(&scenario, s, false, cfg.reward, cfg.envs, None).unwrap();
         assert_eq!(batch.agent_count(s), cfg.envs * want, "{s} island");
         for other in Species::ALL.into_iter().filter(|&x| x != s) {
             assert_eq!(batch.agent_count(other), 0, "{other} on the {s} island");

@@ -6,7 +6,7 @@ use crate::common;
 
 use env_sim::{PerSpecies, Scenario, Species};
 use learner::mainland::{KeptTeam, TeamSnapshot, evolve};
-use policies::policy::PolicySpec;
+use policies::PolicySpec;
 use policies::{Noise, Policy};
 
 fn populations(scenario: &Scenario, n: usize, hidden: &[usize]) -> PerSpecies<Vec<Policy>> {

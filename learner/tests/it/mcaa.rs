@@ -278,7 +278,7 @@ fn a_run_is_the_same_on_any_number_of_threads() {
     options.islands.eval_seeds = EvalSeeds::Common;
     options.ppo.slot_input = vec![env_sim::Species::Comms];
     options.ppo.critic_time = !options.ppo.critic_time;
-    options.ppo.backend = policies::ppo::Backend::Candle;
+    options.ppo.backend = policies::Backend::Candle;
     let (a, b) = (run_with(options.clone(), 1), run_with(options, 2));
     assert_eq!(a.0, b.0, "metrics with the options");
     assert!(

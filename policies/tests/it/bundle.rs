@@ -1,8 +1,8 @@
 //! Team bundles: round trips, and every kind of bad file refused with a message, never a panic.
 
 use env_sim::{PerSpecies, Scenario, Species};
-use policies::bundle::{BundleError, TeamBundle};
-use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
+use policies::{BundleError, TeamBundle};
+use policies::{DEFAULT_HIDDEN, PolicySpec};
 use policies::{Noise, Policy};
 use proptest::prelude::*;
 

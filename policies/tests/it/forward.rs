@@ -2,8 +2,8 @@
 
 use candle_core::{Device, Tensor};
 use env_sim::{Scenario, Species};
-use policies::candle_net::TrainableMlp;
-use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
+use policies::TrainableMlp;
+use policies::{DEFAULT_HIDDEN, PolicySpec};
 use policies::{Features, Noise, Policy, Scratch, SlotIndex};
 
 /// Observation-like rows: non-negative, mostly zeros for drones.

@@ -2,8 +2,8 @@
 //! same whether it acts alone from its bundle slot (a robot) or in a batch of other teams.
 
 use env_sim::{EnvBatch, PerSpecies, Scenario, Species, TeamSpec};
-use policies::bundle::TeamBundle;
-use policies::policy::{DEFAULT_HIDDEN, PolicySpec};
+use policies::TeamBundle;
+use policies::{DEFAULT_HIDDEN, PolicySpec};
 use policies::{Noise, Partners, Policy, Scratch, SlotIndex, TeamController};
 
 fn plain(scenario: &Scenario, s: Species, seed: u64) -> Policy {
@@ -148,7 +148,7 @@ fn a_slot_reading_island_plays_the_partner_teams_count() {
         slots: PerSpecies([vec![0; 3], vec![], vec![1; 7]]),
     };
     let count = |slot_input| {
-        let (batch, _) = policies::ppo::island_batch(
+        let (batch, _) = policies::island_batch(
             &scenario,
             Species::Comms,
             slot_input,

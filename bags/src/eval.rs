@@ -39,11 +39,12 @@ impl Evaluation {
 pub fn scenario_of(bag: &Bag, fallback: Option<&Scenario>) -> Result<Scenario, BagError> {
     match (bag.custom().get("scenario_toml"), fallback) {
         (_, Some(s)) => Ok(s.clone()),
-        (Some(text), None) => Scenario::from_toml(text, "the bag's scenario")
-            .map_err(|source| BagError::Scenario {
+        (Some(text), None) => {
+            Scenario::from_toml(text, "the bag's scenario").map_err(|source| BagError::Scenario {
                 path: bag.path().into(),
                 source,
-            }),
+            })
+        }
         (None, None) => Err(BagError::Corrupt(
             bag.path().into(),
             "no scenario in the bag's metadata; name one with --scenario".into(),

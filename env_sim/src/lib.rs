@@ -64,13 +64,13 @@ mod snapshot;
 mod species;
 
 pub use batch::{EnvBatch, NO_AGENT, StepOutput};
-pub use observe::quadrant;
 pub use error::{BatchError, Error, Result, ScenarioError};
+pub use observe::quadrant;
 pub use poi::{PoiKind, PoiSpec};
 pub use reward::RewardKind;
+pub use rng::EpisodeRng;
 pub use scenario::{PoiGroup, Scenario, TeamSpec, toml_field_at};
 pub use score::EpisodeScore;
-pub use rng::EpisodeRng;
 pub use snapshot::{AgentState, EnvState, PoiState, agent_id};
 pub use species::{ACTION_DIM, DENSITY_OBS_DIM, DRONE_OBS_DIM, PerSpecies, Species};
 

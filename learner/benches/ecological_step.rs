@@ -5,7 +5,7 @@
 //! their times is what the threads buy.
 
 use env_sim::Scenario;
-use learner::pca::Pca;
+use learner::Pca;
 use learner::{Mcaa, TrainConfig};
 use std::time::Instant;
 
@@ -26,7 +26,7 @@ fn main() {
     let scenario = Scenario::load(name).expect("a scenario");
     let cfg = TrainConfig::default();
 
-    let cores = learner::parallel::available_threads();
+    let cores = learner::available_threads();
     let mut per_threads = Vec::new();
     let mut thread_counts = vec![1];
     if cores > 1 {
@@ -80,7 +80,7 @@ fn main() {
     );
 
     // The PCA alone, on an island's worth of descriptors.
-    let d = scenario.steps as usize * learner::descriptor::FEATURES;
+    let d = scenario.steps as usize * learner::FEATURES;
     let rows: Vec<Vec<f32>> = (0..cfg.islands.population)
         .map(|i| {
             (0..d)

@@ -8,8 +8,8 @@ use crate::descriptor::island_rollout;
 use crate::parallel::par_map;
 use crate::pca::Pca;
 use env_sim::{Scenario, Species};
-use policies::operators::mutate;
 use policies::PolicySpec;
+use policies::operators::mutate;
 use policies::{Critic, Noise, Partners, Policy, PpoTrainer};
 use serde::{Deserialize, Serialize};
 

@@ -47,23 +47,31 @@
 //! # Ok::<(), learner::Error>(())
 //! ```
 
-pub mod archive;
-pub mod balance;
+mod archive;
+mod balance;
 pub mod config;
-pub mod descriptor;
-pub mod error;
-pub mod island;
-pub mod mainland;
-pub mod mcaa;
-pub mod parallel;
-pub mod pca;
-pub mod play;
+mod descriptor;
+mod error;
+mod island;
+mod mainland;
+mod mcaa;
+mod parallel;
+mod pca;
+mod play;
 pub mod plot;
-pub mod run;
+mod run;
 
+pub use archive::{Archive, Entry, Insert};
 pub use balance::TeamBalance;
 pub use config::TrainConfig;
+pub use descriptor::{FEATURES, island_rollout};
 pub use error::{Error, Result};
-pub use mcaa::{Mcaa, Metrics, Phase, TrainError};
-pub use play::{BuiltIn, Play, Played, Player, play};
-pub use run::{RunEvent, RunOptions, Trained, train};
+pub use island::{Emitter, FIRST_EVAL_SEED, Island};
+pub use mainland::{KeptTeam, TeamSnapshot, evolve, fixed_counts, species_fitness};
+pub use mcaa::{
+    CHECKPOINT_VERSION, EXPORT_SEED, FAULT_CHECKPOINT, Mcaa, Metrics, Phase, TrainError,
+};
+pub use parallel::{available_threads, par_map};
+pub use pca::Pca;
+pub use play::{BuiltIn, KindTally, Play, Played, Player, play};
+pub use run::{BUNDLE, CHECKPOINT, RunEvent, RunOptions, SAVE_EVERY, Trained, train};

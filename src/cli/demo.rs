@@ -83,7 +83,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         &format!(
             "training a team with MCAA on {SCENARIO} for {} minutes, on {} threads",
             args.minutes,
-            learner::parallel::available_threads()
+            learner::available_threads()
         ),
     );
     let mut run = learner::RunOptions::new(SCENARIO, &train_dir);
@@ -206,7 +206,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
     println!(
         "done in {:.0} s on {} cores; wrote:",
         secs,
-        learner::parallel::available_threads()
+        learner::available_threads()
     );
     for (what, p) in [
         ("team bundle", bundle),

@@ -123,10 +123,7 @@ pub(crate) struct KindReport {
     pub best_step: f64,
 }
 
-fn kind_reports(
-    tallies: &[learner::play::KindTally; PoiKind::COUNT],
-    episodes: u64,
-) -> Vec<KindReport> {
+fn kind_reports(tallies: &[learner::KindTally; PoiKind::COUNT], episodes: u64) -> Vec<KindReport> {
     tallies
         .iter()
         .zip(PoiKind::ALL.map(PoiKind::name))

@@ -53,7 +53,7 @@ pub struct TrainArgs {
     pub save_every: f64,
 }
 
-pub use learner::run::{BUNDLE, CHECKPOINT, SAVE_EVERY};
+pub use learner::{BUNDLE, CHECKPOINT, SAVE_EVERY};
 
 impl TrainArgs {
     /// The library's options of the run these arguments ask for.

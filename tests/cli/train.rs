@@ -178,7 +178,7 @@ fn a_run_killed_anywhere_even_inside_a_checkpoint_write_resumes_as_if_never_inte
         let what = format!("{point}:{n}");
         let out = dir.join(what.replace(':', "-"));
         let o = train(&cfg, &out, TARGET)
-            .env(learner::mcaa::FAULT_CHECKPOINT, &what)
+            .env(learner::FAULT_CHECKPOINT, &what)
             .output()
             .unwrap();
         assert_eq!(
@@ -273,7 +273,7 @@ fn a_run_killed_anywhere_even_inside_a_checkpoint_write_resumes_as_if_never_inte
         "--episodes",
         &episodes.to_string(),
         "--seed",
-        &learner::mcaa::EXPORT_SEED.to_string(),
+        &learner::EXPORT_SEED.to_string(),
         "--bundle",
         run.join("team.safetensors").to_str().unwrap(),
         "--json",

@@ -1,7 +1,7 @@
 //! The archive alone: the lambda rule, capacity, re-projection and coverage.
 
-use learner::archive::{Archive, Entry, Insert};
-use learner::pca::Pca;
+use learner::Pca;
+use learner::{Archive, Entry, Insert};
 use policies::PolicySpec;
 use policies::{Noise, Policy};
 

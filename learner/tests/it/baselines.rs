@@ -4,10 +4,10 @@
 use crate::common;
 
 use env_sim::{Scenario, Species, TeamSpec};
+use learner::Island;
 use learner::config::{Composition, Search, SpeciesFitness};
-use learner::island::Island;
-use learner::mainland::{fixed_counts, species_fitness};
 use learner::{Mcaa, TeamBalance, TrainConfig};
+use learner::{fixed_counts, species_fitness};
 use policies::Noise;
 
 #[test]

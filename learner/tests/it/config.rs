@@ -101,10 +101,7 @@ fn bad_configs_are_refused_with_the_field_and_the_reason() {
     assert!(!timed.with_paper_options().ppo.critic_time);
     let reference = TrainConfig::from_toml("[ppo]\nbackend = \"candle\"\n", "ok.toml").unwrap();
     assert_eq!(reference.ppo.backend, policies::Backend::Candle);
-    assert_eq!(
-        TrainConfig::default().ppo.backend,
-        policies::Backend::Fused
-    );
+    assert_eq!(TrainConfig::default().ppo.backend, policies::Backend::Fused);
     let e = refused("[ppo]\nbackend = \"torch\"\n");
     assert!(e.contains("ppo.backend"), "{e}");
     let e = refused("[mainland]\nranking = \"best\"\n");

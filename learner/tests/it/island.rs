@@ -3,8 +3,8 @@
 use crate::common;
 
 use env_sim::{Scenario, Species};
-use learner::archive::Archive;
-use learner::island::{Emitter, Island};
+use learner::Archive;
+use learner::{Emitter, Island};
 use policies::PolicySpec;
 use policies::{Noise, Policy, PpoConfig, PpoTrainer, Scratch};
 
@@ -47,7 +47,7 @@ fn island_starts_with_its_population_in_a_fitted_behaviour_space() {
     for e in &island.archive.entries {
         assert_eq!(
             e.descriptor.len(),
-            scenario.steps as usize * learner::descriptor::FEATURES
+            scenario.steps as usize * learner::FEATURES
         );
         assert_eq!(e.bc, island.pca.project(&e.descriptor));
         assert!(
@@ -182,7 +182,7 @@ fn an_island_holds_its_species_count_of_the_default_team_and_at_least_four() {
 #[test]
 fn comms_descriptor_records_motion_or_place() {
     use learner::config::CommsDescriptor;
-    use learner::descriptor::{FEATURES, island_rollout};
+    use learner::{FEATURES, island_rollout};
     let scenario = Scenario::load("loose").unwrap();
     let cfg = common::tiny();
     let spec = PolicySpec::for_scenario(&scenario, Species::Comms, &cfg.ppo.hidden);
@@ -222,8 +222,8 @@ fn comms_descriptor_records_motion_or_place() {
 /// same block for every candidate of every step.
 #[test]
 fn eval_seeds_are_fresh_or_common() {
+    use learner::FIRST_EVAL_SEED;
     use learner::config::EvalSeeds;
-    use learner::island::FIRST_EVAL_SEED;
     let scenario = Scenario::load("loose").unwrap();
     let mut cfg = common::tiny();
     let seeds = |cfg: &learner::TrainConfig| -> Vec<u64> {

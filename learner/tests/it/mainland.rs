@@ -5,7 +5,7 @@
 use crate::common;
 
 use env_sim::{PerSpecies, Scenario, Species};
-use learner::mainland::{KeptTeam, TeamSnapshot, evolve};
+use learner::{KeptTeam, TeamSnapshot, evolve};
 use policies::PolicySpec;
 use policies::{Noise, Policy};
 

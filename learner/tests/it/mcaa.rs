@@ -5,8 +5,8 @@ use crate::common;
 
 use env_sim::scripted::run_episodes;
 use env_sim::{EnvBatch, Scenario};
+use learner::EXPORT_SEED;
 use learner::config::SpeciesFitness;
-use learner::mcaa::EXPORT_SEED;
 use learner::{Mcaa, Metrics, TeamBalance};
 use policies::TeamBundle;
 
@@ -222,7 +222,7 @@ fn a_version_2_checkpoint_resumes_under_the_mean_ranking() {
     old.save_checkpoint(&path).unwrap();
     let run = Mcaa::load_checkpoint(&path).unwrap();
     assert_eq!(run.cfg.mainland.ranking, Ranking::Mean);
-    assert_eq!(run.format_version, learner::mcaa::CHECKPOINT_VERSION);
+    assert_eq!(run.format_version, learner::CHECKPOINT_VERSION);
     Mcaa::new(&scenario, cfg, 1, 1)
         .unwrap()
         .save_checkpoint(&path)

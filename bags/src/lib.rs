@@ -1,6 +1,6 @@
 //! Episode recordings as rosbag2 bags on MCAP, which `ros2 bag`, Foxglove and the Python
 //! `rosbags` and `mcap` readers open: [`BagWriter`] and [`EpisodeRecorder`] write them, [`Bag`]
-//! reads them, [`recover`] repairs one whose recorder was killed, [`eval`] re-scores the
+//! reads them, [`recover`] repairs one whose recorder was killed, [`eval()`] re-scores the
 //! recorded episodes and [`render`] draws them.
 //!
 //! ```

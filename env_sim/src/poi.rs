@@ -128,13 +128,13 @@ impl PoiSpec {
         PoiKind::of(self.timed, self.low_power)
     }
 
-    /// Whether rovers and comms cannot sense it yet ([`hidden`]).
+    /// Whether rovers and comms cannot sense it yet (`poi::hidden`).
     #[inline]
     pub fn hidden(&self, detected: bool) -> bool {
         hidden(self.low_power, detected)
     }
 
-    /// Whether it can be captured at current value `value` ([`capturable`]).
+    /// Whether it can be captured at current value `value` (`poi::capturable`).
     #[inline]
     pub fn capturable(&self, value: f32, detected: bool) -> bool {
         capturable(value, self.low_power, detected)

@@ -109,12 +109,12 @@ impl PoiState {
         PoiKind::of(self.timed, self.low_power)
     }
 
-    /// Whether rovers and comms cannot sense it on this state ([`crate::poi::hidden`]).
+    /// Whether rovers and comms cannot sense it on this state (`poi::hidden`).
     pub fn hidden(&self) -> bool {
         crate::poi::hidden(self.low_power, self.detected)
     }
 
-    /// Whether it can be captured on this state ([`crate::poi::capturable`]).
+    /// Whether it can be captured on this state (`poi::capturable`).
     pub fn capturable(&self) -> bool {
         crate::poi::capturable(self.value, self.low_power, self.detected)
     }

@@ -13,7 +13,7 @@ use policies::operators::mutate;
 use policies::{Critic, Noise, Partners, Policy, PpoTrainer};
 use serde::{Deserialize, Serialize};
 
-/// Proposes new policies: a random archived one, mutated; [`Candidate::train`] retrains it with
+/// Proposes new policies: a random archived one, mutated; `Candidate::train` retrains it with
 /// PPO on the dense reward and rolls it out.
 pub struct Emitter<'a> {
     pub cfg: &'a IslandConfig,

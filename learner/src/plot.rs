@@ -1,5 +1,5 @@
 //! PNG line charts (plotters) for learning curves and training metrics: the plots a training run
-//! writes ([`crate::run`]), and the figures of `mcaa ppo` and `mcaa experiment`.
+//! writes ([`crate::train`]), and the figures of `mcaa ppo` and `mcaa experiment`.
 //!
 //! Every chart keeps its legend off the data, in a column to the right of the plot area, and an
 //! axis whose values are all whole numbers (ecological steps, updates) is labelled with whole

@@ -80,7 +80,7 @@ impl Mlp {
 
     /// The forward pass of many rows (`input` row-major, `out` likewise).
     ///
-    /// Rows go through in blocks of [`BLOCK`], and within a block each weight is loaded once for
+    /// Rows go through in blocks of `BLOCK`, and within a block each weight is loaded once for
     /// every row: the register-blocked kernel below. Each output of each row is still
     /// `b + x_0 w_0 + x_1 w_1 + ...` summed in increasing input order, each product fused into
     /// the running sum by one correctly rounded multiply-add (a zero input adds +-0 in

@@ -56,7 +56,7 @@ pub struct ExperimentArgs {
     pub threads: Option<usize>,
     /// Observations without the own position (`observe_position = false`, the paper's
     /// vectors) for every method and scripted team: the scenarios are written to
-    /// OUT/configs/<scenario>.scenario.toml and trained from there.
+    /// `OUT/configs/<scenario>.scenario.toml` and trained from there.
     #[arg(long)]
     pub no_position: bool,
 }

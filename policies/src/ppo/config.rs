@@ -46,7 +46,7 @@ pub struct PpoConfig {
     /// agent nodes are unchanged. `false` is the paper's critic.
     pub critic_time: bool,
     /// What computes the update's gradients: `fused`, the hand-written passes of
-    /// [`crate::backprop`] (the default, several times faster at these sizes), or `candle`'s
+    /// `backprop` (the default, several times faster at these sizes), or `candle`'s
     /// autograd of the same loss (the reference they are tested against). Both feed the same
     /// gradient clip and Adam step.
     pub backend: Backend,

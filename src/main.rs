@@ -22,7 +22,7 @@ enum Command {
     Demo(cli::demo::DemoArgs),
     /// Run episodes with a built-in team and report team fitness and POIs visited.
     Simulate(cli::simulate::SimulateArgs),
-    /// Train one species' policy with PPO on its dense reward, alone on its island.
+    /// Train one species' policy with PPO alone on its island, and score it on its dense reward.
     Ppo(cli::ppo::PpoArgs),
     /// Train a team with MCAA: islands, mainland and team balancing, checkpointed every step.
     Train(cli::train::TrainArgs),

@@ -1,4 +1,5 @@
-//! PPO on the dense agent reward (eq. 10): the islands' gradient step.
+//! PPO on an agent reward (`PpoConfig::reward`: the credited increment by default, or eq. 10's
+//! dense reward): the islands' gradient step.
 //!
 //! Rollouts run many copies of the island world at once through `EnvBatch`, with the f32 forward
 //! pass; the update (clipped objective, value loss, global gradient-norm clip, normalised
@@ -43,7 +44,8 @@ pub type PpoError = Error;
 #[derive(Clone, Debug, Serialize)]
 pub struct UpdateStats {
     pub update: usize,
-    /// Mean dense reward per agent and step of the rollout (sampled actions).
+    /// Mean training reward (`PpoConfig::reward`) per agent and step of the rollout (sampled
+    /// actions).
     pub mean_reward_per_step: f64,
     pub policy_loss: f64,
     pub value_loss: f64,

@@ -1,4 +1,6 @@
-//! `mcaa ppo`: one species' policy trained on its dense reward, alone on its island.
+//! `mcaa ppo`: one species' policy trained with PPO alone on its island, on the learner's
+//! default reward (`ppo.reward`, the credited increment), and scored on eq. 10's dense reward
+//! before and after.
 
 use super::plot::{Series, line_chart};
 use anyhow::{Context, Result, bail};
@@ -101,11 +103,11 @@ pub fn run(args: PpoArgs) -> Result<()> {
     line_chart(
         &args.out.join("curve.png"),
         &format!(
-            "PPO on {} {}s: dense reward (eq. 10)",
-            scenario.name, args.species
+            "PPO on {} {}s: {:?} reward",
+            scenario.name, args.species, cfg.reward
         ),
         "update",
-        "mean dense reward per agent-step",
+        "mean training reward per agent-step",
         &[Series {
             name: "rollout (sampled actions)",
             points: curve,

@@ -20,6 +20,20 @@ pub struct EpisodeCheck {
     pub pois: usize,
     /// What disagrees, first ones first (empty when the episode checks out).
     pub problems: Vec<String>,
+    /// The bag's last episode, cut short (a killed recorder, then `recover`): its states are
+    /// a clean start of an episode whose scores agree, only its end is missing. Not a problem.
+    pub cut: bool,
+}
+
+impl EpisodeCheck {
+    /// "ok", "cut" or "mismatch".
+    pub fn status(&self) -> &'static str {
+        match (self.problems.is_empty(), self.cut) {
+            (false, _) => "mismatch",
+            (true, true) => "cut",
+            (true, false) => "ok",
+        }
+    }
 }
 
 /// Every episode of a bag, checked.
@@ -67,6 +81,7 @@ impl Running {
                 pois_visited: 0,
                 pois: 0,
                 problems: Vec::new(),
+                cut: false,
             },
             best: Vec::new(),
             last_step: None,
@@ -125,10 +140,15 @@ impl Running {
         self.check.pois_visited = self.best.iter().filter(|&&b| b > 0.0).count();
     }
 
-    fn finish(mut self, steps: u32) -> EpisodeCheck {
+    /// `last`: the bag's last episode, which may be cut (its end only missing) without fault.
+    fn finish(mut self, steps: u32, last: bool) -> EpisodeCheck {
         if self.last_step != Some(steps) {
-            let last = self.last_step.map_or("none".into(), |s| s.to_string());
-            self.problem(format!("ends at step {last}, not {steps}: incomplete"));
+            if last && self.check.problems.is_empty() {
+                self.check.cut = true;
+            } else {
+                let at = self.last_step.map_or("none".into(), |s| s.to_string());
+                self.problem(format!("ends at step {at}, not {steps}: incomplete"));
+            }
         }
         self.check
     }
@@ -144,14 +164,14 @@ pub fn eval(bag: &Bag, scenario: &Scenario) -> Result<Evaluation, BagError> {
             .as_ref()
             .is_some_and(|r| r.check.episode != msg.episode)
         {
-            episodes.push(current.take().unwrap().finish(scenario.steps));
+            episodes.push(current.take().unwrap().finish(scenario.steps, false));
         }
         current
             .get_or_insert_with(|| Running::new(msg.episode))
             .add(msg, scenario);
     }
     if let Some(r) = current {
-        episodes.push(r.finish(scenario.steps));
+        episodes.push(r.finish(scenario.steps, true));
     }
     Ok(Evaluation {
         scenario: scenario.name.clone(),

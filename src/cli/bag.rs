@@ -165,17 +165,17 @@ fn run_eval(path: &Path, name: &Option<String>, json: bool) -> Result<()> {
             "episodes": ev.episodes.iter().map(|e| serde_json::json!({
                 "episode": e.episode, "states": e.states, "recorded": e.recorded,
                 "recomputed": e.recomputed, "pois_visited": e.pois_visited, "pois": e.pois,
-                "problems": e.problems,
+                "status": e.status(), "problems": e.problems,
             })).collect::<Vec<_>>(),
         });
         println!("{v}");
     } else {
         println!("episode  states  recorded   recomputed  POIs visited");
         for e in &ev.episodes {
-            let mark = if e.problems.is_empty() {
-                ""
-            } else {
-                "  MISMATCH"
+            let mark = match e.status() {
+                "mismatch" => "  MISMATCH",
+                "cut" => "  CUT (the recording stopped here)",
+                _ => "",
             };
             println!(
                 "{:>7}  {:>6}  {:>9.3}  {:>10.3}  {:>2} / {}{mark}",
@@ -185,10 +185,20 @@ fn run_eval(path: &Path, name: &Option<String>, json: bool) -> Result<()> {
                 println!("         {p}");
             }
         }
-        let n = ev.episodes.len() as f64;
-        let mean = ev.episodes.iter().map(|e| e.recomputed).sum::<f64>() / n;
+        // A cut last episode is left out of the mean (unless it is all there is).
+        let whole: Vec<_> = ev.episodes.iter().filter(|e| !e.cut).collect();
+        let scored = if whole.is_empty() {
+            ev.episodes.iter().collect()
+        } else {
+            whole
+        };
+        let mean = scored.iter().map(|e| e.recomputed).sum::<f64>() / scored.len() as f64;
+        let cut = match ev.episodes.iter().find(|e| e.cut) {
+            Some(e) => format!(" (episode {} cut short by the recording's end)", e.episode),
+            None => String::new(),
+        };
         println!(
-            "{} episodes on {}, mean team fitness {mean:.3}: {}",
+            "{} episodes on {}, mean team fitness {mean:.3}: {}{cut}",
             ev.episodes.len(),
             ev.scenario,
             if ev.ok() {

@@ -417,15 +417,47 @@ fn a_killed_recording_is_recovered_with_nothing_lost_before_the_last_chunk() {
     assert_eq!(seen["mcap"]["topics"], seen["metadata"]["topics"]);
     assert_eq!(seen["mcap"]["decoded"].as_u64(), Some(n));
     assert_eq!(seen["metadata"]["message_count"].as_u64(), Some(n));
+    // kill -> recover -> eval: the cut last episode is reported as cut, not as a disagreement,
+    // and eval succeeds; the episodes before it all check out.
     let ev = mcaa(&["bag", "eval", "--json", bag.to_str().unwrap()]);
-    assert!(!ev.status.success());
+    ok(&ev, "bag eval of the recovered bag");
     let ev = json(&ev);
+    assert_eq!(ev["ok"], true, "{ev}");
     let eps = ev["episodes"].as_array().unwrap();
+    assert_eq!(eps.len() as u32, episodes);
     for e in &eps[..eps.len() - 1] {
         assert_eq!(e["problems"], serde_json::json!([]), "{e}");
+        assert_eq!(e["status"], "ok", "{e}");
+        assert_eq!(e["states"], 61, "{e}");
     }
-    let cut = eps.last().unwrap()["problems"].to_string();
-    assert!(cut.contains("incomplete"), "{cut}");
+    let last = eps.last().unwrap();
+    assert_eq!(last["problems"], serde_json::json!([]), "{last}");
+    // The kill lands mid-episode unless it happened to stop right after a last state.
+    let states = last["states"].as_u64().unwrap();
+    let want = if states == 61 { "ok" } else { "cut" };
+    assert_eq!(last["status"], want, "{last}");
+    let table = mcaa(&["bag", "eval", bag.to_str().unwrap()]);
+    ok(&table, "bag eval (table) of the recovered bag");
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(!text.contains("MISMATCH"), "{text}");
+    if states < 61 {
+        assert!(text.contains("CUT"), "{text}");
+    }
+    // A real disagreement in the cut episode still fails.
+    let bad = dir.join("recovered-tampered");
+    tampered(&bag, &bad, |s| {
+        if s.episode == last_episode && s.step == 0 {
+            s.team_fitness += 0.5;
+        }
+    });
+    let ev = mcaa(&["bag", "eval", "--json", bad.to_str().unwrap()]);
+    assert_eq!(ev.status.code(), Some(2));
+    let ev = json(&ev);
+    assert_eq!(
+        ev["episodes"].as_array().unwrap().last().unwrap()["status"],
+        "mismatch",
+        "{ev}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

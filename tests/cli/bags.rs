@@ -203,15 +203,27 @@ fn launch_record_over_dds_equals_simulate_record_bit_for_bit() {
     ];
     sim.extend(common_args);
     ok(&mcaa(&sim), "simulate --record");
+    let domain = crate::domain::lease();
     let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args(["launch", "--bundle", b, "--agents", "host"])
+        .args([
+            "launch",
+            "--bundle",
+            b,
+            "--agents",
+            "host",
+            "--step-timeout",
+            "60",
+        ])
         .args(common_args)
         .args(["--record", wire.to_str().unwrap()])
-        .env("ROS_DOMAIN_ID", "73")
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env("RUST_LOG", "info")
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .output()
         .unwrap();
     ok(&out, "launch --record");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("zero action"), "{err}");
     let seen = check_outside(&wire, 2, 60, 8);
     assert_eq!(seen["metadata"]["custom"]["recorder"], "mcaa launch");
     let (a, w) = (by_topic(&local), by_topic(&wire));
@@ -238,7 +250,7 @@ fn replay_then_record_gives_every_message_back() {
     let (orig, again) = (dir.join("orig"), dir.join("again"));
     record_loose(&orig, 1, 5);
     let total = Bag::open(&orig).unwrap().message_count();
-    let domain = "74";
+    let domain = crate::domain::lease();
     let recorder = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args([
             "record",
@@ -248,7 +260,7 @@ fn replay_then_record_gives_every_message_back() {
             "60",
         ])
         .args(["--max-messages", &total.to_string()])
-        .env("ROS_DOMAIN_ID", domain)
+        .env("ROS_DOMAIN_ID", domain.env())
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .spawn()
         .unwrap();
@@ -262,7 +274,7 @@ fn replay_then_record_gives_every_message_back() {
             "--delay",
             "2",
         ])
-        .env("ROS_DOMAIN_ID", domain)
+        .env("ROS_DOMAIN_ID", domain.env())
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .output()
         .unwrap();

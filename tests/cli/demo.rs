@@ -8,6 +8,7 @@ use std::process::Command;
 fn the_demo_trains_deploys_records_draws_and_compares() {
     let dir = common::temp_dir("demo");
     let out = dir.join("demo");
+    let domain = crate::domain::lease();
     let run = || {
         Command::new(env!("CARGO_BIN_EXE_mcaa"))
             .args([
@@ -21,7 +22,7 @@ fn the_demo_trains_deploys_records_draws_and_compares() {
             ])
             .arg("--out")
             .arg(&out)
-            .env("ROS_DOMAIN_ID", "75")
+            .env("ROS_DOMAIN_ID", domain.env())
             .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
             .output()
             .unwrap()

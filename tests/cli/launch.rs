@@ -38,6 +38,7 @@ fn launch(domain: &str, args: &[&str]) -> std::process::Output {
         .arg("launch")
         .args(args)
         .env("ROS_DOMAIN_ID", domain)
+        .env("RUST_LOG", "info")
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .output()
         .unwrap()
@@ -69,10 +70,11 @@ fn launch_over_dds_equals_simulate_bit_for_bit() {
         String::from_utf8_lossy(&sim.stderr)
     );
     let sim: Value = serde_json::from_slice(&sim.stdout).unwrap();
-    for (mode, domain) in [("host", "71"), ("process", "72")] {
+    for mode in ["host", "process"] {
+        let domain = crate::domain::lease();
         let got = dir.join(format!("{mode}.jsonl"));
         let out = launch(
-            domain,
+            &domain.env(),
             &[
                 "--scenario",
                 "loose",
@@ -87,13 +89,15 @@ fn launch_over_dds_equals_simulate_bit_for_bit() {
                 mode,
                 "--dump",
                 got.to_str().unwrap(),
+                // A minute per step: a loaded machine answers late, not never. A lost answer
+                // (a zero action) still shows: it is logged, and it changes the states.
+                "--step-timeout",
+                "60",
             ],
         );
-        assert!(
-            out.status.success(),
-            "{mode}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{mode}: {err}");
+        assert!(!err.contains("zero action"), "{mode}: {err}");
         let r: Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(r["team_fitness"], sim["team_fitness"], "{mode}");
         assert_eq!(r["fraction_visited"], sim["fraction_visited"], "{mode}");
@@ -116,9 +120,10 @@ fn an_agent_refuses_a_slot_its_bundle_lacks_and_gives_up_without_a_simulator() {
     let dir = common::temp_dir("agent-refusals");
     let bundle = bundle_file(&dir);
     let b = bundle.to_str().unwrap();
+    let domain = crate::domain::lease();
     let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args(["agent", "--bundle", b, "--slot", "rover_7"])
-        .env("ROS_DOMAIN_ID", "73")
+        .env("ROS_DOMAIN_ID", domain.env())
         .output()
         .unwrap();
     assert!(!out.status.success());
@@ -137,7 +142,7 @@ fn an_agent_refuses_a_slot_its_bundle_lacks_and_gives_up_without_a_simulator() {
             "--start-timeout",
             "0.5",
         ])
-        .env("ROS_DOMAIN_ID", "74")
+        .env("ROS_DOMAIN_ID", domain.env())
         .output()
         .unwrap();
     assert!(!out.status.success());

@@ -5,6 +5,8 @@
 mod bags;
 mod common;
 mod demo;
+#[path = "../support/domain.rs"]
+mod domain;
 mod dump_rules;
 mod experiment;
 mod launch;

@@ -60,9 +60,10 @@ fn a_cyclone_dds_python_peer_reads_every_state_and_drives_a_rover() {
     let py = python();
     let msg_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/msgs/msg");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/peer.py");
+    let domain = crate::domain::lease();
     let peer = Command::new(&py)
         .args([script, msg_dir, "rover_0", "2", "1.0", "0.5", "5.0"])
-        .env("ROS_DOMAIN_ID", "75")
+        .env("ROS_DOMAIN_ID", domain.env())
         .env("CYCLONEDDS_URI", CYCLONE_LOOPBACK)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -88,7 +89,7 @@ fn a_cyclone_dds_python_peer_reads_every_state_and_drives_a_rover() {
             "rover_0",
         ])
         .args(["--json", "--dump", dump.to_str().unwrap()])
-        .env("ROS_DOMAIN_ID", "75")
+        .env("ROS_DOMAIN_ID", domain.env())
         .output()
         .unwrap();
     let peer = peer.wait_with_output().unwrap();

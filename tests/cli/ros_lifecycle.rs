@@ -22,20 +22,50 @@ fn signal(child: &std::process::Child, sig: libc::c_int) {
     unsafe { libc::kill(child.id() as libc::pid_t, sig) };
 }
 
+/// The child's stderr, line by line, read on a thread of its own (the pipe never fills).
+fn stderr_lines(child: &mut std::process::Child) -> std::sync::mpsc::Receiver<String> {
+    use std::io::BufRead;
+    let err = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
 #[test]
 fn an_agent_stops_cleanly_on_sigterm() {
     let dir = common::temp_dir("agent-sigterm");
     let bundle = crate::launch::bundle_file(&dir);
+    let domain = crate::domain::lease();
     let mut agent = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args(["agent", "--bundle", bundle.to_str().unwrap()])
-        .env("ROS_DOMAIN_ID", "76")
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env("RUST_LOG", "info")
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(500));
+    // Signalled once it says it serves (its signal handlers are in place by then), not after a
+    // guess at how long starting takes.
+    let lines = stderr_lines(&mut agent);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut seen = Vec::new();
+    while !seen.iter().any(|l: &String| l.contains("serving")) {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match lines.recv_timeout(left) {
+            Ok(l) => seen.push(l),
+            Err(_) => panic!("no \"serving\" line within 60 s: {seen:?}"),
+        }
+    }
     signal(&agent, libc::SIGTERM);
     let status = wait_exit(&mut agent, Duration::from_secs(5)).expect("stopped within 5 s");
     assert!(status.success(), "{status:?}");
+    seen.extend(lines.iter());
+    assert!(seen.iter().any(|l| l.contains("stopped")), "{seen:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -44,6 +74,7 @@ fn launch_interrupted_stops_every_agent_it_started() {
     let dir = common::temp_dir("launch-sigint");
     let bundle = crate::launch::bundle_file(&dir);
     let b = bundle.to_str().unwrap().to_string();
+    let domain = crate::domain::lease();
     let mut launch = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args([
             "launch",
@@ -54,7 +85,7 @@ fn launch_interrupted_stops_every_agent_it_started() {
             "--episodes",
             "100000",
         ])
-        .env("ROS_DOMAIN_ID", "77")
+        .env("ROS_DOMAIN_ID", domain.env())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -87,8 +118,9 @@ fn train_publishes_its_progress_on_ros() {
     let dir = common::temp_dir("train-ros");
     let cfg = dir.join("tiny.toml");
     std::fs::write(&cfg, crate::train::TINY).unwrap();
+    let domain = crate::domain::lease();
     let ctx = nodes::DdsSettings {
-        domain_id: 78,
+        domain_id: domain.id(),
         range: nodes::DiscoveryRange::Localhost,
     }
     .context()
@@ -114,7 +146,7 @@ fn train_publishes_its_progress_on_ros() {
             "7",
             "--ros",
         ])
-        .env("ROS_DOMAIN_ID", "78")
+        .env("ROS_DOMAIN_ID", domain.env())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()

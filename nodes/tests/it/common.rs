@@ -51,3 +51,37 @@ pub fn context(domain: u16) -> ros2_client::Context {
 pub fn small_team() -> TeamSpec {
     TeamSpec::new(3, 1, 2)
 }
+
+/// The lockstep of the bit-for-bit tests: a step timeout no loaded machine reaches (a minute), so
+/// a slow answer is waited for; a lost one would still show, as [`EveryActionArrived`] checks.
+pub fn patient() -> nodes::Lockstep {
+    nodes::Lockstep {
+        step_timeout: std::time::Duration::from_secs(60),
+        ..nodes::Lockstep::default()
+    }
+}
+
+/// Checks, state by state, that every agent active on the state before answered it: no zero
+/// action stood in for a missing one.
+#[derive(Default)]
+pub struct EveryActionArrived {
+    active: Vec<bool>,
+}
+
+impl EveryActionArrived {
+    pub fn check(&mut self, p: &nodes::PublishedState<'_>) {
+        let t = p.batch.t();
+        if t > 0 {
+            for (k, a) in p.actions.iter().enumerate() {
+                assert!(
+                    !self.active[k] || a.is_some(),
+                    "state {t}: agent {k} was active and its action did not arrive"
+                );
+            }
+        }
+        self.active = env_sim::Species::ALL
+            .into_iter()
+            .flat_map(|s| p.batch.agents(s).active.to_vec())
+            .collect();
+    }
+}

@@ -27,49 +27,213 @@ fn slots_but(bundle: &policies::TeamBundle, skip: &str) -> Vec<String> {
         .collect()
 }
 
-/// rover_0's node is stopped on state 10: after `max_missed` silent steps it is inactive, and
-/// the episode plays to its end.
-#[test]
-fn an_agent_killed_mid_episode_goes_inactive_and_the_episode_completes() {
+/// A raw rover_0 node on `domain` (the rest of the team is an [`AgentHost`]): every
+/// observation it takes (re-sent ones included) goes to `answer`, which says what to send back,
+/// if anything; it stops, dropping its node, when `answer` returns `Err(())` or on `stop`.
+fn scripted_rover0(
+    domain: u16,
+    stop: Arc<AtomicBool>,
+    mut answer: impl FnMut(&AgentObservation) -> Result<Option<AgentAction>, ()> + Send + 'static,
+) -> std::thread::JoinHandle<()> {
+    let mut node = topics::new_node(&context(domain), "/", "scripted_rover_0").unwrap();
+    let obs = topics::subscription::<AgentObservation>(&mut node, &topics::observation("rover_0"))
+        .unwrap();
+    let act = topics::publisher::<AgentAction>(&mut node, &topics::action("rover_0")).unwrap();
+    std::thread::spawn(move || {
+        let _node = node;
+        while !stop.load(Ordering::Relaxed) {
+            match obs.take() {
+                Ok(Some((o, _))) if !o.done => match answer(&o) {
+                    Ok(Some(a)) => {
+                        topics::publish(&act, a, Duration::from_secs(5)).unwrap();
+                    }
+                    Ok(None) => {}
+                    Err(()) => return,
+                },
+                Ok(_) => std::thread::sleep(Duration::from_micros(200)),
+                Err(_) => {}
+            }
+        }
+    })
+}
+
+/// A valid action of rover_0 for `o`, stamped `stamp`: a diagonal step, two out and two back
+/// (it moves, stays near where it began, far from the walls' clamp), at the smallest radius (it
+/// never runs dry in an episode).
+fn moving(o: &AgentObservation, stamp: msgs::builtin_interfaces::Time) -> AgentAction {
+    let d = if (o.step / 2) % 2 == 0 { 1.0 } else { -1.0 };
+    let mut a = AgentAction {
+        agent_id: "rover_0".into(),
+        step: o.step,
+        data: vec![d, d, 3.0],
+        ..Default::default()
+    };
+    a.header.stamp = stamp;
+    a
+}
+
+/// rover_0 plays `steps` states of an episode with `answer` (the rest of the team, random
+/// policies, on a host): rover_0's (active, x, y) on every state.
+fn play_with_scripted_rover0(
+    seed: u64,
+    lockstep: Lockstep,
+    answer: impl FnMut(&AgentObservation) -> Result<Option<AgentAction>, ()> + Send + 'static,
+) -> Vec<(bool, f32, f32)> {
     let scenario = Scenario::load("loose").unwrap();
     let team = small_team();
     let bundle = random_bundle(&scenario, team, 4);
-    const DOMAIN: u16 = 62;
+    let lease = crate::domain::lease();
+    let domain = lease.id();
     let stop = Arc::new(AtomicBool::new(false));
-    let rover0_stop = Arc::new(AtomicBool::new(false));
     let mut others =
-        AgentHost::new(&context(DOMAIN), &bundle, &slots_but(&bundle, "rover_0")).unwrap();
-    let mut rover0 = AgentHost::new(&context(DOMAIN), &bundle, &["rover_0".into()]).unwrap();
-    let (s1, s2) = (stop.clone(), rover0_stop.clone());
+        AgentHost::new(&context(domain), &bundle, &slots_but(&bundle, "rover_0")).unwrap();
+    let s1 = stop.clone();
     let t1 = std::thread::spawn(move || others.run(&s1, AgentTimeouts::default()));
-    let t2 = std::thread::spawn(move || rover0.run(&s2, AgentTimeouts::default()));
-    let mut sim = SimulatorNode::new(&context(DOMAIN), &scenario, team, quick()).unwrap();
-    let mut active = Vec::new();
-    let mut x = Vec::new();
-    sim.run_episode(5, &stop, |p| {
+    let t2 = scripted_rover0(domain, stop.clone(), answer);
+    let mut sim = SimulatorNode::new(&context(domain), &scenario, team, lockstep).unwrap();
+    let mut trace = Vec::new();
+    sim.run_episode(seed, &stop, |p| {
         let r = p.batch.agents(env_sim::Species::Rover);
-        active.push(r.active[0]);
-        x.push(r.x[0]);
-        if p.batch.t() == 10 {
-            rover0_stop.store(true, Ordering::Relaxed);
-        }
+        trace.push((r.active[0], r.x[0], r.y[0]));
     })
     .unwrap();
-    assert_eq!(active.len(), 61, "the episode completes");
-    // Random policies may run dry on their own; this one lasts past state 10.
-    assert!(active[..=10].iter().all(|&a| a), "{active:?}");
+    stop.store(true, Ordering::Relaxed);
+    // Stopped, or gone on its own once the episode ended: either way without an error.
+    t1.join().unwrap().unwrap();
+    t2.join().unwrap();
+    assert_eq!(trace.len(), 61, "the episode completes");
+    trace
+}
+
+/// rover_0 answers states 0..=9 (state 9 once only, so no late repeat of it can arrive) and
+/// dies. The simulator's rule: a state whose collection hears nothing from an agent is a miss;
+/// `max_missed` misses in a row deactivate it before the world steps. So states 10 and 11 are
+/// missed, it is deactivated while state 11 is stepped, and state 10 + max_missed = 12 is
+/// exactly the first inactive one. The episode plays to its end.
+#[test]
+fn an_agent_killed_mid_episode_goes_inactive_and_the_episode_completes() {
+    let lockstep = quick();
+    let mut answered_9 = false;
+    let trace = play_with_scripted_rover0(5, lockstep, move |o| match o.step {
+        0..=8 => Ok(Some(moving(o, o.header.stamp))),
+        9 if !answered_9 => {
+            answered_9 = true;
+            Ok(Some(moving(o, o.header.stamp)))
+        }
+        9 => Ok(None),
+        _ => Err(()), // killed: its node goes away
+    });
+    let active: Vec<bool> = trace.iter().map(|t| t.0).collect();
     let lost = active
         .iter()
         .position(|&a| !a)
         .expect("rover_0 goes inactive");
-    assert!((11..=14).contains(&lost), "inactive from state {lost}");
+    assert_eq!(
+        lost,
+        10 + lockstep.max_missed as usize,
+        "inactive from state {lost}: {active:?}"
+    );
+    assert!(active[lost..].iter().all(|&a| !a), "{active:?}");
     assert!(
-        x[lost..].iter().all(|&v| v == x[lost]),
+        trace[lost..]
+            .iter()
+            .all(|t| (t.1, t.2) == (trace[lost].1, trace[lost].2)),
         "an inactive rover stays put"
     );
-    stop.store(true, Ordering::Relaxed);
-    assert_eq!(t1.join().unwrap().unwrap(), AgentExit::Stopped);
-    assert_eq!(t2.join().unwrap().unwrap(), AgentExit::Stopped);
+}
+
+/// rover_0 answers the even states only: never `max_missed` (2) misses in a row, so it is never
+/// taken for lost, and it moves on the states its action produced.
+#[test]
+fn an_agent_answering_every_other_step_stays_active() {
+    let lockstep = quick();
+    assert_eq!(lockstep.max_missed, 2);
+    let trace = play_with_scripted_rover0(6, lockstep, |o| {
+        Ok((o.step % 2 == 0).then(|| moving(o, o.header.stamp)))
+    });
+    for (t, s) in trace.iter().enumerate() {
+        assert!(
+            s.0,
+            "state {t}: inactive, though it answers every other step"
+        );
+    }
+    // States 1, 3, ... come from its action; 2, 4, ... from the zero action (it stays put).
+    for t in 1..trace.len() {
+        let moved = (trace[t].1, trace[t].2) != (trace[t - 1].1, trace[t - 1].2);
+        assert_eq!(
+            moved,
+            t % 2 == 1,
+            "state {t}: {:?} -> {:?}",
+            trace[t - 1],
+            trace[t]
+        );
+    }
+}
+
+/// A peer that leaves the header empty (zero stamp) is matched on the step alone: its valid
+/// action is applied (rover_0 moves on every state).
+#[test]
+fn a_zero_stamped_valid_action_is_applied() {
+    let trace = play_with_scripted_rover0(7, quick(), |o| Ok(Some(moving(o, Default::default()))));
+    for t in 1..trace.len() {
+        assert!(trace[t].0, "state {t}: inactive");
+        assert_ne!(
+            (trace[t].1, trace[t].2),
+            (trace[t - 1].1, trace[t - 1].2),
+            "state {t}: the zero-stamped action was not applied"
+        );
+    }
+}
+
+/// An action for the right step stamped with another episode's time (the next episode's state of
+/// the same step, `steps + 1` s later) is not this step's answer: rover_0 acts with the zero
+/// action (stays put) on every state, and since it is heard it is not taken for lost.
+#[test]
+fn the_right_step_with_another_episodes_stamp_is_not_applied() {
+    let lockstep = Lockstep {
+        step_timeout: Duration::from_millis(120),
+        ..quick()
+    };
+    let trace = play_with_scripted_rover0(8, lockstep, |o| {
+        let mut other = o.header.stamp;
+        other.sec += 61;
+        Ok(Some(moving(o, other)))
+    });
+    for (t, s) in trace.iter().enumerate() {
+        assert!(s.0, "state {t}: a rover that answers is not lost");
+        assert_eq!(
+            (s.1, s.2),
+            (trace[0].1, trace[0].2),
+            "state {t}: an action stamped for another episode was applied"
+        );
+    }
+}
+
+/// What the simulator checks of one action, on its own: a zero stamp is matched on the step,
+/// another episode's stamp is refused, as are a stale step and another agent's id.
+#[test]
+fn check_action_matches_the_stamp_or_a_zero_stamp() {
+    use env_sim::Species::Rover;
+    let stamp = msgs::sim_time(2, 5, 60);
+    let ok = |stamp| AgentAction {
+        header: msgs::std_msgs::Header::world(stamp),
+        agent_id: "rover_0".into(),
+        step: 5,
+        data: vec![1.0, 1.0, 5.0],
+    };
+    let check = |a: &AgentAction| nodes::sim::check_action(Rover, "rover_0", 5, stamp, a);
+    assert_eq!(check(&ok(stamp)), Ok(()));
+    assert_eq!(check(&ok(Default::default())), Ok(()), "a zero stamp");
+    let other = check(&ok(msgs::sim_time(1, 5, 60))).unwrap_err();
+    assert!(other.contains("another episode"), "{other}");
+    let other = check(&ok(msgs::sim_time(3, 5, 60))).unwrap_err();
+    assert!(other.contains("another episode"), "{other}");
+    let mut stale = ok(stamp);
+    stale.step = 4;
+    assert!(check(&stale).unwrap_err().contains("stale"));
+    let mut wrong = ok(stamp);
+    wrong.agent_id = "rover_1".into();
+    assert!(check(&wrong).unwrap_err().contains("rover_1"));
 }
 
 /// rover_0 answers every observation with something unusable: each is refused and replaced by
@@ -79,14 +243,15 @@ fn malformed_stale_and_out_of_range_actions_become_zero_actions() {
     let scenario = Scenario::load("loose").unwrap();
     let team = small_team();
     let bundle = random_bundle(&scenario, team, 5);
-    const DOMAIN: u16 = 63;
+    let lease = crate::domain::lease();
+    let domain = lease.id();
     let stop = Arc::new(AtomicBool::new(false));
     let mut others =
-        AgentHost::new(&context(DOMAIN), &bundle, &slots_but(&bundle, "rover_0")).unwrap();
+        AgentHost::new(&context(domain), &bundle, &slots_but(&bundle, "rover_0")).unwrap();
     let s1 = stop.clone();
     let t1 = std::thread::spawn(move || others.run(&s1, AgentTimeouts::default()));
     // The rogue rover_0: a raw node answering with garbage.
-    let mut node = topics::new_node(&context(DOMAIN), "/", "rogue").unwrap();
+    let mut node = topics::new_node(&context(domain), "/", "rogue").unwrap();
     let obs = topics::subscription::<AgentObservation>(&mut node, &topics::observation("rover_0"))
         .unwrap();
     let act = topics::publisher::<AgentAction>(&mut node, &topics::action("rover_0")).unwrap();
@@ -120,7 +285,7 @@ fn malformed_stale_and_out_of_range_actions_become_zero_actions() {
             }
         }
     });
-    let mut sim = SimulatorNode::new(&context(DOMAIN), &scenario, team, quick()).unwrap();
+    let mut sim = SimulatorNode::new(&context(domain), &scenario, team, quick()).unwrap();
     let mut trace = Vec::new();
     sim.run_episode(6, &stop, |p| {
         let r = p.batch.agents(env_sim::Species::Rover);
@@ -154,17 +319,18 @@ fn agents_exit_cleanly_when_the_simulator_goes_away() {
     let scenario = Scenario::load("loose").unwrap();
     let team = small_team();
     let bundle = random_bundle(&scenario, team, 6);
-    const DOMAIN: u16 = 64;
+    let lease = crate::domain::lease();
+    let domain = lease.id();
     let stop = Arc::new(AtomicBool::new(false));
     let never = Arc::new(AtomicBool::new(false));
-    let mut host = AgentHost::new(&context(DOMAIN), &bundle, &[]).unwrap();
+    let mut host = AgentHost::new(&context(domain), &bundle, &[]).unwrap();
     let timeouts = AgentTimeouts {
         start: Duration::from_secs(20),
         idle: Duration::from_millis(700),
     };
     let agents = std::thread::spawn(move || (host.run(&never, timeouts), Instant::now()));
     {
-        let mut sim = SimulatorNode::new(&context(DOMAIN), &scenario, team, quick()).unwrap();
+        let mut sim = SimulatorNode::new(&context(domain), &scenario, team, quick()).unwrap();
         sim.run_episode(7, &stop, |_| {}).unwrap();
     }
     let gone = Instant::now();
@@ -177,7 +343,8 @@ fn agents_exit_cleanly_when_the_simulator_goes_away() {
     );
 
     // With no simulator at all: a clear error after the start timeout.
-    let mut host = AgentHost::new(&context(65), &bundle, &["rover_1".into()]).unwrap();
+    let alone = crate::domain::lease();
+    let mut host = AgentHost::new(&context(alone.id()), &bundle, &["rover_1".into()]).unwrap();
     let e = host
         .run(
             &Arc::new(AtomicBool::new(false)),
@@ -194,7 +361,8 @@ fn agents_exit_cleanly_when_the_simulator_goes_away() {
 fn a_slot_the_bundle_lacks_is_refused_by_name() {
     let scenario = Scenario::load("loose").unwrap();
     let bundle = random_bundle(&scenario, small_team(), 7);
-    let e = AgentHost::new(&context(66), &bundle, &["rover_9".into()])
+    let lease = crate::domain::lease();
+    let e = AgentHost::new(&context(lease.id()), &bundle, &["rover_9".into()])
         .err()
         .unwrap();
     let msg = e.to_string();
@@ -210,17 +378,18 @@ fn a_slot_the_bundle_lacks_is_refused_by_name() {
 fn a_wrong_length_observation_is_not_answered() {
     let scenario = Scenario::load("loose").unwrap();
     let bundle = random_bundle(&scenario, small_team(), 8);
-    const DOMAIN: u16 = 67;
+    let lease = crate::domain::lease();
+    let domain = lease.id();
     let stop = Arc::new(AtomicBool::new(false));
-    let mut host = AgentHost::new(&context(DOMAIN), &bundle, &["rover_0".into()]).unwrap();
+    let mut host = AgentHost::new(&context(domain), &bundle, &["rover_0".into()]).unwrap();
     let s = stop.clone();
     let agent = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
-    let mut node = topics::new_node(&context(DOMAIN), "/", "probe").unwrap();
+    let mut node = topics::new_node(&context(domain), "/", "probe").unwrap();
     let obs =
         topics::publisher::<AgentObservation>(&mut node, &topics::observation("rover_0")).unwrap();
     let act = topics::subscription::<AgentAction>(&mut node, &topics::action("rover_0")).unwrap();
-    let ask = |len: usize, step: u32| {
-        let deadline = Instant::now() + Duration::from_millis(1500);
+    let ask = |len: usize, step: u32, patience: Duration| {
+        let deadline = Instant::now() + patience;
         while Instant::now() < deadline {
             let o = AgentObservation {
                 agent_id: "rover_0".into(),
@@ -238,8 +407,19 @@ fn a_wrong_length_observation_is_not_answered() {
         }
         None
     };
-    assert!(ask(26, 1).is_none(), "answered a 26-value observation");
-    let a = ask(27, 2).expect("a 27-value observation is answered");
+    // Matched first (an answer to a right-length observation): a silence after this is the
+    // agent's refusal, not a discovery still under way.
+    let (long, short) = (Duration::from_secs(30), Duration::from_millis(1500));
+    ask(27, 1, long).expect("a 27-value observation is answered (discovery)");
+    assert!(
+        ask(26, 2, short).is_none(),
+        "answered a 26-value observation"
+    );
+    assert!(
+        ask(28, 3, short).is_none(),
+        "answered a 28-value observation"
+    );
+    let a = ask(27, 4, long).expect("a 27-value observation is answered");
     assert_eq!(a.data.len(), 3);
     let (lo, hi) = (
         env_sim::Species::Rover.action_low(),
@@ -260,7 +440,7 @@ fn a_wrong_length_observation_is_not_answered() {
 /// equals the in-process one.
 #[test]
 fn garbage_on_the_subscribed_topics_changes_nothing() {
-    #[derive(serde::Serialize, Clone)]
+    #[derive(serde::Serialize, serde::Deserialize, Clone)]
     struct Garbage {
         bytes: Vec<u8>,
     }
@@ -275,12 +455,48 @@ fn garbage_on_the_subscribed_topics_changes_nothing() {
     })
     .unwrap();
 
-    const DOMAIN: u16 = 68;
+    let lease = crate::domain::lease();
+    let domain = lease.id();
     let stop = Arc::new(AtomicBool::new(false));
-    let mut host = AgentHost::new(&context(DOMAIN), &bundle, &[]).unwrap();
+    // The simulator's and the agents' participants, each with a witness: a reader of the raw
+    // bytes on the topic it subscribes. Discovery is per participant, so garbage the witness
+    // receives was offered to the real reader beside it too.
+    let (sim_ctx, agents_ctx) = (context(domain), context(domain));
+    let mut host = AgentHost::new(&agents_ctx, &bundle, &[]).unwrap();
     let s1 = stop.clone();
     let agents = std::thread::spawn(move || host.run(&s1, AgentTimeouts::default()));
-    let mut node = topics::new_node(&context(DOMAIN), "/", "vandal").unwrap();
+    let playing = Arc::new(AtomicBool::new(false));
+    let witness = |ctx: &ros2_client::Context, topic: String, ty: &'static str| {
+        let mut node = topics::new_node(ctx, "/", "witness").unwrap();
+        let t = node
+            .create_topic(
+                &ros2_client::Name::parse(&topic).unwrap(),
+                ros2_client::MessageTypeName::new("mcaa_msgs", ty),
+                &topics::qos(),
+            )
+            .unwrap();
+        let sub = node.create_subscription::<Garbage>(&t, None).unwrap();
+        let (stop, playing) = (stop.clone(), playing.clone());
+        std::thread::spawn(move || {
+            let _node = node;
+            let mut seen = 0usize;
+            while !stop.load(Ordering::Relaxed) {
+                match sub.take() {
+                    Ok(Some(_)) if playing.load(Ordering::Relaxed) => seen += 1,
+                    Ok(Some(_)) | Err(_) => {}
+                    Ok(None) => std::thread::sleep(Duration::from_micros(500)),
+                }
+            }
+            seen
+        })
+    };
+    let on_sim = witness(&sim_ctx, topics::action("rover_0"), "AgentAction");
+    let on_agent = witness(
+        &agents_ctx,
+        topics::observation("rover_1"),
+        "AgentObservation",
+    );
+    let mut node = topics::new_node(&context(domain), "/", "vandal").unwrap();
     let garbage_pub = |node: &mut ros2_client::Node, topic: &str, ty: &str| {
         let t = node
             .create_topic(
@@ -321,16 +537,29 @@ fn garbage_on_the_subscribed_topics_changes_nothing() {
         }
         sent
     });
-    let mut sim =
-        SimulatorNode::new(&context(DOMAIN), &scenario, team, Lockstep::default()).unwrap();
+    let mut sim = SimulatorNode::new(&sim_ctx, &scenario, team, patient()).unwrap();
     let mut got = Vec::new();
+    let mut every = EveryActionArrived::default();
     sim.run_episode(13, &stop, |p| {
+        playing.store(true, Ordering::Relaxed);
+        every.check(&p);
         got.push(serde_json::to_string(&p.batch.snapshot(0, 0)).unwrap())
     })
     .unwrap();
+    playing.store(false, Ordering::Relaxed);
     stop.store(true, Ordering::Relaxed);
     let sent = vandal.join().unwrap();
     agents.join().unwrap().unwrap();
+    let (at_sim, at_agent) = (on_sim.join().unwrap(), on_agent.join().unwrap());
     assert!(sent > 20, "only {sent} garbage messages");
+    // Delivered while the episode played, not only sent.
+    assert!(
+        at_sim > 20,
+        "{at_sim} garbage actions reached the simulator's participant"
+    );
+    assert!(
+        at_agent > 20,
+        "{at_agent} garbage observations reached the agents' participant"
+    );
     assert_eq!(got, want);
 }

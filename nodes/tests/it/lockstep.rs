@@ -4,7 +4,7 @@
 use crate::common::*;
 use env_sim::scripted::run_episodes;
 use env_sim::{EnvBatch, Scenario};
-use nodes::{AgentHost, AgentTimeouts, Lockstep, SimulatorNode};
+use nodes::{AgentHost, AgentTimeouts, SimulatorNode};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -29,17 +29,20 @@ fn a_team_over_dds_plays_exactly_the_in_process_episode() {
     .unwrap();
 
     // Over DDS: the team host on a thread, the simulator here.
-    const DOMAIN: u16 = 61;
+    let lease = crate::domain::lease();
+    let domain = lease.id();
     let stop = Arc::new(AtomicBool::new(false));
-    let mut host = AgentHost::new(&context(DOMAIN), &bundle, &[]).unwrap();
+    let mut host = AgentHost::new(&context(domain), &bundle, &[]).unwrap();
     let host_stop = stop.clone();
     let agents = std::thread::spawn(move || host.run(&host_stop, AgentTimeouts::default()));
-    let mut sim =
-        SimulatorNode::new(&context(DOMAIN), &scenario, team, Lockstep::default()).unwrap();
+    // A minute per step: a loaded machine answers late, not never; a lost answer still fails.
+    let mut sim = SimulatorNode::new(&context(domain), &scenario, team, patient()).unwrap();
     for (e, &seed) in seeds.iter().enumerate() {
         let mut got = Vec::new();
+        let mut every = EveryActionArrived::default();
         let score = sim
             .run_episode(seed, &stop, |p| {
+                every.check(&p);
                 got.push(serde_json::to_string(&p.batch.snapshot(0, e as u32)).unwrap());
                 // The message carries the same state.
                 assert_eq!(

@@ -3,6 +3,8 @@
 //! simulator; the domain and discovery settings.
 
 mod common;
+#[path = "../../../tests/support/domain.rs"]
+mod domain;
 mod faults;
 mod lockstep;
 mod settings;

@@ -45,3 +45,19 @@ fn the_agent_node_builds_without_candle() {
     let candle: Vec<&str> = tree.lines().filter(|l| l.contains("candle")).collect();
     assert!(candle.is_empty(), "candle in the agent's build: {candle:?}");
 }
+
+/// Test domains are leased: held leases are distinct ids in the range, each locked against any
+/// other taker (another test, another `cargo test` on the host).
+#[test]
+fn leased_test_domains_are_never_shared() {
+    use crate::domain::{FIRST, LAST, lease, try_lock};
+    let leases: Vec<_> = (0..5).map(|_| lease()).collect();
+    let mut ids: Vec<u16> = leases.iter().map(|l| l.id()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), 5, "{leases:?}");
+    for l in &leases {
+        assert!((FIRST..=LAST).contains(&l.id()));
+        assert!(try_lock(l.id()).is_none(), "domain {} taken twice", l.id());
+    }
+}

@@ -42,12 +42,45 @@ fn write_some(dir: &std::path::Path, options: BagOptions, n: u32) -> BagWriter {
 #[test]
 fn metadata_yaml_agrees_with_the_file() {
     let dir = scratch("meta");
-    let meta = write_some(&dir, BagOptions::default(), 5).finish().unwrap();
+    // Topics of different counts (5 actions, 7 clocks), so that a count on the wrong topic shows.
+    let mut w = write_some(&dir, BagOptions::default(), 5);
+    for s in 5..7 {
+        let c = Clock {
+            clock: Time::from_secs(s),
+        };
+        w.write("/clock", &c, Time::from_secs(s)).unwrap();
+    }
+    let meta = w.finish().unwrap();
     let bag = Bag::open(&dir).unwrap();
-    assert_eq!(meta.message_count, 10);
-    assert_eq!(bag.message_count(), 10);
+    assert_eq!(meta.message_count, 12);
+    assert_eq!(bag.message_count(), 12);
     let yaml = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
-    assert!(yaml.contains("  version: 9\n") && yaml.contains("  message_count: 10\n"));
+    assert!(yaml.contains("  version: 9\n") && yaml.contains("\n  message_count: 12\n"));
+    // Each topic's entry carries its own count (not the bag's), and the file's entry the total.
+    let mut per_topic = Vec::new();
+    let mut name = None;
+    for line in yaml.lines() {
+        if let Some(n) = line.strip_prefix("        name: ") {
+            name = Some(n.trim_matches('"').to_string());
+        } else if let Some(c) = line.strip_prefix("      message_count: ")
+            && let Some(n) = name.take()
+        {
+            per_topic.push((n, c.parse::<u64>().unwrap()));
+        }
+    }
+    per_topic.sort();
+    assert_eq!(
+        per_topic,
+        [
+            ("/clock".to_string(), 7),
+            ("/rover_0/action".to_string(), 5)
+        ],
+        "{yaml}"
+    );
+    assert!(
+        yaml.contains("  files:\n") && yaml.trim_end().contains("      message_count: 12\n"),
+        "{yaml}"
+    );
     assert!(yaml.contains(&format!("    - \"{}\"", meta.file_name)));
     let (start, end) = bag.log_span();
     assert_eq!((meta.starting_time, meta.duration), (start, end - start));
@@ -73,7 +106,7 @@ fn metadata_yaml_agrees_with_the_file() {
     .unwrap();
     assert_eq!(
         publish,
-        (0..5).map(|s| s * 1_000_000_000).collect::<Vec<u64>>()
+        (0..7).map(|s| s * 1_000_000_000).collect::<Vec<u64>>()
     );
     let actions: Vec<AgentAction> = bag.read("/rover_0/action").unwrap();
     assert_eq!(actions[3], action(3));

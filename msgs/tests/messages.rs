@@ -403,6 +403,7 @@ proptest! {
             msg.data.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
         );
         prop_assert_eq!(back.agent_id, msg.agent_id);
+        prop_assert_eq!(back.step, msg.step);
         prop_assert_eq!(back.header, msg.header);
     }
 

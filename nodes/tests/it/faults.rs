@@ -528,8 +528,10 @@ fn garbage_on_the_subscribed_topics_changes_nothing() {
         let mut sent = 0;
         while !s2.load(Ordering::Relaxed) {
             let len = (x % 97) as usize;
-            let bytes: Vec<u8> = MARK.iter().copied().chain((0..len)
-                .map(|_| {
+            let bytes: Vec<u8> = MARK
+                .iter()
+                .copied()
+                .chain((0..len).map(|_| {
                     x ^= x << 13;
                     x ^= x >> 7;
                     x ^= x << 17;

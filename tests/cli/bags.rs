@@ -234,6 +234,21 @@ fn launch_record_over_dds_equals_simulate_record_bit_for_bit() {
             // into range. Same steps and stamps.
             let stamps = |v: &Vec<(u64, Vec<u8>)>| v.iter().map(|m| m.0).collect::<Vec<_>>();
             assert_eq!(stamps(msgs), stamps(&w[topic]), "{topic}");
+            // And the data: the recorded in-process action, clamped, is the one sent over DDS.
+            let agent = topic.trim_start_matches('/').trim_end_matches("/action");
+            let species = agent.split('_').next().unwrap();
+            assert_eq!(msgs.len(), 2 * 60, "{topic}");
+            for ((_, l), (_, r)) in msgs.iter().zip(&w[topic]) {
+                let l: msgs::mcaa_msgs::AgentAction = msgs::cdr::decode(l).unwrap();
+                let r: msgs::mcaa_msgs::AgentAction = msgs::cdr::decode(r).unwrap();
+                assert_eq!((&l.agent_id, l.step), (&r.agent_id, r.step), "{topic}");
+                assert_eq!(
+                    crate::launch::clamped(species, &l.data),
+                    r.data,
+                    "{topic}, step {}: the action over DDS is not this agent's",
+                    l.step
+                );
+            }
         } else {
             assert!(
                 msgs == &w[topic],
@@ -667,5 +682,74 @@ fn render_draws_the_recorded_episode_as_png_and_gif() {
         png.to_str().unwrap(),
     ]);
     assert!(String::from_utf8_lossy(&missing.stderr).contains("no episode 9"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `/clock` is simulation time: state t of episode e at e (steps + 1) + t seconds, over a
+/// whole episode and across episodes, and each `/env/state` is stamped with the clock it goes
+/// out with.
+#[test]
+fn clock_counts_steps_within_and_across_episodes() {
+    let dir = common::temp_dir("bags-clock");
+    let bag = dir.join("bag");
+    record_loose(&bag, 3, 8);
+    let b = Bag::open(&bag).unwrap();
+    let clocks: Vec<msgs::rosgraph_msgs::Clock> = b.read(msgs::topics::CLOCK).unwrap();
+    let states: Vec<msgs::mcaa_msgs::EnvState> = b.read(msgs::topics::ENV_STATE).unwrap();
+    let want: Vec<(i32, u32)> = (0..3)
+        .flat_map(|e| (0..=60).map(move |t| (e * 61 + t, 0)))
+        .collect();
+    let got: Vec<(i32, u32)> = clocks
+        .iter()
+        .map(|c| (c.clock.sec, c.clock.nanosec))
+        .collect();
+    assert_eq!(got, want);
+    assert_eq!(states.len(), want.len());
+    for (s, c) in states.iter().zip(&clocks) {
+        assert_eq!(
+            s.header.stamp, c.clock,
+            "episode {} step {}",
+            s.episode, s.step
+        );
+        assert_eq!(
+            s.header.stamp.sec as u32,
+            s.episode * 61 + s.step,
+            "episode {} step {}",
+            s.episode,
+            s.step
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `bag replay` is paced by simulation time: a 60-second episode at rate 12 takes 5 s. Checked
+/// as a lower bound only (a loaded machine is slower, never faster): at least 4 s.
+#[test]
+fn replay_takes_the_recorded_duration_over_the_rate() {
+    let dir = common::temp_dir("bags-pace");
+    let bag = dir.join("bag");
+    record_loose(&bag, 1, 6);
+    let domain = crate::domain::lease();
+    let start = std::time::Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "bag",
+            "replay",
+            bag.to_str().unwrap(),
+            "--rate",
+            "12",
+            "--delay",
+            "0",
+        ])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .output()
+        .unwrap();
+    let took = start.elapsed();
+    ok(&out, "bag replay");
+    assert!(
+        took >= std::time::Duration::from_secs(4),
+        "60 s of simulation time at rate 12 replayed in {took:?}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

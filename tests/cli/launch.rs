@@ -33,6 +33,52 @@ fn states(path: &std::path::Path) -> Vec<Value> {
     v
 }
 
+/// The actions of a dump, by (episode, step) (state 0 has none): per agent, its species and
+/// the action, in the order of `agents`.
+fn actions(path: &std::path::Path) -> Vec<((u64, u64), Vec<(String, String, Vec<f32>)>)> {
+    let mut v: Vec<_> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let s: Value = serde_json::from_str(l).unwrap();
+            let key = (s["episode"].as_u64().unwrap(), s["step"].as_u64().unwrap());
+            let agents = s["agents"].as_array().unwrap();
+            let acts = match s["actions"].as_array() {
+                Some(a) => a
+                    .iter()
+                    .zip(agents)
+                    .map(|(a, ag)| {
+                        let data = a.as_array().map_or(Vec::new(), |a| {
+                            a.iter().map(|x| x.as_f64().unwrap() as f32).collect()
+                        });
+                        let id = ag["agent_id"].as_str().unwrap().to_string();
+                        (id, ag["species"].as_str().unwrap().to_string(), data)
+                    })
+                    .collect(),
+                None => Vec::new(),
+            };
+            (key, acts)
+        })
+        .collect();
+    v.sort_by_key(|(k, _)| *k);
+    v
+}
+
+/// The in-process action clamped into its species' range: what the agent node sends.
+pub fn clamped(species: &str, a: &[f32]) -> Vec<f32> {
+    let s = match species {
+        "rover" => env_sim::Species::Rover,
+        "drone" => env_sim::Species::Drone,
+        "comms" => env_sim::Species::Comms,
+        other => panic!("species {other:?}"),
+    };
+    let (lo, hi) = (s.action_low(), s.action_high());
+    a.iter()
+        .enumerate()
+        .map(|(c, &v)| v.clamp(lo[c], hi[c]))
+        .collect()
+}
+
 fn launch(domain: &str, args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .arg("launch")
@@ -105,6 +151,25 @@ fn launch_over_dds_equals_simulate_bit_for_bit() {
         assert_eq!(a.len(), 122);
         let first = a.iter().zip(&w).position(|(x, y)| x != y);
         assert_eq!(first, None, "{mode}: states differ from line {first:?} on");
+        // Every agent's action on every step, as the simulator received it over DDS, is the
+        // in-process one clamped into range (so an action on another agent's topic shows).
+        let (ga, wa) = (actions(&got), actions(&want));
+        assert_eq!(ga.len(), 122);
+        let mut compared = 0;
+        for ((key, g), (wkey, w)) in ga.iter().zip(&wa) {
+            assert_eq!(key, wkey);
+            assert_eq!(g.len(), w.len(), "{mode}: state {key:?}");
+            for ((gid, _, gd), (wid, species, wd)) in g.iter().zip(w) {
+                assert_eq!(gid, wid);
+                assert_eq!(
+                    gd,
+                    &clamped(species, wd),
+                    "{mode}: state {key:?}: {gid}'s action over DDS is not its own"
+                );
+                compared += 1;
+            }
+        }
+        assert_eq!(compared, 2 * 60 * 8, "{mode}");
         // Every process it started is gone.
         let left = Command::new("pgrep")
             .args(["-f", &format!("agent --bundle {b}")])

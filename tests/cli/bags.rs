@@ -228,6 +228,19 @@ fn launch_record_over_dds_equals_simulate_record_bit_for_bit() {
     assert_eq!(seen["metadata"]["custom"]["recorder"], "mcaa launch");
     let (a, w) = (by_topic(&local), by_topic(&wire));
     assert_eq!(a.keys().collect::<Vec<_>>(), w.keys().collect::<Vec<_>>());
+    // Who is active on each state (episode, step): an inactive agent's action is not compared
+    // (in process it is zeroed, over DDS its node still answers; neither moves it).
+    let mut active = BTreeMap::new();
+    for s in Bag::open(&local)
+        .unwrap()
+        .read::<msgs::mcaa_msgs::EnvState>(msgs::topics::ENV_STATE)
+        .unwrap()
+    {
+        for ag in &s.agents {
+            active.insert((s.episode, s.step, ag.agent_id.clone()), ag.active);
+        }
+    }
+    let mut compared = 0;
     for (topic, msgs) in &a {
         if topic.ends_with("/action") {
             // In-process: what the policy wrote; over DDS: what the agent node sent, clamped
@@ -242,6 +255,11 @@ fn launch_record_over_dds_equals_simulate_record_bit_for_bit() {
                 let l: msgs::mcaa_msgs::AgentAction = msgs::cdr::decode(l).unwrap();
                 let r: msgs::mcaa_msgs::AgentAction = msgs::cdr::decode(r).unwrap();
                 assert_eq!((&l.agent_id, l.step), (&r.agent_id, r.step), "{topic}");
+                let episode = l.header.stamp.sec as u32 / 61;
+                if !active[&(episode, l.step, l.agent_id.clone())] {
+                    continue;
+                }
+                compared += 1;
                 assert_eq!(
                     crate::launch::clamped(species, &l.data),
                     r.data,
@@ -256,6 +274,7 @@ fn launch_record_over_dds_equals_simulate_record_bit_for_bit() {
             );
         }
     }
+    assert!(compared > 2 * 60 * 8 / 2, "{compared} actions compared");
     std::fs::remove_dir_all(&dir).ok();
 }
 

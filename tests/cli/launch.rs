@@ -33,9 +33,10 @@ fn states(path: &std::path::Path) -> Vec<Value> {
     v
 }
 
-/// The actions of a dump, by (episode, step) (state 0 has none): per agent, its species and
-/// the action, in the order of `agents`.
-fn actions(path: &std::path::Path) -> Vec<((u64, u64), Vec<(String, String, Vec<f32>)>)> {
+/// The actions of a dump, by (episode, step) (state 0 has none): per agent, its species, the
+/// action, and whether it is active on the state, in the order of `agents`.
+type Acts = Vec<(String, String, Vec<f32>, bool)>;
+fn actions(path: &std::path::Path) -> Vec<((u64, u64), Acts)> {
     let mut v: Vec<_> = std::fs::read_to_string(path)
         .unwrap()
         .lines()
@@ -52,10 +53,23 @@ fn actions(path: &std::path::Path) -> Vec<((u64, u64), Vec<(String, String, Vec<
                             a.iter().map(|x| x.as_f64().unwrap() as f32).collect()
                         });
                         let id = ag["agent_id"].as_str().unwrap().to_string();
-                        (id, ag["species"].as_str().unwrap().to_string(), data)
+                        let active = ag["active"].as_bool().unwrap();
+                        (
+                            id,
+                            ag["species"].as_str().unwrap().to_string(),
+                            data,
+                            active,
+                        )
                     })
                     .collect(),
-                None => Vec::new(),
+                None => agents
+                    .iter()
+                    .map(|ag| {
+                        let id = ag["agent_id"].as_str().unwrap().to_string();
+                        let s = ag["species"].as_str().unwrap().to_string();
+                        (id, s, Vec::new(), ag["active"].as_bool().unwrap())
+                    })
+                    .collect(),
             };
             (key, acts)
         })
@@ -151,16 +165,24 @@ fn launch_over_dds_equals_simulate_bit_for_bit() {
         assert_eq!(a.len(), 122);
         let first = a.iter().zip(&w).position(|(x, y)| x != y);
         assert_eq!(first, None, "{mode}: states differ from line {first:?} on");
-        // Every agent's action on every step, as the simulator received it over DDS, is the
-        // in-process one clamped into range (so an action on another agent's topic shows).
+        // Every active agent's action on every step, as the simulator received it over DDS, is
+        // the in-process one clamped into range (so an action on another agent's topic shows).
+        // An agent inactive on the state it answers acts not at all: in process its action is
+        // zeroed, over DDS its node still answers.
         let (ga, wa) = (actions(&got), actions(&want));
         assert_eq!(ga.len(), 122);
         let mut compared = 0;
-        for ((key, g), (wkey, w)) in ga.iter().zip(&wa) {
+        for (i, ((key, g), (wkey, w))) in ga.iter().zip(&wa).enumerate() {
             assert_eq!(key, wkey);
             assert_eq!(g.len(), w.len(), "{mode}: state {key:?}");
-            for ((gid, _, gd), (wid, species, wd)) in g.iter().zip(w) {
+            if key.1 == 0 {
+                continue;
+            }
+            for (k, ((gid, _, gd, _), (wid, species, wd, _))) in g.iter().zip(w).enumerate() {
                 assert_eq!(gid, wid);
+                if !wa[i - 1].1[k].3 {
+                    continue; // inactive on the state answered
+                }
                 assert_eq!(
                     gd,
                     &clamped(species, wd),
@@ -169,7 +191,10 @@ fn launch_over_dds_equals_simulate_bit_for_bit() {
                 compared += 1;
             }
         }
-        assert_eq!(compared, 2 * 60 * 8, "{mode}");
+        assert!(
+            compared > 2 * 60 * 8 / 2,
+            "{mode}: {compared} actions compared"
+        );
         // Every process it started is gone.
         let left = Command::new("pgrep")
             .args(["-f", &format!("agent --bundle {b}")])

@@ -182,3 +182,139 @@ fn train_publishes_its_progress_on_ros() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `mcaa record --topics`: records the topics named that it knows the type of (`/env/state`,
+/// `/learner/progress`), not those not named (`/clock`), skips a named topic of an unknown type
+/// (`/chatter`), and on Ctrl-C (SIGINT) finishes a bag that `bag info` opens, with what it
+/// said it recorded.
+#[test]
+fn record_takes_the_named_topics_skips_unknown_types_and_finishes_on_sigint() {
+    #[derive(serde::Serialize, Clone)]
+    struct Unknown {
+        text: String,
+    }
+    let dir = common::temp_dir("record-topics");
+    let bag = dir.join("bag");
+    let domain = crate::domain::lease();
+    let ctx = nodes::DdsSettings {
+        domain_id: domain.id(),
+        range: nodes::DiscoveryRange::Localhost,
+    }
+    .context()
+    .unwrap();
+    let mut node = nodes::topics::new_node(&ctx, "/", "record_probe").unwrap();
+    let progress =
+        nodes::topics::publisher::<TrainingProgress>(&mut node, nodes::topics::LEARNER_PROGRESS)
+            .unwrap();
+    let state =
+        nodes::topics::publisher::<msgs::mcaa_msgs::EnvState>(&mut node, nodes::topics::ENV_STATE)
+            .unwrap();
+    let clock =
+        nodes::topics::publisher::<msgs::rosgraph_msgs::Clock>(&mut node, nodes::topics::CLOCK)
+            .unwrap();
+    let chatter_topic = node
+        .create_topic(
+            &ros2_client::Name::parse("/chatter").unwrap(),
+            ros2_client::MessageTypeName::new("mcaa_test", "Unknown"),
+            &nodes::topics::qos(),
+        )
+        .unwrap();
+    let chatter = node
+        .create_publisher::<Unknown>(&chatter_topic, None)
+        .unwrap();
+    let mut rec = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "record",
+            "--out",
+            bag.to_str().unwrap(),
+            "--duration",
+            "120",
+        ])
+        .args(["--topics", "/env/state", "/learner/progress", "/chatter"])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env("RUST_LOG", "info")
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = stderr_lines(&mut rec);
+    let mut seen: Vec<String> = Vec::new();
+    let has = |seen: &[String], topic: &str, what: &str| {
+        seen.iter().any(|l| l.contains(topic) && l.contains(what))
+    };
+    // Publish until the recorder has subscribed the two topics and said it skips the third,
+    // then a while longer (its readers match), then stop it.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut done_at: Option<Instant> = None;
+    let mut step = 0u32;
+    while done_at.is_none_or(|t| t.elapsed() < Duration::from_secs(2)) {
+        assert!(
+            Instant::now() < deadline,
+            "the recorder never subscribed: {seen:?}"
+        );
+        let _ = progress.publish(TrainingProgress {
+            iteration: step,
+            ..Default::default()
+        });
+        let _ = state.publish(msgs::mcaa_msgs::EnvState {
+            step,
+            ..Default::default()
+        });
+        let _ = clock.publish(msgs::rosgraph_msgs::Clock::default());
+        let _ = chatter.publish(Unknown {
+            text: "hello".into(),
+        });
+        step += 1;
+        std::thread::sleep(Duration::from_millis(20));
+        seen.extend(lines.try_iter());
+        if done_at.is_none()
+            && has(&seen, "/env/state", "recording")
+            && has(&seen, "/learner/progress", "recording")
+            && has(&seen, "/chatter", "not recordable: skipped")
+        {
+            done_at = Some(Instant::now());
+        }
+    }
+    signal(&rec, libc::SIGINT);
+    let status = wait_exit(&mut rec, Duration::from_secs(20)).expect("record stopped on SIGINT");
+    seen.extend(lines.iter());
+    assert!(status.success(), "{status:?}: {seen:?}");
+    let said = seen
+        .iter()
+        .find(|l| l.starts_with("recorded "))
+        .unwrap_or_else(|| panic!("{seen:?}"));
+    let info = common::mcaa(&["bag", "info", "--json", bag.to_str().unwrap()]);
+    assert!(
+        info.status.success(),
+        "{}",
+        String::from_utf8_lossy(&info.stderr)
+    );
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let mut topics: Vec<(String, String, u64)> = info["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            (
+                t["name"].as_str().unwrap().to_string(),
+                t["type"].as_str().unwrap().to_string(),
+                t["count"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    topics.sort();
+    let names: Vec<&str> = topics.iter().map(|t| t.0.as_str()).collect();
+    assert_eq!(names, ["/env/state", "/learner/progress"], "{topics:?}");
+    assert_eq!(topics[1].1, "mcaa_msgs/msg/TrainingProgress");
+    assert!(topics.iter().all(|t| t.2 > 10), "{topics:?}");
+    let total = info["messages"].as_u64().unwrap();
+    assert!(
+        said.starts_with(&format!("recorded {total} messages on 2 topics")),
+        "{said}"
+    );
+    // The progress recorded is what was published, in order.
+    let b = bags::Bag::open(&bag).unwrap();
+    let got: Vec<TrainingProgress> = b.read(nodes::topics::LEARNER_PROGRESS).unwrap();
+    assert!(got.windows(2).all(|w| w[1].iteration == w[0].iteration + 1));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -45,7 +45,7 @@ fn an_agent_stops_cleanly_on_sigterm() {
     let mut agent = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args(["agent", "--bundle", bundle.to_str().unwrap()])
         .env("ROS_DOMAIN_ID", domain.env())
-        .env("RUST_LOG", "info")
+        .env("RUST_LOG", "info,rustdds=off,ros2_client=error")
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -232,7 +232,7 @@ fn record_takes_the_named_topics_skips_unknown_types_and_finishes_on_sigint() {
         ])
         .args(["--topics", "/env/state", "/learner/progress", "/chatter"])
         .env("ROS_DOMAIN_ID", domain.env())
-        .env("RUST_LOG", "info")
+        .env("RUST_LOG", "info,rustdds=off,ros2_client=error")
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .stderr(Stdio::piped())
         .spawn()

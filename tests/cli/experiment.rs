@@ -45,9 +45,35 @@ fn is_png(path: &Path) {
 #[test]
 fn every_method_runs_and_the_summary_agrees_with_the_runs() {
     let dir = temp_dir("experiment-loose");
-    run(&dir, "loose", &["--iterations", "2"]);
+    run(&dir, "loose", &["--iterations", "2", "--eval-seed", "777"]);
     let exp = dir.join("exp");
     let summary = std::fs::read_to_string(exp.join("summary.md")).unwrap();
+    // The scripted rows, played again on the unseen seeds (--eval-seed 777 on), and the oracle's
+    // mean every fraction is taken of.
+    let sim = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["simulate", "--scenario", "loose", "--episodes", "4"];
+        args.extend(["--seed", "777", "--json"]);
+        args.extend_from_slice(extra);
+        let o = mcaa(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let oracle = sim(&["--policy", "oracle"])["team_fitness"]["mean"]
+        .as_f64()
+        .unwrap();
+    for scripted in ["random", "greedy-basic", "greedy", "oracle"] {
+        let r = sim(&["--policy", scripted]);
+        let (f, sd) = (
+            r["team_fitness"]["mean"].as_f64().unwrap(),
+            r["team_fitness"]["std"].as_f64().unwrap(),
+        );
+        let v = r["fraction_visited"]["mean"].as_f64().unwrap();
+        let row = format!(
+            "| {scripted} (scripted) | - | {f:.1} ± {sd:.1} (over episodes) | - | {:.2} | {v:.3} | default | - |",
+            f / oracle
+        );
+        assert!(summary.contains(&row), "{row}\n{summary}");
+    }
     for method in ["mcaa", "paper", "merl", "merl-mu", "malthusian", "icm"] {
         for seed in 0..2 {
             let run = exp.join(format!("loose/{method}-s{seed}"));
@@ -74,6 +100,57 @@ fn every_method_runs_and_the_summary_agrees_with_the_runs() {
             row.contains(&format!("| 2 | {:.1} ±", (f(0) + f(1)) / 2.0)),
             "{row}"
         );
+        // Each run's score is its exported team's on the unseen seeds; the row's numbers are
+        // the two runs': mean ± sample sd, the worst seed, the fraction of the oracle, the POIs
+        // visited, the teams and the steps.
+        let evals: Vec<serde_json::Value> = (0..2)
+            .map(|seed| {
+                let run = exp.join(format!("loose/{method}-s{seed}"));
+                let e: serde_json::Value =
+                    serde_json::from_str(&std::fs::read_to_string(run.join("eval.json")).unwrap())
+                        .unwrap();
+                let bundle = run.join("team.safetensors");
+                let again = sim(&["--bundle", bundle.to_str().unwrap()]);
+                assert_eq!(
+                    e["team_fitness"].as_f64(),
+                    again["team_fitness"]["mean"].as_f64(),
+                    "{method}-s{seed}: not its team's score on the unseen seeds"
+                );
+                assert_eq!(
+                    e["visited"].as_f64(),
+                    again["fraction_visited"]["mean"].as_f64()
+                );
+                e
+            })
+            .collect();
+        let fit: Vec<f64> = evals
+            .iter()
+            .map(|e| e["team_fitness"].as_f64().unwrap())
+            .collect();
+        let mean = (fit[0] + fit[1]) / 2.0;
+        let sd = ((fit[0] - mean).powi(2) + (fit[1] - mean).powi(2)).sqrt();
+        let worst = fit[0].min(fit[1]);
+        let visited = evals
+            .iter()
+            .map(|e| e["visited"].as_f64().unwrap())
+            .sum::<f64>()
+            / 2.0;
+        let team = |e: &serde_json::Value| {
+            let t: Vec<String> = e["team"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.to_string())
+                .collect();
+            t.join("/")
+        };
+        let want = format!(
+            "| {method} | 2 | {mean:.1} ± {sd:.1} | {worst:.1} | {:.2} | {visited:.3} | {}, {} | 2, 2 |",
+            mean / oracle,
+            team(&evals[0]),
+            team(&evals[1])
+        );
+        assert_eq!(row, want);
     }
     for scripted in ["random", "greedy-basic", "greedy", "oracle"] {
         assert!(
@@ -117,7 +194,7 @@ fn every_method_runs_and_the_summary_agrees_with_the_runs() {
     is_png(&exp.join("loose/fitness-time.png"));
     is_png(&exp.join("loose/fitness-steps.png"));
     // Run again: every run is kept, nothing retrained, the same summary.
-    let again = run(&dir, "loose", &["--iterations", "2"]);
+    let again = run(&dir, "loose", &["--iterations", "2", "--eval-seed", "777"]);
     assert_eq!(again.matches("finished before").count(), 12, "{again}");
     assert_eq!(
         std::fs::read_to_string(exp.join("summary.md")).unwrap(),

@@ -772,3 +772,117 @@ fn replay_takes_the_recorded_duration_over_the_rate() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `bag render` on pixels, on a recorded bag whose states are rewritten so that only rover_0
+/// is anywhere to be seen (everything else parked in the bottom-right corner): in episode 0 it
+/// drives along the top band, left to right, active; in episode 1 along the lower band, and is
+/// inactive on its last state. The PNG shows the episode asked for (the first by default), its
+/// last state (not its first), y up (the top band is drawn in the top of the picture), the trail
+/// behind the rover, and an inactive rover faded.
+#[test]
+fn render_shows_the_episode_its_last_state_y_up_trails_and_fading() {
+    let dir = common::temp_dir("bags-render-px");
+    let (orig, bag) = (dir.join("orig"), dir.join("bag"));
+    record_loose(&orig, 2, 7);
+    let world = env_sim::Scenario::load("loose").unwrap().world;
+    let (w, h) = (world.width, world.height);
+    // Rover_0's path in episode e: from A to B, y = 0.8 h (episode 0) or 0.3 h (episode 1).
+    let band = |e: u32| if e == 0 { 0.8 * h } else { 0.3 * h };
+    let at = |e: u32, t: u32| (0.2 * w + 0.5 * w * t as f32 / 60.0, band(e));
+    tampered(&orig, &bag, |s| {
+        for a in s.agents.iter_mut() {
+            if a.agent_id == "rover_0" {
+                (a.x, a.y) = at(s.episode, s.step);
+                a.radius = 0.5;
+                a.active = !(s.episode == 1 && s.step == 60);
+            } else {
+                (a.x, a.y, a.radius) = (0.92 * w, 0.06 * h, 0.5);
+            }
+        }
+        for p in s.pois.iter_mut() {
+            (p.x, p.y) = (0.92 * w, 0.06 * h);
+        }
+    });
+    let draw = |episode: Option<&str>, name: &str| {
+        let png = dir.join(name);
+        let mut args = vec![
+            "bag",
+            "render",
+            bag.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+        ];
+        if let Some(e) = episode {
+            args.extend(["--episode", e]);
+        }
+        ok(&mcaa(&args), "bag render");
+        image::open(&png).unwrap().to_rgb8()
+    };
+    // The world's pixel of (x, y): 20 px of margin, 680 px for the larger side, y up.
+    let scale = 680.0 / w.max(h) as f64;
+    let px = |(x, y): (f32, f32)| {
+        (
+            20 + (x as f64 * scale).round() as u32,
+            20 + ((h - y) as f64 * scale).round() as u32,
+        )
+    };
+    let rover = [242u8, 140, 25];
+    let ground = [246u8, 246, 240];
+    // Strictly between the ground and the rover's colour in every channel that differs: a blend.
+    let blend = |c: [u8; 3]| {
+        c != ground
+            && c != rover
+            && (0..3).all(|k| c[k] >= ground[k].min(rover[k]) && c[k] <= ground[k].max(rover[k]))
+    };
+    let first = draw(None, "first.png");
+    let second = draw(Some("1"), "second.png");
+    let pixel = |img: &image::RgbImage, p: (u32, u32)| img.get_pixel(p.0, p.1).0;
+    // Episode 0 by default: the rover, active, on its last position (B), solid.
+    assert_eq!(
+        pixel(&first, px(at(0, 60))),
+        rover,
+        "episode 0's last state, at B"
+    );
+    // Its first position is no rover (the last state is shown), only the trail's start.
+    assert_ne!(
+        pixel(&first, px(at(0, 0))),
+        rover,
+        "the first state drawn, not the last"
+    );
+    // Y up: the top band is in the picture's top; its mirror image is bare ground.
+    let (bx, by) = at(0, 60);
+    assert!(px((bx, by)).1 < 20 + (340.0 * h as f64 / w.max(h) as f64) as u32);
+    assert_eq!(
+        pixel(&first, px((bx, h - by))),
+        ground,
+        "y is drawn upside down"
+    );
+    // The trail: halfway along the path, a faint line of the rover's colour.
+    let mid = at(0, 30);
+    let trail = pixel(&first, px(mid));
+    assert!(blend(trail), "no trail at {mid:?}: {trail:?}");
+    // Nothing of episode 1 in episode 0's picture.
+    assert_eq!(
+        pixel(&first, px(at(1, 60))),
+        ground,
+        "episode 1 drawn into episode 0"
+    );
+    assert_eq!(
+        pixel(&first, px(at(1, 30))),
+        ground,
+        "episode 1's trail in episode 0"
+    );
+    // --episode 1: the lower band, and the rover inactive on its last state: faded, not solid.
+    assert_eq!(
+        pixel(&second, px(at(0, 60))),
+        ground,
+        "episode 0 drawn for --episode 1"
+    );
+    let faded = pixel(&second, px(at(1, 60)));
+    assert!(
+        blend(faded),
+        "an inactive rover is drawn faded, not {faded:?}"
+    );
+    assert!(blend(pixel(&second, px(at(1, 30)))), "episode 1's trail");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -61,7 +61,11 @@ fn scripted_rover0(
 /// (it moves, stays near where it began, far from the walls' clamp), at the smallest radius (it
 /// never runs dry in an episode).
 fn moving(o: &AgentObservation, stamp: msgs::builtin_interfaces::Time) -> AgentAction {
-    let d = if (o.step / 2) % 2 == 0 { 1.0 } else { -1.0 };
+    let d = if (o.step / 2).is_multiple_of(2) {
+        1.0
+    } else {
+        -1.0
+    };
     let mut a = AgentAction {
         agent_id: "rover_0".into(),
         step: o.step,
@@ -149,7 +153,7 @@ fn an_agent_answering_every_other_step_stays_active() {
     let lockstep = quick();
     assert_eq!(lockstep.max_missed, 2);
     let trace = play_with_scripted_rover0(6, lockstep, |o| {
-        Ok((o.step % 2 == 0).then(|| moving(o, o.header.stamp)))
+        Ok(o.step.is_multiple_of(2).then(|| moving(o, o.header.stamp)))
     });
     for (t, s) in trace.iter().enumerate() {
         assert!(

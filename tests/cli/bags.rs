@@ -203,25 +203,70 @@ fn launch_record_over_dds_equals_simulate_record_bit_for_bit() {
     ];
     sim.extend(common_args);
     ok(&mcaa(&sim), "simulate --record");
+    let domain = crate::domain::lease();
     let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args(["launch", "--bundle", b, "--agents", "host"])
+        .args([
+            "launch",
+            "--bundle",
+            b,
+            "--agents",
+            "host",
+            "--step-timeout",
+            "60",
+        ])
         .args(common_args)
         .args(["--record", wire.to_str().unwrap()])
-        .env("ROS_DOMAIN_ID", "73")
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env("RUST_LOG", "info")
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .output()
         .unwrap();
     ok(&out, "launch --record");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("zero action"), "{err}");
     let seen = check_outside(&wire, 2, 60, 8);
     assert_eq!(seen["metadata"]["custom"]["recorder"], "mcaa launch");
     let (a, w) = (by_topic(&local), by_topic(&wire));
     assert_eq!(a.keys().collect::<Vec<_>>(), w.keys().collect::<Vec<_>>());
+    // Who is active on each state (episode, step): an inactive agent's action is not compared
+    // (in process it is zeroed, over DDS its node still answers; neither moves it).
+    let mut active = BTreeMap::new();
+    for s in Bag::open(&local)
+        .unwrap()
+        .read::<msgs::mcaa_msgs::EnvState>(msgs::topics::ENV_STATE)
+        .unwrap()
+    {
+        for ag in &s.agents {
+            active.insert((s.episode, s.step, ag.agent_id.clone()), ag.active);
+        }
+    }
+    let mut compared = 0;
     for (topic, msgs) in &a {
         if topic.ends_with("/action") {
             // In-process: what the policy wrote; over DDS: what the agent node sent, clamped
             // into range. Same steps and stamps.
             let stamps = |v: &Vec<(u64, Vec<u8>)>| v.iter().map(|m| m.0).collect::<Vec<_>>();
             assert_eq!(stamps(msgs), stamps(&w[topic]), "{topic}");
+            // And the data: the recorded in-process action, clamped, is the one sent over DDS.
+            let agent = topic.trim_start_matches('/').trim_end_matches("/action");
+            let species = agent.split('_').next().unwrap();
+            assert_eq!(msgs.len(), 2 * 60, "{topic}");
+            for ((_, l), (_, r)) in msgs.iter().zip(&w[topic]) {
+                let l: msgs::mcaa_msgs::AgentAction = msgs::cdr::decode(l).unwrap();
+                let r: msgs::mcaa_msgs::AgentAction = msgs::cdr::decode(r).unwrap();
+                assert_eq!((&l.agent_id, l.step), (&r.agent_id, r.step), "{topic}");
+                let episode = l.header.stamp.sec as u32 / 61;
+                if !active[&(episode, l.step, l.agent_id.clone())] {
+                    continue;
+                }
+                compared += 1;
+                assert_eq!(
+                    crate::launch::clamped(species, &l.data),
+                    r.data,
+                    "{topic}, step {}: the action over DDS is not this agent's",
+                    l.step
+                );
+            }
         } else {
             assert!(
                 msgs == &w[topic],
@@ -229,6 +274,7 @@ fn launch_record_over_dds_equals_simulate_record_bit_for_bit() {
             );
         }
     }
+    assert!(compared > 2 * 60 * 8 / 2, "{compared} actions compared");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -238,7 +284,7 @@ fn replay_then_record_gives_every_message_back() {
     let (orig, again) = (dir.join("orig"), dir.join("again"));
     record_loose(&orig, 1, 5);
     let total = Bag::open(&orig).unwrap().message_count();
-    let domain = "74";
+    let domain = crate::domain::lease();
     let recorder = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args([
             "record",
@@ -248,7 +294,7 @@ fn replay_then_record_gives_every_message_back() {
             "60",
         ])
         .args(["--max-messages", &total.to_string()])
-        .env("ROS_DOMAIN_ID", domain)
+        .env("ROS_DOMAIN_ID", domain.env())
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .spawn()
         .unwrap();
@@ -262,7 +308,7 @@ fn replay_then_record_gives_every_message_back() {
             "--delay",
             "2",
         ])
-        .env("ROS_DOMAIN_ID", domain)
+        .env("ROS_DOMAIN_ID", domain.env())
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .output()
         .unwrap();
@@ -417,15 +463,47 @@ fn a_killed_recording_is_recovered_with_nothing_lost_before_the_last_chunk() {
     assert_eq!(seen["mcap"]["topics"], seen["metadata"]["topics"]);
     assert_eq!(seen["mcap"]["decoded"].as_u64(), Some(n));
     assert_eq!(seen["metadata"]["message_count"].as_u64(), Some(n));
+    // kill -> recover -> eval: the cut last episode is reported as cut, not as a disagreement,
+    // and eval succeeds; the episodes before it all check out.
     let ev = mcaa(&["bag", "eval", "--json", bag.to_str().unwrap()]);
-    assert!(!ev.status.success());
+    ok(&ev, "bag eval of the recovered bag");
     let ev = json(&ev);
+    assert_eq!(ev["ok"], true, "{ev}");
     let eps = ev["episodes"].as_array().unwrap();
+    assert_eq!(eps.len() as u32, episodes);
     for e in &eps[..eps.len() - 1] {
         assert_eq!(e["problems"], serde_json::json!([]), "{e}");
+        assert_eq!(e["status"], "ok", "{e}");
+        assert_eq!(e["states"], 61, "{e}");
     }
-    let cut = eps.last().unwrap()["problems"].to_string();
-    assert!(cut.contains("incomplete"), "{cut}");
+    let last = eps.last().unwrap();
+    assert_eq!(last["problems"], serde_json::json!([]), "{last}");
+    // The kill lands mid-episode unless it happened to stop right after a last state.
+    let states = last["states"].as_u64().unwrap();
+    let want = if states == 61 { "ok" } else { "cut" };
+    assert_eq!(last["status"], want, "{last}");
+    let table = mcaa(&["bag", "eval", bag.to_str().unwrap()]);
+    ok(&table, "bag eval (table) of the recovered bag");
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(!text.contains("MISMATCH"), "{text}");
+    if states < 61 {
+        assert!(text.contains("CUT"), "{text}");
+    }
+    // A real disagreement in the cut episode still fails.
+    let bad = dir.join("recovered-tampered");
+    tampered(&bag, &bad, |s| {
+        if s.episode == last_episode && s.step == 0 {
+            s.team_fitness += 0.5;
+        }
+    });
+    let ev = mcaa(&["bag", "eval", "--json", bad.to_str().unwrap()]);
+    assert_eq!(ev.status.code(), Some(2));
+    let ev = json(&ev);
+    assert_eq!(
+        ev["episodes"].as_array().unwrap().last().unwrap()["status"],
+        "mismatch",
+        "{ev}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -623,5 +701,188 @@ fn render_draws_the_recorded_episode_as_png_and_gif() {
         png.to_str().unwrap(),
     ]);
     assert!(String::from_utf8_lossy(&missing.stderr).contains("no episode 9"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `/clock` is simulation time: state t of episode e at e (steps + 1) + t seconds, over a
+/// whole episode and across episodes, and each `/env/state` is stamped with the clock it goes
+/// out with.
+#[test]
+fn clock_counts_steps_within_and_across_episodes() {
+    let dir = common::temp_dir("bags-clock");
+    let bag = dir.join("bag");
+    record_loose(&bag, 3, 8);
+    let b = Bag::open(&bag).unwrap();
+    let clocks: Vec<msgs::rosgraph_msgs::Clock> = b.read(msgs::topics::CLOCK).unwrap();
+    let states: Vec<msgs::mcaa_msgs::EnvState> = b.read(msgs::topics::ENV_STATE).unwrap();
+    let want: Vec<(i32, u32)> = (0..3)
+        .flat_map(|e| (0..=60).map(move |t| (e * 61 + t, 0)))
+        .collect();
+    let got: Vec<(i32, u32)> = clocks
+        .iter()
+        .map(|c| (c.clock.sec, c.clock.nanosec))
+        .collect();
+    assert_eq!(got, want);
+    assert_eq!(states.len(), want.len());
+    for (s, c) in states.iter().zip(&clocks) {
+        assert_eq!(
+            s.header.stamp, c.clock,
+            "episode {} step {}",
+            s.episode, s.step
+        );
+        assert_eq!(
+            s.header.stamp.sec as u32,
+            s.episode * 61 + s.step,
+            "episode {} step {}",
+            s.episode,
+            s.step
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `bag replay` is paced by simulation time: a 60-second episode at rate 12 takes 5 s. Checked
+/// as a lower bound only (a loaded machine is slower, never faster): at least 4 s.
+#[test]
+fn replay_takes_the_recorded_duration_over_the_rate() {
+    let dir = common::temp_dir("bags-pace");
+    let bag = dir.join("bag");
+    record_loose(&bag, 1, 6);
+    let domain = crate::domain::lease();
+    let start = std::time::Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "bag",
+            "replay",
+            bag.to_str().unwrap(),
+            "--rate",
+            "12",
+            "--delay",
+            "0",
+        ])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .output()
+        .unwrap();
+    let took = start.elapsed();
+    ok(&out, "bag replay");
+    assert!(
+        took >= std::time::Duration::from_secs(4),
+        "60 s of simulation time at rate 12 replayed in {took:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `bag render` on pixels, on a recorded bag whose states are rewritten so that only rover_0
+/// is anywhere to be seen (everything else parked in the bottom-right corner): in episode 0 it
+/// drives along the top band, left to right, active; in episode 1 along the lower band, and is
+/// inactive on its last state. The PNG shows the episode asked for (the first by default), its
+/// last state (not its first), y up (the top band is drawn in the top of the picture), the trail
+/// behind the rover, and an inactive rover faded.
+#[test]
+fn render_shows_the_episode_its_last_state_y_up_trails_and_fading() {
+    let dir = common::temp_dir("bags-render-px");
+    let (orig, bag) = (dir.join("orig"), dir.join("bag"));
+    record_loose(&orig, 2, 7);
+    let world = env_sim::Scenario::load("loose").unwrap().world;
+    let (w, h) = (world.width, world.height);
+    // Rover_0's path in episode e: from A to B, y = 0.8 h (episode 0) or 0.3 h (episode 1).
+    let band = |e: u32| if e == 0 { 0.8 * h } else { 0.3 * h };
+    let at = |e: u32, t: u32| (0.2 * w + 0.5 * w * t as f32 / 60.0, band(e));
+    tampered(&orig, &bag, |s| {
+        for a in s.agents.iter_mut() {
+            if a.agent_id == "rover_0" {
+                (a.x, a.y) = at(s.episode, s.step);
+                a.radius = 0.5;
+                a.active = !(s.episode == 1 && s.step == 60);
+            } else {
+                (a.x, a.y, a.radius) = (0.92 * w, 0.06 * h, 0.5);
+            }
+        }
+        for p in s.pois.iter_mut() {
+            (p.x, p.y) = (0.92 * w, 0.06 * h);
+        }
+    });
+    let draw = |episode: Option<&str>, name: &str| {
+        let png = dir.join(name);
+        let mut args = vec![
+            "bag",
+            "render",
+            bag.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+        ];
+        if let Some(e) = episode {
+            args.extend(["--episode", e]);
+        }
+        ok(&mcaa(&args), "bag render");
+        image::open(&png).unwrap().to_rgb8()
+    };
+    // The world's pixel of (x, y): 20 px of margin, 680 px for the larger side, y up.
+    let scale = 680.0 / w.max(h) as f64;
+    let px = |(x, y): (f32, f32)| {
+        (
+            20 + (x as f64 * scale).round() as u32,
+            20 + ((h - y) as f64 * scale).round() as u32,
+        )
+    };
+    let rover = [242u8, 140, 25];
+    let ground = [246u8, 246, 240];
+    // Strictly between the ground and the rover's colour in every channel that differs: a blend.
+    let blend = |c: [u8; 3]| {
+        c != ground
+            && c != rover
+            && (0..3).all(|k| c[k] >= ground[k].min(rover[k]) && c[k] <= ground[k].max(rover[k]))
+    };
+    let first = draw(None, "first.png");
+    let second = draw(Some("1"), "second.png");
+    let pixel = |img: &image::RgbImage, p: (u32, u32)| img.get_pixel(p.0, p.1).0;
+    // Episode 0 by default: the rover, active, on its last position (B), solid.
+    assert_eq!(
+        pixel(&first, px(at(0, 60))),
+        rover,
+        "episode 0's last state, at B"
+    );
+    // Its first position is no rover (the last state is shown), only the trail's start.
+    assert_ne!(
+        pixel(&first, px(at(0, 0))),
+        rover,
+        "the first state drawn, not the last"
+    );
+    // Y up: the top band is in the picture's top; its mirror image is bare ground.
+    let (bx, by) = at(0, 60);
+    assert!(px((bx, by)).1 < 20 + (340.0 * h as f64 / w.max(h) as f64) as u32);
+    assert_eq!(
+        pixel(&first, px((bx, h - by))),
+        ground,
+        "y is drawn upside down"
+    );
+    // The trail: halfway along the path, a faint line of the rover's colour.
+    let mid = at(0, 30);
+    let trail = pixel(&first, px(mid));
+    assert!(blend(trail), "no trail at {mid:?}: {trail:?}");
+    // Nothing of episode 1 in episode 0's picture.
+    assert_eq!(
+        pixel(&first, px(at(1, 60))),
+        ground,
+        "episode 1 drawn into episode 0"
+    );
+    assert_eq!(
+        pixel(&first, px(at(1, 30))),
+        ground,
+        "episode 1's trail in episode 0"
+    );
+    // --episode 1: the lower band, and the rover inactive on its last state: faded, not solid.
+    assert_eq!(
+        pixel(&second, px(at(0, 60))),
+        ground,
+        "episode 0 drawn for --episode 1"
+    );
+    let faded = pixel(&second, px(at(1, 60)));
+    assert!(
+        blend(faded),
+        "an inactive rover is drawn faded, not {faded:?}"
+    );
+    assert!(blend(pixel(&second, px(at(1, 30)))), "episode 1's trail");
     std::fs::remove_dir_all(&dir).ok();
 }

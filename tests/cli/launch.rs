@@ -33,11 +33,72 @@ fn states(path: &std::path::Path) -> Vec<Value> {
     v
 }
 
+/// The actions of a dump, by (episode, step) (state 0 has none): per agent, its species, the
+/// action, and whether it is active on the state, in the order of `agents`.
+type Acts = Vec<(String, String, Vec<f32>, bool)>;
+fn actions(path: &std::path::Path) -> Vec<((u64, u64), Acts)> {
+    let mut v: Vec<_> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let s: Value = serde_json::from_str(l).unwrap();
+            let key = (s["episode"].as_u64().unwrap(), s["step"].as_u64().unwrap());
+            let agents = s["agents"].as_array().unwrap();
+            let acts = match s["actions"].as_array() {
+                Some(a) => a
+                    .iter()
+                    .zip(agents)
+                    .map(|(a, ag)| {
+                        let data = a.as_array().map_or(Vec::new(), |a| {
+                            a.iter().map(|x| x.as_f64().unwrap() as f32).collect()
+                        });
+                        let id = ag["agent_id"].as_str().unwrap().to_string();
+                        let active = ag["active"].as_bool().unwrap();
+                        (
+                            id,
+                            ag["species"].as_str().unwrap().to_string(),
+                            data,
+                            active,
+                        )
+                    })
+                    .collect(),
+                None => agents
+                    .iter()
+                    .map(|ag| {
+                        let id = ag["agent_id"].as_str().unwrap().to_string();
+                        let s = ag["species"].as_str().unwrap().to_string();
+                        (id, s, Vec::new(), ag["active"].as_bool().unwrap())
+                    })
+                    .collect(),
+            };
+            (key, acts)
+        })
+        .collect();
+    v.sort_by_key(|(k, _)| *k);
+    v
+}
+
+/// The in-process action clamped into its species' range: what the agent node sends.
+pub fn clamped(species: &str, a: &[f32]) -> Vec<f32> {
+    let s = match species {
+        "rover" => env_sim::Species::Rover,
+        "drone" => env_sim::Species::Drone,
+        "comms" => env_sim::Species::Comms,
+        other => panic!("species {other:?}"),
+    };
+    let (lo, hi) = (s.action_low(), s.action_high());
+    a.iter()
+        .enumerate()
+        .map(|(c, &v)| v.clamp(lo[c], hi[c]))
+        .collect()
+}
+
 fn launch(domain: &str, args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .arg("launch")
         .args(args)
         .env("ROS_DOMAIN_ID", domain)
+        .env("RUST_LOG", "info")
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .output()
         .unwrap()
@@ -69,10 +130,11 @@ fn launch_over_dds_equals_simulate_bit_for_bit() {
         String::from_utf8_lossy(&sim.stderr)
     );
     let sim: Value = serde_json::from_slice(&sim.stdout).unwrap();
-    for (mode, domain) in [("host", "71"), ("process", "72")] {
+    for mode in ["host", "process"] {
+        let domain = crate::domain::lease();
         let got = dir.join(format!("{mode}.jsonl"));
         let out = launch(
-            domain,
+            &domain.env(),
             &[
                 "--scenario",
                 "loose",
@@ -87,13 +149,15 @@ fn launch_over_dds_equals_simulate_bit_for_bit() {
                 mode,
                 "--dump",
                 got.to_str().unwrap(),
+                // A minute per step: a loaded machine answers late, not never. A lost answer
+                // (a zero action) still shows: it is logged, and it changes the states.
+                "--step-timeout",
+                "60",
             ],
         );
-        assert!(
-            out.status.success(),
-            "{mode}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{mode}: {err}");
+        assert!(!err.contains("zero action"), "{mode}: {err}");
         let r: Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(r["team_fitness"], sim["team_fitness"], "{mode}");
         assert_eq!(r["fraction_visited"], sim["fraction_visited"], "{mode}");
@@ -101,6 +165,36 @@ fn launch_over_dds_equals_simulate_bit_for_bit() {
         assert_eq!(a.len(), 122);
         let first = a.iter().zip(&w).position(|(x, y)| x != y);
         assert_eq!(first, None, "{mode}: states differ from line {first:?} on");
+        // Every active agent's action on every step, as the simulator received it over DDS, is
+        // the in-process one clamped into range (so an action on another agent's topic shows).
+        // An agent inactive on the state it answers acts not at all: in process its action is
+        // zeroed, over DDS its node still answers.
+        let (ga, wa) = (actions(&got), actions(&want));
+        assert_eq!(ga.len(), 122);
+        let mut compared = 0;
+        for (i, ((key, g), (wkey, w))) in ga.iter().zip(&wa).enumerate() {
+            assert_eq!(key, wkey);
+            assert_eq!(g.len(), w.len(), "{mode}: state {key:?}");
+            if key.1 == 0 {
+                continue;
+            }
+            for (k, ((gid, _, gd, _), (wid, species, wd, _))) in g.iter().zip(w).enumerate() {
+                assert_eq!(gid, wid);
+                if !wa[i - 1].1[k].3 {
+                    continue; // inactive on the state answered
+                }
+                assert_eq!(
+                    gd,
+                    &clamped(species, wd),
+                    "{mode}: state {key:?}: {gid}'s action over DDS is not its own"
+                );
+                compared += 1;
+            }
+        }
+        assert!(
+            compared > 2 * 60 * 8 / 2,
+            "{mode}: {compared} actions compared"
+        );
         // Every process it started is gone.
         let left = Command::new("pgrep")
             .args(["-f", &format!("agent --bundle {b}")])
@@ -116,9 +210,10 @@ fn an_agent_refuses_a_slot_its_bundle_lacks_and_gives_up_without_a_simulator() {
     let dir = common::temp_dir("agent-refusals");
     let bundle = bundle_file(&dir);
     let b = bundle.to_str().unwrap();
+    let domain = crate::domain::lease();
     let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args(["agent", "--bundle", b, "--slot", "rover_7"])
-        .env("ROS_DOMAIN_ID", "73")
+        .env("ROS_DOMAIN_ID", domain.env())
         .output()
         .unwrap();
     assert!(!out.status.success());
@@ -137,7 +232,7 @@ fn an_agent_refuses_a_slot_its_bundle_lacks_and_gives_up_without_a_simulator() {
             "--start-timeout",
             "0.5",
         ])
-        .env("ROS_DOMAIN_ID", "74")
+        .env("ROS_DOMAIN_ID", domain.env())
         .output()
         .unwrap();
     assert!(!out.status.success());

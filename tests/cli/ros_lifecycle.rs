@@ -22,20 +22,50 @@ fn signal(child: &std::process::Child, sig: libc::c_int) {
     unsafe { libc::kill(child.id() as libc::pid_t, sig) };
 }
 
+/// The child's stderr, line by line, read on a thread of its own (the pipe never fills).
+fn stderr_lines(child: &mut std::process::Child) -> std::sync::mpsc::Receiver<String> {
+    use std::io::BufRead;
+    let err = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for l in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
 #[test]
 fn an_agent_stops_cleanly_on_sigterm() {
     let dir = common::temp_dir("agent-sigterm");
     let bundle = crate::launch::bundle_file(&dir);
+    let domain = crate::domain::lease();
     let mut agent = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args(["agent", "--bundle", bundle.to_str().unwrap()])
-        .env("ROS_DOMAIN_ID", "76")
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env("RUST_LOG", "info,rustdds=off,ros2_client=error")
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(500));
+    // Signalled once it says it serves (its signal handlers are in place by then), not after a
+    // guess at how long starting takes.
+    let lines = stderr_lines(&mut agent);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut seen = Vec::new();
+    while !seen.iter().any(|l: &String| l.contains("serving")) {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match lines.recv_timeout(left) {
+            Ok(l) => seen.push(l),
+            Err(_) => panic!("no \"serving\" line within 60 s: {seen:?}"),
+        }
+    }
     signal(&agent, libc::SIGTERM);
     let status = wait_exit(&mut agent, Duration::from_secs(5)).expect("stopped within 5 s");
     assert!(status.success(), "{status:?}");
+    seen.extend(lines.iter());
+    assert!(seen.iter().any(|l| l.contains("stopped")), "{seen:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -44,6 +74,7 @@ fn launch_interrupted_stops_every_agent_it_started() {
     let dir = common::temp_dir("launch-sigint");
     let bundle = crate::launch::bundle_file(&dir);
     let b = bundle.to_str().unwrap().to_string();
+    let domain = crate::domain::lease();
     let mut launch = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args([
             "launch",
@@ -54,7 +85,7 @@ fn launch_interrupted_stops_every_agent_it_started() {
             "--episodes",
             "100000",
         ])
-        .env("ROS_DOMAIN_ID", "77")
+        .env("ROS_DOMAIN_ID", domain.env())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -87,8 +118,9 @@ fn train_publishes_its_progress_on_ros() {
     let dir = common::temp_dir("train-ros");
     let cfg = dir.join("tiny.toml");
     std::fs::write(&cfg, crate::train::TINY).unwrap();
+    let domain = crate::domain::lease();
     let ctx = nodes::DdsSettings {
-        domain_id: 78,
+        domain_id: domain.id(),
         range: nodes::DiscoveryRange::Localhost,
     }
     .context()
@@ -114,7 +146,7 @@ fn train_publishes_its_progress_on_ros() {
             "7",
             "--ros",
         ])
-        .env("ROS_DOMAIN_ID", "78")
+        .env("ROS_DOMAIN_ID", domain.env())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -148,5 +180,141 @@ fn train_publishes_its_progress_on_ros() {
         last.archive_sizes[0] as u64,
         m["archive_rover"].as_u64().unwrap()
     );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `mcaa record --topics`: records the topics named that it knows the type of (`/env/state`,
+/// `/learner/progress`), not those not named (`/clock`), skips a named topic of an unknown type
+/// (`/chatter`), and on Ctrl-C (SIGINT) finishes a bag that `bag info` opens, with what it
+/// said it recorded.
+#[test]
+fn record_takes_the_named_topics_skips_unknown_types_and_finishes_on_sigint() {
+    #[derive(serde::Serialize, Clone)]
+    struct Unknown {
+        text: String,
+    }
+    let dir = common::temp_dir("record-topics");
+    let bag = dir.join("bag");
+    let domain = crate::domain::lease();
+    let ctx = nodes::DdsSettings {
+        domain_id: domain.id(),
+        range: nodes::DiscoveryRange::Localhost,
+    }
+    .context()
+    .unwrap();
+    let mut node = nodes::topics::new_node(&ctx, "/", "record_probe").unwrap();
+    let progress =
+        nodes::topics::publisher::<TrainingProgress>(&mut node, nodes::topics::LEARNER_PROGRESS)
+            .unwrap();
+    let state =
+        nodes::topics::publisher::<msgs::mcaa_msgs::EnvState>(&mut node, nodes::topics::ENV_STATE)
+            .unwrap();
+    let clock =
+        nodes::topics::publisher::<msgs::rosgraph_msgs::Clock>(&mut node, nodes::topics::CLOCK)
+            .unwrap();
+    let chatter_topic = node
+        .create_topic(
+            &ros2_client::Name::parse("/chatter").unwrap(),
+            ros2_client::MessageTypeName::new("mcaa_test", "Unknown"),
+            &nodes::topics::qos(),
+        )
+        .unwrap();
+    let chatter = node
+        .create_publisher::<Unknown>(&chatter_topic, None)
+        .unwrap();
+    let mut rec = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "record",
+            "--out",
+            bag.to_str().unwrap(),
+            "--duration",
+            "120",
+        ])
+        .args(["--topics", "/env/state", "/learner/progress", "/chatter"])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env("RUST_LOG", "info,rustdds=off,ros2_client=error")
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let lines = stderr_lines(&mut rec);
+    let mut seen: Vec<String> = Vec::new();
+    let has = |seen: &[String], topic: &str, what: &str| {
+        seen.iter().any(|l| l.contains(topic) && l.contains(what))
+    };
+    // Publish until the recorder has subscribed the two topics and said it skips the third,
+    // then a while longer (its readers match), then stop it.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut done_at: Option<Instant> = None;
+    let mut step = 0u32;
+    while done_at.is_none_or(|t| t.elapsed() < Duration::from_secs(2)) {
+        assert!(
+            Instant::now() < deadline,
+            "the recorder never subscribed: {seen:?}"
+        );
+        let _ = progress.publish(TrainingProgress {
+            iteration: step,
+            ..Default::default()
+        });
+        let _ = state.publish(msgs::mcaa_msgs::EnvState {
+            step,
+            ..Default::default()
+        });
+        let _ = clock.publish(msgs::rosgraph_msgs::Clock::default());
+        let _ = chatter.publish(Unknown {
+            text: "hello".into(),
+        });
+        step += 1;
+        std::thread::sleep(Duration::from_millis(20));
+        seen.extend(lines.try_iter());
+        if done_at.is_none()
+            && has(&seen, "/env/state", "recording")
+            && has(&seen, "/learner/progress", "recording")
+            && has(&seen, "/chatter", "not recordable: skipped")
+        {
+            done_at = Some(Instant::now());
+        }
+    }
+    signal(&rec, libc::SIGINT);
+    let status = wait_exit(&mut rec, Duration::from_secs(20)).expect("record stopped on SIGINT");
+    seen.extend(lines.iter());
+    assert!(status.success(), "{status:?}: {seen:?}");
+    let said = seen
+        .iter()
+        .find(|l| l.starts_with("recorded "))
+        .unwrap_or_else(|| panic!("{seen:?}"));
+    let info = common::mcaa(&["bag", "info", "--json", bag.to_str().unwrap()]);
+    assert!(
+        info.status.success(),
+        "{}",
+        String::from_utf8_lossy(&info.stderr)
+    );
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    let mut topics: Vec<(String, String, u64)> = info["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            (
+                t["name"].as_str().unwrap().to_string(),
+                t["type"].as_str().unwrap().to_string(),
+                t["count"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    topics.sort();
+    let names: Vec<&str> = topics.iter().map(|t| t.0.as_str()).collect();
+    assert_eq!(names, ["/env/state", "/learner/progress"], "{topics:?}");
+    assert_eq!(topics[1].1, "mcaa_msgs/msg/TrainingProgress");
+    assert!(topics.iter().all(|t| t.2 > 10), "{topics:?}");
+    let total = info["messages"].as_u64().unwrap();
+    assert!(
+        said.starts_with(&format!("recorded {total} messages on 2 topics")),
+        "{said}"
+    );
+    // The progress recorded is what was published, in order.
+    let b = bags::Bag::open(&bag).unwrap();
+    let got: Vec<TrainingProgress> = b.read(nodes::topics::LEARNER_PROGRESS).unwrap();
+    assert!(got.windows(2).all(|w| w[1].iteration == w[0].iteration + 1));
     std::fs::remove_dir_all(&dir).ok();
 }

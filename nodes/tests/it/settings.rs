@@ -101,3 +101,19 @@ fn nodes_and_bags_take_the_qos_from_one_definition() {
         bags::qos::offered_qos_profiles(&INTERFACE_QOS, 0)
     );
 }
+
+/// Test domains are leased: held leases are distinct ids in the range, each locked against any
+/// other taker (another test, another `cargo test` on the host).
+#[test]
+fn leased_test_domains_are_never_shared() {
+    use crate::domain::{FIRST, LAST, lease, try_lock};
+    let leases: Vec<_> = (0..5).map(|_| lease()).collect();
+    let mut ids: Vec<u16> = leases.iter().map(|l| l.id()).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), 5, "{leases:?}");
+    for l in &leases {
+        assert!((FIRST..=LAST).contains(&l.id()));
+        assert!(try_lock(l.id()).is_none(), "domain {} taken twice", l.id());
+    }
+}

@@ -14,6 +14,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+// The tests' leased DDS domains: a bench run never meets a test run or another bench run.
+#[path = "../../tests/support/domain.rs"]
+mod domain;
+
 fn bundle(scenario: &Scenario) -> TeamBundle {
     TeamBundle::untrained(scenario, scenario.team, 1)
 }
@@ -49,10 +53,12 @@ fn main() {
 
     // The team host: every slot its own node, on a thread of this process.
     let stop = Arc::new(AtomicBool::new(false));
-    let mut host = AgentHost::new(&ctx(91), &b, &[]).unwrap();
+    let host_domain = domain::lease();
+    let mut host = AgentHost::new(&ctx(host_domain.id()), &b, &[]).unwrap();
     let s = stop.clone();
     let t = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
-    let mut sim = SimulatorNode::new(&ctx(91), &scenario, team, Lockstep::default()).unwrap();
+    let mut sim =
+        SimulatorNode::new(&ctx(host_domain.id()), &scenario, team, Lockstep::default()).unwrap();
     let host_rate = steps_per_second(&mut sim, 10, &stop);
     println!("team host:          {host_rate:8.0} steps/s");
     stop.store(true, Ordering::Relaxed);
@@ -69,7 +75,8 @@ fn main() {
         // The simulator's participant first, as `mcaa launch` does: on loopback, RustDDS
         // announces itself to the first 12 participant ids of a domain only, so the node every
         // agent must find has to hold one of them.
-        let c = ctx(92);
+        let process_domain = domain::lease();
+        let c = ctx(process_domain.id());
         let stop = Arc::new(AtomicBool::new(false));
         let mut sim = SimulatorNode::new(&c, &scenario, team, Lockstep::default()).unwrap();
         let mut children: Vec<std::process::Child> = b
@@ -79,7 +86,7 @@ fn main() {
             .map(|slot| {
                 std::process::Command::new(&exe)
                     .args(["--bundle", path.to_str().unwrap(), "--slot", &slot.agent_id])
-                    .env("ROS_DOMAIN_ID", "92")
+                    .env("ROS_DOMAIN_ID", process_domain.env())
                     .env("RUST_LOG", "error")
                     .spawn()
                     .unwrap()
@@ -100,10 +107,11 @@ fn main() {
 
     // One agent node's latency: observation published -> action received, on one rover.
     let stop = Arc::new(AtomicBool::new(false));
-    let mut host = AgentHost::new(&ctx(93), &b, &["rover_0".into()]).unwrap();
+    let probe_domain = domain::lease();
+    let mut host = AgentHost::new(&ctx(probe_domain.id()), &b, &["rover_0".into()]).unwrap();
     let s = stop.clone();
     let t = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
-    let probe = ctx(93);
+    let probe = ctx(probe_domain.id());
     let mut node = topics::new_node(&probe, "/", "bench_probe").unwrap();
     let obs =
         topics::publisher::<AgentObservation>(&mut node, &topics::observation("rover_0")).unwrap();

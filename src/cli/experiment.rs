@@ -156,6 +156,12 @@ struct Scored {
     team: [usize; 3],
     steps: usize,
     seconds: f64,
+    /// The unseen episodes it was scored on (`--eval-seed`, `--episodes`): a score on other
+    /// episodes is not reused (absent in files of earlier versions: re-scored).
+    #[serde(default)]
+    eval_seed: Option<u64>,
+    #[serde(default)]
+    episodes: Option<u64>,
 }
 
 const SCRIPTED: [(&str, PolicyKind); 4] = [
@@ -298,8 +304,12 @@ fn train_and_score(
     if let Ok(text) = std::fs::read_to_string(&eval)
         && let Ok(s) = serde_json::from_str::<Scored>(&text)
     {
-        eprintln!("  finished before: {:.1}", s.team_fitness);
-        return Ok(s);
+        if s.eval_seed == Some(args.eval_seed) && s.episodes == Some(args.episodes) {
+            eprintln!("  finished before: {:.1}", s.team_fitness);
+            return Ok(s);
+        }
+        // The summary's rows must all be scored on the same unseen episodes.
+        eprintln!("  scored on other episodes before: scored again");
     }
     let resume = dir.join(CHECKPOINT).exists();
     // The budget is the run's in all: a resumed run gets what its earlier sessions left.
@@ -338,6 +348,8 @@ fn train_and_score(
         team,
         steps: run.iteration,
         seconds: run.elapsed,
+        eval_seed: Some(args.eval_seed),
+        episodes: Some(args.episodes),
     };
     std::fs::write(&eval, serde_json::to_string_pretty(&s)?)?;
     Ok(s)

@@ -200,6 +200,32 @@ fn every_method_runs_and_the_summary_agrees_with_the_runs() {
         std::fs::read_to_string(exp.join("summary.md")).unwrap(),
         summary
     );
+    // Again on other unseen episodes: nothing retrained, every run scored again on them (a
+    // summary never mixes scores of two episode sets).
+    let other = run(&dir, "loose", &["--iterations", "2", "--eval-seed", "778"]);
+    assert_eq!(other.matches("scored again").count(), 12, "{other}");
+    assert!(!other.contains("finished before"), "{other}");
+    let run0 = exp.join("loose/mcaa-s0");
+    let e: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run0.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(e["steps"], 2, "retrained");
+    let o = mcaa(&[
+        "simulate",
+        "--scenario",
+        "loose",
+        "--episodes",
+        "4",
+        "--seed",
+        "778",
+        "--json",
+        "--bundle",
+        run0.join("team.safetensors").to_str().unwrap(),
+    ]);
+    let again: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        e["team_fitness"].as_f64(),
+        again["team_fitness"]["mean"].as_f64()
+    );
 }
 
 #[test]

@@ -89,6 +89,9 @@ fn a_cyclone_dds_python_peer_reads_every_state_and_drives_a_rover() {
             "rover_0",
         ])
         .args(["--json", "--dump", dump.to_str().unwrap()])
+        // Patient steps: a slow peer on a loaded machine is waited for, never replaced by the
+        // zero action (the states are compared with the dump below).
+        .args(["--step-timeout", "60"])
         .env("ROS_DOMAIN_ID", domain.env())
         .output()
         .unwrap();

@@ -269,6 +269,9 @@ impl Mcaa {
 
         progress(Phase::Mainland);
         let t = Instant::now();
+        if self.stage_changed(stage) {
+            self.forget_kept_scores();
+        }
         let mut out = self.mainland_phase(&scenario, threads);
         self.rebalance(&out);
         let mainland_seconds = t.elapsed().as_secs_f64();
@@ -353,6 +356,21 @@ impl Mcaa {
             })
             .collect();
         Ok(IslandSummary { archive, reward })
+    }
+
+    /// Whether `stage` (0-based) is not the stage of the last step: a new problem.
+    fn stage_changed(&self, stage: usize) -> bool {
+        self.history.last().is_some_and(|m| m.stage != stage + 1)
+    }
+
+    /// A new stage is a new problem: the kept elites keep their policies (they may still be
+    /// good starts) but none of the old stage's episodes, whose scores measured other rules. A
+    /// stage-1 elite holding 30 episodes of about 50 outranked stage-2 teams of about 15 for
+    /// half a stage, and refinement then reset every island to its policies.
+    fn forget_kept_scores(&mut self) {
+        for k in &mut self.kept {
+            k.score = Default::default();
+        }
     }
 
     /// G mainland generations on the islands' populations (and migrants), from the kept elites;
@@ -443,8 +461,7 @@ impl Mcaa {
         threads: usize,
     ) -> (f64, f64) {
         // A new stage is a new problem: the exported team is the best of the current stage.
-        let new_stage = self.history.last().is_some_and(|m| m.stage != stage + 1);
-        if new_stage {
+        if self.stage_changed(stage) {
             self.leaders.clear();
             self.best = None;
         }

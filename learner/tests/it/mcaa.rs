@@ -246,6 +246,35 @@ fn staged_scenarios_switch_stage_every_stage_length_steps_and_hold_the_last() {
     assert_eq!(stages, vec![0, 0, 1, 1, 2, 2, 2, 2]);
 }
 
+/// A new stage is a new problem: elites kept across a stage switch keep their policies but none
+/// of the old stage's episodes (which outranked the new stage's teams for half a stage). Within
+/// a stage they go on accumulating episodes, step after step.
+#[test]
+fn kept_elites_cross_a_stage_switch_without_their_old_episodes() {
+    let cfg = common::tiny();
+    // The most episodes a team can gather within one step: every generation's evaluation.
+    let per_step = cfg.mainland.generations * cfg.mainland.eval_episodes;
+    let most_after_two_steps = |scenario: &Scenario| {
+        let mut run = Mcaa::new(scenario, common::tiny(), 3, 1).unwrap();
+        run.step(|_| {}).unwrap();
+        run.step(|_| {}).unwrap();
+        assert!(!run.kept.is_empty());
+        run.kept.iter().map(|k| k.score.episodes).max().unwrap()
+    };
+    let within = most_after_two_steps(&Scenario::load("loose").unwrap());
+    assert!(
+        within > per_step,
+        "{within} episodes: elites carried nothing"
+    );
+    let mut adapt = Scenario::load("adapt").unwrap();
+    adapt.stage_length = 1;
+    let across = most_after_two_steps(&adapt);
+    assert!(
+        across <= per_step,
+        "{across} episodes kept across the stage switch"
+    );
+}
+
 /// Two ecological steps on 1, 2 and 3 threads: the same metrics, bundle and checkpoint; and
 /// on 1 and 2 with every option beyond the defaults that the trials use (paired ranking, the
 /// comms descriptor of place, common island seeds, slot-reading comms), whose exported comms

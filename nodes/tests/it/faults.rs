@@ -194,7 +194,11 @@ fn a_zero_stamped_valid_action_is_applied() {
 /// action (stays put) on every state, and since it is heard it is not taken for lost.
 #[test]
 fn the_right_step_with_another_episodes_stamp_is_not_applied() {
+    // rover_0 never gives state 0 a usable answer, so the first state waits out the whole start
+    // timeout: a short one (the others match in well under a second; a rover_0 not yet matched
+    // then is one miss, never the two in a row that deactivate it).
     let lockstep = Lockstep {
+        start_timeout: Duration::from_secs(4),
         step_timeout: Duration::from_millis(120),
         ..quick()
     };

@@ -69,26 +69,67 @@ struct LegendEntry<'a> {
 type Chart<'a, 'b> =
     ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-/// Whether every x is a whole number: then the axis counts (steps, updates) and gets whole
-/// ticks only.
-fn whole(xs: impl IntoIterator<Item = f64>) -> bool {
-    xs.into_iter().all(|x| x.fract() == 0.0)
+/// A chart's ranges, and whether x counts (steps, updates): every x a whole number, then the
+/// axis gets whole ticks only.
+#[derive(Clone, Copy)]
+struct Extent {
+    x: (f64, f64),
+    y: (f64, f64),
+    whole_x: bool,
+}
+
+impl Extent {
+    /// The box around `points` and the heights `levels` (drawn across the chart), from `floor`
+    /// up when one is given, padded by 5 % in y; (0, 1) on an axis with nothing on it.
+    fn of(points: impl Iterator<Item = (f64, f64)>, levels: &[f64], floor: Option<f64>) -> Extent {
+        let (mut x0, mut x1) = (f64::MAX, f64::MIN);
+        let (mut y0, mut y1) = (floor.unwrap_or(f64::MAX), f64::MIN);
+        let mut whole_x = true;
+        for (x, y) in points {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+            whole_x &= x.fract() == 0.0;
+        }
+        for &y in levels {
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if x0 > x1 {
+            (x0, x1) = (0.0, 1.0);
+        }
+        if y0 > y1 {
+            (y0, y1) = (0.0, 1.0);
+        }
+        if x1 - x0 < 1e-9 {
+            x1 = x0 + 1.0;
+        }
+        let pad = ((y1 - y0) * 0.05).max(1e-3);
+        Extent {
+            x: (x0, x1),
+            y: (y0 - pad, y1 + pad),
+            whole_x,
+        }
+    }
 }
 
 /// Draws a chart to `path`: the frame, mesh and `legend` by this function, the data by `body`.
 /// Drawn under a temporary name, then renamed: a run killed mid-plot leaves no half PNG (the
 /// encoder picks the format by extension, so the name keeps .png).
-#[allow(clippy::too_many_arguments)]
 fn draw(
     path: &Path,
     title: &str,
     (x_label, y_label): (&str, &str),
-    (x0, x1): (f64, f64),
-    (y0, y1): (f64, f64),
-    whole_x: bool,
+    extent: Extent,
     legend: &[LegendEntry],
     body: impl FnOnce(&mut Chart) -> Result<(), BoxedError>,
 ) -> Result<(), Error> {
+    let Extent {
+        x: (x0, x1),
+        y: (y0, y1),
+        whole_x,
+    } = extent;
     register();
     let tmp = path.with_extension("tmp.png");
     let font = ("sans-serif", LABEL_FONT).into_font();
@@ -173,22 +214,11 @@ pub fn line_chart(
     y_label: &str,
     series: &[Series],
 ) -> Result<(), Error> {
-    let pts = series.iter().flat_map(|s| s.points.iter());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for &(x, y) in pts {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    if x0 > x1 {
-        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
-    }
-    if x1 - x0 < 1e-9 {
-        x1 = x0 + 1.0;
-    }
-    let pad = ((y1 - y0) * 0.05).max(1e-3);
-    let whole_x = whole(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let extent = Extent::of(
+        series.iter().flat_map(|s| s.points.iter().copied()),
+        &[],
+        None,
+    );
     let legend: Vec<LegendEntry> = if series.len() > 1 {
         series
             .iter()
@@ -202,22 +232,13 @@ pub fn line_chart(
     } else {
         Vec::new()
     };
-    draw(
-        path,
-        title,
-        (x_label, y_label),
-        (x0, x1),
-        (y0 - pad, y1 + pad),
-        whole_x,
-        &legend,
-        |chart| {
-            for (i, s) in series.iter().enumerate() {
-                let c = COLOURS[i % COLOURS.len()];
-                chart.draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))?;
-            }
-            Ok(())
-        },
-    )
+    draw(path, title, (x_label, y_label), extent, &legend, |chart| {
+        for (i, s) in series.iter().enumerate() {
+            let c = COLOURS[i % COLOURS.len()];
+            chart.draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))?;
+        }
+        Ok(())
+    })
 }
 
 /// One method's curve over seeds: the mean, and the band from the worst to the best seed.
@@ -237,28 +258,15 @@ pub fn band_chart(
     bands: &[Band],
     levels: &[(&str, f64)],
 ) -> Result<(), Error> {
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, 0.0f64, f64::MIN);
-    for &(x, _, lo, hi) in bands.iter().flat_map(|b| b.points.iter()) {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(lo);
-        y1 = y1.max(hi);
-    }
-    for &(_, y) in levels {
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    if x0 > x1 {
-        (x0, x1) = (0.0, 1.0);
-    }
-    if y0 > y1 {
-        (y0, y1) = (0.0, 1.0);
-    }
-    if x1 - x0 < 1e-9 {
-        x1 = x0 + 1.0;
-    }
-    let pad = ((y1 - y0) * 0.05).max(1e-3);
-    let whole_x = whole(bands.iter().flat_map(|b| b.points.iter().map(|p| p.0)));
+    let heights: Vec<f64> = levels.iter().map(|l| l.1).collect();
+    let spans = bands.iter().flat_map(|b| b.points.iter());
+    // From 0 up: a fitness band is read against zero.
+    let extent = Extent::of(
+        spans.flat_map(|p| [(p.0, p.2), (p.0, p.3)]),
+        &heights,
+        Some(0.0),
+    );
+    let (x0, x1) = extent.x;
     let mut legend: Vec<LegendEntry> = bands
         .iter()
         .enumerate()
@@ -278,42 +286,30 @@ pub fn band_chart(
                 dashed: true,
             }),
     );
-    draw(
-        path,
-        title,
-        (x_label, y_label),
-        (x0, x1),
-        (y0 - pad, y1 + pad),
-        whole_x,
-        &legend,
-        |chart| {
-            for (i, b) in bands.iter().enumerate() {
-                let c = COLOURS[i % COLOURS.len()];
-                let mut outline: Vec<(f64, f64)> = b.points.iter().map(|p| (p.0, p.3)).collect();
-                outline.extend(b.points.iter().rev().map(|p| (p.0, p.2)));
-                if outline.len() >= 3 {
-                    chart.draw_series(std::iter::once(Polygon::new(
-                        outline,
-                        c.mix(0.18).filled(),
-                    )))?;
-                }
-                chart.draw_series(LineSeries::new(
-                    b.points.iter().map(|p| (p.0, p.1)),
-                    c.stroke_width(2),
-                ))?;
+    draw(path, title, (x_label, y_label), extent, &legend, |chart| {
+        for (i, b) in bands.iter().enumerate() {
+            let c = COLOURS[i % COLOURS.len()];
+            let mut outline: Vec<(f64, f64)> = b.points.iter().map(|p| (p.0, p.3)).collect();
+            outline.extend(b.points.iter().rev().map(|p| (p.0, p.2)));
+            if outline.len() >= 3 {
+                chart.draw_series(std::iter::once(Polygon::new(outline, c.mix(0.18).filled())))?;
             }
-            for (i, &(_, y)) in levels.iter().enumerate() {
-                let c = LEVEL_COLOURS[i % LEVEL_COLOURS.len()];
-                chart.draw_series(DashedLineSeries::new(
-                    [(x0, y), (x1, y)],
-                    8,
-                    5,
-                    c.stroke_width(2),
-                ))?;
-            }
-            Ok(())
-        },
-    )
+            chart.draw_series(LineSeries::new(
+                b.points.iter().map(|p| (p.0, p.1)),
+                c.stroke_width(2),
+            ))?;
+        }
+        for (i, &(_, y)) in levels.iter().enumerate() {
+            let c = LEVEL_COLOURS[i % LEVEL_COLOURS.len()];
+            chart.draw_series(DashedLineSeries::new(
+                [(x0, y), (x1, y)],
+                8,
+                5,
+                c.stroke_width(2),
+            ))?;
+        }
+        Ok(())
+    })
 }
 
 #[cfg(test)]

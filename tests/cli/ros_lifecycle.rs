@@ -119,12 +119,7 @@ fn train_publishes_its_progress_on_ros() {
     let cfg = dir.join("tiny.toml");
     std::fs::write(&cfg, crate::train::TINY).unwrap();
     let domain = crate::domain::lease();
-    let ctx = nodes::DdsSettings {
-        domain_id: domain.id(),
-        range: nodes::DiscoveryRange::Localhost,
-    }
-    .context()
-    .unwrap();
+    let ctx = domain.context();
     let mut node = nodes::topics::new_node(&ctx, "/", "progress_probe").unwrap();
     let sub =
         nodes::topics::subscription::<TrainingProgress>(&mut node, nodes::topics::LEARNER_PROGRESS)
@@ -196,12 +191,7 @@ fn record_takes_the_named_topics_skips_unknown_types_and_finishes_on_sigint() {
     let dir = common::temp_dir("record-topics");
     let bag = dir.join("bag");
     let domain = crate::domain::lease();
-    let ctx = nodes::DdsSettings {
-        domain_id: domain.id(),
-        range: nodes::DiscoveryRange::Localhost,
-    }
-    .context()
-    .unwrap();
+    let ctx = domain.context();
     let mut node = nodes::topics::new_node(&ctx, "/", "record_probe").unwrap();
     let progress =
         nodes::topics::publisher::<TrainingProgress>(&mut node, nodes::topics::LEARNER_PROGRESS)

@@ -30,6 +30,16 @@ impl Domain {
     pub fn env(&self) -> String {
         self.id.to_string()
     }
+
+    /// A ros2-client context on this domain, on loopback only.
+    pub fn context(&self) -> ros2_client::Context {
+        nodes::DdsSettings {
+            domain_id: self.id,
+            range: nodes::DiscoveryRange::Localhost,
+        }
+        .context()
+        .unwrap()
+    }
 }
 
 /// The lock of `id`, if no one (this process included) holds it.

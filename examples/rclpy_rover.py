@@ -15,9 +15,19 @@ answer. The same exchange over Cyclone DDS, without rclpy, is what the test suit
 """
 
 import math
+import os
+import pathlib
 
-import rclpy
-from rclpy.node import Node
+# Fast DDS (rclpy's default middleware) on loopback only, unless the user chose a profile: the
+# repository's profile pins 127.0.0.1, no multicast. ROS_AUTOMATIC_DISCOVERY_RANGE stays unset
+# for it: with it set, Fast DDS opens sockets on every interface.
+os.environ.setdefault(
+    "FASTRTPS_DEFAULT_PROFILES_FILE",
+    str(pathlib.Path(__file__).resolve().parent.parent / "ros" / "fastdds_loopback.xml"),
+)
+
+import rclpy  # noqa: E402 (after the profile is chosen)
+from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from mcaa_msgs.msg import AgentAction, AgentObservation, EnvState

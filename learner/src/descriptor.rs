@@ -58,8 +58,9 @@ pub fn island_rollout(
     let mut reward = 0.0f64;
     let mut prev_x = batch.agents(s).x.clone();
     let mut prev_y = batch.agents(s).y.clone();
+    let mut memory = Vec::new();
     for t in 0..steps {
-        policy.act_all(&batch, &out, &mut actions[s], &mut scratch);
+        policy.act_all(&batch, &out, &mut memory, &mut actions[s], &mut scratch);
         for r in 0..rows {
             if !batch.agents(s).active[r] {
                 actions[s][r * ACTION_DIM..(r + 1) * ACTION_DIM].fill(0.0);

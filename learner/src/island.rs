@@ -8,7 +8,6 @@ use crate::descriptor::island_rollout;
 use crate::parallel::par_map;
 use crate::pca::Pca;
 use env_sim::{Scenario, Species};
-use policies::PolicySpec;
 use policies::operators::mutate;
 use policies::{Critic, Noise, Partners, Policy, PpoTrainer};
 use serde::{Deserialize, Serialize};
@@ -145,9 +144,10 @@ impl Island {
         let single =
             s == Species::Comms && !cfg.islands.comms_qd && cfg.islands.search == Search::Qd;
         let n = if single { 1 } else { cfg.islands.population };
-        let spec = PolicySpec::for_scenario(scenario, s, &cfg.ppo.hidden)
-            .with_features(cfg.ppo.features)
-            .with_slot_input(cfg.ppo.slot_input.contains(&s));
+        let spec = cfg
+            .ppo
+            .new_spec(scenario, s)
+            .expect("a config checked against its scenario");
         let policies: Vec<Policy> = (0..n)
             .map(|_| {
                 let mut p = Policy::new(spec.clone(), &mut noise);

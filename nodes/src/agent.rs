@@ -51,6 +51,9 @@ struct SlotNode {
     /// The last step answered and the action sent, so a repeated observation gets the same
     /// answer without recomputing it.
     last: Option<(u32, Vec<f32>)>,
+    /// What the policy remembers of this agent's episode (if it reads any memory): started
+    /// again by each step-0 observation and by the end of an episode.
+    memory: policies::AgentMemory,
 }
 
 /// The slots of one bundle served on one thread.
@@ -113,6 +116,7 @@ impl AgentHost {
                 obs,
                 act,
                 last: None,
+                memory: policies::AgentMemory::default(),
             });
         }
         Ok(AgentHost {
@@ -190,6 +194,7 @@ impl AgentHost {
         let slot = &mut self.slots[k];
         if obs.done {
             slot.last = None;
+            slot.memory.reset();
             return;
         }
         if obs.agent_id != slot.agent_id {
@@ -198,7 +203,13 @@ impl AgentHost {
         }
         let data = match &slot.last {
             Some((step, a)) if *step == obs.step => a.clone(),
-            _ => match self.policies[slot.policy].act(&obs.data, slot.slot, &mut self.scratch) {
+            _ => match self.policies[slot.policy].act(
+                &obs.data,
+                slot.slot,
+                obs.step,
+                &mut slot.memory,
+                &mut self.scratch,
+            ) {
                 Ok(a) => a,
                 Err(e) => {
                     // Never act on part of an observation: no answer, the simulator times out.

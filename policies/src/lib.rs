@@ -54,6 +54,7 @@ mod candle_net;
 #[cfg(feature = "train")]
 mod curiosity;
 mod error;
+mod memory;
 mod mlp;
 mod noise;
 pub mod operators;
@@ -66,6 +67,7 @@ pub use bundle::{BundleError, TeamBundle};
 #[cfg(feature = "train")]
 pub use candle_net::TrainableMlp;
 pub use error::{Error, ObsLengthError};
+pub use memory::{AgentMemory, Memory, MemoryFeature, TRAIL_DIM, TRAIL_HERE, TRAIL_NEAR};
 pub use mlp::{Features, InputMap, Mlp, Scratch};
 pub use noise::Noise;
 pub use policy::{Critic, DEFAULT_HIDDEN, Policy, PolicySpec, SlotIndex};

@@ -1,6 +1,7 @@
 //! The Gaussian MLP policy of one species, and its critic.
 
 pub use crate::error::ObsLengthError;
+use crate::memory::{AgentMemory, Memory};
 use crate::mlp::{Features, InputMap, Mlp, Scratch};
 use crate::noise::Noise;
 use env_sim::{ACTION_DIM, EnvBatch, Scenario, Species, StepOutput};
@@ -26,6 +27,10 @@ pub struct PolicySpec {
     /// before it, which had none).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub slot_input: bool,
+    /// What the network reads of the agent's own history after the observation and the slot
+    /// code ([`Memory`]; absent in bundles and checkpoints before it, which read none).
+    #[serde(default, skip_serializing_if = "Memory::is_empty")]
+    pub memory: Memory,
 }
 
 /// Agent `index` of the `count` agents of one species in a team: agent ids `comms_0`, `comms_1`,
@@ -75,6 +80,7 @@ impl PolicySpec {
             high: s.action_high().to_vec(),
             features: Features::default(),
             slot_input: false,
+            memory: Memory::default(),
         }
     }
 
@@ -88,36 +94,76 @@ impl PolicySpec {
         self
     }
 
-    /// The width of a network input row: the observation, and the slot code if read.
-    pub fn input_dim(&self) -> usize {
-        self.obs_dim + self.slot_input as usize
+    pub fn with_memory(mut self, memory: Memory) -> PolicySpec {
+        self.memory = memory;
+        self
     }
 
-    /// Appends the network input row of one observation of an agent in `slot` to `out`: the
-    /// observation as it is, then the slot code if this policy reads it.
-    pub fn push_input(&self, obs: &[f32], slot: SlotIndex, out: &mut Vec<f32>) {
+    /// The width of a network input row: the observation, the slot code if read, then the
+    /// memory inputs.
+    pub fn input_dim(&self) -> usize {
+        self.obs_dim + self.slot_input as usize + self.memory_dim()
+    }
+
+    /// Appends the network input row of the observation `obs` of state `step` of an agent in
+    /// `slot` to `out`: the observation as it is, the slot code if this policy reads it, then
+    /// what `memory` (the agent's own) holds, if it reads any.
+    pub fn push_input(
+        &self,
+        obs: &[f32],
+        slot: SlotIndex,
+        step: u32,
+        memory: &mut AgentMemory,
+        out: &mut Vec<f32>,
+    ) {
         out.extend_from_slice(obs);
         if self.slot_input {
             out.push(slot.code());
         }
+        memory.push_inputs(self, step, obs, out);
     }
 
-    /// The input rows of agent rows `rows` of species `s` in `batch`, from `out`'s observations.
+    /// The input rows of agent rows `rows` of species `s` in `batch`, from `out`'s observations,
+    /// with `memory[row]` the memory of each row (unused when the policy reads none).
     pub fn gather_inputs(
         &self,
         batch: &EnvBatch,
         out: &StepOutput,
         rows: impl IntoIterator<Item = usize>,
+        memory: &mut [AgentMemory],
         buf: &mut Vec<f32>,
     ) {
         let s = self.species;
         let dim = batch.obs_dim(s);
         buf.clear();
         for row in rows {
-            buf.extend_from_slice(&out.obs[s][row * dim..(row + 1) * dim]);
-            if self.slot_input {
-                buf.push(SlotIndex::of_row(batch, s, row).code());
-            }
+            let obs = &out.obs[s][row * dim..(row + 1) * dim];
+            let slot = SlotIndex::of_row(batch, s, row);
+            self.push_input(obs, slot, batch.t(), &mut memory[row], buf);
+        }
+    }
+
+    /// Records in each row's memory what it saw and did: `actions` holds, row after row, the
+    /// actions of `rows` in order (nothing when the policy reads no memory).
+    pub fn record_rows(
+        &self,
+        batch: &EnvBatch,
+        out: &StepOutput,
+        rows: impl IntoIterator<Item = usize>,
+        actions: &[f32],
+        memory: &mut [AgentMemory],
+    ) {
+        if self.memory.is_empty() {
+            return;
+        }
+        let dim = batch.obs_dim(self.species);
+        let obs = &out.obs[self.species];
+        for (j, row) in rows.into_iter().enumerate() {
+            memory[row].record(
+                self,
+                &obs[row * dim..(row + 1) * dim],
+                &actions[j * ACTION_DIM..(j + 1) * ACTION_DIM],
+            );
         }
     }
 
@@ -224,12 +270,16 @@ impl Policy {
         scratch.means = means;
     }
 
-    /// The deterministic action of one observation of the agent in `slot`, refusing one of the
-    /// wrong length rather than acting on part of it: the entry point of an agent on a robot.
+    /// The deterministic action of the observation `obs` of state `step` of the agent in `slot`,
+    /// refusing one of the wrong length rather than acting on part of it: the entry point of an
+    /// agent on a robot. `memory` is the agent's own, kept from one call to the next (a step-0
+    /// observation starts it again); it records this step's observation and action.
     pub fn act(
         &self,
         obs: &[f32],
         slot: SlotIndex,
+        step: u32,
+        memory: &mut AgentMemory,
         scratch: &mut Scratch,
     ) -> Result<Vec<f32>, ObsLengthError> {
         if obs.len() != self.spec.obs_dim {
@@ -241,33 +291,48 @@ impl Policy {
         }
         let mut input = std::mem::take(&mut scratch.input);
         input.clear();
-        self.spec.push_input(obs, slot, &mut input);
+        self.spec.push_input(obs, slot, step, memory, &mut input);
         let mut action = vec![0.0; self.spec.act_dim];
         self.act_batch(&input, &mut action, scratch);
         scratch.input = input;
+        memory.record(&self.spec, obs, &action);
         Ok(action)
     }
 
     /// Deterministic actions of every agent row of this policy's species in `batch`, from
     /// `out`'s observations, written into `actions` (rows of [`ACTION_DIM`]): straight from the
-    /// observations, or through gathered input rows when the policy reads its slot.
+    /// observations, or through gathered input rows when the policy reads its slot or memory.
+    /// `memory` holds one memory per row (grown to the rows if short); the active rows record
+    /// their step in it.
     pub fn act_all(
         &self,
         batch: &EnvBatch,
         out: &StepOutput,
+        memory: &mut Vec<AgentMemory>,
         actions: &mut [f32],
         scratch: &mut Scratch,
     ) {
         let s = self.spec.species;
-        if !self.spec.slot_input {
+        if !self.spec.reads_beyond_observation() {
             self.act_batch(&out.obs[s], actions, scratch);
             return;
         }
+        let rows = batch.agent_count(s);
+        memory.resize_with(rows, AgentMemory::default);
         let mut input = std::mem::take(&mut scratch.input);
         self.spec
-            .gather_inputs(batch, out, 0..batch.agent_count(s), &mut input);
+            .gather_inputs(batch, out, 0..rows, memory, &mut input);
         self.act_batch(&input, actions, scratch);
         scratch.input = input;
+        let active = &batch.agents(s).active;
+        for r in (0..rows).filter(|&r| active[r]) {
+            let dim = batch.obs_dim(s);
+            memory[r].record(
+                &self.spec,
+                &out.obs[s][r * dim..(r + 1) * dim],
+                &actions[r * ACTION_DIM..(r + 1) * ACTION_DIM],
+            );
+        }
     }
 
     /// log N(u; mean, exp(log_std)) summed over the action components.

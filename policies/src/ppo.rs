@@ -82,9 +82,7 @@ impl PpoTrainer {
         seed: u64,
     ) -> Result<PpoTrainer, Error> {
         let mut noise = Noise::new(seed);
-        let spec = PolicySpec::for_scenario(scenario, s, &cfg.hidden)
-            .with_features(cfg.features)
-            .with_slot_input(cfg.slot_input.contains(&s));
+        let spec = cfg.new_spec(scenario, s)?;
         let policy = Policy::new(spec.clone(), &mut noise);
         let critic = Critic::new(&spec, cfg.critic_time, &mut noise);
         PpoTrainer::with_policy(scenario, policy, Some(critic), cfg, noise.fork())
@@ -115,7 +113,8 @@ impl PpoTrainer {
         let s = policy.spec.species;
         let want = PolicySpec::for_scenario(scenario, s, &policy.spec.hidden)
             .with_features(policy.spec.features)
-            .with_slot_input(policy.spec.slot_input);
+            .with_slot_input(policy.spec.slot_input)
+            .with_memory(crate::Memory::new(&policy.spec.memory.features, scenario));
         if want != policy.spec {
             return Err(Error::IslandSpec {
                 policy: Box::new(policy.spec),

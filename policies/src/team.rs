@@ -1,6 +1,7 @@
 //! Running a team of frozen policies over an `EnvBatch`: every agent row of every episode is
 //! mapped to one policy, and each policy runs over the rows it drives.
 
+use crate::memory::AgentMemory;
 use crate::mlp::Scratch;
 use crate::policy::Policy;
 use env_sim::scripted::TeamPolicy;
@@ -17,6 +18,9 @@ pub struct TeamController {
     groups: Vec<Vec<usize>>,
     obs: Vec<f32>,
     act: Vec<f32>,
+    /// For each species, the memory of each agent row (for policies that read one; a step-0
+    /// observation starts it again).
+    memory: PerSpecies<Vec<AgentMemory>>,
 }
 
 impl TeamController {
@@ -35,6 +39,7 @@ impl TeamController {
             groups: Vec::new(),
             obs: Vec::new(),
             act: Vec::new(),
+            memory: PerSpecies::from_fn(|_| Vec::new()),
         }
     }
 
@@ -50,6 +55,8 @@ impl TeamController {
             for g in groups.iter_mut() {
                 g.clear();
             }
+            let memory = &mut self.memory[s];
+            memory.resize_with(self.assignment[s].len(), AgentMemory::default);
             for (row, &p) in self.assignment[s].iter().enumerate() {
                 if batch.agents(s).active[row] {
                     groups[p].push(row);
@@ -63,11 +70,14 @@ impl TeamController {
                 }
                 let policy = &self.policies[p];
                 self.act.resize(rows.len() * ACTION_DIM, 0.0);
-                if policy.spec.slot_input {
+                if policy.spec.reads_beyond_observation() {
                     policy
                         .spec
-                        .gather_inputs(batch, out, rows.iter().copied(), &mut self.obs);
+                        .gather_inputs(batch, out, rows.iter().copied(), memory, &mut self.obs);
                     policy.act_batch(&self.obs, &mut self.act, &mut self.scratch);
+                    policy
+                        .spec
+                        .record_rows(batch, out, rows.iter().copied(), &self.act, memory);
                 } else {
                     // Straight from the observations: no copy of a drone's 903 values per row.
                     let (obs, dim) = (&out.obs[s], batch.obs_dim(s));

@@ -24,6 +24,12 @@ pub struct PpoConfig {
     /// each of n stations that start together to a place of its own. Empty, the default, is the
     /// paper's networks, which see the observation alone. Not in the paper.
     pub slot_input: Vec<Species>,
+    /// What new policies remember of their own history and read after the observation (and
+    /// the slot code): any of `clock`, `last-action`, `previous-sensors`, `trail` (see
+    /// [`MemoryFeature`](crate::MemoryFeature)). Each agent computes them from its own
+    /// observations and actions alone, reset each episode, in every path that runs the policy.
+    /// Empty is the paper's networks, which see the observation alone. Not in the paper.
+    pub memory: Vec<crate::MemoryFeature>,
     /// Rewards divided by a running estimate of the standard deviation of the discounted
     /// return before GAE, so that the value loss and the learning rate mean the same on every
     /// species and scenario (dense rewards reach 30 per step on timed POIs). Not in the paper.
@@ -75,6 +81,7 @@ impl Default for PpoConfig {
             value_coef: 0.5,
             features: crate::mlp::Features::Log1pSensors,
             slot_input: Vec::new(),
+            memory: Vec::new(),
             scale_rewards: true,
             reward: RewardKind::Increment,
             // docs/LEARNER.md's islands: 4 copies per update. One default for every reader: a
@@ -89,6 +96,28 @@ impl Default for PpoConfig {
 }
 
 impl PpoConfig {
+    /// The spec of a new policy of species `s` of `scenario` under this config: its feature map,
+    /// slot code and memory. Refuses a memory the scenario cannot give (`trail` without the own
+    /// position).
+    pub fn new_spec(
+        &self,
+        scenario: &env_sim::Scenario,
+        s: Species,
+    ) -> Result<crate::PolicySpec, crate::Error> {
+        if let Some(reason) = crate::Memory::refusal(&self.memory, scenario) {
+            return Err(crate::Error::Config {
+                field: "memory".into(),
+                reason,
+            });
+        }
+        Ok(
+            crate::PolicySpec::for_scenario(scenario, s, &self.hidden)
+                .with_features(self.features)
+                .with_slot_input(self.slot_input.contains(&s))
+                .with_memory(crate::Memory::new(&self.memory, scenario)),
+        )
+    }
+
     /// (field, reason) of the first bad value.
     pub fn validate(&self) -> Result<(), (String, String)> {
         let unit = |f: &str, v: f32| {

@@ -104,8 +104,9 @@ pub fn evaluate_reward(
     let mut scratch = Scratch::default();
     let rows = batch.agent_count(s);
     let mut sum = 0.0f64;
+    let mut memory = Vec::new();
     while !batch.is_done() {
-        policy.act_all(&batch, &out, &mut actions[s], &mut scratch);
+        policy.act_all(&batch, &out, &mut memory, &mut actions[s], &mut scratch);
         for r in 0..rows {
             if !batch.agents(s).active[r] {
                 actions[s][r * ACTION_DIM..(r + 1) * ACTION_DIM].fill(0.0);

@@ -7,6 +7,7 @@
 use super::PpoTrainer;
 use super::update::{Trajectories, gae};
 use crate::Error;
+use crate::memory::AgentMemory;
 use crate::policy::SlotIndex;
 use env_sim::ACTION_DIM;
 
@@ -39,6 +40,9 @@ impl PpoTrainer {
         let map = self.policy.spec.input_map();
         let mut live: Vec<usize> = Vec::with_capacity(rows);
         let mut live_obs: Vec<f32> = Vec::with_capacity(rows * dim);
+        // Each row's own memory, for a policy that reads one; it records the sampled action, the
+        // one the agent sent.
+        let mut memory = vec![AgentMemory::default(); rows];
         let mut means: Vec<f32> = Vec::with_capacity(rows * a);
         let mut values: Vec<f32> = Vec::with_capacity(rows);
         // With `critic_time`: the critic's rows (the inputs, then t / T) and, per sample, the
@@ -58,6 +62,8 @@ impl PpoTrainer {
                     self.policy.spec.push_input(
                         &out.obs[s][r * obs_dim..(r + 1) * obs_dim],
                         SlotIndex::of_row(&self.batch, s, r),
+                        t as u32,
+                        &mut memory[r],
                         &mut live_obs,
                     );
                 } else {
@@ -104,6 +110,11 @@ impl PpoTrainer {
                 }
                 logp[k] = self.policy.log_prob(mean, u);
                 self.policy.squash(u, &mut actions[s][r * a..(r + 1) * a]);
+                memory[r].record(
+                    &self.policy.spec,
+                    &out.obs[s][r * obs_dim..(r + 1) * obs_dim],
+                    &actions[s][r * a..(r + 1) * a],
+                );
                 valid[k] = true;
             }
             if let Some(p) = &mut self.partners {

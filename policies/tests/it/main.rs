@@ -3,5 +3,6 @@
 
 mod bundle;
 mod forward;
+mod memory;
 mod ppo;
 mod slots;

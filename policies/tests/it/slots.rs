@@ -114,6 +114,8 @@ fn a_slot_reading_team_acts_alone_as_in_a_batch() {
             .act(
                 obs(r),
                 SlotIndex::of_row(&batch, Species::Comms, r),
+                0,
+                &mut Default::default(),
                 &mut scratch,
             )
             .unwrap();
@@ -129,6 +131,8 @@ fn a_slot_reading_team_acts_alone_as_in_a_batch() {
             .act(
                 obs(0),
                 SlotIndex { index, count: 4 },
+                0,
+                &mut Default::default(),
                 &mut Scratch::default(),
             )
             .unwrap()

@@ -1,0 +1,273 @@
+//! Agent memory: inputs a policy may read beyond its observation, each computed by the agent from
+//! its own history alone (its earlier observations and actions, reset at each episode) and the
+//! scenario's constants. The rules of the domain are unchanged: this is what the `greedy` script
+//! already uses (a clock, its last readings, where it has been), given to a network.
+//!
+//! One [`AgentMemory`] per agent holds that history. Every path that runs a policy (the PPO
+//! rollout, the island and mainland evaluations, `simulate --bundle`, the ROS agent node) keeps
+//! one per agent and calls the same two functions, so an agent's inputs are the same bits in
+//! each: [`AgentMemory::push_inputs`] before acting on the observation of a step, and
+//! [`AgentMemory::record`] with the action it then sent.
+//!
+//! The features ([`MemoryFeature`]), appended after the observation (and the slot code), each
+//! in [0, 1] before the policy's input map:
+//! - `clock`: t / T, the fraction of the episode gone (one input). The energy budget, the timed
+//!   POIs' value and the stations' schedule all run on it.
+//! - `last-action`: the action the agent sent on the previous state, each component scaled from
+//!   its range onto [0, 1] (three inputs; zeros at t = 0). A rover's observation radius and a
+//!   drone's height are their last action, which no observation holds.
+//! - `previous-sensors`: the sensor channels of the previous observation (none sensed at t = 0), so
+//!   that two readings locate what one cannot. Rovers and comms only: a drone's camera is 900
+//!   values, which would double its network for little.
+//! - `trail`: where the agent has been, seen from where it is: of its earlier positions, how
+//!   many lie within [`TRAIL_HERE`] of it, and how many in each quadrant out to [`TRAIL_NEAR`],
+//!   each count n read as 1 - 0.8^n (five inputs). A rover that has stood on a spot has served
+//!   what is there; this is the memory that lets it pass on. Needs the own position in the
+//!   observation (`observe_position`).
+
+use crate::mlp::{Features, log1p};
+use crate::policy::PolicySpec;
+use env_sim::{ACTION_DIM, Scenario, Species, quadrant};
+use serde::{Deserialize, Serialize};
+
+/// One memory input group ([`Memory::features`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MemoryFeature {
+    Clock,
+    LastAction,
+    PreviousSensors,
+    Trail,
+}
+
+impl MemoryFeature {
+    pub const ALL: [MemoryFeature; 4] = [
+        MemoryFeature::Clock,
+        MemoryFeature::LastAction,
+        MemoryFeature::PreviousSensors,
+        MemoryFeature::Trail,
+    ];
+
+    /// Its name in configs and bundles.
+    pub fn name(self) -> &'static str {
+        match self {
+            MemoryFeature::Clock => "clock",
+            MemoryFeature::LastAction => "last-action",
+            MemoryFeature::PreviousSensors => "previous-sensors",
+            MemoryFeature::Trail => "trail",
+        }
+    }
+}
+
+/// Earlier positions within this distance of the agent count as "here" in the trail: about one
+/// step of travel (a step moves at most 2 * sqrt(2)).
+pub const TRAIL_HERE: f32 = 2.0;
+/// Earlier positions beyond [`TRAIL_HERE`] and within this distance count in their quadrant:
+/// a rover's widest observation radius.
+pub const TRAIL_NEAR: f32 = 10.0;
+/// Trail inputs: here, then the four quadrants (NE, NW, SW, SE, as the sensors).
+pub const TRAIL_DIM: usize = 5;
+
+/// What a policy remembers: the feature groups it reads and the scenario's constants they
+/// need. Part of a policy's interface, so a bundle records it; empty (the default, and every
+/// bundle before it) reads none.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Memory {
+    /// Sorted, without repeats.
+    pub features: Vec<MemoryFeature>,
+    /// Steps per episode, T, the clock divides by.
+    #[serde(default)]
+    pub steps: u32,
+    /// World width and height, which turn the observed position (x / W, y / H) back into
+    /// distances for the trail.
+    #[serde(default)]
+    pub world: [f32; 2],
+}
+
+impl Memory {
+    /// The memory of `features` (in any order) under `scenario`'s constants; none, the default,
+    /// when `features` is empty (whatever the scenario, so that specs without memory compare
+    /// equal across scenarios and through a bundle).
+    pub fn new(features: &[MemoryFeature], scenario: &Scenario) -> Memory {
+        if features.is_empty() {
+            return Memory::default();
+        }
+        let mut features = features.to_vec();
+        features.sort();
+        features.dedup();
+        Memory {
+            features,
+            steps: scenario.steps,
+            world: [scenario.world.width, scenario.world.height],
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.features.is_empty()
+    }
+
+    pub fn reads(&self, f: MemoryFeature) -> bool {
+        self.features.contains(&f)
+    }
+
+    /// Why `features` cannot be read by species `s` of `scenario`, if they cannot.
+    pub fn refusal(features: &[MemoryFeature], scenario: &Scenario) -> Option<String> {
+        if features.contains(&MemoryFeature::Trail) && !scenario.observe_position {
+            return Some(format!(
+                "`trail` needs the own position, and scenario `{}` does not observe it (observe_position = false)",
+                scenario.name
+            ));
+        }
+        None
+    }
+}
+
+/// The sensor channels a species' `previous-sensors` memory repeats (none for drones).
+fn remembered_sensors(spec: &PolicySpec) -> usize {
+    match spec.species {
+        Species::Drone => 0,
+        _ => spec.input_map().sensors,
+    }
+}
+
+impl PolicySpec {
+    /// How many inputs the memory adds after the observation and the slot code.
+    pub fn memory_dim(&self) -> usize {
+        self.memory
+            .features
+            .iter()
+            .map(|f| match f {
+                MemoryFeature::Clock => 1,
+                MemoryFeature::LastAction => ACTION_DIM,
+                MemoryFeature::PreviousSensors => remembered_sensors(self),
+                MemoryFeature::Trail => TRAIL_DIM,
+            })
+            .sum()
+    }
+
+    /// Whether the network reads anything beyond the observation, so that its input rows are
+    /// built ([`PolicySpec::push_input`]) rather than read where the observations lie.
+    pub fn reads_beyond_observation(&self) -> bool {
+        self.slot_input || !self.memory.is_empty()
+    }
+}
+
+/// One agent's history, as its memory features need it. Starts empty; a step-0 observation
+/// starts it again, so one memory serves an agent across episodes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AgentMemory {
+    /// Whether anything was recorded since the episode began.
+    started: bool,
+    last_action: [f32; ACTION_DIM],
+    /// The previous observation's sensors, stored as the value whose network input is
+    /// log(1 + density) (see [`AgentMemory::record`]).
+    previous: Vec<f32>,
+    /// Earlier positions, in world units, oldest first.
+    trail: Vec<[f32; 2]>,
+}
+
+impl AgentMemory {
+    /// Forgets the episode: what a new one starts from.
+    pub fn reset(&mut self) {
+        self.started = false;
+        self.last_action = [0.0; ACTION_DIM];
+        self.previous.clear();
+        self.trail.clear();
+    }
+
+    /// Appends the memory inputs of `spec` for the observation `obs` of state `step` to `out`
+    /// (nothing when `spec` reads no memory). A step-0 observation forgets the last episode
+    /// first.
+    pub fn push_inputs(&mut self, spec: &PolicySpec, step: u32, obs: &[f32], out: &mut Vec<f32>) {
+        let m = &spec.memory;
+        if m.is_empty() {
+            return;
+        }
+        if step == 0 {
+            self.reset();
+        }
+        for f in &m.features {
+            match f {
+                MemoryFeature::Clock => out.push(step as f32 / m.steps.max(1) as f32),
+                MemoryFeature::LastAction => {
+                    for c in 0..ACTION_DIM {
+                        let (lo, hi) = (spec.low[c], spec.high[c]);
+                        let v = if self.started {
+                            ((self.last_action[c] - lo) / (hi - lo)).clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        out.push(v);
+                    }
+                }
+                MemoryFeature::PreviousSensors => {
+                    let n = remembered_sensors(spec);
+                    if self.started && self.previous.len() == n {
+                        out.extend_from_slice(&self.previous);
+                    } else {
+                        // Nothing sensed yet: the stored form of zero densities.
+                        out.extend(std::iter::repeat_n(remembered(spec.features, 0.0), n));
+                    }
+                }
+                MemoryFeature::Trail => {
+                    let here = position(spec, obs);
+                    let mut counts = [0u32; TRAIL_DIM];
+                    for p in &self.trail {
+                        let (dx, dy) = (p[0] - here[0], p[1] - here[1]);
+                        let d2 = dx * dx + dy * dy;
+                        if d2 <= TRAIL_HERE * TRAIL_HERE {
+                            counts[0] += 1;
+                        } else if d2 <= TRAIL_NEAR * TRAIL_NEAR {
+                            counts[1 + quadrant(dx, dy)] += 1;
+                        }
+                    }
+                    out.extend(counts.iter().map(|&n| 1.0 - 0.8f32.powi(n as i32)));
+                }
+            }
+        }
+    }
+
+    /// The agent saw `obs` and sent `action`: what its next inputs remember.
+    pub fn record(&mut self, spec: &PolicySpec, obs: &[f32], action: &[f32]) {
+        let m = &spec.memory;
+        if m.is_empty() {
+            return;
+        }
+        self.started = true;
+        if m.reads(MemoryFeature::LastAction) {
+            self.last_action.copy_from_slice(&action[..ACTION_DIM]);
+        }
+        if m.reads(MemoryFeature::PreviousSensors) {
+            let n = remembered_sensors(spec);
+            self.previous.clear();
+            // Stored so that the input map gives the network log(1 + density), as it does for
+            // the current sensors: the map reads inputs past the observation as state.
+            self.previous
+                .extend(obs[..n].iter().map(|&v| remembered(spec.features, v)));
+        }
+        if m.reads(MemoryFeature::Trail) {
+            self.trail.push(position(spec, obs));
+        }
+    }
+}
+
+/// A sensor value `v` as the previous-sensors memory stores it: the value whose network input
+/// under `features` is log(1 + v), as the current sensors' is (the input map reads inputs past
+/// the observation as state: `2x - 1` under `log1p-sensors`, `log(1 + x)` under `log1p`).
+fn remembered(features: Features, v: f32) -> f32 {
+    match features {
+        Features::Log1p => v,
+        Features::Log1pSensors => 0.5 * (log1p(v) + 1.0),
+    }
+}
+
+/// The own position in world units, from an observation ending with (x / W, y / H).
+fn position(spec: &PolicySpec, obs: &[f32]) -> [f32; 2] {
+    let n = obs.len();
+    let [w, h] = spec.memory.world;
+    // Sensors, the energy fraction, then the position: an observation without it has none.
+    if n < spec.input_map().sensors + 3 {
+        return [0.0, 0.0];
+    }
+    [obs[n - 2] * w, obs[n - 1] * h]
+}

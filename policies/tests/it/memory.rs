@@ -1,0 +1,206 @@
+//! Agent memory (`ppo.memory`): each feature against a hand-computed history, a memory-reading
+//! team's actions the same in a batch, through `act_all` and one agent at a time (a robot's agent
+//! node) over whole episodes, and bundles that record what their policies remember.
+
+use env_sim::{EnvBatch, PerSpecies, Scenario, Species, TeamSpec};
+use policies::{
+    AgentMemory, DEFAULT_HIDDEN, Memory, MemoryFeature, Noise, Policy, PolicySpec, Scratch,
+    SlotIndex, TeamBundle, TeamController,
+};
+
+fn rover_spec(scenario: &Scenario, features: &[MemoryFeature]) -> PolicySpec {
+    PolicySpec::for_scenario(scenario, Species::Rover, &DEFAULT_HIDDEN)
+        .with_features(policies::Features::Log1pSensors)
+        .with_memory(Memory::new(features, scenario))
+}
+
+/// A rover observation of `loose`: quadrant densities (24), energy, then x / W, y / H.
+fn obs(density0: f32, x: f32, y: f32) -> Vec<f32> {
+    let mut o = vec![0.0f32; 27];
+    o[0] = density0;
+    o[24] = 0.5;
+    o[25] = x / 50.0;
+    o[26] = y / 50.0;
+    o
+}
+
+#[test]
+fn each_memory_feature_is_what_the_agent_saw_and_did() {
+    let scenario = Scenario::load("loose").unwrap();
+    let spec = rover_spec(&scenario, &MemoryFeature::ALL);
+    // 27 observed, clock 1, last action 3, previous sensors 24, trail 5.
+    assert_eq!(spec.memory_dim(), 1 + 3 + 24 + 5);
+    assert_eq!(spec.input_dim(), 27 + 33);
+    let mut m = AgentMemory::default();
+    let inputs = |m: &mut AgentMemory, step: u32, o: &[f32]| {
+        let mut v = Vec::new();
+        m.push_inputs(&spec, step, o, &mut v);
+        v
+    };
+
+    // State 0: clock 0, nothing remembered: no last action (0, the low end), no densities
+    // sensed (0.5, the stored form of a zero density: the network reads log(1 + 0)), no trail.
+    let nothing: Vec<f32> = [vec![0.0; 4], vec![0.5; 24], vec![0.0; 5]].concat();
+    let o0 = obs(2.0, 20.0, 20.0);
+    let v = inputs(&mut m, 0, &o0);
+    assert_eq!(v, nothing);
+    // Rover actions: dx, dy in [-2, 2], radius in [3, 10].
+    m.record(&spec, &o0, &[1.0, -2.0, 6.5]);
+
+    // State 1, one step east (21, 20): its last action scaled onto [0, 1], the density it read
+    // on state 0 (stored so that the input map gives log(1 + 2)), and state 0's position
+    // 1 away: "here".
+    let o1 = obs(0.0, 21.0, 20.0);
+    let v = inputs(&mut m, 1, &o1);
+    assert_eq!(v[0], 1.0 / 60.0);
+    assert_eq!(&v[1..4], &[0.75, 0.0, 0.5]);
+    assert!((v[4] - 0.5 * (3f32.ln() + 1.0)).abs() < 1e-6, "{}", v[4]);
+    assert!(v[5..28].iter().all(|&x| x == 0.5));
+    // One visit reads 1 - 0.8.
+    assert_eq!(&v[28..], &[1.0 - 0.8f32, 0.0, 0.0, 0.0, 0.0]);
+    let input_map = spec.input_map();
+    // Through the input map (2x - 1 past the observation): the network reads log(1 + 2).
+    assert!((input_map.apply(27 + 4, v[4]) - 3f32.ln()).abs() < 1e-6);
+    m.record(&spec, &o1, &[0.0, 0.0, 3.0]);
+
+    // State 2 at (26, 24): state 0's (20, 20) and state 1's (21, 20) are 7.2 and 6.4 away to the
+    // south-west (quadrant 2), so two there, none here; the radius action 3 is the low end.
+    let o2 = obs(0.0, 26.0, 24.0);
+    let v = inputs(&mut m, 2, &o2);
+    assert_eq!(v[0], 2.0 / 60.0);
+    assert_eq!(&v[1..4], &[0.5, 0.5, 0.0]);
+    // State 1's sensors were all zero.
+    assert!(v[4..28].iter().all(|&x| x == 0.5 * (0.0 + 1.0)));
+    let two = 1.0 - 0.8f32 * 0.8;
+    assert_eq!(&v[28..], &[0.0, 0.0, 0.0, two, 0.0]);
+    m.record(&spec, &o2, &[0.0, 0.0, 3.0]);
+
+    // A far-away state counts nothing; a step-0 observation forgets the episode.
+    let v = inputs(&mut m, 3, &obs(0.0, 45.0, 45.0));
+    assert_eq!(&v[28..], &[0.0; 5]);
+    let v = inputs(&mut m, 0, &o2);
+    assert_eq!(v, nothing);
+}
+
+#[test]
+fn drones_remember_no_camera_and_features_come_in_one_order() {
+    let scenario = Scenario::load("loose").unwrap();
+    let drone = PolicySpec::for_scenario(&scenario, Species::Drone, &DEFAULT_HIDDEN)
+        .with_memory(Memory::new(&MemoryFeature::ALL, &scenario));
+    assert_eq!(drone.memory_dim(), 1 + 3 + 5);
+    let a = Memory::new(
+        &[MemoryFeature::Trail, MemoryFeature::Clock, MemoryFeature::Trail],
+        &scenario,
+    );
+    assert_eq!(a.features, [MemoryFeature::Clock, MemoryFeature::Trail]);
+    assert_eq!((a.steps, a.world), (60, [50.0, 50.0]));
+    // No memory is the default whatever the scenario, so memoryless specs compare equal.
+    assert_eq!(Memory::new(&[], &scenario), Memory::default());
+    let mut blind = scenario.clone();
+    blind.observe_position = false;
+    let why = Memory::refusal(&[MemoryFeature::Trail], &blind).unwrap();
+    assert!(why.contains("observe_position"), "{why}");
+    assert_eq!(Memory::refusal(&[MemoryFeature::Clock], &blind), None);
+}
+
+/// Random policies of every species reading every memory feature (stations their slot too),
+/// their heads scaled up so that what they remember moves what they do.
+pub fn remembering_policies(scenario: &Scenario, seed: u64) -> Vec<Policy> {
+    let mut noise = Noise::new(seed);
+    Species::ALL
+        .iter()
+        .map(|&s| {
+            let spec = PolicySpec::for_scenario(scenario, s, &DEFAULT_HIDDEN)
+                .with_features(policies::Features::Log1pSensors)
+                .with_slot_input(s == Species::Comms)
+                .with_memory(Memory::new(&MemoryFeature::ALL, scenario));
+            let mut p = Policy::new(spec, &mut noise);
+            for w in p.actor.layers.last_mut().unwrap().w.iter_mut() {
+                *w *= 30.0;
+            }
+            p
+        })
+        .collect()
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+/// Two episodes of different teams in one batch, played by the team controller: every agent's
+/// action on every state equals what its policy gives it alone with its own memory (the agent
+/// node's call), and what `act_all` gives its species' rows; the memory changes the actions.
+#[test]
+fn a_remembering_agent_acts_alone_as_in_a_batch_over_whole_episodes() {
+    let scenario = Scenario::load("loose").unwrap();
+    let policies = remembering_policies(&scenario, 5);
+    let teams = vec![TeamSpec::new(3, 1, 2), TeamSpec::new(2, 2, 3)];
+    let mut batch = EnvBatch::new(&scenario, teams).unwrap();
+    let assignment = PerSpecies::from_fn(|s| vec![s.index(); batch.agent_count(s)]);
+    let mut controller = TeamController::new(policies.clone(), assignment);
+    let mut out = batch.new_output();
+    let mut actions = batch.new_actions();
+    let mut alone: PerSpecies<Vec<AgentMemory>> =
+        PerSpecies::from_fn(|s| vec![AgentMemory::default(); batch.agent_count(s)]);
+    let mut all: PerSpecies<Vec<AgentMemory>> = PerSpecies::from_fn(|_| Vec::new());
+    let mut forgetful: PerSpecies<Vec<AgentMemory>> =
+        PerSpecies::from_fn(|s| vec![AgentMemory::default(); batch.agent_count(s)]);
+    let mut scratch = Scratch::default();
+    let mut differs = 0;
+    // Two rounds of the same seeds: the controller's memories must start again at state 0.
+    for round in 0..2 {
+        batch.reset(&[31, 32], &mut out).unwrap();
+        while !batch.is_done() {
+            let t = batch.t();
+            controller.act(&batch, &out, &mut actions);
+            for s in Species::ALL {
+                let p = &policies[s.index()];
+                let dim = batch.obs_dim(s);
+                let mut by_all = vec![0.0; batch.agent_count(s) * 3];
+                p.act_all(&batch, &out, &mut all[s], &mut by_all, &mut scratch);
+                for r in 0..batch.agent_count(s) {
+                    if !batch.agents(s).active[r] {
+                        continue;
+                    }
+                    let o = &out.obs[s][r * dim..(r + 1) * dim];
+                    let slot = SlotIndex::of_row(&batch, s, r);
+                    let a = p.act(o, slot, t, &mut alone[s][r], &mut scratch).unwrap();
+                    let got = &actions[s][r * 3..(r + 1) * 3];
+                    assert_eq!(bits(&a), bits(got), "round {round} state {t} {s} row {r}");
+                    assert_eq!(bits(&by_all[r * 3..(r + 1) * 3]), bits(got), "act_all");
+                    // The same agent with its memory wiped each step acts otherwise.
+                    forgetful[s][r].reset();
+                    let f = p.act(o, slot, t, &mut forgetful[s][r], &mut scratch).unwrap();
+                    differs += usize::from(t > 0 && bits(&f) != bits(got));
+                }
+            }
+            batch.step(&actions, &mut out);
+        }
+    }
+    assert!(differs > 100, "memory moved only {differs} actions");
+}
+
+#[test]
+fn a_bundle_records_what_its_policies_remember_and_old_bundles_read_none() {
+    let scenario = Scenario::load("loose").unwrap();
+    let policies = remembering_policies(&scenario, 9);
+    let team = TeamSpec::new(2, 1, 2);
+    let slots = PerSpecies::from_fn(|s| vec![s.index(); team.count(s)]);
+    let b = TeamBundle::new("loose", "memory", policies, slots).unwrap();
+    let again = TeamBundle::from_bytes(&b.to_bytes()).unwrap();
+    assert_eq!(again.policies, b.policies);
+    for p in &again.policies {
+        assert_eq!(p.spec.memory.features, MemoryFeature::ALL);
+        assert_eq!(p.spec.memory.steps, 60);
+    }
+    let json = serde_json::to_string(&again.meta).unwrap();
+    assert!(json.contains(r#""features":["clock","last-action","previous-sensors","trail"]"#), "{json}");
+    // A memoryless bundle writes no memory field, so its bytes are those of the bundles before
+    // it, which load as reading none.
+    let plain = TeamBundle::untrained(&scenario, team, 9);
+    let json = serde_json::to_string(&plain.meta).unwrap();
+    assert!(!json.contains("memory"), "{json}");
+    let old = TeamBundle::from_bytes(&plain.to_bytes()).unwrap();
+    assert!(old.policies.iter().all(|p| p.spec.memory.is_empty()));
+    assert!(!old.policies[0].spec.reads_beyond_observation());
+}

@@ -155,6 +155,27 @@ pub struct MainlandConfig {
     /// `mean` a child scored on 3 easy seeds outranks an elite scored on 30; under `paired` every
     /// comparison is one on common seeds, as the children's among themselves already are.
     pub ranking: Ranking,
+    /// How refinement fills each island's population beyond the elite teams' policies:
+    /// `crossover` (the paper's: neuron-wise crossovers of two policies of the other teams) or
+    /// `mutated-elites` (mutated copies of the elite policies, in turn, with the islands'
+    /// mutation). A species with about 3 members a team has few elite policies, so under
+    /// `crossover` most of its archive is crossovers of non-elite policies, sampled as often as
+    /// the elites' when teams are drawn: an estimate of that species' worth biased down.
+    pub refine_fill: RefineFill,
+    /// Probability that a child team moves one slot to another species (a policy of that
+    /// species from the elite team, else one from its island): the team size stays, its
+    /// composition changes. 0 is the paper's mainland, where a team keeps the composition it
+    /// was drawn with and only mu moves compositions.
+    pub species_move: f32,
+}
+
+/// How refinement fills the islands' populations ([`MainlandConfig::refine_fill`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RefineFill {
+    #[default]
+    Crossover,
+    MutatedElites,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -253,6 +274,8 @@ impl Default for MainlandConfig {
             export_episodes: 64,
             composition: Composition::Sampled,
             ranking: Ranking::Mean,
+            refine_fill: RefineFill::Crossover,
+            species_move: 0.0,
         }
     }
 }
@@ -309,6 +332,8 @@ impl TrainConfig {
         cfg.mainland.keep_elites = false;
         cfg.mainland.ranking = Ranking::Mean;
         cfg.mainland.island_migration = 0.0;
+        cfg.mainland.refine_fill = RefineFill::Crossover;
+        cfg.mainland.species_move = 0.0;
         cfg.balance.species_fitness = SpeciesFitness::Credit;
         cfg.ppo.features = policies::Features::Log1p;
         cfg.ppo.slot_input.clear();
@@ -443,11 +468,13 @@ impl TrainConfig {
         at_least("mainland.validation_episodes", m.validation_episodes, 1)?;
         at_least("mainland.export_candidates", m.export_candidates, 1)?;
         at_least("mainland.export_episodes", m.export_episodes, 1)?;
-        if !(0.0..=1.0).contains(&m.island_migration) {
-            return Err((
-                "mainland.island_migration".into(),
-                format!("{} is not in [0, 1]", m.island_migration),
-            ));
+        for (f, v) in [
+            ("mainland.island_migration", m.island_migration),
+            ("mainland.species_move", m.species_move),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err((f.into(), format!("{v} is not in [0, 1]")));
+            }
         }
         if !i.settle_bias.is_finite() {
             return Err((

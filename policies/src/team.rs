@@ -71,9 +71,13 @@ impl TeamController {
                 let policy = &self.policies[p];
                 self.act.resize(rows.len() * ACTION_DIM, 0.0);
                 if policy.spec.reads_beyond_observation() {
-                    policy
-                        .spec
-                        .gather_inputs(batch, out, rows.iter().copied(), memory, &mut self.obs);
+                    policy.spec.gather_inputs(
+                        batch,
+                        out,
+                        rows.iter().copied(),
+                        memory,
+                        &mut self.obs,
+                    );
                     policy.act_batch(&self.obs, &mut self.act, &mut self.scratch);
                     policy
                         .spec

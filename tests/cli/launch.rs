@@ -8,10 +8,28 @@ use policies::TeamBundle;
 use serde_json::Value;
 use std::process::Command;
 
-/// An untrained bundle of 4 rovers, 2 drones and 2 comms, saved in `dir`.
+/// An untrained bundle of 4 rovers, 2 drones and 2 comms, saved in `dir`. Its policies read
+/// every memory feature (`ppo.memory`), so each agent process keeps its own memory across steps
+/// and starts it again each episode, as `simulate` does in one batch.
 pub fn bundle_file(dir: &std::path::Path) -> std::path::PathBuf {
     let scenario = Scenario::load("loose").unwrap();
-    let b = TeamBundle::untrained(&scenario, env_sim::TeamSpec::new(4, 2, 2), 21);
+    let plain = TeamBundle::untrained(&scenario, env_sim::TeamSpec::new(4, 2, 2), 21);
+    let memory = policies::Memory::new(&policies::MemoryFeature::ALL, &scenario);
+    let mut noise = policies::Noise::new(21);
+    let remembering = plain
+        .policies
+        .iter()
+        .map(|p| {
+            let mut p =
+                policies::Policy::new(p.spec.clone().with_memory(memory.clone()), &mut noise);
+            // Scaled up so that what an agent remembers moves what it does.
+            for w in p.actor.layers.last_mut().unwrap().w.iter_mut() {
+                *w *= 30.0;
+            }
+            p
+        })
+        .collect();
+    let b = TeamBundle::new("loose", "remembering", remembering, plain.slot_policies()).unwrap();
     let path = dir.join("team.safetensors");
     b.save(&path).unwrap();
     path

@@ -4,7 +4,7 @@
 
 use super::evaluate::rank;
 use super::{KeptTeam, Score, Team};
-use crate::config::{Composition, Crossover, TrainConfig};
+use crate::config::{Composition, Crossover, RefineFill, TrainConfig};
 use env_sim::{PerSpecies, Species};
 use policies::operators::{crossover, mutate};
 use policies::{Noise, Policy};
@@ -129,7 +129,45 @@ pub(super) fn offspring(
     };
     pool.push(m);
     child[mutate_slot] = (ms, pool.len() - 1);
+    if cfg.mainland.species_move > 0.0 && noise.uniform() < cfg.mainland.species_move {
+        move_species(&mut child, elite, pool, islands, noise);
+    }
     child
+}
+
+/// One slot of `child` moves to another species: a policy of it from `elite` if the elite has
+/// any, else from its island population; species without either are not moved to. The team
+/// stays grouped by species in [`Species::ALL`] order, as bundles number their agents.
+fn move_species(
+    child: &mut Team,
+    elite: &Team,
+    pool: &mut Vec<Policy>,
+    islands: &PerSpecies<Vec<Policy>>,
+    noise: &mut Noise,
+) {
+    let i = noise.below(child.len());
+    let from = child[i].0;
+    let targets: Vec<Species> = Species::ALL
+        .into_iter()
+        .filter(|&s| s != from && (elite.iter().any(|&(x, _)| x == s) || !islands[s].is_empty()))
+        .collect();
+    if targets.is_empty() {
+        return;
+    }
+    let to = targets[noise.below(targets.len())];
+    let mates: Vec<usize> = elite
+        .iter()
+        .filter(|(x, _)| *x == to)
+        .map(|&(_, q)| q)
+        .collect();
+    let p = if mates.is_empty() {
+        pool.push(islands[to][noise.below(islands[to].len())].clone());
+        pool.len() - 1
+    } else {
+        mates[noise.below(mates.len())]
+    };
+    child[i] = (to, p);
+    child.sort_by_key(|&(s, _)| s.index());
 }
 
 /// Tournament selection: `size` teams drawn uniformly with replacement, the best by `ranking`
@@ -237,14 +275,16 @@ pub(super) fn assemble(
     }
 }
 
-/// The elite teams' policies, best team first, then crossover children of the others' policies,
-/// up to `size` per species.
+/// The elite teams' policies, best team first, then up to `size` per species: crossover
+/// children of the others' policies, or under [`RefineFill::MutatedElites`] mutated copies of
+/// the elite policies in turn (crossovers still when the elites hold none of the species).
 pub(super) fn refine(
     teams: &[Team],
     order: &[usize],
     n_elite: usize,
     pool: &[Policy],
     size: usize,
+    cfg: &TrainConfig,
     noise: &mut Noise,
 ) -> PerSpecies<Vec<Policy>> {
     PerSpecies::from_fn(|s| {
@@ -261,6 +301,21 @@ pub(super) fn refine(
             .flat_map(|&t| teams[t].iter().filter(|(x, _)| *x == s).map(|&(_, p)| p))
             .collect();
         let mut out: Vec<Policy> = chosen.iter().map(|&p| pool[p].clone()).collect();
+        if cfg.mainland.refine_fill == RefineFill::MutatedElites && !chosen.is_empty() {
+            for k in 0.. {
+                if out.len() >= size {
+                    break;
+                }
+                let mut m = pool[chosen[k % chosen.len()]].clone();
+                mutate(
+                    &mut m,
+                    cfg.islands.mutation_prob,
+                    cfg.islands.mutation_sigma,
+                    noise,
+                );
+                out.push(m);
+            }
+        }
         while out.len() < size && !rest.is_empty() {
             let a = rest[noise.below(rest.len())];
             let b = rest[noise.below(rest.len())];

@@ -248,6 +248,7 @@ pub fn evolve(
         n_elite,
         &pool,
         cfg.islands.population,
+        cfg,
         noise,
     );
     let candidates = order

@@ -418,3 +418,117 @@ fn neuron_crossover_makes_a_new_policy() {
     );
     assert!(child.iter().any(|&(_, p)| p >= pool0.len()));
 }
+
+/// `mainland.species_move`: a moved child keeps its size, stays grouped by species, and the
+/// moved slot holds a policy of its new species, the elite's when it has one (comms, rovers)
+/// and the island's otherwise (the elite has no drone); at 0 no child ever moves.
+#[test]
+fn a_species_move_changes_one_slot_to_another_species_policy() {
+    let (pool0, selected, elite) = pool();
+    let scenario = Scenario::load("loose").unwrap();
+    let island_drone = Policy::new(
+        PolicySpec::for_scenario(&scenario, Species::Drone, &[4]),
+        &mut Noise::new(77),
+    );
+    let islands = PerSpecies([vec![], vec![island_drone.clone()], vec![]]);
+    let count = |t: &Team, s: Species| t.iter().filter(|(x, _)| *x == s).count();
+    let mut cfg = TrainConfig::default();
+    let (mut moved, mut to) = (0, PerSpecies::from_fn(|_| 0));
+    for (p_move, seeds) in [(0.0f32, 0..100u64), (1.0, 100..300)] {
+        cfg.mainland.species_move = p_move;
+        for seed in seeds {
+            let mut pool = pool0.clone();
+            let child = offspring(
+                &selected,
+                &elite,
+                &mut pool,
+                &islands,
+                &cfg,
+                &mut Noise::new(seed),
+            );
+            assert_eq!(child.len(), selected.len());
+            let order: Vec<usize> = child.iter().map(|(s, _)| s.index()).collect();
+            assert!(order.is_sorted(), "not grouped by species: {order:?}");
+            for &(s, p) in &child {
+                assert_eq!(pool[p].spec.species, s);
+            }
+            let changed: Vec<Species> = Species::ALL
+                .into_iter()
+                .filter(|&s| count(&child, s) > count(&selected, s))
+                .collect();
+            if p_move == 0.0 {
+                assert!(changed.is_empty(), "seed {seed}: moved at probability 0");
+                continue;
+            }
+            assert_eq!(changed.len(), 1, "seed {seed}: one slot moves");
+            let s = changed[0];
+            to[s] += 1;
+            moved += 1;
+            let gained = child.iter().filter(|(x, _)| *x == s).map(|&(_, p)| p);
+            if s == Species::Drone {
+                assert!(
+                    gained.clone().any(|p| pool[p] == island_drone),
+                    "a drone from the island"
+                );
+            } else {
+                assert!(
+                    gained
+                        .clone()
+                        .any(|p| elite.iter().any(|&(es, ep)| es == s && ep == p)),
+                    "a {s} from the elite"
+                );
+            }
+        }
+    }
+    assert_eq!(moved, 200);
+    assert!(Species::ALL.iter().all(|&s| to[s] > 20), "{to:?}");
+}
+
+/// `mainland.refine_fill = "mutated-elites"`: each species' refined population is its elite
+/// policies, then mutated copies of them in turn, never a crossover of non-elite ones.
+#[test]
+fn refinement_fills_from_mutated_elite_copies() {
+    let (pool, selected, elite) = pool();
+    let teams = vec![elite.clone(), selected.clone()];
+    let mut cfg = TrainConfig::default();
+    cfg.mainland.refine_fill = crate::config::RefineFill::MutatedElites;
+    cfg.islands.mutation_prob = 1.0;
+    let out = refine(&teams, &[0, 1], 1, &pool, 5, &cfg, &mut Noise::new(3));
+    // The elite team holds one rover (pool 4) and two comms (5, 6).
+    let rovers = &out[Species::Rover];
+    assert_eq!(rovers.len(), 5);
+    assert_eq!(rovers[0], pool[4]);
+    for m in &rovers[1..] {
+        assert_ne!(*m, pool[4], "a mutated copy");
+        assert_eq!(m.spec, pool[4].spec);
+        let near = m.actor.layers[0].w.iter().zip(&pool[4].actor.layers[0].w);
+        assert!(near.map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max) < 1.0);
+    }
+    let comms = &out[Species::Comms];
+    assert_eq!((&comms[0], &comms[1]), (&pool[5], &pool[6]));
+    // In turn: copies of 5, 6, 5.
+    let dist = |a: &Policy, b: &Policy| -> f32 {
+        a.actor.layers[0]
+            .w
+            .iter()
+            .zip(&b.actor.layers[0].w)
+            .map(|(x, y)| (x - y).abs())
+            .sum()
+    };
+    for (k, m) in comms[2..].iter().enumerate() {
+        let parent = &pool[5 + k % 2];
+        let other = &pool[5 + (k + 1) % 2];
+        assert!(
+            dist(m, parent) < dist(m, other),
+            "copy {k} is of its parent"
+        );
+    }
+    // The elite has no drone: the selected team's drone is crossed with itself as before.
+    assert_eq!(out[Species::Drone].len(), 5);
+    // The default, crossover, fills past the elites with crossovers of the other teams'.
+    cfg.mainland.refine_fill = crate::config::RefineFill::Crossover;
+    let plain = refine(&teams, &[0, 1], 1, &pool, 5, &cfg, &mut Noise::new(3));
+    assert_eq!(plain[Species::Rover][0], pool[4]);
+    let crossed = &plain[Species::Rover][1];
+    assert!(dist(crossed, &pool[0]).min(dist(crossed, &pool[1])) < dist(crossed, &pool[4]));
+}

@@ -96,6 +96,23 @@ fn bad_configs_are_refused_with_the_field_and_the_reason() {
     let ok = TrainConfig::from_toml("[ppo]\nslot_input = [\"comms\"]\n", "ok.toml").unwrap();
     assert_eq!(ok.ppo.slot_input, [env_sim::Species::Comms]);
     assert!(ok.with_paper_options().ppo.slot_input.is_empty());
+    let e = refused("[ppo]\nmemory = [\"clock\", \"served\"]\n");
+    assert!(e.contains("ppo.memory") && e.contains("served"), "{e}");
+    let ok = TrainConfig::from_toml("[ppo]\nmemory = [\"trail\", \"clock\"]\n", "ok.toml").unwrap();
+    use policies::MemoryFeature::{Clock, Trail};
+    assert_eq!(ok.ppo.memory, [Trail, Clock]);
+    assert!(ok.clone().with_paper_options().ppo.memory.is_empty());
+    // The trail needs the own position: a scenario without it refuses the run, naming why.
+    let mut blind = env_sim::Scenario::load("loose").unwrap();
+    blind.observe_position = false;
+    let e = learner::Mcaa::new(&blind, ok.clone(), 1, 1)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("ppo.memory") && e.contains("observe_position"),
+        "{e}"
+    );
     let timed = TrainConfig::from_toml("[ppo]\ncritic_time = true\n", "ok.toml").unwrap();
     assert!(timed.ppo.critic_time);
     assert!(!timed.with_paper_options().ppo.critic_time);

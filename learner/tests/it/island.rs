@@ -121,7 +121,10 @@ fn fresh_comms_start_away_from_the_settle_threshold() {
         for e in &island.archive.entries {
             let obs = vec![0.3f32; e.policy.spec.obs_dim];
             let slot = policies::SlotIndex { index: 0, count: 4 };
-            let a = e.policy.act(&obs, slot, 0, &mut Default::default(), &mut scratch).unwrap();
+            let a = e
+                .policy
+                .act(&obs, slot, 0, &mut Default::default(), &mut scratch)
+                .unwrap();
             // The rest of the head starts 100x smaller than its bias (last layer scaled 0.01).
             assert!(
                 (a[2] - want).abs() < 0.05,

@@ -8,20 +8,25 @@ pub fn random_bundle(scenario: &Scenario, team: TeamSpec, seed: u64) -> TeamBund
     TeamBundle::untrained(scenario, team, seed)
 }
 
-/// As [`random_bundle`], with stations that read their slot code (`ppo.slot_input`), their
-/// action head scaled up so that the slot moves what they do: a slot-reading agent node must
-/// still equal the in-process team.
+/// As [`random_bundle`], with policies that read more than their observation: stations their
+/// slot code (`ppo.slot_input`), every species every memory feature (`ppo.memory`), their action
+/// heads scaled up so that slot and memory move what they do. Such an agent node must still
+/// equal the in-process team, keeping each agent's memory across steps and starting it again
+/// each episode.
 pub fn slot_reading_bundle(scenario: &Scenario, team: TeamSpec, seed: u64) -> TeamBundle {
     let b = TeamBundle::untrained(scenario, team, seed);
     let mut noise = policies::Noise::new(seed ^ 0x5107);
+    let memory = policies::Memory::new(&policies::MemoryFeature::ALL, scenario);
     let policies: Vec<policies::Policy> = b
         .policies
         .iter()
         .map(|p| {
-            if p.spec.species != env_sim::Species::Comms {
-                return p.clone();
-            }
-            let mut p = policies::Policy::new(p.spec.clone().with_slot_input(true), &mut noise);
+            let spec = p
+                .spec
+                .clone()
+                .with_slot_input(p.spec.species == env_sim::Species::Comms)
+                .with_memory(memory.clone());
+            let mut p = policies::Policy::new(spec, &mut noise);
             for w in p.actor.layers.last_mut().unwrap().w.iter_mut() {
                 *w *= 30.0;
             }

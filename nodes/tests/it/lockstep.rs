@@ -1,5 +1,5 @@
 //! The same bundle, scenario and seeds over DDS and in process: every state equal, bit for bit,
-//! with stations that read their slot.
+//! with stations that read their slot and agents that remember (`ppo.memory`).
 
 use crate::common::*;
 use env_sim::scripted::run_episodes;
@@ -15,6 +15,7 @@ fn a_team_over_dds_plays_exactly_the_in_process_episode() {
     // Stations that read their slot: each agent node knows its slot only from the bundle.
     let bundle = slot_reading_bundle(&scenario, team, 3);
     assert!(bundle.policies.iter().any(|p| p.spec.slot_input));
+    assert!(bundle.policies.iter().all(|p| !p.spec.memory.is_empty()));
     let seeds = [11u64, 12];
 
     // In process: the bundle's controller over a batch of both episodes.

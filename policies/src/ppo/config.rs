@@ -110,12 +110,10 @@ impl PpoConfig {
                 reason,
             });
         }
-        Ok(
-            crate::PolicySpec::for_scenario(scenario, s, &self.hidden)
-                .with_features(self.features)
-                .with_slot_input(self.slot_input.contains(&s))
-                .with_memory(crate::Memory::new(&self.memory, scenario)),
-        )
+        Ok(crate::PolicySpec::for_scenario(scenario, s, &self.hidden)
+            .with_features(self.features)
+            .with_slot_input(self.slot_input.contains(&s))
+            .with_memory(crate::Memory::new(&self.memory, scenario)))
     }
 
     /// (field, reason) of the first bad value.

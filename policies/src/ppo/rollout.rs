@@ -222,3 +222,50 @@ pub(super) struct Rollout {
     pub(super) dim: usize,
     pub(super) mean_reward_per_step: f64,
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::{MemoryFeature, PpoConfig, PpoTrainer};
+    use env_sim::{ACTION_DIM, Scenario, Species};
+
+    /// A remembering policy's rollout reads, on each state, the action it sampled on the one
+    /// before (what the agent sent), not its mean: sample by sample, the last-action inputs
+    /// are the previous sample's squashed action on the input map.
+    #[test]
+    fn a_rollout_remembers_the_sampled_action() {
+        let scenario = Scenario::load("loose").unwrap();
+        let cfg = PpoConfig {
+            envs: 1,
+            memory: vec![MemoryFeature::LastAction],
+            ..PpoConfig::default()
+        };
+        let mut ppo = PpoTrainer::new(&scenario, Species::Rover, cfg, 3).unwrap();
+        let roll = ppo.rollout().unwrap();
+        let (dim, obs_dim) = (roll.dim, ppo.policy.spec.obs_dim);
+        assert_eq!(dim, obs_dim + ACTION_DIM);
+        let rows = ppo.batch.agent_count(Species::Rover);
+        let map = ppo.policy.spec.input_map();
+        let (low, high) = (&ppo.policy.spec.low, &ppo.policy.spec.high);
+        // Every rover lives through the first ten states of an episode, so samples run rows
+        // within steps there.
+        let mut action = [0.0f32; ACTION_DIM];
+        for t in 1..10 {
+            for r in 0..rows {
+                let (k, prev) = (t * rows + r, (t - 1) * rows + r);
+                ppo.policy.squash(
+                    &roll.u[prev * ACTION_DIM..(prev + 1) * ACTION_DIM],
+                    &mut action,
+                );
+                for c in 0..ACTION_DIM {
+                    let v = ((action[c] - low[c]) / (high[c] - low[c])).clamp(0.0, 1.0);
+                    let got = roll.obs[k * dim + obs_dim + c];
+                    assert_eq!(
+                        got.to_bits(),
+                        map.apply(obs_dim + c, v).to_bits(),
+                        "t {t} row {r}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -215,11 +215,18 @@ fn act_refuses_a_wrong_length_observation() {
     );
     let mut scratch = Scratch::default();
     let slot = SlotIndex { index: 0, count: 4 };
-    let err = p.act(&[0.0; 26], slot, 0, &mut Default::default(), &mut scratch).unwrap_err();
+    let err = p
+        .act(&[0.0; 26], slot, 0, &mut Default::default(), &mut scratch)
+        .unwrap_err();
     assert_eq!((err.expected, err.got), (27, 26));
     assert!(err.to_string().contains("27 values, got 26"), "{err}");
-    assert!(p.act(&[0.0; 28], slot, 0, &mut Default::default(), &mut scratch).is_err());
-    let a = p.act(&[0.5; 27], slot, 0, &mut Default::default(), &mut scratch).unwrap();
+    assert!(
+        p.act(&[0.0; 28], slot, 0, &mut Default::default(), &mut scratch)
+            .is_err()
+    );
+    let a = p
+        .act(&[0.5; 27], slot, 0, &mut Default::default(), &mut scratch)
+        .unwrap();
     let mut batch = [0.0; 3];
     p.act_batch(&[0.5; 27], &mut batch, &mut scratch);
     assert_eq!(a, batch.to_vec());

@@ -89,7 +89,11 @@ fn drones_remember_no_camera_and_features_come_in_one_order() {
         .with_memory(Memory::new(&MemoryFeature::ALL, &scenario));
     assert_eq!(drone.memory_dim(), 1 + 3 + 5);
     let a = Memory::new(
-        &[MemoryFeature::Trail, MemoryFeature::Clock, MemoryFeature::Trail],
+        &[
+            MemoryFeature::Trail,
+            MemoryFeature::Clock,
+            MemoryFeature::Trail,
+        ],
         &scenario,
     );
     assert_eq!(a.features, [MemoryFeature::Clock, MemoryFeature::Trail]);
@@ -147,7 +151,9 @@ fn a_remembering_agent_acts_alone_as_in_a_batch_over_whole_episodes() {
         PerSpecies::from_fn(|s| vec![AgentMemory::default(); batch.agent_count(s)]);
     let mut scratch = Scratch::default();
     let mut differs = 0;
-    // Two rounds of the same seeds: the controller's memories must start again at state 0.
+    // Two rounds of the same seeds: every memory must start again at state 0, so the second
+    // round's actions are the first's.
+    let mut rounds: Vec<Vec<u32>> = vec![Vec::new(), Vec::new()];
     for round in 0..2 {
         batch.reset(&[31, 32], &mut out).unwrap();
         while !batch.is_done() {
@@ -170,13 +176,20 @@ fn a_remembering_agent_acts_alone_as_in_a_batch_over_whole_episodes() {
                     assert_eq!(bits(&by_all[r * 3..(r + 1) * 3]), bits(got), "act_all");
                     // The same agent with its memory wiped each step acts otherwise.
                     forgetful[s][r].reset();
-                    let f = p.act(o, slot, t, &mut forgetful[s][r], &mut scratch).unwrap();
+                    let f = p
+                        .act(o, slot, t, &mut forgetful[s][r], &mut scratch)
+                        .unwrap();
                     differs += usize::from(t > 0 && bits(&f) != bits(got));
                 }
             }
+            rounds[round].extend(Species::ALL.iter().flat_map(|&s| bits(&actions[s])));
             batch.step(&actions, &mut out);
         }
     }
+    assert!(
+        rounds[0] == rounds[1],
+        "the second episode remembered the first"
+    );
     assert!(differs > 100, "memory moved only {differs} actions");
 }
 
@@ -194,7 +207,10 @@ fn a_bundle_records_what_its_policies_remember_and_old_bundles_read_none() {
         assert_eq!(p.spec.memory.steps, 60);
     }
     let json = serde_json::to_string(&again.meta).unwrap();
-    assert!(json.contains(r#""features":["clock","last-action","previous-sensors","trail"]"#), "{json}");
+    assert!(
+        json.contains(r#""features":["clock","last-action","previous-sensors","trail"]"#),
+        "{json}"
+    );
     // A memoryless bundle writes no memory field, so its bytes are those of the bundles before
     // it, which load as reading none.
     let plain = TeamBundle::untrained(&scenario, team, 9);

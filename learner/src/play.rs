@@ -79,6 +79,9 @@ pub struct Played {
     pub visited: Vec<f64>,
     /// Per kind of POI, in the order of [`PoiKind::ALL`].
     pub kinds: [KindTally; PoiKind::COUNT],
+    /// Per state 0..=T, the fraction of each species' agents still active, averaged over the
+    /// episodes (a species the team lacks reads 0): when a team runs dry.
+    pub active: Vec<PerSpecies<f64>>,
 }
 
 fn tally_kinds(batch: &EnvBatch, e: usize, tallies: &mut [KindTally; PoiKind::COUNT]) {
@@ -150,6 +153,8 @@ pub fn play(what: &Play, mut on_state: impl FnMut(&PlayedState<'_>, u64)) -> Res
     let mut fitness = Vec::with_capacity(what.episodes as usize);
     let mut visited = Vec::with_capacity(what.episodes as usize);
     let mut kinds: [KindTally; PoiKind::COUNT] = Default::default();
+    let states = scenario.steps as usize + 1;
+    let mut active = vec![PerSpecies::from_fn(|_| 0.0f64); states];
     let mut first = 0u64;
     while first < what.episodes {
         let n = (what.episodes - first).min(batch_size as u64) as usize;
@@ -166,6 +171,16 @@ pub fn play(what: &Play, mut on_state: impl FnMut(&PlayedState<'_>, u64)) -> Res
             policy = mixed(policy, what.swaps, scenario, random_seed);
         }
         run_episodes_with(&mut batch, policy.as_mut(), &seeds, |played| {
+            let b = played.batch;
+            if let Some(a) = active.get_mut(b.t() as usize) {
+                for s in Species::ALL {
+                    let on = &b.agents(s).active;
+                    if !on.is_empty() {
+                        let per_team = team.count(s) as f64;
+                        a[s] += on.iter().filter(|&&x| x).count() as f64 / per_team;
+                    }
+                }
+            }
             on_state(&played, first)
         })?;
         for e in 0..n {
@@ -176,10 +191,17 @@ pub fn play(what: &Play, mut on_state: impl FnMut(&PlayedState<'_>, u64)) -> Res
         }
         first += n as u64;
     }
+    let episodes = what.episodes.max(1) as f64;
+    for a in &mut active {
+        for s in Species::ALL {
+            a[s] /= episodes;
+        }
+    }
     Ok(Played {
         team,
         fitness,
         visited,
         kinds,
+        active,
     })
 }

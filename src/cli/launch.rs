@@ -270,6 +270,7 @@ pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
         team_fitness: MeanStd::of(&fitness),
         fraction_visited: MeanStd::of(&visited),
         by_kind: Vec::new(),
+        active: Vec::new(),
     };
     Ok(report)
 }

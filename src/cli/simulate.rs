@@ -3,7 +3,7 @@
 use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use env_sim::{EnvBatch, EnvState, PoiKind, Scenario, Species, TeamSpec};
+use env_sim::{EnvBatch, EnvState, PerSpecies, PoiKind, Scenario, Species, TeamSpec};
 use learner::{BuiltIn, Player};
 use policies::TeamBundle;
 use serde::Serialize;
@@ -103,6 +103,34 @@ pub(crate) struct Report {
     /// What the team took of each kind of POI the scenario has (in-process runs only).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub by_kind: Vec<KindReport>,
+    /// Every tenth state and the last: the fraction of each species' agents still active, over
+    /// the episodes (in-process runs only).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub active: Vec<ActiveReport>,
+}
+
+/// The fraction of each species' agents still active on one state.
+#[derive(Serialize)]
+pub(crate) struct ActiveReport {
+    pub step: usize,
+    pub rover: f64,
+    pub drone: f64,
+    pub comms: f64,
+}
+
+fn active_reports(active: &[PerSpecies<f64>]) -> Vec<ActiveReport> {
+    let last = active.len().saturating_sub(1);
+    active
+        .iter()
+        .enumerate()
+        .filter(|&(t, _)| t % 10 == 0 || t == last)
+        .map(|(step, a)| ActiveReport {
+            step,
+            rover: a[Species::Rover],
+            drone: a[Species::Drone],
+            comms: a[Species::Comms],
+        })
+        .collect()
 }
 
 /// One kind of POI (`vanilla`, `timed`, `low_power`; a timed low-power POI counts as
@@ -182,6 +210,22 @@ impl Report {
                     k.best_step
                 );
             }
+        }
+        if !self.active.is_empty() {
+            let row = |name: &str, f: &dyn Fn(&ActiveReport) -> f64| {
+                let cells: Vec<String> =
+                    self.active.iter().map(|a| format!("{:.2}", f(a))).collect();
+                println!("  {name:<9} {}", cells.join("  "));
+            };
+            let steps: Vec<String> = self
+                .active
+                .iter()
+                .map(|a| format!("{:>4}", a.step))
+                .collect();
+            println!("active on state {}", steps.join("  "));
+            row("rovers", &|a| a.rover);
+            row("drones", &|a| a.drone);
+            row("comms", &|a| a.comms);
         }
         Ok(())
     }
@@ -407,6 +451,7 @@ pub(crate) fn play(args: &SimulateArgs) -> Result<(Report, String)> {
         team_fitness: MeanStd::of(&played.fitness),
         fraction_visited: MeanStd::of(&played.visited),
         by_kind: kind_reports(&played.kinds, args.episodes),
+        active: active_reports(&played.active),
     };
     Ok((report, label))
 }

@@ -369,4 +369,40 @@ fn by_kind_figures_match_the_dump() {
         (fitness_sum - total).abs() < 1e-3,
         "{fitness_sum} against {total}"
     );
+
+    // `active`: on every tenth state and the last, each species' fraction of active agents,
+    // recomputed from the dump's agents.
+    let mut on = std::collections::BTreeMap::<(u64, String), (f64, f64)>::new();
+    for line in std::fs::read_to_string(&dump).unwrap().lines() {
+        let v: Value = serde_json::from_str(line).unwrap();
+        let t = v["step"].as_u64().unwrap();
+        for a in v["agents"].as_array().unwrap() {
+            let e = on
+                .entry((t, a["species"].as_str().unwrap().to_string()))
+                .or_default();
+            e.0 += f64::from(u8::from(a["active"].as_bool().unwrap()));
+            e.1 += 1.0;
+        }
+    }
+    let active = r["active"].as_array().unwrap();
+    let steps: Vec<u64> = active.iter().map(|a| a["step"].as_u64().unwrap()).collect();
+    assert_eq!(steps, [0, 10, 20, 30, 40, 50, 60]);
+    let mut before = [1.0f64; 3];
+    for a in active {
+        let t = a["step"].as_u64().unwrap();
+        for s in ["rover", "drone", "comms"] {
+            let (n, of) = on[&(t, s.to_string())];
+            let got = a[s].as_f64().unwrap();
+            assert!((got - n / of).abs() < 1e-12, "state {t} {s}: {got} against {}", n / of);
+            if t == 0 {
+                assert_eq!(got, 1.0);
+            }
+        }
+        // An agent that ran dry never comes back.
+        for (k, s) in ["rover", "drone", "comms"].into_iter().enumerate() {
+            let got = a[s].as_f64().unwrap();
+            assert!(got <= before[k], "state {t}: {s} rose to {got}");
+            before[k] = got;
+        }
+    }
 }

@@ -94,6 +94,25 @@ fn pool() -> (Vec<Policy>, Team, Team) {
     (pool, selected, elite)
 }
 
+/// The child of `selected` and `elite` from seed `seed`, on a copy of `pool0`, and that pool.
+fn child_of(
+    (pool0, selected, elite): (&[Policy], &Team, &Team),
+    islands: &PerSpecies<Vec<Policy>>,
+    cfg: &TrainConfig,
+    seed: u64,
+) -> (Team, Vec<Policy>) {
+    let mut pool = pool0.to_vec();
+    let child = offspring(
+        selected,
+        elite,
+        &mut pool,
+        islands,
+        cfg,
+        &mut Noise::new(seed),
+    );
+    (child, pool)
+}
+
 /// docs/LEARNER.md's crossover: the child is the selected team with one slot holding a whole
 /// policy of the same species taken from the elite (or itself, when the elite has none of
 /// that species), and one slot a mutated copy of what was there; species never change.
@@ -105,14 +124,11 @@ fn crossover_swaps_whole_same_species_policies() {
     let mut swaps = 0;
     let mut swapped = PerSpecies::from_fn(|_| 0);
     for seed in 0..200 {
-        let mut pool = pool0.clone();
-        let child = offspring(
-            &selected,
-            &elite,
-            &mut pool,
+        let (child, pool) = child_of(
+            (&pool0, &selected, &elite),
             &PerSpecies::default(),
             &cfg,
-            &mut Noise::new(seed),
+            seed,
         );
         assert_eq!(child.len(), selected.len());
         assert_eq!(
@@ -382,15 +398,7 @@ fn migration_brings_island_policies_into_a_child() {
     let mut cfg = TrainConfig::default();
     cfg.mainland.island_migration = 1.0;
     for seed in 0..20 {
-        let mut pool = pool0.clone();
-        let child = offspring(
-            &selected,
-            &elite,
-            &mut pool,
-            &islands,
-            &cfg,
-            &mut Noise::new(seed),
-        );
+        let (child, pool) = child_of((&pool0, &selected, &elite), &islands, &cfg, seed);
         let (s, p) = *child.iter().find(|&&(_, p)| p == pool.len() - 1).unwrap();
         assert_eq!(pool[p], islands[s][0], "the island's policy, unmutated");
     }
@@ -402,15 +410,7 @@ fn neuron_crossover_makes_a_new_policy() {
     let (pool0, selected, elite) = pool();
     let mut cfg = TrainConfig::default();
     cfg.mainland.crossover = Crossover::Neuron;
-    let mut pool = pool0.clone();
-    let child = offspring(
-        &selected,
-        &elite,
-        &mut pool,
-        &PerSpecies::default(),
-        &cfg,
-        &mut Noise::new(3),
-    );
+    let (child, pool) = child_of((&pool0, &selected, &elite), &PerSpecies::default(), &cfg, 3);
     assert_eq!(
         pool.len(),
         pool0.len() + 2,
@@ -437,15 +437,7 @@ fn a_species_move_changes_one_slot_to_another_species_policy() {
     for (p_move, seeds) in [(0.0f32, 0..100u64), (1.0, 100..300)] {
         cfg.mainland.species_move = p_move;
         for seed in seeds {
-            let mut pool = pool0.clone();
-            let child = offspring(
-                &selected,
-                &elite,
-                &mut pool,
-                &islands,
-                &cfg,
-                &mut Noise::new(seed),
-            );
+            let (child, pool) = child_of((&pool0, &selected, &elite), &islands, &cfg, seed);
             assert_eq!(child.len(), selected.len());
             let order: Vec<usize> = child.iter().map(|(s, _)| s.index()).collect();
             assert!(order.is_sorted(), "not grouped by species: {order:?}");

@@ -393,7 +393,11 @@ fn by_kind_figures_match_the_dump() {
         for s in ["rover", "drone", "comms"] {
             let (n, of) = on[&(t, s.to_string())];
             let got = a[s].as_f64().unwrap();
-            assert!((got - n / of).abs() < 1e-12, "state {t} {s}: {got} against {}", n / of);
+            assert!(
+                (got - n / of).abs() < 1e-12,
+                "state {t} {s}: {got} against {}",
+                n / of
+            );
             if t == 0 {
                 assert_eq!(got, 1.0);
             }

@@ -47,16 +47,30 @@ fn main() {
         // SAFETY: nothing else runs yet, so nothing reads the environment concurrently.
         unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
     }
-    let cli = Cli::parse();
+    // `--ros-args ...` is rcl's (the nodes read it), the rest clap's.
+    let (own, ros) = match nodes::RosArgs::split(std::env::args().skip(1)) {
+        Ok(split) => split,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    };
+    let program = std::env::args().next().unwrap_or_else(|| "mcaa".into());
+    let cli = Cli::parse_from(std::iter::once(program).chain(own));
     nodes::init_logging();
+    let takes_ros = matches!(cli.command, Command::Agent(_) | Command::Launch(_));
+    if !takes_ros && ros != nodes::RosArgs::default() {
+        eprintln!("error: --ros-args: only the ROS nodes (`mcaa agent`, `mcaa launch`) take them");
+        std::process::exit(2);
+    }
     let result = match cli.command {
         Command::Demo(args) => cli::demo::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Ppo(args) => cli::ppo::run(args),
         Command::Train(args) => cli::train::run(args),
         Command::Experiment(args) => cli::experiment::run(args),
-        Command::Launch(args) => cli::launch::run(args),
-        Command::Agent(args) => cli::agent::run(args),
+        Command::Launch(args) => cli::launch::run(args, ros),
+        Command::Agent(args) => cli::agent::run(args, ros),
         Command::Record(args) => cli::record::run(args),
         Command::Bag(args) => cli::bag::run(args),
     };

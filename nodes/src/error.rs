@@ -66,6 +66,19 @@ pub enum Error {
     RelativeTopic(String),
     #[error("the rate must be a positive number, not {0}")]
     Rate(f64),
+    #[error("{arg}: {reason}")]
+    RosArgument { arg: String, reason: String },
+    #[error("params file {path}: {reason}")]
+    ParamsFile {
+        path: std::path::PathBuf,
+        reason: String,
+    },
+    #[error("parameter {name:?} of {node}: {reason}")]
+    Parameter {
+        node: String,
+        name: String,
+        reason: String,
+    },
     #[error("interrupted")]
     Interrupted,
 }

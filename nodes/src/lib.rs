@@ -31,27 +31,40 @@ mod agent;
 mod context;
 mod error;
 mod progress;
+mod ros_args;
+pub mod rosout;
 mod sim;
 pub mod topics;
 pub mod transport;
 
-pub use agent::{AgentExit, AgentHost, AgentTimeouts};
+pub use agent::{
+    AGENT_NODE_NAME, AgentExit, AgentHost, AgentSetup, AgentTimeouts, agent_parameters,
+};
 pub use context::{DdsSettings, DiscoveryRange};
 pub use error::Error;
 /// `/env/markers`, built in `msgs` (bags draw them too).
 pub use msgs::markers;
 pub use progress::ProgressPublisher;
-pub use sim::{Lockstep, PublishedState, Refusal, SimulatorNode, check_action};
+pub use ros_args::{Declared, NodePlace, Remap, RosArgs};
+/// A parameter's value, as the parameter services carry it.
+pub use ros2_client::parameters::ParameterValue;
+pub use sim::{
+    Lockstep, PublishedState, Refusal, SIM_NODE_NAME, SimulatorNode, check_action, sim_parameters,
+};
 
 /// Logs to stderr, filtered by `RUST_LOG` (default `info`, with the DDS layers (`rustdds`,
-/// `ros2_client`) quiet: their chatter at info level drowns what a user reads).
+/// `ros2_client`) quiet: their chatter at info level drowns what a user reads), and to the
+/// `/rosout` of the nodes made since ([`rosout`]).
 pub fn init_logging() {
+    use tracing_subscriber::layer::SubscriberExt as _;
+    use tracing_subscriber::util::SubscriberInitExt as _;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
         tracing_subscriber::EnvFilter::new("info,rustdds=off,ros2_client=error")
     });
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
+    let _ = tracing_subscriber::registry()
+        .with(filter)
+        .with(tracing_subscriber::fmt::layer().with_writer(std::io::stderr))
+        .with(rosout::RosoutLayer)
         .try_init();
 }
 

@@ -9,13 +9,14 @@
 //! the zero action; an agent that misses `max_missed` steps in a row is marked inactive for the
 //! rest of the episode, as if its energy had run out.
 
-use crate::Error;
 use crate::topics;
+use crate::{Declared, Error, RosArgs};
 use env_sim::{ACTION_DIM, EnvBatch, EpisodeScore, PerSpecies, Scenario, Species, TeamSpec};
 use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState};
 use msgs::rosgraph_msgs::Clock;
 use msgs::visualization_msgs::MarkerArray;
 use msgs::{FrameMessage, FrameRef};
+use ros2_client::parameters::ParameterValue;
 use ros2_client::{Node, Publisher, Subscription};
 use rustdds::mio1::{Events, Interest, Poll, Token};
 use std::sync::Arc;
@@ -33,6 +34,22 @@ pub struct Lockstep {
     pub resend: Duration,
     /// Missed steps in a row after which an agent counts as lost (inactive).
     pub max_missed: u32,
+    /// Live pacing: a state goes out no sooner than this after the one before (`--rate HZ` is
+    /// 1 / HZ), across episodes too; `None`: as soon as the team has answered.
+    pub period: Option<Duration>,
+}
+
+impl Lockstep {
+    /// Pacing at `hz` states a second of wall-clock time.
+    pub fn with_rate(self, hz: f64) -> Result<Lockstep, Error> {
+        if !(hz.is_finite() && hz > 0.0) {
+            return Err(Error::Rate(hz));
+        }
+        Ok(Lockstep {
+            period: Some(Duration::from_secs_f64(1.0 / hz)),
+            ..self
+        })
+    }
 }
 
 impl Default for Lockstep {
@@ -42,8 +59,57 @@ impl Default for Lockstep {
             step_timeout: Duration::from_secs(2),
             resend: Duration::from_millis(50),
             max_missed: 3,
+            period: None,
         }
     }
+}
+
+/// The simulator node's name.
+pub const SIM_NODE_NAME: &str = "mcaa_sim";
+
+/// Every simulator parameter is fixed when the node starts.
+const SIM_READ_ONLY: &[&str] = &[
+    "scenario",
+    "rate",
+    "step_timeout",
+    "start_timeout",
+    "max_missed",
+];
+
+/// The simulator node's parameters (docs/ROS.md's table).
+pub fn sim_parameters(scenario: &Scenario, lockstep: &Lockstep) -> Vec<Declared> {
+    vec![
+        Declared {
+            name: "scenario",
+            default: ParameterValue::String(scenario.name.clone()),
+            description: "the scenario played (read-only)",
+        },
+        Declared {
+            name: "step_timeout",
+            default: ParameterValue::Double(lockstep.step_timeout.as_secs_f64()),
+            description: "seconds a state waits for the actions (read-only)",
+        },
+        Declared {
+            name: "start_timeout",
+            default: ParameterValue::Double(lockstep.start_timeout.as_secs_f64()),
+            description: "seconds the first state waits for every agent (read-only)",
+        },
+        Declared {
+            name: "rate",
+            default: ParameterValue::Double(lockstep.period.map_or(0.0, |p| 1.0 / p.as_secs_f64())),
+            description: "states a second of wall-clock time (0: as fast as the team answers; read-only)",
+        },
+        Declared {
+            name: "max_missed",
+            default: ParameterValue::Integer(lockstep.max_missed as i64),
+            description: "missed steps in a row after which an agent is lost (read-only)",
+        },
+        Declared {
+            name: "use_sim_time",
+            default: ParameterValue::Boolean(false),
+            description: "every ROS node has it; the simulator publishes /clock itself",
+        },
+    ]
 }
 
 struct AgentLink {
@@ -66,6 +132,12 @@ pub struct PublishedState<'a> {
     pub frame: FrameRef<'a>,
 }
 
+impl Drop for SimulatorNode {
+    fn drop(&mut self) {
+        crate::rosout::unregister(&self._node.fully_qualified_name());
+    }
+}
+
 /// The simulator node of one scenario and team.
 pub struct SimulatorNode {
     scenario: Scenario,
@@ -80,23 +152,44 @@ pub struct SimulatorNode {
     /// Episodes played so far: the next one's number on the wire and on the clock.
     episodes_played: u32,
     first_state_sent: bool,
+    /// When the next state may go out, under live pacing.
+    next_due: Option<Instant>,
 }
 
 impl SimulatorNode {
+    /// The node `/mcaa_sim`, with its parameters and `/rosout` ([`SimulatorNode::with_ros`]
+    /// with no ROS arguments).
     pub fn new(
         ctx: &ros2_client::Context,
         scenario: &Scenario,
         team: TeamSpec,
         lockstep: Lockstep,
     ) -> Result<SimulatorNode, Error> {
-        let mut node = topics::new_node(ctx, "/", "mcaa_sim")?;
+        Self::with_ros(ctx, scenario, team, lockstep, &RosArgs::default())
+    }
+
+    /// The simulator node, moved and its topics remapped as `ros` says (an agent's topics are
+    /// `/<agent_id>/observation` and `/<agent_id>/action`, its robot's namespace: `-r
+    /// /rover_3/observation:=/robot7/observation` speaks to a robot moved with `__ns`); its
+    /// settings are read-only parameters ([`sim_parameters`]).
+    pub fn with_ros(
+        ctx: &ros2_client::Context,
+        scenario: &Scenario,
+        team: TeamSpec,
+        lockstep: Lockstep,
+        ros: &RosArgs,
+    ) -> Result<SimulatorNode, Error> {
+        let place = ros.place("/", SIM_NODE_NAME);
+        let values = ros.parameters(&place, &sim_parameters(scenario, &lockstep))?;
+        let mut node = topics::new_ros_node(ctx, &place, values, SIM_READ_ONLY)?;
+        let topic = |t: &str| ros.topic(&place, SIM_NODE_NAME, t);
         let poll = Poll::new().map_err(Error::io("cannot make a poll"))?;
         let mut agents = Vec::new();
         for s in Species::ALL {
             for i in 0..team.count(s) {
                 let agent_id = env_sim::agent_id(s, i);
-                let obs = topics::publisher(&mut node, &topics::observation(&agent_id))?;
-                let mut act = topics::subscription(&mut node, &topics::action(&agent_id))?;
+                let obs = topics::publisher(&mut node, &topic(&topics::observation(&agent_id)))?;
+                let mut act = topics::subscription(&mut node, &topic(&topics::action(&agent_id)))?;
                 poll.registry()
                     .register(&mut act, Token(agents.len()), Interest::READABLE)
                     .map_err(Error::io("cannot watch an action topic"))?;
@@ -114,14 +207,19 @@ impl SimulatorNode {
             scenario: scenario.clone(),
             team,
             lockstep,
-            state_pub: topics::publisher(&mut node, topics::ENV_STATE)?,
-            markers_pub: topics::publisher(&mut node, topics::ENV_MARKERS)?,
-            clock_pub: topics::publisher(&mut node, topics::CLOCK)?,
-            _node: node,
+            state_pub: topics::publisher(&mut node, &topic(topics::ENV_STATE))?,
+            markers_pub: topics::publisher(&mut node, &topic(topics::ENV_MARKERS))?,
+            clock_pub: topics::publisher(&mut node, &topic(topics::CLOCK))?,
+            _node: {
+                topics::spin(&mut [&mut node])?;
+                crate::rosout::register(&node, None);
+                node
+            },
             agents,
             poll,
             episodes_played: 0,
             first_state_sent: false,
+            next_due: None,
         })
     }
 
@@ -146,6 +244,7 @@ impl SimulatorNode {
             a.missed = 0;
         }
         let mut received: Vec<Option<AgentAction>> = vec![None; self.agents.len()];
+        self.pace(stop)?;
         let mut observations = self.publish_observations(&batch, &out, episode);
         // The very first state goes out to watchers only once the team has answered it: by
         // then discovery has settled, and a watcher started with the agents sees state 0 too
@@ -181,6 +280,7 @@ impl SimulatorNode {
             }
             self.fill_actions(&mut batch, &received, &heard, &mut actions);
             batch.step(&actions, &mut out);
+            self.pace(stop)?;
             observations = self.publish_observations(&batch, &out, episode);
             self.publish_world(
                 &batch,
@@ -193,6 +293,33 @@ impl SimulatorNode {
         }
         self.episodes_played += 1;
         Ok(batch.episode_score(0))
+    }
+
+    /// Under live pacing, waits until the next state is due (the stop flag still heard).
+    fn pace(&mut self, stop: &Arc<AtomicBool>) -> Result<(), Error> {
+        let Some(period) = self.lockstep.period else {
+            return Ok(());
+        };
+        if let Some(due) = self.next_due {
+            loop {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(Error::Interrupted);
+                }
+                let now = Instant::now();
+                if now >= due {
+                    break;
+                }
+                std::thread::sleep((due - now).min(Duration::from_millis(50)));
+            }
+        }
+        // From the due time, not from now: the period holds on average even when a sleep
+        // overshoots; a state later than due (a slow team) restarts the schedule from now.
+        let now = Instant::now();
+        self.next_due = Some(match self.next_due {
+            Some(due) if now < due + period => due + period,
+            _ => now + period,
+        });
+        Ok(())
     }
 
     fn observation(

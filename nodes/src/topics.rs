@@ -10,7 +10,8 @@ use ros2_client::{
 };
 
 pub use msgs::topics::{
-    CLOCK, ENV_MARKERS, ENV_STATE, INTERFACE_QOS, LEARNER_PROGRESS, QOS_DEPTH, action, observation,
+    ACTION_LEAF, CLOCK, ENV_MARKERS, ENV_STATE, INTERFACE_QOS, LEARNER_PROGRESS, OBSERVATION_LEAF,
+    QOS_DEPTH, action, observation,
 };
 
 /// A message the nodes can put on a DDS topic.
@@ -44,18 +45,91 @@ pub fn type_name<M: RosMessage>() -> MessageTypeName {
 
 /// A node without rosout and parameter services (a lockstep loop has no spinner to serve them).
 pub fn new_node(ctx: &ros2_client::Context, namespace: &str, name: &str) -> Result<Node, Error> {
-    let full = format!("{namespace}/{name}");
-    let node_name = NodeName::new(namespace, name).map_err(|source| Error::Name {
-        name: full.clone(),
-        source,
-    })?;
-    ctx.new_node(
-        node_name,
+    make_node(
+        ctx,
+        namespace,
+        name,
         NodeOptions::new()
             .enable_rosout(false)
             .start_parameter_services(false),
     )
-    .map_err(|source| Error::Node { name: full, source })
+}
+
+/// A node as ROS users expect one: at `place`, logging to `/rosout`, its `parameters` declared
+/// and served by the six parameter services once [`spin`] runs its spinner; a set of a name in
+/// `read_only` is refused with the reason.
+pub fn new_ros_node(
+    ctx: &ros2_client::Context,
+    place: &crate::NodePlace,
+    parameters: Vec<(String, ros2_client::parameters::ParameterValue)>,
+    read_only: &'static [&'static str],
+) -> Result<Node, Error> {
+    let mut options = NodeOptions::new()
+        .enable_rosout(true)
+        .start_parameter_services(true);
+    // Read-only: only the value it starts with is accepted (the store checks the declared
+    // values too).
+    let fixed: Vec<(String, ros2_client::parameters::ParameterValue)> = parameters
+        .iter()
+        .filter(|(n, _)| read_only.contains(&n.as_str()))
+        .cloned()
+        .collect();
+    for (name, value) in parameters {
+        options = options.declare_parameter(&name, value);
+    }
+    if !fixed.is_empty() {
+        options = options.parameter_validator(Box::new(move |name, value| {
+            match fixed.iter().find(|(n, _)| n == name) {
+                Some((_, v)) if v != value => Err(format!(
+                    "{name} is read-only: it is fixed when the node starts"
+                )),
+                _ => Ok(()),
+            }
+        }));
+    }
+    make_node(ctx, &place.namespace, &place.name, options)
+}
+
+fn make_node(
+    ctx: &ros2_client::Context,
+    namespace: &str,
+    name: &str,
+    options: NodeOptions,
+) -> Result<Node, Error> {
+    let full = if namespace == "/" {
+        format!("/{name}")
+    } else {
+        format!("{namespace}/{name}")
+    };
+    let node_name = NodeName::new(namespace, name).map_err(|source| Error::Name {
+        name: full.clone(),
+        source,
+    })?;
+    ctx.new_node(node_name, options)
+        .map_err(|source| Error::Node { name: full, source })
+}
+
+/// Runs the spinners of `nodes` (parameter services, `/parameter_events`, the graph, sim time)
+/// on one thread of their own; each stops when its node is dropped.
+pub fn spin(nodes: &mut [&mut Node]) -> Result<(), Error> {
+    let mut spinners = Vec::new();
+    for n in nodes.iter_mut() {
+        let name = n.fully_qualified_name();
+        spinners.push(n.spinner().map_err(|source| Error::Endpoint {
+            topic: name,
+            what: "spinner",
+            source,
+        })?);
+    }
+    std::thread::Builder::new()
+        .name("ros-spinner".into())
+        .spawn(move || {
+            futures::executor::block_on(futures::future::join_all(
+                spinners.into_iter().map(|s| s.spin()),
+            ))
+        })
+        .map_err(Error::io("cannot start the spinner thread"))?;
+    Ok(())
 }
 
 fn endpoint(topic: &str, what: &'static str) -> impl FnOnce(ros2_client::CreateError) -> Error {

@@ -113,6 +113,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         step_timeout: 2.0,
         start_timeout: 60.0,
         max_missed: 3,
+        rate: None,
     })?;
     eprintln!(
         "deployed episode (seed {UNSEEN_SEED}): team fitness {:.1}, {:.0}% of POIs visited",

@@ -58,6 +58,11 @@ pub struct LaunchArgs {
     /// Missed steps in a row after which an agent counts as lost (inactive).
     #[arg(long, default_value_t = 3)]
     pub max_missed: u32,
+    /// Live pacing: states a second of wall-clock time, so that RViz, Foxglove or `ros2 topic
+    /// echo` can follow (the lockstep still waits for the team). Default: as fast as the team
+    /// answers.
+    #[arg(long)]
+    pub rate: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -135,8 +140,8 @@ fn spawn_agents(args: &LaunchArgs, bundle: &TeamBundle) -> Result<Children> {
     Ok(children)
 }
 
-pub fn run(args: LaunchArgs) -> Result<()> {
-    let report = play(&args)?;
+pub fn run(args: LaunchArgs, ros: nodes::RosArgs) -> Result<()> {
+    let report = play_with(&args, &ros)?;
     report.print(
         args.json,
         &format!(
@@ -152,6 +157,11 @@ pub fn run(args: LaunchArgs) -> Result<()> {
 
 /// Plays the episodes over DDS (dumping and recording them as asked) and scores them.
 pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
+    play_with(args, &nodes::RosArgs::default())
+}
+
+/// [`play`], the simulator node moved and remapped as the ROS arguments `ros` say.
+fn play_with(args: &LaunchArgs, ros: &nodes::RosArgs) -> Result<Report> {
     let (full, scenario) = super::simulate::load_stage(&args.scenario, args.stage)?;
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
@@ -182,7 +192,11 @@ pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
         max_missed: args.max_missed.max(1),
         ..Lockstep::default()
     };
-    let mut sim = SimulatorNode::new(&ctx, &scenario, team, lockstep)?;
+    let lockstep = match args.rate {
+        Some(hz) => lockstep.with_rate(hz).context("--rate")?,
+        None => lockstep,
+    };
+    let mut sim = SimulatorNode::with_ros(&ctx, &scenario, team, lockstep, ros)?;
     let mut dump = match &args.dump {
         Some(p) => Some(BufWriter::new(
             std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?,

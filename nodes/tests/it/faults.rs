@@ -14,6 +14,7 @@ fn quick() -> Lockstep {
         step_timeout: Duration::from_millis(300),
         resend: Duration::from_millis(30),
         max_missed: 2,
+        ..Lockstep::default()
     }
 }
 

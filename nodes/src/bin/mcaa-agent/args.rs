@@ -1,18 +1,21 @@
 //! The agent's command line, shared by `mcaa-agent` and `mcaa agent` (the root binary includes
 //! this file): one slot of a bundle as an agent node, or every slot (the team host), until the
-//! simulator goes away or SIGINT / SIGTERM.
+//! simulator goes away or SIGINT / SIGTERM. After the flags, `--ros-args` takes the ROS command
+//! line (`-r __ns:=/robot7`, `-p idle_timeout:=20.0`, `--params-file agent.yaml`), as
+//! `launch_ros` passes it.
 
 use anyhow::{Context as _, Result};
 use clap::Args;
-use nodes::{AgentExit, AgentHost, AgentTimeouts, DdsSettings};
+use nodes::{AgentExit, AgentHost, AgentSetup, AgentTimeouts, DdsSettings, RosArgs};
 use std::path::PathBuf;
 use std::time::Duration;
 
 #[derive(Args, Debug, Clone)]
 pub struct AgentArgs {
-    /// The frozen team bundle (safetensors) the policies come from.
+    /// The frozen team bundle (safetensors) the policies come from (or the `bundle`
+    /// parameter: `--ros-args -p bundle:=team.safetensors`).
     #[arg(long)]
-    pub bundle: PathBuf,
+    pub bundle: Option<PathBuf>,
     /// A slot to serve (`rover_3`, `comms_0`, ...); repeat for several; none: every slot of the
     /// bundle, each its own node (the team host).
     #[arg(long)]
@@ -26,25 +29,51 @@ pub struct AgentArgs {
     pub idle_timeout: f64,
 }
 
-pub fn run(args: AgentArgs) -> Result<()> {
-    let bundle = policies::TeamBundle::load(&args.bundle)?;
-    let settings = DdsSettings::from_env()?;
-    let ctx = settings.context()?;
-    let mut host = AgentHost::new(&ctx, &bundle, &args.slot)?;
-    let stop = nodes::stop_on_signals();
-    tracing::info!(
-        domain = settings.domain_id,
-        "serving {} on {:?} discovery",
-        host.agent_ids().join(", "),
-        settings.range
-    );
+pub fn run(args: AgentArgs, ros: RosArgs) -> Result<()> {
     let timeouts = AgentTimeouts {
         start: Duration::from_secs_f64(args.start_timeout),
         idle: Duration::from_secs_f64(args.idle_timeout),
     };
+    let bundle_path = match &args.bundle {
+        Some(p) => p.display().to_string(),
+        None => bundle_parameter(&ros, &args.slot, timeouts)?,
+    };
+    let bundle = policies::TeamBundle::load(bundle_path.as_ref())?;
+    let settings = DdsSettings::from_env()?;
+    let ctx = settings.context()?;
+    let setup = AgentSetup {
+        ros,
+        bundle_path,
+        timeouts,
+    };
+    let mut host = AgentHost::with_ros(&ctx, &bundle, &args.slot, &setup)?;
+    // The flags, then `-p` and the params files, decide where the timeouts start.
+    let timeouts = host.timeouts(timeouts);
+    let stop = nodes::stop_on_signals();
+    tracing::info!(
+        domain = settings.domain_id,
+        "serving {} as {} on {:?} discovery",
+        host.agent_ids().join(", "),
+        host.node_names().join(", "),
+        settings.range
+    );
     match host.run(&stop, timeouts).context("agent")? {
         AgentExit::Stopped => tracing::info!("stopped"),
         AgentExit::SimulatorGone => tracing::info!("simulator gone: exiting"),
     }
     Ok(())
+}
+
+/// The `bundle` parameter when no `--bundle` is given: read for the first slot's node (or, with
+/// no slot, any node: a `/**` rule or `-p`).
+fn bundle_parameter(ros: &RosArgs, slots: &[String], timeouts: AgentTimeouts) -> Result<String> {
+    let slot = slots.first().map(String::as_str).unwrap_or("");
+    let place = ros.place(&format!("/{slot}"), nodes::AGENT_NODE_NAME);
+    let values = ros.parameters(&place, &nodes::agent_parameters("", slot, timeouts))?;
+    match values.iter().find(|(n, _)| n == "bundle").map(|(_, v)| v) {
+        Some(nodes::ParameterValue::String(s)) if !s.is_empty() => Ok(s.clone()),
+        _ => anyhow::bail!(
+            "no bundle: give --bundle FILE, or the parameter (--ros-args -p bundle:=FILE)"
+        ),
+    }
 }

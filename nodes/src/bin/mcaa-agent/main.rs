@@ -17,7 +17,19 @@ struct Cli {
 
 fn main() -> std::process::ExitCode {
     nodes::init_logging();
-    match args::run(Cli::parse().args) {
+    // `--ros-args ...` is rcl's, the rest clap's.
+    let (own, ros) = match nodes::RosArgs::split(std::env::args().skip(1)) {
+        Ok(split) => split,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return std::process::ExitCode::FAILURE;
+        }
+    };
+    let program = std::env::args()
+        .next()
+        .unwrap_or_else(|| "mcaa-agent".into());
+    let cli = Cli::parse_from(std::iter::once(program).chain(own));
+    match args::run(cli.args, ros) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -1,0 +1,89 @@
+"""A real ROS 2 Jazzy client (rclpy on Fast DDS) against an mcaa agent node: finds the node in
+the graph by namespace and name, reads its parameters, sets one, and tries to set a read-only one.
+Prints one JSON object on stdout.
+
+    python rclpy_params.py /robot7/mcaa_agent
+"""
+
+import json
+import sys
+import time
+
+import rclpy
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+
+
+def plain(v):
+    """A ParameterValue as a JSON value."""
+    return {
+        ParameterType.PARAMETER_BOOL: lambda: v.bool_value,
+        ParameterType.PARAMETER_INTEGER: lambda: v.integer_value,
+        ParameterType.PARAMETER_DOUBLE: lambda: v.double_value,
+        ParameterType.PARAMETER_STRING: lambda: v.string_value,
+        ParameterType.PARAMETER_STRING_ARRAY: lambda: list(v.string_array_value),
+    }.get(v.type, lambda: None)()
+
+
+def call(node, client, request, limit=20.0):
+    """One call, resent while unanswered (a request before the match can be lost)."""
+    deadline = time.monotonic() + limit
+    while time.monotonic() < deadline:
+        if not client.wait_for_service(timeout_sec=1.0):
+            continue
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=2.0)
+        if future.done():
+            return future.result()
+    raise SystemExit(f"no answer from {client.srv_name}")
+
+
+def main():
+    target = sys.argv[1]
+    namespace, _, name = target.rpartition("/")
+    namespace = namespace or "/"
+    rclpy.init()
+    node = rclpy.create_node("rclpy_params_probe")
+    found = []
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        found = node.get_node_names_and_namespaces()
+        if (name, namespace) in found:
+            break
+        rclpy.spin_once(node, timeout_sec=0.2)
+    else:
+        raise SystemExit(f"{target} not in the graph: {found}")
+
+    listed = call(node, node.create_client(ListParameters, f"{target}/list_parameters"),
+                  ListParameters.Request())
+    get = node.create_client(GetParameters, f"{target}/get_parameters")
+    names = ["bundle", "slot", "idle_timeout", "use_sim_time"]
+    before = call(node, get, GetParameters.Request(names=names))
+
+    setter = node.create_client(SetParameters, f"{target}/set_parameters")
+
+    def set_one(pname, value):
+        p = Parameter(name=pname, value=value)
+        r = call(node, setter, SetParameters.Request(parameters=[p]))
+        return {"successful": r.results[0].successful, "reason": r.results[0].reason}
+
+    set_idle = set_one(
+        "idle_timeout", ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=42.5))
+    set_slot = set_one(
+        "slot", ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="rover_9"))
+    after = call(node, get, GetParameters.Request(names=["idle_timeout", "slot"]))
+
+    print(json.dumps({
+        "nodes": sorted(f"{ns.rstrip('/')}/{n}" for n, ns in found),
+        "listed": sorted(listed.result.names),
+        "before": dict(zip(names, map(plain, before.values))),
+        "set_idle_timeout": set_idle,
+        "set_slot": set_slot,
+        "after": dict(zip(["idle_timeout", "slot"], map(plain, after.values))),
+    }))
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()

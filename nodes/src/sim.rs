@@ -37,6 +37,11 @@ pub struct Lockstep {
     /// Live pacing: a state goes out no sooner than this after the one before (`--rate HZ` is
     /// 1 / HZ), across episodes too; `None`: as soon as the team has answered.
     pub period: Option<Duration>,
+    /// Watchers (RViz, Foxglove, `ros2 topic echo`, a recorder) the first state waits for, up
+    /// to `start_timeout`: a short run is otherwise over before they match. A watcher is a
+    /// subscriber of `/env/state` or `/env/markers`, the topics only watchers read (every
+    /// node's spinner reads `/clock`).
+    pub watchers: usize,
 }
 
 impl Lockstep {
@@ -60,6 +65,7 @@ impl Default for Lockstep {
             resend: Duration::from_millis(50),
             max_missed: 3,
             period: None,
+            watchers: 0,
         }
     }
 }
@@ -71,6 +77,7 @@ pub const SIM_NODE_NAME: &str = "mcaa_sim";
 const SIM_READ_ONLY: &[&str] = &[
     "scenario",
     "rate",
+    "watchers",
     "step_timeout",
     "start_timeout",
     "max_missed",
@@ -98,6 +105,11 @@ pub fn sim_parameters(scenario: &Scenario, lockstep: &Lockstep) -> Vec<Declared>
             name: "rate",
             default: ParameterValue::Double(lockstep.period.map_or(0.0, |p| 1.0 / p.as_secs_f64())),
             description: "states a second of wall-clock time (0: as fast as the team answers; read-only)",
+        },
+        Declared {
+            name: "watchers",
+            default: ParameterValue::Integer(lockstep.watchers as i64),
+            description: "subscribers of /env/state or /env/markers the first state waits for (read-only)",
         },
         Declared {
             name: "max_missed",
@@ -244,6 +256,9 @@ impl SimulatorNode {
             a.missed = 0;
         }
         let mut received: Vec<Option<AgentAction>> = vec![None; self.agents.len()];
+        if !self.first_state_sent {
+            self.wait_for_watchers(stop)?;
+        }
         self.pace(stop)?;
         let mut observations = self.publish_observations(&batch, &out, episode);
         // The very first state goes out to watchers only once the team has answered it: by
@@ -293,6 +308,37 @@ impl SimulatorNode {
         }
         self.episodes_played += 1;
         Ok(batch.episode_score(0))
+    }
+
+    /// Waits until the world topics have the watchers asked for, or the start timeout (then
+    /// says so and goes on).
+    fn wait_for_watchers(&self, stop: &Arc<AtomicBool>) -> Result<(), Error> {
+        let want = self.lockstep.watchers;
+        let count = || {
+            self.state_pub
+                .get_subscription_count(&self._node)
+                .max(self.markers_pub.get_subscription_count(&self._node))
+        };
+        let start = Instant::now();
+        let mut seen = count();
+        while seen < want {
+            if stop.load(Ordering::Relaxed) {
+                return Err(Error::Interrupted);
+            }
+            if start.elapsed() > self.lockstep.start_timeout {
+                tracing::warn!(
+                    "{seen} of {want} watchers after {:?}: starting without the rest",
+                    self.lockstep.start_timeout
+                );
+                return Ok(());
+            }
+            std::thread::sleep(Duration::from_millis(20));
+            seen = count();
+        }
+        if want > 0 {
+            tracing::info!("{seen} watchers of /env/state or /env/markers: starting");
+        }
+        Ok(())
     }
 
     /// Under live pacing, waits until the next state is due (the stop flag still heard).

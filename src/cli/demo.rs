@@ -114,6 +114,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         start_timeout: 60.0,
         max_missed: 3,
         rate: None,
+        watchers: 0,
     })?;
     eprintln!(
         "deployed episode (seed {UNSEEN_SEED}): team fitness {:.1}, {:.0}% of POIs visited",

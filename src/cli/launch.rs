@@ -63,6 +63,11 @@ pub struct LaunchArgs {
     /// answers.
     #[arg(long)]
     pub rate: Option<f64>,
+    /// Watchers to wait for before the first state, up to the start timeout, so that they see
+    /// the run from its start: subscribers of `/env/state` or `/env/markers` (RViz, Foxglove,
+    /// `ros2 topic echo`, `mcaa record`).
+    #[arg(long, default_value_t = 0)]
+    pub watchers: usize,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -190,6 +195,7 @@ fn play_with(args: &LaunchArgs, ros: &nodes::RosArgs) -> Result<Report> {
         start_timeout: Duration::from_secs_f64(args.start_timeout),
         step_timeout: Duration::from_secs_f64(args.step_timeout),
         max_missed: args.max_missed.max(1),
+        watchers: args.watchers,
         ..Lockstep::default()
     };
     let lockstep = match args.rate {

@@ -1,6 +1,6 @@
 """A real ROS 2 Jazzy client (rclpy on Fast DDS) against an mcaa agent node: finds the node in
-the graph by namespace and name, reads its parameters, sets one, and tries to set a read-only one.
-Prints one JSON object on stdout.
+the graph by namespace and name, reads its parameters, sets one, tries to set a read-only one,
+and reads what the node logged on /rosout. Prints one JSON object on stdout.
 
     python rclpy_params.py /robot7/mcaa_agent
 """
@@ -10,7 +10,8 @@ import sys
 import time
 
 import rclpy
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 
 
@@ -44,6 +45,14 @@ def main():
     namespace = namespace or "/"
     rclpy.init()
     node = rclpy.create_node("rclpy_params_probe")
+    logs = []
+    # /rosout as rcl offers it: reliable and transient local, so the node's last log before
+    # this probe matched still arrives.
+    rosout_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(
+        Log, "/rosout", lambda m: logs.append({"name": m.name, "msg": m.msg, "level": m.level}),
+        rosout_qos)
     found = []
     deadline = time.monotonic() + 30.0
     while time.monotonic() < deadline:
@@ -72,6 +81,9 @@ def main():
     set_slot = set_one(
         "slot", ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="rover_9"))
     after = call(node, get, GetParameters.Request(names=["idle_timeout", "slot"]))
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and not any(l["name"] != "rclpy_params_probe" for l in logs):
+        rclpy.spin_once(node, timeout_sec=0.1)
 
     print(json.dumps({
         "nodes": sorted(f"{ns.rstrip('/')}/{n}" for n, ns in found),
@@ -80,6 +92,7 @@ def main():
         "set_idle_timeout": set_idle,
         "set_slot": set_slot,
         "after": dict(zip(["idle_timeout", "slot"], map(plain, after.values))),
+        "rosout": logs,
     }))
     node.destroy_node()
     rclpy.shutdown()

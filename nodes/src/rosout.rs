@@ -59,12 +59,20 @@ struct Fields {
     message: String,
     rest: String,
     agent: Option<String>,
+    /// A `log` crate record's own target (`tracing-log` puts it in this field).
+    log_target: Option<String>,
 }
 
 impl Visit for Fields {
     fn record_str(&mut self, field: &Field, value: &str) {
-        if field.name() == "agent" {
-            self.agent = Some(value.to_string());
+        match field.name() {
+            "agent" => self.agent = Some(value.to_string()),
+            "log.target" => {
+                self.log_target = Some(value.to_string());
+                return;
+            }
+            name if name.starts_with("log.") => return,
+            _ => {}
         }
         self.record_debug(field, &value);
     }
@@ -72,6 +80,7 @@ impl Visit for Fields {
     fn record_debug(&mut self, field: &Field, value: &dyn std::fmt::Debug) {
         match field.name() {
             "message" => self.message = format!("{value:?}"),
+            name if name.starts_with("log.") => {}
             name => {
                 if name == "agent" && self.agent.is_none() {
                     self.agent = Some(format!("{value:?}").trim_matches('"').to_string());
@@ -89,12 +98,18 @@ impl<S: tracing::Subscriber> Layer<S> for RosoutLayer {
         if target.starts_with("ros2_client") || target.starts_with("rustdds") {
             return;
         }
+        let mut f = Fields::default();
+        event.record(&mut f);
+        if f.log_target
+            .as_deref()
+            .is_some_and(|t| t.starts_with("ros2_client") || t.starts_with("rustdds"))
+        {
+            return;
+        }
         let sinks = sinks().lock().unwrap_or_else(|e| e.into_inner());
         if sinks.is_empty() {
             return;
         }
-        let mut f = Fields::default();
-        event.record(&mut f);
         let sink = f
             .agent
             .as_deref()

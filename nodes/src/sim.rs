@@ -132,6 +132,12 @@ struct AgentLink {
     obs: Publisher<AgentObservation>,
     act: Subscription<AgentAction>,
     missed: u32,
+    /// Lost (silent `max_missed` steps in a row, or its action writer gone): it starts every
+    /// later episode inactive, and nothing waits for it, until it answers again.
+    lost: bool,
+    /// Whether a writer of its action topic was ever matched (so that its going away means
+    /// the agent left).
+    matched: bool,
 }
 
 /// What a played state shows a recorder: the state and the messages published on it.
@@ -212,6 +218,8 @@ impl SimulatorNode {
                     obs,
                     act,
                     missed: 0,
+                    lost: false,
+                    matched: false,
                 });
             }
         }
@@ -254,6 +262,12 @@ impl SimulatorNode {
         batch.reset(&[seed], &mut out)?;
         for a in &mut self.agents {
             a.missed = 0;
+            if a.lost {
+                // Lost in an earlier episode: inactive from the start, nobody waits for it;
+                // its observations still go out, and an answer brings it back next episode.
+                tracing::info!(agent = %a.agent_id, "lost earlier: inactive until it answers again");
+                batch.deactivate(a.species, a.index);
+            }
         }
         let mut received: Vec<Option<AgentAction>> = vec![None; self.agents.len()];
         if !self.first_state_sent {
@@ -314,6 +328,9 @@ impl SimulatorNode {
     /// says so and goes on).
     fn wait_for_watchers(&self, stop: &Arc<AtomicBool>) -> Result<(), Error> {
         let want = self.lockstep.watchers;
+        if want == 0 {
+            return Ok(());
+        }
         let count = || {
             self.state_pub
                 .get_subscription_count(&self._node)
@@ -335,9 +352,7 @@ impl SimulatorNode {
             std::thread::sleep(Duration::from_millis(20));
             seen = count();
         }
-        if want > 0 {
-            tracing::info!("{seen} watchers of /env/state or /env/markers: starting");
-        }
+        tracing::info!("{seen} watchers of /env/state or /env/markers: starting");
         Ok(())
     }
 
@@ -471,6 +486,24 @@ impl SimulatorNode {
             for k in 0..self.agents.len() {
                 self.drain(k, t, stamp, &mut got, &mut heard, &mut refused);
             }
+            // An agent whose action writer DDS matched and then lost has left: no waiting. Asked
+            // of a late agent only, once the node's spinner has long tracked the graph.
+            let late = self.first_state_sent && start.elapsed() >= self.lockstep.resend;
+            for k in waiting(&got, &refused, &self.agents)
+                .into_iter()
+                .filter(|_| late)
+            {
+                let writers = self.agents[k].act.get_publisher_count(&self._node);
+                let a = &mut self.agents[k];
+                if writers > 0 {
+                    a.matched = true;
+                } else if a.matched {
+                    tracing::warn!(agent = %a.agent_id, step = t, "its action writer is gone: lost");
+                    a.matched = false;
+                    a.missed = self.lockstep.max_missed.saturating_sub(1);
+                    refused[k] = true;
+                }
+            }
             let pending = waiting(&got, &refused, &self.agents);
             if pending.is_empty() {
                 break;
@@ -531,6 +564,11 @@ impl SimulatorNode {
                 }
             };
             heard[k] = true;
+            if a.lost {
+                tracing::info!(agent = %a.agent_id, step = t, "answers again: active from the next episode");
+                self.agents[k].lost = false;
+                return;
+            }
             if got[k].is_some() || refused[k] {
                 continue; // a repeat of the answer already judged
             }
@@ -575,8 +613,9 @@ impl SimulatorNode {
                     } else if batch.agents(a.species).active[a.index] {
                         a.missed += 1;
                         if a.missed >= self.lockstep.max_missed {
-                            tracing::warn!(agent = %a.agent_id, "{} steps without an action: inactive", a.missed);
+                            tracing::warn!(agent = %a.agent_id, "{} steps without an action: lost, inactive", a.missed);
                             batch.deactivate(a.species, a.index);
+                            a.lost = true;
                         }
                     }
                 }

@@ -77,13 +77,23 @@ fn moving(o: &AgentObservation, stamp: msgs::builtin_interfaces::Time) -> AgentA
     a
 }
 
-/// rover_0 plays `steps` states of an episode with `answer` (the rest of the team, random
-/// policies, on a host): rover_0's (active, x, y) on every state.
+/// rover_0 plays an episode with `answer` (the rest of the team, random policies, on a host):
+/// rover_0's (active, x, y) on every state.
 fn play_with_scripted_rover0(
     seed: u64,
     lockstep: Lockstep,
     answer: impl FnMut(&AgentObservation) -> Result<Option<AgentAction>, ()> + Send + 'static,
 ) -> Vec<(bool, f32, f32)> {
+    play_episodes_with_scripted_rover0(seed, lockstep, 1, answer).remove(0)
+}
+
+/// As [`play_with_scripted_rover0`], `episodes` episodes one after another on one simulator.
+fn play_episodes_with_scripted_rover0(
+    seed: u64,
+    lockstep: Lockstep,
+    episodes: u64,
+    answer: impl FnMut(&AgentObservation) -> Result<Option<AgentAction>, ()> + Send + 'static,
+) -> Vec<Vec<(bool, f32, f32)>> {
     let scenario = Scenario::load("loose").unwrap();
     let team = small_team();
     let bundle = random_bundle(&scenario, team, 4);
@@ -96,25 +106,66 @@ fn play_with_scripted_rover0(
     let t1 = std::thread::spawn(move || others.run(&s1, AgentTimeouts::default()));
     let t2 = scripted_rover0(domain, stop.clone(), answer);
     let mut sim = SimulatorNode::new(&context(domain), &scenario, team, lockstep).unwrap();
-    let mut trace = Vec::new();
-    sim.run_episode(seed, &stop, |p| {
-        let r = p.batch.agents(env_sim::Species::Rover);
-        trace.push((r.active[0], r.x[0], r.y[0]));
-    })
-    .unwrap();
+    let mut traces = Vec::new();
+    for e in 0..episodes {
+        let mut trace = Vec::new();
+        sim.run_episode(seed + e, &stop, |p| {
+            let r = p.batch.agents(env_sim::Species::Rover);
+            trace.push((r.active[0], r.x[0], r.y[0]));
+        })
+        .unwrap();
+        assert_eq!(trace.len(), 61, "the episode completes");
+        traces.push(trace);
+    }
     stop.store(true, Ordering::Relaxed);
     // Stopped, or gone on its own once the episode ended: either way without an error.
     t1.join().unwrap().unwrap();
     t2.join().unwrap();
-    assert_eq!(trace.len(), 61, "the episode completes");
-    trace
+    traces
+}
+
+/// The episode of an observation, from its stamp (episode e, state t is e (T + 1) + t seconds).
+fn episode_of(o: &AgentObservation) -> u32 {
+    o.header.stamp.sec as u32 / 61
+}
+
+/// rover_0 answers episode 0 up to state 9, is silent through episode 1 until its state 30,
+/// then answers everything. Lost in episode 0 (from state 12), it starts episode 1 inactive,
+/// where before it started active and was waited for again; its answer in episode 1 brings it
+/// back, active from state 0 of episode 2, and moving.
+#[test]
+fn a_lost_agent_stays_lost_in_later_episodes_until_it_answers() {
+    let lockstep = quick();
+    let traces = play_episodes_with_scripted_rover0(11, lockstep, 3, |o| {
+        let silent = match episode_of(o) {
+            0 => o.step > 9,
+            1 => o.step < 30,
+            _ => false,
+        };
+        Ok((!silent).then(|| moving(o, o.header.stamp)))
+    });
+    let first_inactive = |t: &Vec<(bool, f32, f32)>| t.iter().position(|s| !s.0);
+    assert_eq!(
+        first_inactive(&traces[0]),
+        Some(10 + lockstep.max_missed as usize)
+    );
+    assert!(
+        traces[1].iter().all(|s| !s.0),
+        "episode 1: inactive from state 0, {:?}",
+        traces[1].iter().map(|s| s.0).collect::<Vec<_>>()
+    );
+    assert_eq!(first_inactive(&traces[2]), None, "episode 2: back");
+    assert_ne!(
+        (traces[2][1].1, traces[2][1].2),
+        (traces[2][0].1, traces[2][0].2),
+        "episode 2: its action moves it"
+    );
 }
 
 /// rover_0 answers states 0..=9 (state 9 once only, so no late repeat of it can arrive) and
-/// dies. The simulator's rule: a state whose collection hears nothing from an agent is a miss;
-/// `max_missed` misses in a row deactivate it before the world steps. So states 10 and 11 are
-/// missed, it is deactivated while state 11 is stepped, and state 10 + max_missed = 12 is
-/// exactly the first inactive one. The episode plays to its end.
+/// dies. The episode plays to its end, rover_0 inactive from the state after the one DDS says
+/// its writer is gone, or by the miss count (the silent rover of
+/// `a_lost_agent_stays_lost_in_later_episodes_until_it_answers` pins that rule exactly).
 #[test]
 fn an_agent_killed_mid_episode_goes_inactive_and_the_episode_completes() {
     let lockstep = quick();
@@ -133,9 +184,11 @@ fn an_agent_killed_mid_episode_goes_inactive_and_the_episode_completes() {
         .iter()
         .position(|&a| !a)
         .expect("rover_0 goes inactive");
-    assert_eq!(
-        lost,
-        10 + lockstep.max_missed as usize,
+    // Its action writer goes with its node: once DDS has told the simulator, it is lost on the
+    // first state it leaves unanswered (10, so inactive from 11); at the latest, by the miss
+    // count, inactive from 10 + max_missed = 12.
+    assert!(
+        (11..=10 + lockstep.max_missed as usize).contains(&lost),
         "inactive from state {lost}: {active:?}"
     );
     assert!(active[lost..].iter().all(|&a| !a), "{active:?}");

@@ -126,7 +126,9 @@ fn write_encoded(
                 .entry((slot, leaf))
                 .or_insert_with(|| topics::agent_topic(&agents[slot], leaf)),
         };
-        w.write_cdr(topic, p.type_name, p.schema, None, data, None, p.publish_ns)?;
+        // Logged at its simulation time, as `BagWriter::write_message` logs it.
+        let log = Some(p.publish_ns);
+        w.write_cdr(topic, p.type_name, p.schema, None, data, log, p.publish_ns)?;
     }
     Ok(())
 }

@@ -230,7 +230,9 @@ impl BagWriter {
         )
     }
 
-    /// Records one message of a frame, on its topic at its simulation time.
+    /// Records one message of a frame, on its topic at its simulation time: published and
+    /// logged then (an in-process recording has no receive time, and `ros2 bag play` orders
+    /// and paces by the log time, so the bag plays an episode as it ran: a second a state).
     pub fn write_message(&mut self, m: &msgs::FrameMessage<'_>) -> Result<(), BagError> {
         let mut data = Vec::new();
         m.encode_into(&mut data)
@@ -244,7 +246,7 @@ impl BagWriter {
             m.schema(),
             None,
             &data,
-            None,
+            Some(m.publish_time().as_nanos()),
             m.publish_time().as_nanos(),
         )
     }

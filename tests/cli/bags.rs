@@ -738,6 +738,26 @@ fn clock_counts_steps_within_and_across_episodes() {
             s.step
         );
     }
+    // Logged on the simulation clock too, so `ros2 bag play` (which paces by log time) plays
+    // the episodes as they ran, a second a state, and not in the burst they were written in.
+    let mut clock_logs = Vec::new();
+    b.for_each(|r| {
+        assert_eq!(
+            r.log_time, r.publish_time,
+            "{} logged off its time",
+            r.topic
+        );
+        if r.topic == msgs::topics::CLOCK {
+            clock_logs.push(r.log_time);
+        }
+        Ok(())
+    })
+    .unwrap();
+    let want_ns: Vec<u64> = want
+        .iter()
+        .map(|&(s, _)| s as u64 * 1_000_000_000)
+        .collect();
+    assert_eq!(clock_logs, want_ns);
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -70,6 +70,10 @@ impl Default for Lockstep {
     }
 }
 
+/// How long the first state waits once the watchers asked for have matched (their side of the
+/// match may still be settling).
+const WATCHER_SETTLE: Duration = Duration::from_secs(1);
+
 /// The simulator node's name.
 pub const SIM_NODE_NAME: &str = "mcaa_sim";
 
@@ -131,6 +135,8 @@ struct AgentLink {
     index: usize,
     obs: Publisher<AgentObservation>,
     act: Subscription<AgentAction>,
+    /// Its action topic's name (after the remaps), as discovery knows it.
+    act_topic: String,
     missed: u32,
     /// Lost (silent `max_missed` steps in a row, or its action writer gone): it starts every
     /// later episode inactive, and nothing waits for it, until it answers again.
@@ -172,6 +178,8 @@ pub struct SimulatorNode {
     first_state_sent: bool,
     /// When the next state may go out, under live pacing.
     next_due: Option<Instant>,
+    /// The world topics' names (after the remaps): a watcher subscribes to one of them.
+    watched_topics: [String; 2],
 }
 
 impl SimulatorNode {
@@ -207,7 +215,8 @@ impl SimulatorNode {
             for i in 0..team.count(s) {
                 let agent_id = env_sim::agent_id(s, i);
                 let obs = topics::publisher(&mut node, &topic(&topics::observation(&agent_id)))?;
-                let mut act = topics::subscription(&mut node, &topic(&topics::action(&agent_id)))?;
+                let act_topic = topic(&topics::action(&agent_id));
+                let mut act = topics::subscription(&mut node, &act_topic)?;
                 poll.registry()
                     .register(&mut act, Token(agents.len()), Interest::READABLE)
                     .map_err(Error::io("cannot watch an action topic"))?;
@@ -217,6 +226,7 @@ impl SimulatorNode {
                     index: i,
                     obs,
                     act,
+                    act_topic,
                     missed: 0,
                     lost: false,
                     matched: false,
@@ -240,6 +250,7 @@ impl SimulatorNode {
             episodes_played: 0,
             first_state_sent: false,
             next_due: None,
+            watched_topics: [topic(topics::ENV_STATE), topic(topics::ENV_MARKERS)],
         })
     }
 
@@ -331,10 +342,14 @@ impl SimulatorNode {
         if want == 0 {
             return Ok(());
         }
+        // Discovery's count of the readers on each topic (remote ones: this participant's own
+        // are not discovered).
         let count = || {
-            self.state_pub
-                .get_subscription_count(&self._node)
-                .max(self.markers_pub.get_subscription_count(&self._node))
+            self.watched_topics
+                .iter()
+                .map(|t| self._node.subscription_count(t))
+                .max()
+                .unwrap_or(0)
         };
         let start = Instant::now();
         let mut seen = count();
@@ -351,6 +366,15 @@ impl SimulatorNode {
             }
             std::thread::sleep(Duration::from_millis(20));
             seen = count();
+        }
+        // Matched here is not yet matched there: the watcher drops what comes before it has
+        // seen this writer's own announcement, so give discovery a moment to finish.
+        let settle = Instant::now() + WATCHER_SETTLE;
+        while Instant::now() < settle {
+            if stop.load(Ordering::Relaxed) {
+                return Err(Error::Interrupted);
+            }
+            std::thread::sleep(Duration::from_millis(20));
         }
         tracing::info!("{seen} watchers of /env/state or /env/markers: starting");
         Ok(())
@@ -493,7 +517,7 @@ impl SimulatorNode {
                 .into_iter()
                 .filter(|_| late)
             {
-                let writers = self.agents[k].act.get_publisher_count(&self._node);
+                let writers = self._node.publisher_count(&self.agents[k].act_topic);
                 let a = &mut self.agents[k];
                 if writers > 0 {
                     a.matched = true;

@@ -15,16 +15,22 @@ const PEERS: &[&str] = &[
     "mcap-ros2-support==0.6.0",
 ];
 
-/// A Python with the peers, in a venv under the target dir, made on first use (tests of one
-/// binary run in parallel: a lock file lets one install while the others wait).
+/// A Python with the peers, in a venv under the target dir, made on first use.
 pub fn python() -> PathBuf {
+    venv("pyenv", "python3", PEERS)
+}
+
+/// A venv `name` under the target dir, made from the Python `base` with `packages` installed,
+/// on first use (tests of one binary run in parallel: a lock lets one install while the others
+/// wait); its Python.
+pub fn venv(name: &str, base: &str, packages: &[&str]) -> PathBuf {
     static ONCE: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _guard = ONCE.lock().unwrap_or_else(|e| e.into_inner());
-    let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pyenv");
+    let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let py = venv.join("bin/python");
-    let ready = venv.join(format!("ready-{}", PEERS.join("-")));
+    let ready = venv.join(format!("ready-{}", packages.join("-")));
     if !ready.exists() {
-        let ok = Command::new("python3")
+        let ok = Command::new(base)
             .args(["-m", "venv"])
             .arg(&venv)
             .status()
@@ -32,15 +38,15 @@ pub fn python() -> PathBuf {
             .unwrap_or(false);
         assert!(
             ok,
-            "python3 -m venv failed: Python 3 with venv is needed for the peer tests"
+            "{base} -m venv failed: Python 3 with venv is needed for the peer tests"
         );
         let ok = Command::new(&py)
             .args(["-m", "pip", "install", "-q"])
-            .args(PEERS)
+            .args(packages)
             .status()
             .unwrap()
             .success();
-        assert!(ok, "pip install {PEERS:?} failed");
+        assert!(ok, "pip install {packages:?} failed");
         std::fs::write(&ready, "").unwrap();
     }
     py

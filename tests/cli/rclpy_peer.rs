@@ -15,40 +15,18 @@ const RCLPY: &[&str] = &[
     "ros-jazzy-visualization-msgs",
 ];
 
-/// A Python 3.11 with rclpy, in a venv under the target dir, made on first use (a lock lets one
-/// test install while the others of the binary wait).
+/// A Python 3.11 with rclpy, in a venv under the target dir, made on first use.
 pub fn rclpy_python() -> PathBuf {
-    static ONCE: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _guard = ONCE.lock().unwrap_or_else(|e| e.into_inner());
-    let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("rclpy-venv");
-    let py = venv.join("bin/python");
-    let ready = venv.join(format!("ready-{}", RCLPY.join("-")));
-    if !ready.exists() {
-        let base = ["python3.11", "python3"]
-            .into_iter()
-            .find(|p| {
-                Command::new(p)
-                    .args(["-c", "import sys; assert sys.version_info[:2] == (3, 11)"])
-                    .status()
-                    .is_ok_and(|s| s.success())
-            })
-            .expect("Python 3.11 is needed for the rclpy tests (Jazzy's wheels are cp311)");
-        let ok = Command::new(base)
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .status()
-            .is_ok_and(|s| s.success());
-        assert!(ok, "{base} -m venv failed");
-        let ok = Command::new(&py)
-            .args(["-m", "pip", "install", "-q"])
-            .args(RCLPY)
-            .status()
-            .unwrap()
-            .success();
-        assert!(ok, "pip install {RCLPY:?} failed");
-        std::fs::write(&ready, "").unwrap();
-    }
-    py
+    let base = ["python3.11", "python3"]
+        .into_iter()
+        .find(|p| {
+            Command::new(p)
+                .args(["-c", "import sys; assert sys.version_info[:2] == (3, 11)"])
+                .status()
+                .is_ok_and(|s| s.success())
+        })
+        .expect("Python 3.11 is needed for the rclpy tests (Jazzy's wheels are cp311)");
+    crate::python_peer::venv("rclpy-venv", base, RCLPY)
 }
 
 /// Fast DDS on loopback only (see DEVELOPERS.md: no `ROS_AUTOMATIC_DISCOVERY_RANGE` for it).
@@ -193,7 +171,7 @@ fn rclpy_watches_a_paced_run_from_its_first_state_at_the_rate() {
             "--rate",
             "10",
         ])
-        .args(["--step-timeout", "60", "--json"])
+        .args(["--watchers", "1", "--step-timeout", "60", "--json"])
         .env("ROS_DOMAIN_ID", domain.env())
         .output()
         .unwrap();
@@ -217,7 +195,12 @@ fn rclpy_watches_a_paced_run_from_its_first_state_at_the_rate() {
         .map(|v| v.as_f64().unwrap())
         .collect();
     let expected: Vec<f64> = (0..=60).map(f64::from).collect();
-    assert_eq!(clock, expected, "every state's clock, from the first");
+    assert_eq!(
+        clock,
+        expected,
+        "every state's clock, from the first; launch said: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // From state 1 on (state 0 went out once the team had answered it).
     let gaps: Vec<f64> = at.windows(2).skip(1).map(|w| w[1] - w[0]).collect();
     let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;

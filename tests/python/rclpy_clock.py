@@ -1,5 +1,6 @@
 """rclpy on Fast DDS watching /clock (and /env/markers, as RViz would, which makes it a watcher
-the simulator can wait for): prints "ready" once subscribed, then, when the clock reaches
+the simulator can wait for, subscribed once the /clock writer is found): prints "ready" once
+subscribed to /clock, then, when the clock reaches
 LAST seconds (or after LIMIT seconds), one JSON object: every clock seen, in seconds, with the
 monotonic time it arrived.
 
@@ -23,10 +24,13 @@ def main():
     node.create_subscription(
         Clock, "/clock",
         lambda m: seen.append((m.clock.sec + 1e-9 * m.clock.nanosec, time.monotonic())), 100)
-    # After /clock: once the simulator sees this one, it has most likely seen the clock's too.
-    node.create_subscription(MarkerArray, "/env/markers", lambda m: None, 10)
     print("ready", flush=True)
     deadline = time.monotonic() + limit
+    # A watcher the simulator waits for only once this side has found its /clock writer (and
+    # so matched it): from then on nothing it sends is dropped here.
+    while time.monotonic() < deadline and node.count_publishers("/clock") == 0:
+        rclpy.spin_once(node, timeout_sec=0.02)
+    node.create_subscription(MarkerArray, "/env/markers", lambda m: None, 10)
     while time.monotonic() < deadline and not (seen and seen[-1][0] >= last):
         rclpy.spin_once(node, timeout_sec=0.05)
     print(json.dumps({"clock": [c for c, _ in seen], "at": [t for _, t in seen]}), flush=True)

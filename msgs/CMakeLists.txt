@@ -1,5 +1,6 @@
 # colcon builds this directory as the ROS 2 package mcaa_msgs, so rclpy and rclcpp nodes get the
-# same types the Rust nodes put on the wire. Cargo ignores this file.
+# same types the Rust nodes put on the wire, messages and services. Cargo ignores this file (the
+# test suite builds it with plain CMake into its rclpy venv: tests/cli/rclpy_msgs.rs).
 cmake_minimum_required(VERSION 3.8)
 project(mcaa_msgs)
 
@@ -15,6 +16,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PoiState.msg"
   "msg/EnvState.msg"
   "msg/TrainingProgress.msg"
+  "srv/StartEpisode.srv"
+  "srv/StopEpisode.srv"
+  "srv/LoadBundle.srv"
   DEPENDENCIES builtin_interfaces std_msgs
 )
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>mcaa_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of the mcaa stack: agent observations and actions, the simulator's state, the learner's progress.</description>
+  <description>Messages and services of the mcaa stack: agent observations and actions, the simulator's state, the learner's progress; starting, stopping and resetting episodes, loading a bundle into an agent.</description>
   <maintainer email="mcaa@example.org">mcaa developers</maintainer>
   <license>Apache-2.0</license>
 

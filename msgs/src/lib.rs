@@ -34,6 +34,7 @@ mod error;
 mod frame;
 pub mod markers;
 mod message;
+pub mod services;
 mod standard;
 pub mod topics;
 
@@ -41,6 +42,7 @@ pub use convert::{sim_time, state_from_msg, state_to_msg};
 pub use error::Error;
 pub use frame::{Frame, FrameMessage, FrameRef, TopicName};
 pub use message::{Field, MessageDef, RosMessage, RosType};
+pub use services::{RosService, ServicePart, lifecycle_msgs, mcaa_srv};
 pub use standard::{
     builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs, visualization_msgs,
 };

@@ -471,3 +471,105 @@ fn the_hand_written_observation_encoder_gives_the_serde_bytes() {
         }
     }
 }
+
+fn fields_of(list: Vec<Field>) -> Vec<(String, String)> {
+    list.into_iter()
+        .map(|Field { name, ros_type }| (ros_type, name.to_string()))
+        .collect()
+}
+
+/// Every `.srv` file's request and response against its Rust types (an empty half is the one
+/// dummy byte ROS 2 gives it), every file has a type, and CMake generates each.
+#[test]
+fn every_srv_file_matches_its_rust_types() {
+    let dir = format!("{}/srv", env!("CARGO_MANIFEST_DIR"));
+    let cmake =
+        std::fs::read_to_string(format!("{}/CMakeLists.txt", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let defs = msgs::mcaa_srv::definitions();
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    let mut known: Vec<String> = defs.iter().map(|(n, _, _)| format!("{n}.srv")).collect();
+    known.sort();
+    assert_eq!(files, known);
+    let dummy = vec![(
+        "uint8".to_string(),
+        "structure_needs_at_least_one_member".to_string(),
+    )];
+    for (name, request, response) in defs {
+        let text = std::fs::read_to_string(format!("{dir}/{name}.srv")).unwrap();
+        let (q, r) = text.split_once("\n---\n").expect("a .srv has a --- line");
+        let (mut want_q, _) = parse_msg(q, "mcaa_msgs");
+        let (want_r, _) = parse_msg(r, "mcaa_msgs");
+        if want_q.is_empty() {
+            want_q = dummy.clone();
+        }
+        assert_eq!(fields_of(request), want_q, "{name} request");
+        assert_eq!(fields_of(response), want_r, "{name} response");
+        assert!(
+            cmake.contains(&format!("\"srv/{name}.srv\"")),
+            "{name}.srv missing from CMakeLists.txt"
+        );
+    }
+}
+
+/// lifecycle_msgs as Jazzy defines it, and a request's CDR worked out by hand.
+#[test]
+fn lifecycle_messages_are_jazzys() {
+    use msgs::lifecycle_msgs::{
+        ChangeState, GetAvailableTransitions, GetState, State, Transition, TransitionEvent,
+    };
+    use msgs::{RosService, ServicePart};
+    let f = |pairs: &[(&str, &str)]| -> Vec<(String, String)> {
+        pairs
+            .iter()
+            .map(|(t, n)| (t.to_string(), n.to_string()))
+            .collect()
+    };
+    assert_eq!(
+        rust_fields::<State>(),
+        f(&[("uint8", "id"), ("string", "label")])
+    );
+    assert_eq!(
+        rust_fields::<TransitionEvent>(),
+        f(&[
+            ("uint64", "timestamp"),
+            ("lifecycle_msgs/Transition", "transition"),
+            ("lifecycle_msgs/State", "start_state"),
+            ("lifecycle_msgs/State", "goal_state"),
+        ])
+    );
+    assert!(State::definition().contains("uint8 PRIMARY_STATE_ACTIVE = 3\n"));
+    assert!(State::definition().contains("uint8 TRANSITION_STATE_ERRORPROCESSING = 15\n"));
+    assert!(Transition::definition().contains("uint8 TRANSITION_ACTIVE_SHUTDOWN = 7\n"));
+    assert!(Transition::definition().contains("uint8 TRANSITION_ON_DEACTIVATE_SUCCESS = 40\n"));
+    assert_eq!(
+        fields_of(<ChangeState as RosService>::Request::fields()),
+        f(&[("lifecycle_msgs/Transition", "transition")])
+    );
+    assert_eq!(
+        fields_of(<GetState as RosService>::Response::fields()),
+        f(&[("lifecycle_msgs/State", "current_state")])
+    );
+    assert_eq!(
+        fields_of(<GetAvailableTransitions as RosService>::Response::fields()),
+        f(&[(
+            "lifecycle_msgs/TransitionDescription[]",
+            "available_transitions"
+        )])
+    );
+    // change_state(activate): uint8 3, padding to 4, the label's length 9 and "activate\0".
+    let req = msgs::lifecycle_msgs::ChangeStateRequest {
+        transition: Transition {
+            id: 3,
+            label: "activate".into(),
+        },
+    };
+    let bytes = cdr::encode(&req).unwrap();
+    assert_eq!(
+        hex(&bytes),
+        "00 01 00 00 03 00 00 00 09 00 00 00 61 63 74 69 76 61 74 65 00"
+    );
+}

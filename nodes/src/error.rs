@@ -79,6 +79,8 @@ pub enum Error {
         name: String,
         reason: String,
     },
+    #[error("a managed agent serves the slots it is named: give them with --slot")]
+    ManagedWithoutSlots,
     #[error("interrupted")]
     Interrupted,
 }

@@ -30,6 +30,7 @@
 mod agent;
 mod context;
 mod error;
+pub mod lifecycle;
 mod progress;
 mod ros_args;
 pub mod rosout;
@@ -38,7 +39,7 @@ pub mod topics;
 pub mod transport;
 
 pub use agent::{
-    AGENT_NODE_NAME, AgentExit, AgentHost, AgentSetup, AgentTimeouts, agent_parameters,
+    AGENT_NODE_NAME, AgentExit, AgentHost, AgentSetup, AgentTimeouts, agent_parameters, rest_action,
 };
 pub use context::{DdsSettings, DiscoveryRange};
 pub use error::Error;

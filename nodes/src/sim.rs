@@ -13,11 +13,15 @@ use crate::topics;
 use crate::{Declared, Error, RosArgs};
 use env_sim::{ACTION_DIM, EnvBatch, EpisodeScore, PerSpecies, Scenario, Species, TeamSpec};
 use msgs::mcaa_msgs::{AgentAction, AgentObservation, EnvState};
+use msgs::mcaa_srv::{
+    StartEpisode, StartEpisodeRequest, StartEpisodeResponse, StopEpisode, StopEpisodeRequest,
+    StopEpisodeResponse,
+};
 use msgs::rosgraph_msgs::Clock;
 use msgs::visualization_msgs::MarkerArray;
 use msgs::{FrameMessage, FrameRef};
 use ros2_client::parameters::ParameterValue;
-use ros2_client::{Node, Publisher, Subscription};
+use ros2_client::{Node, Publisher, Server, Subscription};
 use rustdds::mio1::{Events, Interest, Poll, Token};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -180,6 +184,39 @@ pub struct SimulatorNode {
     next_due: Option<Instant>,
     /// The world topics' names (after the remaps): a watcher subscribes to one of them.
     watched_topics: [String; 2],
+    services: SimServices,
+    /// The seed of episode `k` when no request names one: `episode_seed(run_seed, k)`.
+    run_seed: u64,
+    /// What a request asked of the running episode.
+    asked: Option<Asked>,
+    /// The seed of the episode a reset asked for, to play next.
+    queued: Option<u64>,
+}
+
+/// The simulator's services: `~/start_episode`, `~/reset_episode` (mcaa_msgs/srv/StartEpisode)
+/// and `~/stop_episode` (mcaa_msgs/srv/StopEpisode).
+struct SimServices {
+    start: Server<StartEpisodeRequest, StartEpisodeResponse>,
+    reset: Server<StartEpisodeRequest, StartEpisodeResponse>,
+    stop: Server<StopEpisodeRequest, StopEpisodeResponse>,
+}
+
+impl SimServices {
+    fn new(node: &mut Node) -> Result<SimServices, Error> {
+        let fqn = node.fully_qualified_name();
+        Ok(SimServices {
+            start: topics::server::<StartEpisode>(node, &format!("{fqn}/start_episode"))?,
+            reset: topics::server::<StartEpisode>(node, &format!("{fqn}/reset_episode"))?,
+            stop: topics::server::<StopEpisode>(node, &format!("{fqn}/stop_episode"))?,
+        })
+    }
+}
+
+/// What a service request asked of the running episode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Asked {
+    Stop,
+    Reset,
 }
 
 impl SimulatorNode {
@@ -233,7 +270,9 @@ impl SimulatorNode {
                 });
             }
         }
+        let services = SimServices::new(&mut node)?;
         Ok(SimulatorNode {
+            services,
             scenario: scenario.clone(),
             team,
             lockstep,
@@ -251,7 +290,135 @@ impl SimulatorNode {
             first_state_sent: false,
             next_due: None,
             watched_topics: [topic(topics::ENV_STATE), topic(topics::ENV_MARKERS)],
+            run_seed: scenario.seed,
+            asked: None,
+            queued: None,
         })
+    }
+
+    /// The run's seed: episode `k` plays `episode_seed(seed, k)` unless a request names one.
+    pub fn set_run_seed(&mut self, seed: u64) {
+        self.run_seed = seed;
+    }
+
+    /// Episodes played so far (the next one's number).
+    pub fn episodes_played(&self) -> u32 {
+        self.episodes_played
+    }
+
+    /// The seed a `reset_episode` asked the next episode to play, if one did (taken).
+    pub fn take_queued(&mut self) -> Option<u64> {
+        self.queued.take()
+    }
+
+    /// The seed a start or reset request asks for: its own, or the run's next.
+    fn requested_seed(&self, req: &StartEpisodeRequest) -> u64 {
+        if req.use_seed {
+            req.seed
+        } else {
+            env_sim::episode_seed(self.run_seed, self.episodes_played as u64)
+        }
+    }
+
+    /// Between episodes: waits for a `start_episode` or `reset_episode` request and answers
+    /// it; the seed of the episode to play (a reset queued while running comes first). A stop
+    /// is refused: nothing runs.
+    pub fn next_requested(&mut self, stop: &Arc<AtomicBool>) -> Result<u64, Error> {
+        loop {
+            if let Some(seed) = self.queued.take() {
+                return Ok(seed);
+            }
+            if stop.load(Ordering::Relaxed) {
+                return Err(Error::Interrupted);
+            }
+            for (id, _) in topics::requests(&self.services.stop, "stop_episode") {
+                let response = StopEpisodeResponse {
+                    success: false,
+                    message: "no episode is running".into(),
+                    episode: self.episodes_played,
+                    steps: 0,
+                };
+                topics::respond(&self.services.stop, "stop_episode", id, response);
+            }
+            for which in [&self.services.start, &self.services.reset] {
+                if let Some((id, req)) = topics::requests(which, "start_episode").pop() {
+                    let seed = self.requested_seed(&req);
+                    let response = StartEpisodeResponse {
+                        success: true,
+                        message: format!("episode {} on seed {seed}", self.episodes_played),
+                        episode: self.episodes_played,
+                        seed,
+                    };
+                    topics::respond(which, "start_episode", id, response);
+                    return Ok(seed);
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// While episode `episode` runs at state `t`: a stop or a reset ends it (a reset queues
+    /// its seed), a start is refused.
+    fn serve_running(&mut self, episode: u32, t: u32) {
+        for (id, _) in topics::requests(&self.services.start, "start_episode") {
+            let response = StartEpisodeResponse {
+                success: false,
+                message: format!(
+                    "episode {episode} is running (state {t}): stop_episode or reset_episode first"
+                ),
+                episode,
+                seed: 0,
+            };
+            topics::respond(&self.services.start, "start_episode", id, response);
+        }
+        for (id, _) in topics::requests(&self.services.stop, "stop_episode") {
+            let response = if self.asked.is_some() {
+                StopEpisodeResponse {
+                    success: false,
+                    message: format!("episode {episode} is ending already"),
+                    episode,
+                    steps: t,
+                }
+            } else {
+                self.asked = Some(Asked::Stop);
+                StopEpisodeResponse {
+                    success: true,
+                    message: format!("episode {episode} stopped at state {t}"),
+                    episode,
+                    steps: t,
+                }
+            };
+            topics::respond(&self.services.stop, "stop_episode", id, response);
+        }
+        for (id, req) in topics::requests(&self.services.reset, "reset_episode") {
+            let response = if self.asked.is_some() {
+                StartEpisodeResponse {
+                    success: false,
+                    message: format!("episode {episode} is ending already"),
+                    episode,
+                    seed: 0,
+                }
+            } else {
+                self.asked = Some(Asked::Reset);
+                // The next episode's seed, counted as if this one had ended.
+                let seed = if req.use_seed {
+                    req.seed
+                } else {
+                    env_sim::episode_seed(self.run_seed, episode as u64 + 1)
+                };
+                self.queued = Some(seed);
+                StartEpisodeResponse {
+                    success: true,
+                    message: format!(
+                        "episode {episode} ended at state {t}; episode {} on seed {seed} next",
+                        episode + 1
+                    ),
+                    episode: episode + 1,
+                    seed,
+                }
+            };
+            topics::respond(&self.services.reset, "reset_episode", id, response);
+        }
     }
 
     /// The agent ids of the team, in agent order.
@@ -300,11 +467,16 @@ impl SimulatorNode {
                 &mut on_state,
             );
         }
+        self.asked = None;
         while !batch.is_done() {
             if stop.load(Ordering::Relaxed) {
                 return Err(Error::Interrupted);
             }
             let t = batch.t();
+            self.serve_running(episode, t);
+            if self.asked.is_some() {
+                break;
+            }
             let timeout = if self.first_state_sent {
                 self.lockstep.step_timeout
             } else {
@@ -312,6 +484,9 @@ impl SimulatorNode {
             };
             let heard;
             (received, heard) = self.collect_actions(&batch, &out, episode, t, timeout, stop)?;
+            if self.asked.is_some() {
+                break;
+            }
             self.first_state_sent = true;
             if world_pending {
                 let none = vec![None; self.agents.len()];
@@ -330,6 +505,21 @@ impl SimulatorNode {
                 &received,
                 &mut on_state,
             );
+        }
+        if let Some(asked) = self.asked.take() {
+            // Ended by a request: the agents see the episode's end (done) on the state it
+            // stopped at, and start afresh with the next one.
+            tracing::info!(
+                episode,
+                state = batch.t(),
+                "{asked:?} requested: episode ended"
+            );
+            let stamp = self.stamp(&batch, episode);
+            for a in &self.agents {
+                let mut o = self.observation(a, &batch, &out, stamp);
+                o.done = true;
+                let _ = topics::publish(&a.obs, o, Duration::from_millis(500));
+            }
         }
         self.episodes_played += 1;
         Ok(batch.episode_score(0))
@@ -532,6 +722,12 @@ impl SimulatorNode {
             if pending.is_empty() {
                 break;
             }
+            // A team that does not answer (an agent still unconfigured) must not keep a stop
+            // or reset from being heard.
+            self.serve_running(episode, t);
+            if self.asked.is_some() {
+                break;
+            }
             if stop.load(Ordering::Relaxed) {
                 return Err(Error::Interrupted);
             }
@@ -561,6 +757,13 @@ impl SimulatorNode {
                     what: "waiting for actions",
                     source: e,
                 });
+            }
+        }
+        // An inactive agent's action moves nothing, and whether its answer beat the others' is a
+        // race: it is not kept, so that what the simulator applied is the same on every run.
+        for (k, a) in self.agents.iter().enumerate() {
+            if !batch.agents(a.species).active[a.index] {
+                got[k] = None;
             }
         }
         Ok((got, heard))

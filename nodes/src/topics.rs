@@ -189,3 +189,62 @@ pub fn publish<M: WireMessage>(
         }
     }
 }
+
+/// The server of service `S` at `name` (absolute), on the services' QoS (reliable, volatile,
+/// keep-last 10: the interface's). Requests are taken with `receive_request`, which never
+/// blocks, from the node's own loop.
+pub fn server<S: msgs::RosService>(
+    node: &mut Node,
+    name: &str,
+) -> Result<ros2_client::Server<S::Request, S::Response>, Error>
+where
+    S::Request: ros2_client::Message + 'static,
+    S::Response: ros2_client::Message + 'static,
+{
+    let n = Name::parse(name).map_err(|source| Error::Name {
+        name: name.into(),
+        source,
+    })?;
+    node.create_server::<S::Request, S::Response>(
+        ros2_client::ServiceMapping::Enhanced,
+        &n,
+        &ros2_client::ServiceTypeName::new(S::PACKAGE, S::NAME),
+        qos(),
+        qos(),
+    )
+    .map_err(endpoint(name, "service server"))
+}
+
+/// Every request waiting on `server` (never blocks); one that does not decode is logged.
+pub fn requests<Req, Resp>(
+    server: &ros2_client::Server<Req, Resp>,
+    service: &str,
+) -> Vec<(ros2_client::service::RmwRequestId, Req)>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    let mut out = Vec::new();
+    loop {
+        match server.receive_request() {
+            Ok(Some(r)) => out.push(r),
+            Ok(None) => return out,
+            Err(e) => tracing::warn!("{service}: undecodable request: {e}"),
+        }
+    }
+}
+
+/// Answers request `id`; a response that cannot be sent is logged.
+pub fn respond<Req, Resp>(
+    server: &ros2_client::Server<Req, Resp>,
+    service: &str,
+    id: ros2_client::service::RmwRequestId,
+    response: Resp,
+) where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    if let Err(e) = server.send_response(id, response) {
+        tracing::warn!("{service}: cannot send the response: {e:?}");
+    }
+}

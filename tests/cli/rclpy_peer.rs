@@ -213,3 +213,165 @@ fn rclpy_watches_a_paced_run_from_its_first_state_at_the_rate() {
         "mean step period {mean:.4} s, not 0.1 s within 5 %"
     );
 }
+
+/// A managed agent (`mcaa agent --managed`), driven by rclpy through `lifecycle_msgs`' services
+/// while a team plays: a configure whose bundle is missing fails and leaves it unconfigured
+/// (the reason on `/rosout`); configure, activate; the simulator applies the policy's actions,
+/// then after deactivate the rest action, then after shutdown nothing (the process has exited
+/// cleanly). Every transition's two events arrive.
+#[test]
+fn rclpy_drives_a_managed_agent_through_configure_activate_deactivate_and_shutdown() {
+    use std::io::BufRead;
+    let dir = common::temp_dir("rclpy-lifecycle");
+    let bundle = crate::launch::bundle_file(&dir);
+    let py = rclpy_python();
+    let domain = crate::domain::lease();
+    let mut agent = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "agent",
+            "--managed",
+            "--slot",
+            "rover_0",
+            "--bundle",
+            bundle.to_str().unwrap(),
+        ])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut peer = Command::new(&py);
+    peer.arg(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/python/rclpy_lifecycle.py"
+    ))
+    .args(["/rover_0/mcaa_agent", bundle.to_str().unwrap(), "40", "100"])
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped());
+    fast_dds_loopback(&mut peer, &domain.env());
+    let mut peer = peer.spawn().unwrap();
+    let mut lines = std::io::BufReader::new(peer.stdout.take().unwrap()).lines();
+    let first = lines.next().unwrap().unwrap();
+    assert_eq!(first, r#"{"active": true}"#);
+    let dump = dir.join("lifecycle.jsonl");
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "launch",
+            "--scenario",
+            "loose",
+            "--bundle",
+            bundle.to_str().unwrap(),
+        ])
+        .args(["--episodes", "3", "--seed", "11", "--agents", "host"])
+        .args(["--external", "rover_0", "--rate", "20", "--dump"])
+        .arg(&dump)
+        .env("ROS_DOMAIN_ID", domain.env())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let seen: Value = serde_json::from_str(&lines.next().unwrap().unwrap()).unwrap();
+    assert!(peer.wait().unwrap().success());
+    let status = agent.wait().unwrap();
+    assert!(status.success(), "the agent did not exit cleanly: {status}");
+
+    assert_eq!(seen["initial"], "unconfigured");
+    assert_eq!(seen["set_missing"], true);
+    assert_eq!(seen["configure_missing"], false);
+    assert_eq!(seen["after_failed_configure"], "unconfigured");
+    assert_eq!(seen["configure"], true);
+    assert_eq!(seen["after_configure"], "inactive");
+    assert_eq!(seen["offered_inactive"], serde_json::json!([2, 3, 6]));
+    assert_eq!(seen["activate"], true);
+    assert_eq!(
+        seen["activate_twice"], false,
+        "activate is not offered when active"
+    );
+    assert_eq!(seen["after_activate"], "active");
+    assert_eq!(seen["deactivate"], true);
+    assert_eq!(seen["after_deactivate"], "inactive");
+    assert_eq!(seen["shutdown"], true);
+    // [transition, start state, goal state]: into the transition state, then out of it.
+    assert_eq!(
+        seen["events"],
+        serde_json::json!([
+            [1, 1, 10],
+            [11, 10, 1],
+            [1, 1, 10],
+            [10, 10, 2],
+            [3, 2, 13],
+            [30, 13, 3],
+            [4, 3, 14],
+            [40, 14, 2],
+            [6, 2, 12],
+            [50, 12, 4]
+        ])
+    );
+    let logs = seen["rosout"].as_array().unwrap();
+    assert!(
+        logs.iter().any(|l| l["level"] == 40
+            && l["msg"].as_str().unwrap().contains("still unconfigured")
+            && l["msg"]
+                .as_str()
+                .unwrap()
+                .contains("/nonexistent/team.safetensors")),
+        "the failed configure's reason on /rosout: {logs:?}"
+    );
+
+    // rover_0's applied actions, state by state: the policy's, then the rest action (no move,
+    // the least radius), then nothing once it has shut down (lost).
+    let text = std::fs::read_to_string(&dump).unwrap();
+    let mut kinds: Vec<char> = Vec::new();
+    for line in text.lines() {
+        let v: Value = serde_json::from_str(line).unwrap();
+        let Some(actions) = v["actions"].as_array() else {
+            continue;
+        };
+        let active = v["agents"][0]["active"] == true;
+        if !active && actions[0] == serde_json::json!([0.0, 0.0, 0.0]) {
+            continue; // out of energy (or lost): nothing applied, whoever answered
+        }
+        let a: Vec<f64> = actions[0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        kinds.push(match a.as_slice() {
+            [0.0, 0.0, 3.0] => 'r',
+            [0.0, 0.0, 0.0] => '0',
+            _ => 'p',
+        });
+    }
+    // Lost in episode 1, it starts episode 2 inactive.
+    let last_start: Value = serde_json::from_str(
+        text.lines()
+            .find(|l| l.contains("\"episode\":2,\"step\":0,"))
+            .expect("episode 2's first state"),
+    )
+    .unwrap();
+    assert_eq!(last_start["agents"][0]["agent_id"], "rover_0");
+    assert_eq!(last_start["agents"][0]["active"], false, "lost stays lost");
+    let runs: String = kinds.iter().fold(String::new(), |mut acc, &k| {
+        if !acc.ends_with(k) {
+            acc.push(k);
+        }
+        acc
+    });
+    let count = |k: char| kinds.iter().filter(|&&x| x == k).count();
+    assert_eq!(
+        runs.trim_end_matches('0'),
+        "pr",
+        "policy, rest, zero: {}\nlaunch: {}",
+        kinds.iter().collect::<String>(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Its node gone, DDS tells the simulator at once: a zero action or two at most, then lost.
+    assert!(
+        count('p') >= 30 && count('r') >= 20 && count('0') <= 3,
+        "{kinds:?}"
+    );
+}

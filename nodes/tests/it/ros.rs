@@ -68,6 +68,7 @@ fn an_agent_sits_in_its_robots_namespace_and_serves_its_parameters() {
         ros: ros("-r __ns:=/robot7 -p idle_timeout:=7.5"),
         bundle_path: "team.safetensors".into(),
         timeouts: AgentTimeouts::default(),
+        ..AgentSetup::default()
     };
     let host =
         AgentHost::with_ros(&context(lease.id()), &bundle, &["rover_1".into()], &setup).unwrap();

@@ -27,6 +27,11 @@ pub struct AgentArgs {
     /// exits.
     #[arg(long, default_value_t = 10.0)]
     pub idle_timeout: f64,
+    /// Managed (lifecycle) nodes: each starts unconfigured; `configure` loads the bundle (the
+    /// `bundle` parameter), `activate` starts the answers, `deactivate` answers with the rest
+    /// action, `shutdown` ends the process once every node is finalized. Needs --slot.
+    #[arg(long)]
+    pub managed: bool,
 }
 
 pub fn run(args: AgentArgs, ros: RosArgs) -> Result<()> {
@@ -34,19 +39,34 @@ pub fn run(args: AgentArgs, ros: RosArgs) -> Result<()> {
         start: Duration::from_secs_f64(args.start_timeout),
         idle: Duration::from_secs_f64(args.idle_timeout),
     };
-    let bundle_path = match &args.bundle {
-        Some(p) => p.display().to_string(),
-        None => bundle_parameter(&ros, &args.slot, timeouts)?,
-    };
-    let bundle = policies::TeamBundle::load(bundle_path.as_ref())?;
     let settings = DdsSettings::from_env()?;
-    let ctx = settings.context()?;
-    let setup = AgentSetup {
-        ros,
-        bundle_path,
-        timeouts,
+    let mut host = if args.managed {
+        // The bundle is the parameter's, loaded on configure: none may be given yet.
+        let setup = AgentSetup {
+            ros,
+            bundle_path: args
+                .bundle
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            timeouts,
+            managed: true,
+        };
+        AgentHost::managed(&settings.context()?, &args.slot, &setup)?
+    } else {
+        let bundle_path = match &args.bundle {
+            Some(p) => p.display().to_string(),
+            None => bundle_parameter(&ros, &args.slot, timeouts)?,
+        };
+        let bundle = policies::TeamBundle::load(bundle_path.as_ref())?;
+        let setup = AgentSetup {
+            ros,
+            bundle_path,
+            timeouts,
+            managed: false,
+        };
+        AgentHost::with_ros(&settings.context()?, &bundle, &args.slot, &setup)?
     };
-    let mut host = AgentHost::with_ros(&ctx, &bundle, &args.slot, &setup)?;
     // The flags, then `-p` and the params files, decide where the timeouts start.
     let timeouts = host.timeouts(timeouts);
     let stop = nodes::stop_on_signals();
@@ -60,6 +80,7 @@ pub fn run(args: AgentArgs, ros: RosArgs) -> Result<()> {
     match host.run(&stop, timeouts).context("agent")? {
         AgentExit::Stopped => tracing::info!("stopped"),
         AgentExit::SimulatorGone => tracing::info!("simulator gone: exiting"),
+        AgentExit::Shutdown => tracing::info!("shut down through the lifecycle: exiting"),
     }
     Ok(())
 }

@@ -12,6 +12,7 @@ mod experiment;
 mod launch;
 mod ppo;
 mod python_peer;
+mod rclpy_msgs;
 mod rclpy_peer;
 mod ros_lifecycle;
 mod simulate;

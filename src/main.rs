@@ -32,6 +32,9 @@ enum Command {
     /// Run a bundle's team over ROS 2 (DDS, localhost): the simulator node here, the agents as
     /// processes; report as `simulate` does.
     Launch(cli::launch::LaunchArgs),
+    /// The simulator node alone: it plays a bundle's team with agents started elsewhere
+    /// (`mcaa agent`, a launch file, robots), and with --serve the episodes its services ask for.
+    Sim(cli::launch::SimArgs),
     /// Serve one slot of a bundle (or every slot: the team host) as ROS 2 agent nodes.
     Agent(cli::agent::AgentArgs),
     /// Record topics from ROS 2 (DDS) to a bag, as `ros2 bag record` does.
@@ -58,9 +61,14 @@ fn main() {
     let program = std::env::args().next().unwrap_or_else(|| "mcaa".into());
     let cli = Cli::parse_from(std::iter::once(program).chain(own));
     nodes::init_logging();
-    let takes_ros = matches!(cli.command, Command::Agent(_) | Command::Launch(_));
+    let takes_ros = matches!(
+        cli.command,
+        Command::Agent(_) | Command::Launch(_) | Command::Sim(_)
+    );
     if !takes_ros && ros != nodes::RosArgs::default() {
-        eprintln!("error: --ros-args: only the ROS nodes (`mcaa agent`, `mcaa launch`) take them");
+        eprintln!(
+            "error: --ros-args: only the ROS nodes (`mcaa agent`, `mcaa launch`, `mcaa sim`) take them"
+        );
         std::process::exit(2);
     }
     let result = match cli.command {
@@ -70,6 +78,7 @@ fn main() {
         Command::Train(args) => cli::train::run(args),
         Command::Experiment(args) => cli::experiment::run(args),
         Command::Launch(args) => cli::launch::run(args, ros),
+        Command::Sim(args) => cli::launch::run_sim(args, ros),
         Command::Agent(args) => cli::agent::run(args, ros),
         Command::Record(args) => cli::record::run(args),
         Command::Bag(args) => cli::bag::run(args),

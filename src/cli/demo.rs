@@ -3,7 +3,7 @@
 //! deployed episode to a bag, checks the bag's scores, draws the episode, and compares the learned
 //! team with the scripted `greedy-basic`, `greedy` and `oracle` teams on the same unseen seeds.
 
-use super::launch::{AgentsMode, LaunchArgs};
+use super::launch::{AgentsMode, LaunchArgs, RunArgs};
 use super::simulate::{PolicyKind, Report, SimulateArgs};
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -100,21 +100,23 @@ pub fn run(args: DemoArgs) -> Result<()> {
         ),
     );
     let deployed = super::launch::play(&LaunchArgs {
-        scenario: SCENARIO.into(),
-        bundle: bundle.clone(),
-        episodes: 1,
-        seed: Some(UNSEEN_SEED),
-        stage: 1,
         agents: args.agents,
         external: Vec::new(),
-        json: false,
-        dump: None,
-        record: Some(bag.clone()),
-        step_timeout: 2.0,
-        start_timeout: 60.0,
-        max_missed: 3,
-        rate: None,
-        watchers: 0,
+        run: RunArgs {
+            scenario: SCENARIO.into(),
+            bundle: bundle.clone(),
+            episodes: 1,
+            seed: Some(UNSEEN_SEED),
+            stage: 1,
+            json: false,
+            dump: None,
+            record: Some(bag.clone()),
+            step_timeout: 2.0,
+            start_timeout: 60.0,
+            max_missed: 3,
+            rate: None,
+            watchers: 0,
+        },
     })?;
     eprintln!(
         "deployed episode (seed {UNSEEN_SEED}): team fitness {:.1}, {:.0}% of POIs visited",

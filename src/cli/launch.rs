@@ -17,6 +17,32 @@ use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
 pub struct LaunchArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// One agent process per slot, or one process hosting every slot as its own node.
+    #[arg(long, value_enum, default_value_t = AgentsMode::Process)]
+    pub agents: AgentsMode,
+    /// A slot served by an agent outside this command (an rclpy node, a robot): not started
+    /// here. Repeat for several.
+    #[arg(long)]
+    pub external: Vec<String>,
+}
+
+/// `mcaa sim`: the simulator node alone; the agents run elsewhere (`mcaa agent`, a launch
+/// file, robots).
+#[derive(Args, Debug)]
+pub struct SimArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Once the --episodes are played (0 with --serve: none), wait for `start_episode` and
+    /// `reset_episode` requests and play each; Ctrl-C ends and reports.
+    #[arg(long)]
+    pub serve: bool,
+}
+
+/// What the simulator plays and how: the settings `launch` and `sim` share.
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
     /// A preset or a scenario TOML file.
     #[arg(long)]
     pub scenario: String,
@@ -31,13 +57,6 @@ pub struct LaunchArgs {
     /// Stage of a staged scenario (1-based).
     #[arg(long, default_value_t = 1)]
     pub stage: usize,
-    /// One agent process per slot, or one process hosting every slot as its own node.
-    #[arg(long, value_enum, default_value_t = AgentsMode::Process)]
-    pub agents: AgentsMode,
-    /// A slot served by an agent outside this command (an rclpy node, a robot): not started
-    /// here. Repeat for several.
-    #[arg(long)]
-    pub external: Vec<String>,
     /// Print one JSON object on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -105,17 +124,24 @@ impl Drop for Children {
     }
 }
 
-fn spawn_agents(args: &LaunchArgs, bundle: &TeamBundle) -> Result<Children> {
+/// Which agents `launch` starts: the mode and the slots served from outside.
+#[derive(Clone, Copy, Debug)]
+struct Team<'a> {
+    mode: AgentsMode,
+    external: &'a [String],
+}
+
+fn spawn_agents(run: &RunArgs, team: Team<'_>, bundle: &TeamBundle) -> Result<Children> {
     let exe = std::env::current_exe().context("cannot find the mcaa binary")?;
     let ours: Vec<String> = bundle
         .meta
         .slots
         .iter()
         .map(|s| s.agent_id.clone())
-        .filter(|s| !args.external.contains(s))
+        .filter(|s| !team.external.contains(s))
         .collect();
-    let groups: Vec<Vec<String>> = match args.agents {
-        AgentsMode::Host if args.external.is_empty() => vec![vec![]],
+    let groups: Vec<Vec<String>> = match team.mode {
+        AgentsMode::Host if team.external.is_empty() => vec![vec![]],
         AgentsMode::Host if ours.is_empty() => vec![],
         AgentsMode::Host => vec![ours],
         AgentsMode::Process => ours.into_iter().map(|s| vec![s]).collect(),
@@ -123,7 +149,7 @@ fn spawn_agents(args: &LaunchArgs, bundle: &TeamBundle) -> Result<Children> {
     let mut children = Children(Vec::new());
     for slots in groups {
         let mut cmd = Command::new(&exe);
-        cmd.arg("agent").arg("--bundle").arg(&args.bundle);
+        cmd.arg("agent").arg("--bundle").arg(&run.bundle);
         for s in &slots {
             cmd.arg("--slot").arg(s);
         }
@@ -146,12 +172,16 @@ fn spawn_agents(args: &LaunchArgs, bundle: &TeamBundle) -> Result<Children> {
 }
 
 pub fn run(args: LaunchArgs, ros: nodes::RosArgs) -> Result<()> {
-    let report = play_with(&args, &ros)?;
+    let team = Team {
+        mode: args.agents,
+        external: &args.external,
+    };
+    let report = play_with(&args.run, Some(team), false, &ros)?;
     report.print(
-        args.json,
+        args.run.json,
         &format!(
             "bundle {} over DDS ({})",
-            args.bundle.display(),
+            args.run.bundle.display(),
             match args.agents {
                 AgentsMode::Process => "a process per agent",
                 AgentsMode::Host => "team host",
@@ -160,16 +190,39 @@ pub fn run(args: LaunchArgs, ros: nodes::RosArgs) -> Result<()> {
     )
 }
 
-/// Plays the episodes over DDS (dumping and recording them as asked) and scores them.
-pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
-    play_with(args, &nodes::RosArgs::default())
+/// `mcaa sim`: the simulator node alone, serving its episodes to agents started elsewhere.
+pub fn run_sim(args: SimArgs, ros: nodes::RosArgs) -> Result<()> {
+    let report = play_with(&args.run, None, args.serve, &ros)?;
+    report.print(
+        args.run.json,
+        &format!(
+            "bundle {}'s team over DDS (the simulator node; agents started elsewhere)",
+            args.run.bundle.display()
+        ),
+    )
 }
 
-/// [`play`], the simulator node moved and remapped as the ROS arguments `ros` say.
-fn play_with(args: &LaunchArgs, ros: &nodes::RosArgs) -> Result<Report> {
+/// Plays the episodes over DDS (dumping and recording them as asked) and scores them.
+pub(crate) fn play(args: &LaunchArgs) -> Result<Report> {
+    let team = Team {
+        mode: args.agents,
+        external: &args.external,
+    };
+    play_with(&args.run, Some(team), false, &nodes::RosArgs::default())
+}
+
+/// [`play`], the simulator node moved and remapped as the ROS arguments `ros` say; `team`:
+/// the agents to start (none: they run elsewhere); `serve`: after the episodes, play those the
+/// start and reset services ask for until Ctrl-C.
+fn play_with(
+    args: &RunArgs,
+    team: Option<Team<'_>>,
+    serve: bool,
+    ros: &nodes::RosArgs,
+) -> Result<Report> {
     let (full, scenario) = super::simulate::load_stage(&args.scenario, args.stage)?;
-    if args.episodes == 0 {
-        bail!("--episodes must be at least 1");
+    if args.episodes == 0 && !serve {
+        bail!("--episodes must be at least 1 (or 0 with --serve)");
     }
     for (name, v) in [
         ("--step-timeout", args.step_timeout),
@@ -181,12 +234,12 @@ fn play_with(args: &LaunchArgs, ros: &nodes::RosArgs) -> Result<Report> {
     }
     let bundle = TeamBundle::load(&args.bundle)?;
     bundle.check_fits(&scenario)?;
-    for x in &args.external {
+    for x in team.map_or(&[][..], |t| t.external) {
         if !bundle.meta.slots.iter().any(|s| &s.agent_id == x) {
             bail!("--external {x}: the bundle has no such slot");
         }
     }
-    let team = bundle.team();
+    let team_spec = bundle.team();
     let seed = args.seed.unwrap_or(scenario.seed);
     let settings = DdsSettings::from_env()?;
     let stop = nodes::stop_on_signals();
@@ -202,7 +255,8 @@ fn play_with(args: &LaunchArgs, ros: &nodes::RosArgs) -> Result<Report> {
         Some(hz) => lockstep.with_rate(hz).context("--rate")?,
         None => lockstep,
     };
-    let mut sim = SimulatorNode::with_ros(&ctx, &scenario, team, lockstep, ros)?;
+    let mut sim = SimulatorNode::with_ros(&ctx, &scenario, team_spec, lockstep, ros)?;
+    sim.set_run_seed(seed);
     let mut dump = match &args.dump {
         Some(p) => Some(BufWriter::new(
             std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
@@ -220,46 +274,63 @@ fn play_with(args: &LaunchArgs, ros: &nodes::RosArgs) -> Result<Report> {
         "launch",
     )?;
     let mut record_error: Option<bags::BagError> = None;
-    let _children = spawn_agents(args, &bundle)?;
+    let _children = match team {
+        Some(t) => spawn_agents(args, t, &bundle)?,
+        None => Children(Vec::new()),
+    };
     tracing::info!(
         domain = settings.domain_id,
-        "simulator up, {} agents ({:?})",
-        team.total(),
-        args.agents
+        "simulator up, {} agents ({})",
+        team_spec.total(),
+        team.map_or("started elsewhere".to_string(), |t| format!("{:?}", t.mode))
     );
     let (mut fitness, mut visited) = (Vec::new(), Vec::new());
     let mut io_error: Option<std::io::Error> = None;
-    for i in 0..args.episodes {
-        let score = sim
-            .run_episode(episode_seed(seed, i), &stop, |p| {
-                if let (Some(r), None) = (recorder.as_mut(), &record_error)
-                    && let Err(e) = r.record(p.frame)
-                {
-                    record_error = Some(e);
-                }
-                let Some(w) = dump.as_mut() else { return };
-                if io_error.is_some() {
-                    return;
-                }
-                let received = p.frame.actions;
-                let applied = (p.batch.t() > 0).then_some(|k: usize, _, _| {
-                    received[k]
-                        .as_ref()
-                        .map(|m| [m.data[0], m.data[1], m.data[2]])
-                        .unwrap_or([0.0; 3])
-                });
-                let line = DumpLine::new(p.batch, p.out, 0, i as u32, applied);
-                let r = serde_json::to_writer(&mut *w, &line)
-                    .map_err(std::io::Error::from)
-                    .and_then(|_| w.write_all(b"\n"));
-                if let Err(e) = r {
-                    io_error = Some(e);
-                }
-            })
-            .map_err(|e| match e {
-                nodes::Error::Interrupted => anyhow::anyhow!("interrupted"),
-                e => e.into(),
-            })?;
+    for i in 0.. {
+        // The run's own episodes first (a reset asked during one replaces the next one's
+        // seed), then, serving, those the services ask for.
+        let episode_seed = if i < args.episodes {
+            sim.take_queued().unwrap_or_else(|| episode_seed(seed, i))
+        } else if serve {
+            match sim.next_requested(&stop) {
+                Ok(s) => s,
+                Err(nodes::Error::Interrupted) => break,
+                Err(e) => return Err(e.into()),
+            }
+        } else {
+            break;
+        };
+        let played = sim.run_episode(episode_seed, &stop, |p| {
+            if let (Some(r), None) = (recorder.as_mut(), &record_error)
+                && let Err(e) = r.record(p.frame)
+            {
+                record_error = Some(e);
+            }
+            let Some(w) = dump.as_mut() else { return };
+            if io_error.is_some() {
+                return;
+            }
+            let received = p.frame.actions;
+            let applied = (p.batch.t() > 0).then_some(|k: usize, _, _| {
+                received[k]
+                    .as_ref()
+                    .map(|m| [m.data[0], m.data[1], m.data[2]])
+                    .unwrap_or([0.0; 3])
+            });
+            let line = DumpLine::new(p.batch, p.out, 0, p.frame.state.episode, applied);
+            let r = serde_json::to_writer(&mut *w, &line)
+                .map_err(std::io::Error::from)
+                .and_then(|_| w.write_all(b"\n"));
+            if let Err(e) = r {
+                io_error = Some(e);
+            }
+        });
+        let score = match played {
+            // Serving, Ctrl-C ends the run with what was played.
+            Err(nodes::Error::Interrupted) if serve => break,
+            Err(nodes::Error::Interrupted) => bail!("interrupted"),
+            r => r?,
+        };
         if let Some(e) = io_error.take() {
             return Err(e).context("cannot write the dump");
         }
@@ -280,12 +351,12 @@ fn play_with(args: &LaunchArgs, ros: &nodes::RosArgs) -> Result<Report> {
         stage: args.stage,
         stages: full.stage_count(),
         policy: PolicyKind::Bundle,
-        episodes: args.episodes,
+        episodes: fitness.len() as u64,
         seed,
         bundle: Some(args.bundle.display().to_string()),
         run_id: Some(bundle.meta.run_id.clone()),
         species: Vec::new(),
-        team,
+        team: team_spec,
         pois: scenario.poi_count(),
         team_fitness: MeanStd::of(&fitness),
         fraction_visited: MeanStd::of(&visited),

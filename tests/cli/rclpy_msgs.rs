@@ -610,3 +610,145 @@ fn an_rclpy_listener_decodes_every_env_state_equal_to_the_dump() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The states of a dump without what the run numbered (`episode`) or applied (`actions`), in
+/// order.
+fn world_states(text: &str) -> Vec<Value> {
+    text.lines()
+        .map(|l| {
+            let mut v: Value = serde_json::from_str(l).unwrap();
+            let o = v.as_object_mut().unwrap();
+            o.remove("actions");
+            o.remove("episode");
+            v
+        })
+        .collect()
+}
+
+/// `mcaa sim --serve` with a team host beside it, driven by rclpy through the simulator's
+/// services: start_episode on seed 7 plays that seed; a second start while it runs is refused;
+/// stop_episode ends it where it stands; a stop with nothing running is refused;
+/// reset_episode with seed 9 (idle, it starts one) plays seed 9, stopped in its turn. Each
+/// episode's states are the first states of `mcaa simulate` on its seed.
+#[test]
+fn rclpy_starts_stops_and_resets_episodes_through_the_simulators_services() {
+    let dir = common::temp_dir("rclpy-sim-services");
+    let bundle = crate::launch::bundle_file(&dir);
+    let msgs = rclpy_msgs_env();
+    let domain = crate::domain::lease();
+    let dump = dir.join("sim.jsonl");
+    let sim = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(["sim", "--scenario", "loose", "--bundle"])
+        .arg(&bundle)
+        .args(["--episodes", "0", "--serve", "--rate", "40", "--json"])
+        .args(["--start-timeout", "60", "--step-timeout", "60", "--dump"])
+        .arg(&dump)
+        .env("ROS_DOMAIN_ID", domain.env())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut agents = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(["agent", "--bundle"])
+        .arg(&bundle)
+        .args(["--start-timeout", "120", "--idle-timeout", "120"])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/python/rclpy_sim_services.py"
+    );
+    let probe = msgs
+        .command(script, &domain.env())
+        .arg("20")
+        .output()
+        .unwrap();
+    // Serving, Ctrl-C ends the run with a report of what was played.
+    // SAFETY: signals to children this test started.
+    unsafe { libc::kill(sim.id() as libc::pid_t, libc::SIGINT) };
+    let (ended, sim) = wait_or_interrupt(sim, Duration::from_secs(10));
+    unsafe { libc::kill(agents.id() as libc::pid_t, libc::SIGTERM) };
+    let _ = agents.wait();
+    assert!(
+        probe.status.success(),
+        "rclpy: {}\nsim: {}",
+        String::from_utf8_lossy(&probe.stderr),
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    assert!(
+        ended && sim.status.success(),
+        "mcaa sim did not end cleanly on SIGINT ({}): {}",
+        sim.status,
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let seen: Value = serde_json::from_slice(&probe.stdout).unwrap();
+    let report: Value = serde_json::from_slice(&sim.stdout).unwrap();
+    assert_eq!(report["episodes"], 2, "{report}");
+
+    assert_eq!(seen["start"]["success"], true, "{seen}");
+    assert_eq!(
+        (&seen["start"]["episode"], &seen["start"]["seed"]),
+        (&0.into(), &7.into())
+    );
+    assert_eq!(seen["start_again"]["success"], false);
+    assert!(
+        seen["start_again"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("is running")
+    );
+    assert_eq!(seen["stop"]["success"], true);
+    assert_eq!(seen["stop"]["episode"], 0);
+    let stopped_at = seen["stop"]["steps"].as_u64().unwrap();
+    assert!(
+        (20..60).contains(&stopped_at),
+        "stopped at state {stopped_at}"
+    );
+    assert_eq!(seen["stop_again"]["success"], false);
+    assert!(
+        seen["stop_again"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("no episode")
+    );
+    assert_eq!(seen["reset"]["success"], true);
+    assert_eq!(
+        (&seen["reset"]["episode"], &seen["reset"]["seed"]),
+        (&1.into(), &9.into())
+    );
+    assert_eq!(seen["stop_reset"]["success"], true);
+    assert_eq!(seen["stop_reset"]["episode"], 1);
+
+    // Each episode played its seed: its states are simulate's first states on that seed.
+    let text = std::fs::read_to_string(&dump).unwrap();
+    let by_episode = |e: u64| -> Vec<Value> {
+        let lines: Vec<&str> = text
+            .lines()
+            .filter(|l| serde_json::from_str::<Value>(l).unwrap()["episode"] == e)
+            .collect();
+        world_states(&lines.join("\n"))
+    };
+    let (first, second) = (by_episode(0), by_episode(1));
+    assert_eq!(
+        first.len() as u64,
+        stopped_at + 1,
+        "states 0 to {stopped_at}"
+    );
+    assert!(second.len() >= 21 && second.len() < 61, "{}", second.len());
+    for (seed, played) in [(7, &first), (9, &second)] {
+        let want = dir.join(format!("simulate-{seed}.jsonl"));
+        let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+            .args(["simulate", "--scenario", "loose", "--bundle"])
+            .arg(&bundle)
+            .args(["--episodes", "1", "--seed", &seed.to_string(), "--dump"])
+            .arg(&want)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let want = world_states(&std::fs::read_to_string(&want).unwrap());
+        assert_eq!(played[..], want[..played.len()], "seed {seed}");
+    }
+}

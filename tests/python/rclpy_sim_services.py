@@ -1,0 +1,75 @@
+"""A real ROS 2 Jazzy client (rclpy on Fast DDS, mcaa_msgs built with rosidl) calls the services
+of `mcaa sim --serve` while a team plays: start_episode on seed 7, a second start (refused: one
+runs), stop_episode once STOP_AT states of it have gone by, stop again (refused: none runs),
+reset_episode with seed 9 (starts it), then stop it too. Prints one JSON object.
+
+    python rclpy_sim_services.py STOP_AT
+"""
+
+import json
+import sys
+import time
+
+import rclpy
+from mcaa_msgs.msg import EnvState
+from mcaa_msgs.srv import StartEpisode, StopEpisode
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                 history=HistoryPolicy.KEEP_LAST, depth=10)
+
+
+def call(node, client, request, limit=30.0):
+    """One call, resent while unanswered (a request before the match can be lost)."""
+    deadline = time.monotonic() + limit
+    while time.monotonic() < deadline:
+        if not client.wait_for_service(timeout_sec=1.0):
+            continue
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=2.0)
+        if future.done():
+            return future.result()
+    raise SystemExit(f"no answer from {client.srv_name}")
+
+
+def plain(r):
+    return {k: getattr(r, k) for k in r.get_fields_and_field_types()}
+
+
+def main():
+    stop_at = int(sys.argv[1])
+    rclpy.init()
+    node = rclpy.create_node("rclpy_sim_probe")
+    states = []
+    node.create_subscription(EnvState, "/env/state",
+                             lambda m: states.append([m.episode, m.step]), QOS)
+    start = node.create_client(StartEpisode, "/mcaa_sim/start_episode")
+    reset = node.create_client(StartEpisode, "/mcaa_sim/reset_episode")
+    stop = node.create_client(StopEpisode, "/mcaa_sim/stop_episode")
+    seen = {}
+
+    def until(pred, limit=60.0):
+        deadline = time.monotonic() + limit
+        while not pred() and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.01)
+
+    seen["start"] = plain(call(node, start, StartEpisode.Request(seed=7, use_seed=True)))
+    seen["start_again"] = plain(call(node, start, StartEpisode.Request(seed=8, use_seed=True)))
+    until(lambda: sum(1 for e, _ in states if e == 0) >= stop_at)
+    seen["stop"] = plain(call(node, stop, StopEpisode.Request()))
+    time.sleep(0.5)
+    seen["stop_again"] = plain(call(node, stop, StopEpisode.Request()))
+    seen["reset"] = plain(call(node, reset, StartEpisode.Request(seed=9, use_seed=True)))
+    until(lambda: sum(1 for e, _ in states if e == 1) >= stop_at)
+    seen["stop_reset"] = plain(call(node, stop, StopEpisode.Request()))
+    end = time.monotonic() + 0.5
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    seen["states"] = states
+    print(json.dumps(seen), flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -10,8 +10,12 @@ pub enum DiscoveryRange {
     /// This machine only, over loopback: mcaa's default, so that nothing leaves the machine
     /// unless asked.
     Localhost,
-    /// Every network interface (ROS 2 Jazzy's own default); only when asked for.
+    /// Every network interface (ROS 2 Jazzy's own default, and RustDDS's: `SYSTEM_DEFAULT`);
+    /// only when asked for.
     Subnet,
+    /// No discovery at all, not even on this machine (`OFF` without static peers): the
+    /// participant advertises no locator and announces itself nowhere.
+    Off,
 }
 
 /// The domain and discovery range of this process, from `ROS_DOMAIN_ID` (default 0) and
@@ -29,7 +33,39 @@ impl DdsSettings {
             std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
                 .ok()
                 .as_deref(),
-        )
+        )?
+        .with_static_peers(std::env::var("ROS_STATIC_PEERS").ok().as_deref())
+    }
+
+    /// `ROS_STATIC_PEERS` (addresses separated by `;`) as Jazzy defines it: peers contacted
+    /// whatever the range. RustDDS 0.15 has no unicast initial peers beyond this machine's own
+    /// participants, so a peer on this machine (`127.0.0.1`, `localhost`, `::1`) is honoured:
+    /// under `OFF` it makes discovery reach this machine, as `LOCALHOST` does. A peer on
+    /// another host is refused with the reason, never silently ignored.
+    pub fn with_static_peers(self, peers: Option<&str>) -> Result<DdsSettings, Error> {
+        let peers: Vec<&str> = peers
+            .unwrap_or("")
+            .split(';')
+            .map(str::trim)
+            .filter(|p| !p.is_empty())
+            .collect();
+        if peers.is_empty() {
+            return Ok(self);
+        }
+        let on_this_machine = |p: &str| {
+            p.eq_ignore_ascii_case("localhost")
+                || p.parse::<IpAddr>().is_ok_and(|a| a.is_loopback())
+        };
+        if let Some(far) = peers.iter().find(|p| !on_this_machine(p)) {
+            return Err(Error::StaticPeer(far.to_string()));
+        }
+        Ok(match self.range {
+            DiscoveryRange::Off => DdsSettings {
+                range: DiscoveryRange::Localhost,
+                ..self
+            },
+            _ => self,
+        })
     }
 
     /// The settings from the two variables' values (`None`: unset).
@@ -45,6 +81,7 @@ impl DdsSettings {
         let range = match range.map(|r| r.trim().to_ascii_uppercase()).as_deref() {
             None | Some("") | Some("LOCALHOST") => DiscoveryRange::Localhost,
             Some("SUBNET") | Some("SYSTEM_DEFAULT") => DiscoveryRange::Subnet,
+            Some("OFF") => DiscoveryRange::Off,
             Some(_) => return Err(Error::Range(range.unwrap().to_string())),
         };
         Ok(DdsSettings { domain_id, range })
@@ -54,8 +91,16 @@ impl DdsSettings {
     /// 127.0.0.1 only (no multicast on any other interface).
     pub fn context(&self) -> Result<ros2_client::Context, Error> {
         let mut builder = rustdds::DomainParticipantBuilder::new(self.domain_id);
-        if self.range == DiscoveryRange::Localhost {
-            builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+        match self.range {
+            DiscoveryRange::Localhost => {
+                builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+            }
+            DiscoveryRange::Off => {
+                builder = builder
+                    .with_only_networks(std::iter::empty::<IpAddr>())
+                    .same_host_loopback(false);
+            }
+            DiscoveryRange::Subnet => {}
         }
         let participant = builder.build().map_err(Error::Participant)?;
         ros2_client::Context::from_domain_participant(participant).map_err(Error::Context)

@@ -8,9 +8,15 @@ pub enum Error {
     #[error("ROS_DOMAIN_ID={0:?}: expected a whole number from 0 to 232")]
     DomainId(String),
     #[error(
-        "ROS_AUTOMATIC_DISCOVERY_RANGE={0:?}: expected LOCALHOST (the default), SUBNET or SYSTEM_DEFAULT"
+        "ROS_AUTOMATIC_DISCOVERY_RANGE={0:?}: expected LOCALHOST (the default), SUBNET, SYSTEM_DEFAULT or OFF"
     )]
     Range(String),
+    #[error(
+        "ROS_STATIC_PEERS: {0:?} is on another host, and RustDDS 0.15 has no unicast initial peers \
+         to reach it; peers on this machine (127.0.0.1, localhost) are honoured, and \
+         ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET reaches other hosts by multicast"
+    )]
+    StaticPeer(String),
     #[error("cannot start DDS: {0}")]
     Participant(#[source] rustdds::dds::CreateError),
     #[error("cannot start ROS 2 on DDS: {0}")]

@@ -15,6 +15,71 @@ fn domain_and_discovery_range_follow_the_ros_variables() {
     }
     let e = DdsSettings::from_values(None, Some("EVERYWHERE")).unwrap_err();
     assert!(e.to_string().contains("LOCALHOST"), "{e}");
+    // Jazzy's other two: the middleware's own default (RustDDS: every interface), and none.
+    let s = DdsSettings::from_values(None, Some("SYSTEM_DEFAULT")).unwrap();
+    assert_eq!(s.range, DiscoveryRange::Subnet);
+    let off = DdsSettings::from_values(None, Some("OFF")).unwrap();
+    assert_eq!(off.range, DiscoveryRange::Off);
+    // Static peers on this machine: under OFF, discovery reaches this machine only.
+    for peers in ["127.0.0.1", "localhost; ::1", " 127.0.0.1 ;"] {
+        let s = off.with_static_peers(Some(peers)).unwrap();
+        assert_eq!(s.range, DiscoveryRange::Localhost, "{peers}");
+    }
+    assert_eq!(
+        off.with_static_peers(Some("")).unwrap().range,
+        DiscoveryRange::Off
+    );
+    let local = DdsSettings::from_values(None, None).unwrap();
+    assert_eq!(
+        local.with_static_peers(Some("127.0.0.1")).unwrap().range,
+        DiscoveryRange::Localhost
+    );
+    // One on another host cannot be reached: refused, by name.
+    let e = local
+        .with_static_peers(Some("127.0.0.1;192.168.4.7"))
+        .unwrap_err();
+    assert!(e.to_string().contains("\"192.168.4.7\""), "{e}");
+}
+
+/// Under `OFF`, a participant finds nobody, not even one on this machine; under `LOCALHOST` the
+/// same pair finds each other.
+#[test]
+fn discovery_off_finds_nobody() {
+    use std::time::{Duration, Instant};
+    let lease = crate::domain::lease();
+    let on = |range| DdsSettings {
+        domain_id: lease.id(),
+        range,
+    };
+    let found = |range| {
+        let a = on(range).context().unwrap();
+        let b = on(DiscoveryRange::Localhost).context().unwrap();
+        let mut writer = nodes::topics::new_node(&a, "/", "off_writer").unwrap();
+        let mut reader = nodes::topics::new_node(&b, "/", "off_reader").unwrap();
+        let _p = nodes::topics::publisher::<msgs::rosgraph_msgs::Clock>(&mut writer, "/off_probe")
+            .unwrap();
+        let _s =
+            nodes::topics::subscription::<msgs::rosgraph_msgs::Clock>(&mut reader, "/off_probe")
+                .unwrap();
+        let mut spinners = [&mut writer, &mut reader];
+        nodes::topics::spin(&mut spinners).unwrap();
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(3) {
+            if reader.publisher_count("/off_probe") > 0 {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        false
+    };
+    assert!(
+        found(DiscoveryRange::Localhost),
+        "the control pair never matched"
+    );
+    assert!(
+        !found(DiscoveryRange::Off),
+        "an OFF participant was discovered"
+    );
 }
 
 /// A robot runs inference only: the nodes (and `mcaa-agent`) link no candle, no training code.

@@ -191,6 +191,8 @@ pub struct SimulatorNode {
     asked: Option<Asked>,
     /// The seed of the episode a reset asked for, to play next.
     queued: Option<u64>,
+    /// The number of the run's first episode (0, or where an earlier run's clock stopped).
+    first_episode: u32,
 }
 
 /// The simulator's services: `~/start_episode`, `~/reset_episode` (mcaa_msgs/srv/StartEpisode)
@@ -293,6 +295,7 @@ impl SimulatorNode {
             run_seed: scenario.seed,
             asked: None,
             queued: None,
+            first_episode: 0,
         })
     }
 
@@ -306,6 +309,13 @@ impl SimulatorNode {
         self.episodes_played
     }
 
+    /// Numbers the episodes from `first` on: the simulation clock (episode `k`, state `t` is
+    /// `k * (steps + 1) + t` seconds) then goes on from where an earlier run left it.
+    pub fn set_first_episode(&mut self, first: u32) {
+        self.episodes_played = first;
+        self.first_episode = first;
+    }
+
     /// The seed a `reset_episode` asked the next episode to play, if one did (taken).
     pub fn take_queued(&mut self) -> Option<u64> {
         self.queued.take()
@@ -316,7 +326,10 @@ impl SimulatorNode {
         if req.use_seed {
             req.seed
         } else {
-            env_sim::episode_seed(self.run_seed, self.episodes_played as u64)
+            env_sim::episode_seed(
+                self.run_seed,
+                (self.episodes_played - self.first_episode) as u64,
+            )
         }
     }
 
@@ -404,7 +417,7 @@ impl SimulatorNode {
                 let seed = if req.use_seed {
                     req.seed
                 } else {
-                    env_sim::episode_seed(self.run_seed, episode as u64 + 1)
+                    env_sim::episode_seed(self.run_seed, (episode - self.first_episode) as u64 + 1)
                 };
                 self.queued = Some(seed);
                 StartEpisodeResponse {

@@ -116,6 +116,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             max_missed: 3,
             rate: None,
             watchers: 0,
+            clock: super::launch::ClockStart::Zero,
         },
     })?;
     eprintln!(

@@ -87,6 +87,54 @@ pub struct RunArgs {
     /// `ros2 topic echo`, `mcaa record`).
     #[arg(long, default_value_t = 0)]
     pub watchers: usize,
+    /// The simulation clock: `zero` starts the run's first episode at 0 s (the same run gives
+    /// the same stamps); `continue` numbers its episodes on from where the last `continue` run
+    /// on this machine left them (kept in `$ROS_HOME/mcaa/next_episode`, `~/.ros` by default),
+    /// so that `/clock` never goes back between runs.
+    #[arg(long, value_enum, default_value_t = ClockStart::Zero)]
+    pub clock: ClockStart,
+}
+
+/// Where a run's simulation clock starts.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq, Default)]
+pub enum ClockStart {
+    #[default]
+    Zero,
+    Continue,
+}
+
+/// The file a `--clock continue` run reads its first episode number from and leaves the next
+/// one in.
+fn clock_file() -> Option<PathBuf> {
+    let home = std::env::var_os("ROS_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".ros")))?;
+    Some(home.join("mcaa").join("next_episode"))
+}
+
+/// The first episode number of a `--clock continue` run (0 when no run left one).
+fn read_next_episode(path: &std::path::Path) -> Result<u32> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => text.trim().parse::<u32>().with_context(|| {
+            format!(
+                "{}: expected an episode number, found {text:?}",
+                path.display()
+            )
+        }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(0),
+        Err(e) => Err(e).with_context(|| format!("cannot read {}", path.display())),
+    }
+}
+
+/// Leaves `next` for the next `--clock continue` run (written whole, then renamed, so that a
+/// run stopped midway never leaves half a number).
+fn write_next_episode(path: &std::path::Path, next: u32) -> Result<()> {
+    let dir = path.parent().expect("a file in a directory");
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, format!("{next}\n"))
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -257,6 +305,16 @@ fn play_with(
     };
     let mut sim = SimulatorNode::with_ros(&ctx, &scenario, team_spec, lockstep, ros)?;
     sim.set_run_seed(seed);
+    let clock_file = match args.clock {
+        ClockStart::Zero => None,
+        ClockStart::Continue => {
+            let path =
+                clock_file().context("--clock continue: neither ROS_HOME nor HOME is set")?;
+            sim.set_first_episode(read_next_episode(&path)?);
+            tracing::info!("clock continues from episode {}", sim.episodes_played());
+            Some(path)
+        }
+    };
     let mut dump = match &args.dump {
         Some(p) => Some(BufWriter::new(
             std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
@@ -336,6 +394,9 @@ fn play_with(
         }
         if let Some(e) = record_error.take() {
             return Err(e).context("cannot record the bag");
+        }
+        if let Some(path) = &clock_file {
+            write_next_episode(path, sim.episodes_played())?;
         }
         fitness.push(score.team_fitness);
         visited.push(score.fraction_visited());

@@ -258,3 +258,66 @@ fn an_agent_refuses_a_slot_its_bundle_lacks_and_gives_up_without_a_simulator() {
     assert!(err.contains("no observation arrived"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--clock continue`: a second run numbers its episodes (and so its `/clock`) on from where the
+/// first left them, through the file under `ROS_HOME`; `--clock zero` (the default) starts at 0
+/// and leaves the file alone.
+#[test]
+fn the_clock_continues_across_runs_when_asked() {
+    let dir = common::temp_dir("clock-continue");
+    let bundle = bundle_file(&dir);
+    let domain = crate::domain::lease();
+    let ros_home = dir.join("ros_home");
+    let run = |clock: &str, dump: &std::path::Path| {
+        let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+            .args(["launch", "--scenario", "loose", "--bundle"])
+            .arg(&bundle)
+            .args([
+                "--episodes",
+                "2",
+                "--agents",
+                "host",
+                "--clock",
+                clock,
+                "--dump",
+            ])
+            .arg(dump)
+            .env("ROS_DOMAIN_ID", domain.env())
+            .env("ROS_HOME", &ros_home)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read_to_string(dump).unwrap();
+        let mut episodes: Vec<u64> = text
+            .lines()
+            .map(|l| {
+                serde_json::from_str::<Value>(l).unwrap()["episode"]
+                    .as_u64()
+                    .unwrap()
+            })
+            .collect();
+        episodes.dedup();
+        episodes
+    };
+    assert_eq!(run("continue", &dir.join("a.jsonl")), [0, 1]);
+    let file = ros_home.join("mcaa/next_episode");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "2\n");
+    assert_eq!(run("continue", &dir.join("b.jsonl")), [2, 3]);
+    assert_eq!(run("zero", &dir.join("c.jsonl")), [0, 1]);
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "4\n");
+    std::fs::write(&file, "soon\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(["launch", "--scenario", "loose", "--bundle"])
+        .arg(&bundle)
+        .args(["--agents", "host", "--clock", "continue"])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env("ROS_HOME", &ros_home)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("expected an episode number"));
+}

@@ -63,11 +63,11 @@ fn main() {
     nodes::init_logging();
     let takes_ros = matches!(
         cli.command,
-        Command::Agent(_) | Command::Launch(_) | Command::Sim(_)
+        Command::Agent(_) | Command::Launch(_) | Command::Sim(_) | Command::Train(_)
     );
     if !takes_ros && ros != nodes::RosArgs::default() {
         eprintln!(
-            "error: --ros-args: only the ROS nodes (`mcaa agent`, `mcaa launch`, `mcaa sim`) take them"
+            "error: --ros-args: only the ROS nodes (`mcaa agent`, `mcaa launch`, `mcaa sim`, `mcaa train --ros`) take them"
         );
         std::process::exit(2);
     }
@@ -75,7 +75,7 @@ fn main() {
         Command::Demo(args) => cli::demo::run(args),
         Command::Simulate(args) => cli::simulate::run(args),
         Command::Ppo(args) => cli::ppo::run(args),
-        Command::Train(args) => cli::train::run(args),
+        Command::Train(args) => cli::train::run(args, ros),
         Command::Experiment(args) => cli::experiment::run(args),
         Command::Launch(args) => cli::launch::run(args, ros),
         Command::Sim(args) => cli::launch::run_sim(args, ros),

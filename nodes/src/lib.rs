@@ -45,7 +45,7 @@ pub use context::{DdsSettings, DiscoveryRange};
 pub use error::Error;
 /// `/env/markers`, built in `msgs` (bags draw them too).
 pub use msgs::markers;
-pub use progress::ProgressPublisher;
+pub use progress::{LEARNER_NODE_NAME, ProgressPublisher, learner_parameters};
 pub use ros_args::{Declared, NodePlace, Remap, RosArgs};
 /// A parameter's value, as the parameter services carry it.
 pub use ros2_client::parameters::ParameterValue;

@@ -88,7 +88,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
     );
     let mut run = learner::RunOptions::new(SCENARIO, &train_dir);
     (run.minutes, run.seed) = (Some(args.minutes), Some(args.seed));
-    super::train::run_options(&run, false)?;
+    super::train::run_options(&run, None)?;
 
     let domain = std::env::var("ROS_DOMAIN_ID").unwrap_or_else(|_| "0".into());
     heading(

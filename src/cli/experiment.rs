@@ -377,7 +377,7 @@ fn train(
         threads: args.threads,
         ..RunOptions::new(scenario, dir)
     };
-    super::train::run_options(&opts, false).map(drop)
+    super::train::run_options(&opts, None).map(drop)
 }
 
 /// Team fitness (mean, sd), POIs visited and team of a team on the unseen episodes.

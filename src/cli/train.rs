@@ -2,7 +2,7 @@
 //! checkpoints, metrics, plots and bundle), shown with a progress bar, and published on
 //! `/learner/progress` when asked.
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use learner::{Metrics, Phase, RunEvent, RunOptions, Trained};
@@ -73,12 +73,15 @@ impl TrainArgs {
     }
 }
 
-pub fn run(args: TrainArgs) -> Result<()> {
-    run_options(&args.options(), args.ros).map(drop)
+pub fn run(args: TrainArgs, ros_args: nodes::RosArgs) -> Result<()> {
+    if !args.ros && ros_args != nodes::RosArgs::default() {
+        bail!("--ros-args: the learner node runs with --ros only");
+    }
+    run_options(&args.options(), args.ros.then_some(&ros_args)).map(drop)
 }
 
 /// The run `opts` asks for ([`train`]), and the lines that sum it up on stdout.
-pub fn run_options(opts: &RunOptions, ros: bool) -> Result<Trained> {
+pub fn run_options(opts: &RunOptions, ros: Option<&nodes::RosArgs>) -> Result<Trained> {
     let done = train(opts, ros)?;
     let (best, visited) = done.export();
     let summary = done
@@ -98,14 +101,24 @@ pub fn run_options(opts: &RunOptions, ros: bool) -> Result<Trained> {
     Ok(done)
 }
 
-/// [`learner::train`] with a progress bar on the terminal, and every step's metrics on
-/// `/learner/progress` when `ros`.
-pub fn train(opts: &RunOptions, ros: bool) -> Result<Trained> {
-    let progress = if ros {
-        let ctx = nodes::DdsSettings::from_env()?.context()?;
-        Some((nodes::ProgressPublisher::new(&ctx)?, ctx))
-    } else {
-        None
+/// [`learner::train`] with a progress bar on the terminal, and, with `ros` (the ROS
+/// arguments), the learner node `/mcaa_learner` publishing every step's metrics on
+/// `/learner/progress`.
+pub fn train(opts: &RunOptions, ros: Option<&nodes::RosArgs>) -> Result<Trained> {
+    let progress = match ros {
+        Some(ros) => {
+            let ctx = nodes::DdsSettings::from_env()?.context()?;
+            let parameters = nodes::learner_parameters(
+                &opts.scenario,
+                &opts.out.display().to_string(),
+                opts.iterations,
+            );
+            Some((
+                nodes::ProgressPublisher::with_ros(&ctx, ros, parameters)?,
+                ctx,
+            ))
+        }
+        None => None,
     };
     let bar = match opts.iterations {
         Some(n) => ProgressBar::new(n as u64),

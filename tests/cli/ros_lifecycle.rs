@@ -114,6 +114,21 @@ fn launch_interrupted_stops_every_agent_it_started() {
 }
 
 #[test]
+fn train_takes_ros_arguments_only_with_ros() {
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(["train", "--scenario", "loose", "--out", "/nonexistent/run"])
+        .args(["--ros-args", "-r", "__ns:=/lab"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("runs with --ros only"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
 fn train_publishes_its_progress_on_ros() {
     let dir = common::temp_dir("train-ros");
     let cfg = dir.join("tiny.toml");
@@ -121,9 +136,8 @@ fn train_publishes_its_progress_on_ros() {
     let domain = crate::domain::lease();
     let ctx = domain.context();
     let mut node = nodes::topics::new_node(&ctx, "/", "progress_probe").unwrap();
-    let sub =
-        nodes::topics::subscription::<TrainingProgress>(&mut node, nodes::topics::LEARNER_PROGRESS)
-            .unwrap();
+    // The learner node takes rcl's command line: its topic remapped.
+    let sub = nodes::topics::subscription::<TrainingProgress>(&mut node, "/lab/progress").unwrap();
     let mut train = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args([
             "train",
@@ -141,6 +155,7 @@ fn train_publishes_its_progress_on_ros() {
             "7",
             "--ros",
         ])
+        .args(["--ros-args", "-r", "/learner/progress:=/lab/progress"])
         .env("ROS_DOMAIN_ID", domain.env())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

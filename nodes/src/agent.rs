@@ -195,6 +195,8 @@ struct SlotNode {
     act: Publisher<AgentAction>,
     /// `~/load_bundle`.
     load_bundle: Server<LoadBundleRequest, LoadBundleResponse>,
+    /// The parameter services, served from the loop (no spinner: see `params`).
+    parameter_services: crate::params::ParameterServices,
     /// The policy; `None` until a managed node is configured.
     serving: Option<Serving>,
     /// `None`: an unmanaged node, active from the start.
@@ -258,6 +260,7 @@ impl SlotNode {
     /// Answers the requests waiting on the node's services: `load_bundle`, and a managed
     /// node's lifecycle services.
     fn serve_requests(&mut self) {
+        self.parameter_services.serve(&self.node);
         for (id, req) in topics::requests(&self.load_bundle, "load_bundle") {
             let response = match self.load(&req.path) {
                 Ok(()) => LoadBundleResponse {
@@ -493,7 +496,8 @@ impl AgentHost {
             let place = setup.ros.place(&format!("/{agent_id}"), AGENT_NODE_NAME);
             let declared = agent_parameters(&setup.bundle_path, &agent_id, setup.timeouts);
             let values = setup.ros.parameters(&place, &declared)?;
-            let mut node = topics::new_ros_node(ctx, &place, values, AGENT_READ_ONLY)?;
+            let (mut node, parameter_services) =
+                topics::new_served_node(ctx, &place, values, &declared, AGENT_READ_ONLY)?;
             let obs_topic = setup
                 .ros
                 .topic(&place, AGENT_NODE_NAME, topics::OBSERVATION_LEAF);
@@ -520,6 +524,7 @@ impl AgentHost {
                 obs,
                 act,
                 load_bundle,
+                parameter_services,
                 serving: None,
                 managed,
                 last: None,
@@ -530,8 +535,7 @@ impl AgentHost {
             }
             nodes.push(slot);
         }
-        let mut refs: Vec<&mut Node> = nodes.iter_mut().map(|n| &mut n.node).collect();
-        topics::spin(&mut refs)?;
+
         Ok(AgentHost {
             slots: nodes,
             scratch: Scratch::default(),
@@ -562,6 +566,15 @@ impl AgentHost {
         AgentTimeouts {
             start: secs("start_timeout", fallback.start),
             idle: secs("idle_timeout", fallback.idle),
+        }
+    }
+
+    /// Answers the service requests waiting on every node (parameters, `load_bundle`, the
+    /// lifecycle), and takes a new `bundle` parameter; `run` does this every tick.
+    pub fn serve_requests(&mut self) {
+        for s in &mut self.slots {
+            s.serve_requests();
+            s.follow_bundle_parameter();
         }
     }
 
@@ -614,10 +627,7 @@ impl AgentHost {
             if Instant::now() >= next_tick {
                 next_tick = Instant::now() + TICK;
                 current = self.timeouts(timeouts);
-                for s in &mut self.slots {
-                    s.serve_requests();
-                    s.follow_bundle_parameter();
-                }
+                self.serve_requests();
                 let states = self.states();
                 if states.iter().all(|&s| s == LifecycleState::Finalized) {
                     // Serve a little longer: the shutdown's response and events are on their

@@ -31,6 +31,7 @@ mod agent;
 mod context;
 mod error;
 pub mod lifecycle;
+pub mod params;
 mod progress;
 mod ros_args;
 pub mod rosout;

@@ -64,9 +64,34 @@ pub fn new_ros_node(
     parameters: Vec<(String, ros2_client::parameters::ParameterValue)>,
     read_only: &'static [&'static str],
 ) -> Result<Node, Error> {
+    ros_node(ctx, place, parameters, read_only, true)
+}
+
+/// A node as [`new_ros_node`] makes one, but whose parameter services its own loop serves
+/// ([`crate::params::ParameterServices::serve`]): it needs no spinner, and so no reader of
+/// `/clock` or of the graph (what a team host of many agent nodes cannot afford).
+pub fn new_served_node(
+    ctx: &ros2_client::Context,
+    place: &crate::NodePlace,
+    parameters: Vec<(String, ros2_client::parameters::ParameterValue)>,
+    declared: &[crate::Declared],
+    read_only: &'static [&'static str],
+) -> Result<(Node, crate::params::ParameterServices), Error> {
+    let mut node = ros_node(ctx, place, parameters, read_only, false)?;
+    let services = crate::params::ParameterServices::new(&mut node, declared, read_only)?;
+    Ok((node, services))
+}
+
+fn ros_node(
+    ctx: &ros2_client::Context,
+    place: &crate::NodePlace,
+    parameters: Vec<(String, ros2_client::parameters::ParameterValue)>,
+    read_only: &'static [&'static str],
+    spinner_services: bool,
+) -> Result<Node, Error> {
     let mut options = NodeOptions::new()
         .enable_rosout(true)
-        .start_parameter_services(true);
+        .start_parameter_services(spinner_services);
     // Read-only: only the value it starts with is accepted (the store checks the declared
     // values too).
     let fixed: Vec<(String, ros2_client::parameters::ParameterValue)> = parameters

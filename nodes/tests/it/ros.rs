@@ -70,7 +70,7 @@ fn an_agent_sits_in_its_robots_namespace_and_serves_its_parameters() {
         timeouts: AgentTimeouts::default(),
         ..AgentSetup::default()
     };
-    let host =
+    let mut host =
         AgentHost::with_ros(&context(lease.id()), &bundle, &["rover_1".into()], &setup).unwrap();
     assert_eq!(host.node_names(), vec!["/robot7/mcaa_agent".to_string()]);
     // `-p` set the parameter the run loop reads.
@@ -78,6 +78,16 @@ fn an_agent_sits_in_its_robots_namespace_and_serves_its_parameters() {
         host.timeouts(AgentTimeouts::default()).idle,
         Duration::from_secs_f64(7.5)
     );
+    // The node serves its services from its own loop, as `run` does on every tick.
+    let done = Arc::new(AtomicBool::new(false));
+    let d = done.clone();
+    let serving = std::thread::spawn(move || {
+        while !d.load(Ordering::Relaxed) {
+            host.serve_requests();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        host
+    });
 
     let mut probe = nodes::topics::new_node(&context(lease.id()), "/", "param_probe").unwrap();
     let got: GetParametersResponse = call(
@@ -111,11 +121,6 @@ fn an_agent_sits_in_its_robots_namespace_and_serves_its_parameters() {
         set("idle_timeout", ParameterValue::Double(3.0)),
     );
     assert!(ok.results[0].successful, "{}", ok.results[0].reason);
-    assert_eq!(
-        host.timeouts(AgentTimeouts::default()).idle,
-        Duration::from_secs(3),
-        "a set over the service is what the run loop reads"
-    );
     let refused: SetParametersResponse = call(
         &mut probe,
         "/robot7/mcaa_agent/set_parameters",
@@ -131,6 +136,20 @@ fn an_agent_sits_in_its_robots_namespace_and_serves_its_parameters() {
         set("idle_timeout", ParameterValue::String("soon".into())),
     );
     assert!(!wrong_type.results[0].successful);
+    let undeclared: SetParametersResponse = call(
+        &mut probe,
+        "/robot7/mcaa_agent/set_parameters",
+        "SetParameters",
+        set("speed", ParameterValue::Double(1.0)),
+    );
+    assert!(!undeclared.results[0].successful);
+    done.store(true, Ordering::Relaxed);
+    let host = serving.join().unwrap();
+    assert_eq!(
+        host.timeouts(AgentTimeouts::default()).idle,
+        Duration::from_secs(3),
+        "a set over the service is what the run loop reads"
+    );
 }
 
 #[test]

@@ -10,6 +10,7 @@ mod domain;
 mod dump_rules;
 mod experiment;
 mod launch;
+mod launch_files;
 mod ppo;
 mod python_peer;
 mod rclpy_msgs;

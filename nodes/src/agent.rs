@@ -620,6 +620,7 @@ impl AgentHost {
         let mut current = self.timeouts(timeouts);
         let mut next_tick = Instant::now();
         let mut finalized: Option<Instant> = None;
+        let mut ready: Vec<usize> = Vec::with_capacity(self.slots.len());
         loop {
             if stop.load(Ordering::Relaxed) {
                 return Ok(AgentExit::Stopped);
@@ -673,7 +674,14 @@ impl AgentHost {
                     source: e,
                 });
             }
-            for k in 0..self.slots.len() {
+            // The slots the poll says have data; all of them after a wait that ended without
+            // any (the tick), so that nothing waits on a missed wake-up.
+            ready.clear();
+            ready.extend(events.iter().map(|e| e.token().0));
+            if ready.is_empty() {
+                ready.extend(0..self.slots.len());
+            }
+            for &k in &ready {
                 while let Some(obs) = self.take(k) {
                     if self.slots[k].state() == LifecycleState::Active {
                         last_obs = Some(Instant::now());

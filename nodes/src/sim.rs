@@ -708,9 +708,13 @@ impl SimulatorNode {
         let stamp = self.stamp(batch, episode);
         let start = Instant::now();
         let mut last_send = Instant::now();
+        let mut last_serve = Instant::now();
         let mut events = Events::with_capacity(64);
+        // The topics to read: all of them first, then those the poll says have data (and all
+        // again after a wait that ended without any).
+        let mut ready: Vec<usize> = (0..self.agents.len()).collect();
         loop {
-            for k in 0..self.agents.len() {
+            for &k in &ready {
                 self.drain(k, t, stamp, &mut got, &mut heard, &mut refused);
             }
             // An agent whose action writer DDS matched and then lost has left: no waiting. Asked
@@ -737,9 +741,12 @@ impl SimulatorNode {
             }
             // A team that does not answer (an agent still unconfigured) must not keep a stop
             // or reset from being heard.
-            self.serve_running(episode, t);
-            if self.asked.is_some() {
-                break;
+            if last_serve.elapsed() >= self.lockstep.resend {
+                self.serve_running(episode, t);
+                last_serve = Instant::now();
+                if self.asked.is_some() {
+                    break;
+                }
             }
             if stop.load(Ordering::Relaxed) {
                 return Err(Error::Interrupted);
@@ -770,6 +777,11 @@ impl SimulatorNode {
                     what: "waiting for actions",
                     source: e,
                 });
+            }
+            ready.clear();
+            ready.extend(events.iter().map(|e| e.token().0));
+            if ready.is_empty() {
+                ready.extend(0..self.agents.len());
             }
         }
         // An inactive agent's action moves nothing, and whether its answer beat the others' is a

@@ -158,6 +158,10 @@ pub struct PublishedState<'a> {
     /// The state's messages as published (observations in agent order), with the actions that
     /// produced it as received (`None` on state 0 and for agents that did not answer).
     pub frame: FrameRef<'a>,
+    /// Whether each agent was active on the state its action answered: an inactive agent's
+    /// action moves nothing, and whether it arrived before the others' is a race, so what the
+    /// simulator applied is `frame.actions[k]` where this holds and nothing elsewhere.
+    pub acting: &'a [bool],
 }
 
 impl Drop for SimulatorNode {
@@ -193,6 +197,8 @@ pub struct SimulatorNode {
     queued: Option<u64>,
     /// The number of the run's first episode (0, or where an earlier run's clock stopped).
     first_episode: u32,
+    /// Who was active on the state the current actions answered (see [`PublishedState`]).
+    acting: Vec<bool>,
 }
 
 /// The simulator's services: `~/start_episode`, `~/reset_episode` (mcaa_msgs/srv/StartEpisode)
@@ -296,6 +302,7 @@ impl SimulatorNode {
             asked: None,
             queued: None,
             first_episode: 0,
+            acting: Vec::new(),
         })
     }
 
@@ -461,6 +468,7 @@ impl SimulatorNode {
             }
         }
         let mut received: Vec<Option<AgentAction>> = vec![None; self.agents.len()];
+        self.acting = vec![false; self.agents.len()];
         if !self.first_state_sent {
             self.wait_for_watchers(stop)?;
         }
@@ -506,6 +514,12 @@ impl SimulatorNode {
                 self.publish_world(&batch, &out, episode, &observations, &none, &mut on_state);
                 world_pending = false;
             }
+            self.acting.clear();
+            self.acting.extend(
+                self.agents
+                    .iter()
+                    .map(|a| batch.agents(a.species).active[a.index]),
+            );
             self.fill_actions(&mut batch, &received, &heard, &mut actions);
             batch.step(&actions, &mut out);
             self.pace(stop)?;
@@ -680,7 +694,12 @@ impl SimulatorNode {
                 tracing::warn!("cannot publish {}: {e}", m.topic());
             }
         }
-        on_state(PublishedState { batch, out, frame });
+        on_state(PublishedState {
+            batch,
+            out,
+            frame,
+            acting: &self.acting,
+        });
     }
 
     /// Waits for the actions of step `t` from every active agent, until `timeout`.
@@ -782,13 +801,6 @@ impl SimulatorNode {
             ready.extend(events.iter().map(|e| e.token().0));
             if ready.is_empty() {
                 ready.extend(0..self.agents.len());
-            }
-        }
-        // An inactive agent's action moves nothing, and whether its answer beat the others' is a
-        // race: it is not kept, so that what the simulator applied is the same on every run.
-        for (k, a) in self.agents.iter().enumerate() {
-            if !batch.agents(a.species).active[a.index] {
-                got[k] = None;
             }
         }
         Ok((got, heard))

@@ -368,10 +368,12 @@ fn play_with(
             if io_error.is_some() {
                 return;
             }
-            let received = p.frame.actions;
+            // What the simulator applied: an inactive agent's answer moved nothing.
+            let (received, acting) = (p.frame.actions, p.acting);
             let applied = (p.batch.t() > 0).then_some(|k: usize, _, _| {
                 received[k]
                     .as_ref()
+                    .filter(|_| acting[k])
                     .map(|m| [m.data[0], m.data[1], m.data[2]])
                     .unwrap_or([0.0; 3])
             });

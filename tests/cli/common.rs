@@ -13,6 +13,14 @@ pub fn mcaa(args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// `mcaa launch --scenario loose --bundle BUNDLE`, for a test to add its flags to.
+pub fn launch_loose(bundle: &std::path::Path) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_mcaa"));
+    cmd.args(["launch", "--scenario", "loose", "--bundle"])
+        .arg(bundle);
+    cmd
+}
+
 /// An empty folder for one test (named by the test's tag and the process, so tests and
 /// concurrent runs never share one).
 pub fn temp_dir(tag: &str) -> PathBuf {

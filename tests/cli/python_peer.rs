@@ -76,14 +76,7 @@ fn a_cyclone_dds_python_peer_reads_every_state_and_drives_a_rover() {
         .spawn()
         .unwrap();
     let dump = dir.join("launch.jsonl");
-    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "launch",
-            "--scenario",
-            "loose",
-            "--bundle",
-            bundle.to_str().unwrap(),
-        ])
+    let out = common::launch_loose(&bundle)
         .args([
             "--episodes",
             "2",

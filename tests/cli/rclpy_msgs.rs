@@ -372,14 +372,7 @@ fn rclpy_rover_drives_rover_0_through_three_whole_episodes() {
         .stderr(Stdio::piped());
     let rover = rover.spawn().unwrap();
     let dump = dir.join("launch.jsonl");
-    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "launch",
-            "--scenario",
-            "loose",
-            "--bundle",
-            bundle.to_str().unwrap(),
-        ])
+    let out = common::launch_loose(&bundle)
         .args([
             "--external",
             "rover_0",
@@ -503,14 +496,7 @@ fn an_rclpy_listener_decodes_every_env_state_equal_to_the_dump() {
         );
     }
     let dump = dir.join("launch.jsonl");
-    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "launch",
-            "--scenario",
-            "loose",
-            "--bundle",
-            bundle.to_str().unwrap(),
-        ])
+    let out = common::launch_loose(&bundle)
         .args(["--episodes", "2", "--seed", "23", "--agents", "host"])
         .args([
             "--watchers",

@@ -153,14 +153,7 @@ fn rclpy_watches_a_paced_run_from_its_first_state_at_the_rate() {
     let mut watcher = watcher.spawn().unwrap();
     let mut lines = std::io::BufReader::new(watcher.stdout.take().unwrap()).lines();
     assert_eq!(lines.next().unwrap().unwrap(), "ready");
-    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "launch",
-            "--scenario",
-            "loose",
-            "--bundle",
-            bundle.to_str().unwrap(),
-        ])
+    let out = common::launch_loose(&bundle)
         .args([
             "--episodes",
             "1",
@@ -254,14 +247,7 @@ fn rclpy_drives_a_managed_agent_through_configure_activate_deactivate_and_shutdo
     let first = lines.next().unwrap().unwrap();
     assert_eq!(first, r#"{"active": true}"#);
     let dump = dir.join("lifecycle.jsonl");
-    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "launch",
-            "--scenario",
-            "loose",
-            "--bundle",
-            bundle.to_str().unwrap(),
-        ])
+    let out = common::launch_loose(&bundle)
         .args(["--episodes", "3", "--seed", "11", "--agents", "host"])
         .args(["--external", "rover_0", "--rate", "20", "--dump"])
         .arg(&dump)
@@ -331,7 +317,7 @@ fn rclpy_drives_a_managed_agent_through_configure_activate_deactivate_and_shutdo
             continue;
         };
         let active = v["agents"][0]["active"] == true;
-        if !active && actions[0] == serde_json::json!([0.0, 0.0, 0.0]) {
+        if !active {
             continue; // out of energy (or lost): nothing applied, whoever answered
         }
         let a: Vec<f64> = actions[0]

@@ -12,29 +12,12 @@ import sys
 import time
 
 import rclpy
+from rclpy_util import QOS, ROSOUT_QOS, call  # noqa: F401 (the scripts share them)
 from lifecycle_msgs.msg import Transition, TransitionEvent
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-
-QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                 history=HistoryPolicy.KEEP_LAST, depth=10)
-
-
-def call(node, client, request, limit=20.0):
-    """One call, resent while unanswered (a request before the match can be lost)."""
-    deadline = time.monotonic() + limit
-    while time.monotonic() < deadline:
-        if not client.wait_for_service(timeout_sec=1.0):
-            continue
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=2.0)
-        if future.done():
-            return future.result()
-    raise SystemExit(f"no answer from {client.srv_name}")
-
 
 def main():
     target, bundle = sys.argv[1], sys.argv[2]
@@ -45,8 +28,7 @@ def main():
     node.create_subscription(
         TransitionEvent, f"{target}/transition_event",
         lambda m: events.append([m.transition.id, m.start_state.id, m.goal_state.id]), QOS)
-    rosout_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    rosout_qos = ROSOUT_QOS
     node.create_subscription(
         Log, "/rosout", lambda m: logs.append({"name": m.name, "msg": m.msg, "level": m.level}),
         rosout_qos)

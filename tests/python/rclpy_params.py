@@ -10,7 +10,7 @@ import sys
 import time
 
 import rclpy
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy_util import QOS, ROSOUT_QOS, call  # noqa: F401 (the scripts share them)
 from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 
@@ -26,19 +26,6 @@ def plain(v):
     }.get(v.type, lambda: None)()
 
 
-def call(node, client, request, limit=20.0):
-    """One call, resent while unanswered (a request before the match can be lost)."""
-    deadline = time.monotonic() + limit
-    while time.monotonic() < deadline:
-        if not client.wait_for_service(timeout_sec=1.0):
-            continue
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=2.0)
-        if future.done():
-            return future.result()
-    raise SystemExit(f"no answer from {client.srv_name}")
-
-
 def main():
     target = sys.argv[1]
     namespace, _, name = target.rpartition("/")
@@ -48,8 +35,7 @@ def main():
     logs = []
     # /rosout as rcl offers it: reliable and transient local, so the node's last log before
     # this probe matched still arrives.
-    rosout_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    rosout_qos = ROSOUT_QOS
     node.create_subscription(
         Log, "/rosout", lambda m: logs.append({"name": m.name, "msg": m.msg, "level": m.level}),
         rosout_qos)

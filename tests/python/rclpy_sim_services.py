@@ -11,26 +11,9 @@ import sys
 import time
 
 import rclpy
+from rclpy_util import QOS, ROSOUT_QOS, call  # noqa: F401 (the scripts share them)
 from mcaa_msgs.msg import EnvState
 from mcaa_msgs.srv import StartEpisode, StopEpisode
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                 history=HistoryPolicy.KEEP_LAST, depth=10)
-
-
-def call(node, client, request, limit=30.0):
-    """One call, resent while unanswered (a request before the match can be lost)."""
-    deadline = time.monotonic() + limit
-    while time.monotonic() < deadline:
-        if not client.wait_for_service(timeout_sec=1.0):
-            continue
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=2.0)
-        if future.done():
-            return future.result()
-    raise SystemExit(f"no answer from {client.srv_name}")
-
 
 def plain(r):
     return {k: getattr(r, k) for k in r.get_fields_and_field_types()}

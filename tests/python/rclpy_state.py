@@ -15,12 +15,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from mcaa_msgs.msg import EnvState
 
-# The interface's QoS on every topic: reliable, volatile, keep-last 10.
+# The interface's QoS (reliable, volatile), with a history deep enough for every state of the
+# run: an unpaced run publishes faster than a loaded Python takes, and a keep-last-10 reader
+# then drops the oldest states it has not taken yet.
 QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=1000,
 )
 
 AGENT = ["agent_id", "species", "x", "y", "z", "radius", "energy", "settled", "active"]

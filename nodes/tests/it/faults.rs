@@ -543,26 +543,30 @@ fn garbage_on_the_subscribed_topics_changes_nothing() {
             .unwrap();
         let sub = node.create_subscription::<Garbage>(&t, None).unwrap();
         let (stop, playing) = (stop.clone(), playing.clone());
-        std::thread::spawn(move || {
+        let arrived = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let counted = arrived.clone();
+        let thread = std::thread::spawn(move || {
             let _node = node;
             let mut seen = 0usize;
             while !stop.load(Ordering::Relaxed) {
                 match sub.take() {
                     // Only the vandal's own (real messages decode as Garbage too, often).
-                    Ok(Some((g, _)))
-                        if playing.load(Ordering::Relaxed) && g.bytes.starts_with(MARK) =>
-                    {
-                        seen += 1
+                    Ok(Some((g, _))) if g.bytes.starts_with(MARK) => {
+                        counted.fetch_add(1, Ordering::Relaxed);
+                        if playing.load(Ordering::Relaxed) {
+                            seen += 1
+                        }
                     }
                     Ok(Some(_)) | Err(_) => {}
                     Ok(None) => std::thread::sleep(Duration::from_micros(500)),
                 }
             }
             seen
-        })
+        });
+        (thread, arrived)
     };
-    let on_sim = witness(&sim_ctx, topics::action("rover_0"), "AgentAction");
-    let on_agent = witness(
+    let (on_sim, sim_arrived) = witness(&sim_ctx, topics::action("rover_0"), "AgentAction");
+    let (on_agent, agent_arrived) = witness(
         &agents_ctx,
         topics::observation("rover_1"),
         "AgentObservation",
@@ -611,6 +615,14 @@ fn garbage_on_the_subscribed_topics_changes_nothing() {
         sent
     });
     let mut sim = SimulatorNode::new(&sim_ctx, &scenario, team, patient()).unwrap();
+    // The episode starts once the vandal reaches both participants: a fast episode is
+    // otherwise over before discovery lets any garbage through.
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    while (sim_arrived.load(Ordering::Relaxed) == 0 || agent_arrived.load(Ordering::Relaxed) == 0)
+        && std::time::Instant::now() < deadline
+    {
+        std::thread::sleep(Duration::from_millis(10));
+    }
     let mut got = Vec::new();
     let mut every = EveryActionArrived::default();
     sim.run_episode(13, &stop, |p| {

@@ -106,6 +106,17 @@ pub fn agent_parameters(bundle: &str, slot: &str, timeouts: AgentTimeouts) -> Ve
     ]
 }
 
+/// A bundle's slots, for a message: `rover_0, rover_1, ...`.
+fn slot_list(bundle: &TeamBundle) -> String {
+    let ids: Vec<&str> = bundle
+        .meta
+        .slots
+        .iter()
+        .map(|s| s.agent_id.as_str())
+        .collect();
+    ids.join(", ")
+}
+
 /// A slot's policy, loaded from a bundle.
 struct Serving {
     policy: Policy,
@@ -125,13 +136,7 @@ impl Serving {
             .ok_or_else(|| {
                 format!(
                     "{path} has no slot {agent_id}; its slots are {}",
-                    bundle
-                        .meta
-                        .slots
-                        .iter()
-                        .map(|s| s.agent_id.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    slot_list(bundle)
                 )
             })?;
         Ok(Serving {
@@ -419,15 +424,6 @@ impl AgentHost {
         slots: &[String],
         setup: &AgentSetup,
     ) -> Result<AgentHost, Error> {
-        let known = || {
-            bundle
-                .meta
-                .slots
-                .iter()
-                .map(|s| s.agent_id.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
         let ids: Vec<String> = if slots.is_empty() {
             bundle
                 .meta
@@ -440,7 +436,7 @@ impl AgentHost {
                 if !bundle.meta.slots.iter().any(|s| &s.agent_id == name) {
                     return Err(Error::UnknownSlot {
                         slot: name.clone(),
-                        known: known(),
+                        known: slot_list(bundle),
                     });
                 }
             }

@@ -78,6 +78,9 @@ impl Default for Lockstep {
 /// match may still be settling).
 const WATCHER_SETTLE: Duration = Duration::from_secs(1);
 
+/// How often a serving simulator, idle between episodes, repeats the last final observations.
+const IDLE_SIGN: Duration = Duration::from_secs(1);
+
 /// The simulator node's name.
 pub const SIM_NODE_NAME: &str = "mcaa_sim";
 
@@ -199,6 +202,8 @@ pub struct SimulatorNode {
     first_episode: u32,
     /// Who was active on the state the current actions answered (see [`PublishedState`]).
     acting: Vec<bool>,
+    /// The last episode's final observations (done), repeated while serving idle.
+    final_observations: Vec<AgentObservation>,
 }
 
 /// The simulator's services: `~/start_episode`, `~/reset_episode` (mcaa_msgs/srv/StartEpisode)
@@ -303,6 +308,7 @@ impl SimulatorNode {
             queued: None,
             first_episode: 0,
             acting: Vec::new(),
+            final_observations: Vec::new(),
         })
     }
 
@@ -344,7 +350,16 @@ impl SimulatorNode {
     /// it; the seed of the episode to play (a reset queued while running comes first). A stop
     /// is refused: nothing runs.
     pub fn next_requested(&mut self, stop: &Arc<AtomicBool>) -> Result<u64, Error> {
+        let mut last_sign = Instant::now();
         loop {
+            // A sign of life for the agents (a done observation changes nothing in them), so
+            // that waiting for a request never looks to them like a simulator gone.
+            if last_sign.elapsed() >= IDLE_SIGN {
+                for (a, o) in self.agents.iter().zip(&self.final_observations) {
+                    let _ = topics::publish(&a.obs, o.clone(), Duration::from_millis(50));
+                }
+                last_sign = Instant::now();
+            }
             if let Some(seed) = self.queued.take() {
                 return Ok(seed);
             }
@@ -548,6 +563,16 @@ impl SimulatorNode {
                 let _ = topics::publish(&a.obs, o, Duration::from_millis(500));
             }
         }
+        // What a serving simulator repeats while it waits for the next request.
+        let stamp = self.stamp(&batch, episode);
+        self.final_observations = self
+            .agents
+            .iter()
+            .map(|a| AgentObservation {
+                done: true,
+                ..self.observation(a, &batch, &out, stamp)
+            })
+            .collect();
         self.episodes_played += 1;
         Ok(batch.episode_score(0))
     }

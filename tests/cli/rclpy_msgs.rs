@@ -637,7 +637,7 @@ fn rclpy_starts_stops_and_resets_episodes_through_the_simulators_services() {
     let mut agents = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args(["agent", "--bundle"])
         .arg(&bundle)
-        .args(["--start-timeout", "120", "--idle-timeout", "120"])
+        .args(["--start-timeout", "120", "--idle-timeout", "2"])
         .env("ROS_DOMAIN_ID", domain.env())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -652,6 +652,8 @@ fn rclpy_starts_stops_and_resets_episodes_through_the_simulators_services() {
         .arg("20")
         .output()
         .unwrap();
+    // The agents idled 3 s between the episodes with a 2 s idle timeout: still there.
+    let agents_stayed = agents.try_wait().unwrap().is_none();
     // Serving, Ctrl-C ends the run with a report of what was played.
     // SAFETY: signals to children this test started.
     unsafe { libc::kill(sim.id() as libc::pid_t, libc::SIGINT) };
@@ -669,6 +671,10 @@ fn rclpy_starts_stops_and_resets_episodes_through_the_simulators_services() {
         "mcaa sim did not end cleanly on SIGINT ({}): {}",
         sim.status,
         String::from_utf8_lossy(&sim.stderr)
+    );
+    assert!(
+        agents_stayed,
+        "the team host left while the simulator served idle"
     );
     let seen: Value = serde_json::from_slice(&probe.stdout).unwrap();
     let report: Value = serde_json::from_slice(&sim.stdout).unwrap();

@@ -23,8 +23,10 @@ def main() -> None:
                     messages += sum(isinstance(r, Message) for r in inner)
                 elif isinstance(record, Message):
                     messages += 1
-        except (McapError, EOFError, ValueError):
-            pass  # the unfinished end of a killed recording
+        except (McapError, EOFError, ValueError, OverflowError):
+            # The unfinished end of a killed recording: a record cut short, or the length of
+            # one that was never written read from the bytes after it (OverflowError).
+            pass
     print(json.dumps({"chunks": chunks, "messages": messages}))
 
 

@@ -40,7 +40,8 @@ def main():
     seen["start_again"] = plain(call(node, start, StartEpisode.Request(seed=8, use_seed=True)))
     until(lambda: sum(1 for e, _ in states if e == 0) >= stop_at)
     seen["stop"] = plain(call(node, stop, StopEpisode.Request()))
-    time.sleep(0.5)
+    # Idle longer than the agents' idle timeout: the serving simulator's sign of life keeps them.
+    time.sleep(3.0)
     seen["stop_again"] = plain(call(node, stop, StopEpisode.Request()))
     seen["reset"] = plain(call(node, reset, StartEpisode.Request(seed=9, use_seed=True)))
     until(lambda: sum(1 for e, _ in states if e == 1) >= stop_at)

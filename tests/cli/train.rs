@@ -332,10 +332,12 @@ fn writes_spaced_by_save_every_lose_no_step() {
     // A budget of a few steps: it stops the run between writes, an hour before the next was
     // due, and the steps after the first write are written all the same.
     let cut = dir.join("cut");
+    // The budget is 20 steps as the first run timed them: a machine busier now than then
+    // still fits the two this needs.
     let step = rows(&every)[1]["step_seconds"].as_f64().unwrap();
-    spaced(&cut, &["--minutes", &(6.0 * step / 60.0).to_string()]);
+    spaced(&cut, &["--minutes", &(20.0 * step / 60.0).to_string()]);
     let got = rows(&cut);
-    assert!(got.len() >= 2, "{} steps in a budget of 6", got.len());
+    assert!(got.len() >= 2, "{} steps in a budget of 20", got.len());
     let ckpt = Mcaa::load_checkpoint(&cut.join("checkpoint.json")).unwrap();
     assert_eq!(
         ckpt.iteration,

@@ -121,15 +121,17 @@ fn species_constants_are_the_msg_constants() {
     assert_eq!(species::from_wire(3), None);
 }
 
+/// `(type, name)` pairs as the field lists compare them.
+fn f(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+    pairs
+        .iter()
+        .map(|(t, n)| (t.to_string(), n.to_string()))
+        .collect()
+}
+
 /// The standard messages field for field as ROS 2 Jazzy defines them.
 #[test]
 fn standard_messages_are_jazzys() {
-    let f = |pairs: &[(&str, &str)]| -> Vec<(String, String)> {
-        pairs
-            .iter()
-            .map(|(t, n)| (t.to_string(), n.to_string()))
-            .collect()
-    };
     assert_eq!(
         rust_fields::<msgs::builtin_interfaces::Time>(),
         f(&[("int32", "sec"), ("uint32", "nanosec")])
@@ -522,12 +524,6 @@ fn lifecycle_messages_are_jazzys() {
         ChangeState, GetAvailableTransitions, GetState, State, Transition, TransitionEvent,
     };
     use msgs::{RosService, ServicePart};
-    let f = |pairs: &[(&str, &str)]| -> Vec<(String, String)> {
-        pairs
-            .iter()
-            .map(|(t, n)| (t.to_string(), n.to_string()))
-            .collect()
-    };
     assert_eq!(
         rust_fields::<State>(),
         f(&[("uint8", "id"), ("string", "label")])

@@ -43,8 +43,8 @@ pub struct Lockstep {
     pub period: Option<Duration>,
     /// Watchers (RViz, Foxglove, `ros2 topic echo`, a recorder) the first state waits for, up
     /// to `start_timeout`: a short run is otherwise over before they match. A watcher is a
-    /// subscriber of `/env/state` or `/env/markers`, the topics only watchers read (every
-    /// node's spinner reads `/clock`).
+    /// subscriber of `/env/state` or `/env/markers`, the topics only watchers read (any
+    /// rclpy node and any ros2-client spinner reads `/clock`).
     pub watchers: usize,
 }
 

@@ -17,8 +17,10 @@ cargo test --workspace --all-targets --profile ci
 cargo test --workspace --doc --profile ci
 
 # The robot's agent node alone: inference only, and no candle in its build (a workspace build
-# unifies features and would hide a training type leaking into it).
-cargo build --profile ci -p nodes --bin mcaa-agent
+# unifies features and would hide a training type leaking into it). A check, not a build: its
+# own feature set rebuilds half the dependencies, 4.5 min of CI against 1 min for the check,
+# and what it proves is that the node type-checks without them.
+cargo check --profile ci -p nodes --bin mcaa-agent
 if cargo tree -p nodes -e normal --prefix none | grep -q '^candle'; then
   echo "the agent node's build pulls in candle" >&2
   exit 1

@@ -206,9 +206,10 @@ struct SlotNode {
     serving: Option<Serving>,
     /// `None`: an unmanaged node, active from the start.
     managed: Option<Managed>,
-    /// The last step answered and the action sent, so a repeated observation gets the same
-    /// answer without recomputing it.
-    last: Option<(u32, Vec<f32>)>,
+    /// The last observation answered (its stamp and step: steps repeat across episodes) and
+    /// the action sent, so a repeated observation gets the same answer without recomputing it,
+    /// even if the episode's final observation went missing.
+    last: Option<(msgs::builtin_interfaces::Time, u32, Vec<f32>)>,
     /// What the policy remembers of this agent's episode (if it reads any memory): started
     /// again by each step-0 observation and by the end of an episode.
     memory: policies::AgentMemory,
@@ -500,7 +501,7 @@ impl AgentHost {
             let act_topic = setup
                 .ros
                 .topic(&place, AGENT_NODE_NAME, topics::ACTION_LEAF);
-            let mut obs = topics::subscription::<AgentObservation>(&mut node, &obs_topic)?;
+            let mut obs = topics::lockstep_subscription::<AgentObservation>(&mut node, &obs_topic)?;
             let act = topics::publisher::<AgentAction>(&mut node, &act_topic)?;
             poll.registry()
                 .register(&mut obs, Token(k), Interest::READABLE)
@@ -719,7 +720,9 @@ impl AgentHost {
             (_, LifecycleState::Unconfigured | LifecycleState::Finalized, _) | (_, _, None) => {
                 return;
             }
-            (Some((step, a)), _, _) if *step == obs.step => a.clone(),
+            (Some((stamp, step, a)), _, _) if *step == obs.step && *stamp == obs.header.stamp => {
+                a.clone()
+            }
             (_, LifecycleState::Inactive, _) => {
                 match msgs::mcaa_msgs::species::from_wire(obs.species) {
                     Some(s) => rest_action(s),
@@ -741,7 +744,7 @@ impl AgentHost {
                 }
             },
         };
-        slot.last = Some((obs.step, data.clone()));
+        slot.last = Some((obs.header.stamp, obs.step, data.clone()));
         let msg = AgentAction {
             header: Header::world(obs.header.stamp),
             agent_id: slot.agent_id.clone(),

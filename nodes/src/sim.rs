@@ -266,7 +266,7 @@ impl SimulatorNode {
                 let agent_id = env_sim::agent_id(s, i);
                 let obs = topics::publisher(&mut node, &topic(&topics::observation(&agent_id)))?;
                 let act_topic = topic(&topics::action(&agent_id));
-                let mut act = topics::subscription(&mut node, &act_topic)?;
+                let mut act = topics::lockstep_subscription(&mut node, &act_topic)?;
                 poll.registry()
                     .register(&mut act, Token(agents.len()), Interest::READABLE)
                     .map_err(Error::io("cannot watch an action topic"))?;

@@ -190,6 +190,22 @@ pub fn subscription<M: WireMessage + 'static>(
         .map_err(endpoint(name, "subscription"))
 }
 
+/// A reader of a lockstep topic (an agent's observations, the simulator's actions). It asks for
+/// best-effort delivery, which every writer matches, reliable ones included, so what goes on
+/// the wire as offered stays the interface's reliable QoS. A reliable writer piggybacks a
+/// heartbeat on every sample and a reliable reader answers each with an ACKNACK: asking for
+/// best effort drops those, about half the datagrams of a step. The lockstep repairs a lost
+/// sample itself: the simulator sends an unanswered observation again after its `resend`
+/// period, and an agent answers a repeated observation with the action it sent.
+pub fn lockstep_subscription<M: WireMessage + 'static>(
+    node: &mut Node,
+    name: &str,
+) -> Result<Subscription<M>, Error> {
+    let t = topic::<M>(node, name)?;
+    node.create_subscription(&t, Some(qos().reliability_best_effort()))
+        .map_err(endpoint(name, "subscription"))
+}
+
 /// Publishes, retrying while the writer's history is full (`WouldBlock`), up to `patience`.
 pub fn publish<M: WireMessage>(
     p: &Publisher<M>,

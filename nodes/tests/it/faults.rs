@@ -498,6 +498,56 @@ fn a_wrong_length_observation_is_not_answered() {
     agent.join().unwrap().unwrap();
 }
 
+/// An observation sent again (same stamp, same step) is answered with the action already sent,
+/// whatever it holds now; the same step of another episode (another stamp: that episode's
+/// final observation was lost, as a best-effort reader may lose it) is answered afresh.
+#[test]
+fn a_repeated_observation_gets_the_same_answer_and_another_episodes_a_new_one() {
+    let scenario = Scenario::load("loose").unwrap();
+    let bundle = random_bundle(&scenario, small_team(), 8);
+    let lease = crate::domain::lease();
+    let domain = lease.id();
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut host = AgentHost::new(&context(domain), &bundle, &["rover_0".into()]).unwrap();
+    let s = stop.clone();
+    let agent = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
+    let mut node = topics::new_node(&context(domain), "/", "probe").unwrap();
+    let obs =
+        topics::publisher::<AgentObservation>(&mut node, &topics::observation("rover_0")).unwrap();
+    let act = topics::subscription::<AgentAction>(&mut node, &topics::action("rover_0")).unwrap();
+    let ask = |sec: u32, value: f32| {
+        let stamp = msgs::builtin_interfaces::Time::from_secs(sec);
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while Instant::now() < deadline {
+            let mut o = AgentObservation {
+                agent_id: "rover_0".into(),
+                step: 5,
+                data: vec![value; 27],
+                ..Default::default()
+            };
+            o.header.stamp = stamp;
+            let _ = topics::publish(&obs, o, Duration::from_millis(100));
+            std::thread::sleep(Duration::from_millis(50));
+            while let Ok(Some((a, _))) = act.take() {
+                if a.header.stamp == stamp {
+                    return a.data;
+                }
+            }
+        }
+        panic!("no answer to the observation stamped {sec} s");
+    };
+    let first = ask(65, 0.1);
+    assert_eq!(ask(65, 0.9), first, "a repeat was computed again");
+    let other = ask(126, 0.9);
+    assert_ne!(
+        other, first,
+        "another episode's step 5 got the cached answer"
+    );
+    assert_eq!(ask(126, 0.1), other, "a repeat was computed again");
+    stop.store(true, Ordering::Relaxed);
+    agent.join().unwrap().unwrap();
+}
+
 /// Arbitrary bytes published as an action (on the simulator's subscription) and as an
 /// observation (on an agent's) are refused by the decoders and change nothing: the episode
 /// equals the in-process one.

@@ -6,6 +6,8 @@
 //! here once per state (`EnvBatch::fill_poi_d2`) and shared by the sensors, the dense reward
 //! (`reward.rs`) and the scoring (`score.rs`).
 
+#[cfg(doc)]
+use crate::EnvState;
 use crate::batch::{EnvBatch, StepOutput};
 use crate::species::*;
 
@@ -52,42 +54,108 @@ impl EnvBatch {
         out: &mut StepOutput,
     ) {
         let n = self.n_pois;
+        let pr = self.poi_range(e);
+        let scene = Scene {
+            agents: PerSpecies::from_fn(|s| {
+                let r = self.range(s, e);
+                let a = &self.agents[s];
+                Seen {
+                    x: &a.x[r.clone()],
+                    y: &a.y[r.clone()],
+                    active: &a.active[r],
+                }
+            }),
+            poi_x: &self.pois.x[pr.clone()],
+            poi_y: &self.pois.y[pr.clone()],
+            poi_ground: &self.pois.ground_value[pr],
+            poi_channel: &self.poi_channel,
+            position: self
+                .p
+                .observe_position
+                .then_some((self.p.width, self.p.height)),
+        };
         for s in Species::ALL {
             let dim = self.obs_dim(s);
             let r = self.range(s, e);
             for i in r.clone() {
                 let row = &d2[s][(i - r.start) * n..(i - r.start + 1) * n];
                 let obs = &mut out.obs[s][i * dim..(i + 1) * dim];
+                let me = Sensing {
+                    species: s,
+                    index: i - r.start,
+                    radius: self.agents[s].radius[i],
+                    energy: self.energy_fraction(s, i),
+                };
                 match s {
-                    Species::Drone => self.drone_obs(i, e, obs),
-                    _ => self.density_obs(s, i, e, row, obs),
+                    Species::Drone => scene.drone_obs(&me, obs),
+                    _ => scene.density_obs(&me, row, obs),
                 }
                 out.reward[s][i] = self.dense_reward(s, i, e, row);
             }
         }
     }
+}
+
+/// One episode's world as the sensors read it: where the agents are, which are active, and the
+/// POIs as rovers and comms sense them. The batch lends its buffers; a recorded state
+/// ([`EnvState::observe`]) builds one from its fields, so both run the same sensor code.
+pub(crate) struct Scene<'a> {
+    pub(crate) agents: PerSpecies<Seen<'a>>,
+    pub(crate) poi_x: &'a [f32],
+    pub(crate) poi_y: &'a [f32],
+    /// V_k(t), or -1 for a POI rovers and comms cannot sense yet (`poi::hidden`).
+    pub(crate) poi_ground: &'a [f32],
+    /// [`crate::PoiKind::channel`] of each POI.
+    pub(crate) poi_channel: &'a [usize],
+    /// The arena's width and height when the scenario lets agents observe their own position.
+    pub(crate) position: Option<(f32, f32)>,
+}
+
+/// The agents of one species in a [`Scene`], by index within the species.
+pub(crate) struct Seen<'a> {
+    pub(crate) x: &'a [f32],
+    pub(crate) y: &'a [f32],
+    pub(crate) active: &'a [bool],
+}
+
+/// The agent whose sensors are read: its species, index within it, radius (rover o, comms 5
+/// or 15, drone footprint half-width h) and energy fraction.
+pub(crate) struct Sensing {
+    pub(crate) species: Species,
+    pub(crate) index: usize,
+    pub(crate) radius: f32,
+    pub(crate) energy: f32,
+}
+
+impl Scene<'_> {
+    /// Squared distances from agent `me` to each POI, as `EnvBatch::fill_poi_d2` computes them.
+    pub(crate) fn poi_d2(&self, me: &Sensing, out: &mut Vec<f32>) {
+        let a = &self.agents[me.species];
+        let (x, y) = (a.x[me.index], a.y[me.index]);
+        out.clear();
+        out.extend(self.poi_x.iter().zip(self.poi_y).map(|(&qx, &qy)| {
+            let dx = qx - x;
+            let dy = qy - y;
+            dx * dx + dy * dy
+        }));
+    }
 
     /// Rover and comms sensors: quadrant densities (eq. 4, 5), energy, own position.
-    fn density_obs(&self, s: Species, i: usize, e: usize, poi_d2: &[f32], out: &mut [f32]) {
+    pub(crate) fn density_obs(&self, me: &Sensing, poi_d2: &[f32], out: &mut [f32]) {
         out.fill(0.0);
-        let me = &self.agents[s];
-        if !me.active[i] {
+        let mine = &self.agents[me.species];
+        let i = me.index;
+        if !mine.active[i] {
             return;
         }
-        let (x, y, r) = (me.x[i], me.y[i], me.radius[i]);
+        let (x, y, r) = (mine.x[i], mine.y[i], me.radius);
         let r2 = r * r;
         let cells: &mut [f32; DENSITY_OBS_DIM - 1] =
             (&mut out[..DENSITY_OBS_DIM - 1]).try_into().unwrap();
         for (ch, other) in Species::ALL.into_iter().enumerate() {
             let a = &self.agents[other];
-            let range = self.range(other, e);
-            let me_here = if other == s {
-                i - range.start
-            } else {
-                usize::MAX
-            };
-            let (xs, ys, active) = (&a.x[range.clone()], &a.y[range.clone()], &a.active[range]);
-            for (j, ((&ax, &ay), &on)) in xs.iter().zip(ys).zip(active).enumerate() {
+            let me_here = if other == me.species { i } else { usize::MAX };
+            for (j, ((&ax, &ay), &on)) in a.x.iter().zip(a.y).zip(a.active).enumerate() {
                 let dx = ax - x;
                 let dy = ay - y;
                 let d2 = dx * dx + dy * dy;
@@ -96,32 +164,30 @@ impl EnvBatch {
                 }
             }
         }
-        let pr = self.poi_range(e);
-        let pois = &self.pois;
-        let visible = &pois.ground_value[pr.clone()];
-        for (k, (&d2, &v)) in poi_d2.iter().zip(visible).enumerate() {
+        for (k, (&d2, &v)) in poi_d2.iter().zip(self.poi_ground).enumerate() {
             if d2 <= r2 && v >= 0.0 {
-                let dx = pois.x[pr.start + k] - x;
-                let dy = pois.y[pr.start + k] - y;
+                let dx = self.poi_x[k] - x;
+                let dy = self.poi_y[k] - y;
                 cells[quadrant(dx, dy) * DENSITY_CHANNELS + self.poi_channel[k]] +=
                     v / d2.sqrt().max(1.0);
             }
         }
-        out[DENSITY_OBS_DIM - 1] = self.energy_fraction(s, i);
-        if self.p.observe_position {
-            out[DENSITY_OBS_DIM] = x / self.p.width;
-            out[DENSITY_OBS_DIM + 1] = y / self.p.height;
+        out[DENSITY_OBS_DIM - 1] = me.energy;
+        if let Some((w, h)) = self.position {
+            out[DENSITY_OBS_DIM] = x / w;
+            out[DENSITY_OBS_DIM + 1] = y / h;
         }
     }
 
     /// Drone camera: per-channel counts on the 15 x 15 grid, inside the footprint only.
-    fn drone_obs(&self, i: usize, e: usize, out: &mut [f32]) {
+    pub(crate) fn drone_obs(&self, me: &Sensing, out: &mut [f32]) {
         out.fill(0.0);
-        let me = &self.agents[Species::Drone];
-        if !me.active[i] {
+        let mine = &self.agents[Species::Drone];
+        let i = me.index;
+        if !mine.active[i] {
             return;
         }
-        let (x, y, h) = (me.x[i], me.y[i], me.radius[i]);
+        let (x, y, h) = (mine.x[i], mine.y[i], me.radius);
         let cells = DRONE_GRID * DRONE_GRID;
         let mut put = |ch: usize, dx: f32, dy: f32| {
             if dx.abs() <= h && dy.abs() <= h {
@@ -137,20 +203,20 @@ impl EnvBatch {
             (3, Species::Drone),
         ] {
             let a = &self.agents[s];
-            for j in self.range(s, e) {
+            for j in 0..a.x.len() {
                 if (s == Species::Drone && j == i) || !a.active[j] {
                     continue;
                 }
                 put(ch, a.x[j] - x, a.y[j] - y);
             }
         }
-        for k in self.poi_range(e) {
-            put(1, self.pois.x[k] - x, self.pois.y[k] - y);
+        for (&qx, &qy) in self.poi_x.iter().zip(self.poi_y) {
+            put(1, qx - x, qy - y);
         }
-        out[cells * DRONE_CHANNELS] = self.energy_fraction(Species::Drone, i);
-        if self.p.observe_position {
-            out[cells * DRONE_CHANNELS + 1] = x / self.p.width;
-            out[cells * DRONE_CHANNELS + 2] = y / self.p.height;
+        out[cells * DRONE_CHANNELS] = me.energy;
+        if let Some((w, hh)) = self.position {
+            out[cells * DRONE_CHANNELS + 1] = x / w;
+            out[cells * DRONE_CHANNELS + 2] = y / hh;
         }
     }
 }

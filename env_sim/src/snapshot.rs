@@ -2,8 +2,10 @@
 //! interface, so a dump, a bag and a topic all read the same.
 
 use crate::batch::EnvBatch;
+use crate::observe::{Scene, Seen, Sensing};
 use crate::poi::PoiKind;
-use crate::species::Species;
+use crate::scenario::Scenario;
+use crate::species::{PerSpecies, Species};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -121,6 +123,74 @@ impl PoiState {
 }
 
 impl EnvState {
+    /// What `agents[agent]` senses on this state of `scenario`: its observation, the values
+    /// [`EnvBatch`] writes for it on the same state, bit for bit (the same sensor code reads
+    /// both). A fleet builds each robot's observation this way from poses and a known POI list.
+    /// `None` for an index past the agents.
+    ///
+    /// ```
+    /// use env_sim::{EnvBatch, Scenario, Species};
+    ///
+    /// let scenario = Scenario::load("loose").unwrap();
+    /// let mut batch = EnvBatch::uniform(&scenario, scenario.team, 1).unwrap();
+    /// let mut out = batch.new_output();
+    /// batch.reset(&[7], &mut out).unwrap();
+    /// let state = batch.snapshot(0, 0);
+    /// let dim = scenario.obs_dim(Species::Rover);
+    /// assert_eq!(state.observe(&scenario, 0).unwrap(), out.obs[Species::Rover][..dim]);
+    /// ```
+    pub fn observe(&self, scenario: &Scenario, agent: usize) -> Option<Vec<f32>> {
+        let me = self.agents.get(agent)?;
+        let species_agents = |s: Species| self.agents.iter().filter(move |a| a.species == s);
+        let columns = PerSpecies::from_fn(|s| {
+            let x: Vec<f32> = species_agents(s).map(|a| a.x).collect();
+            let y: Vec<f32> = species_agents(s).map(|a| a.y).collect();
+            let active: Vec<bool> = species_agents(s).map(|a| a.active).collect();
+            (x, y, active)
+        });
+        let poi_x: Vec<f32> = self.pois.iter().map(|p| p.x).collect();
+        let poi_y: Vec<f32> = self.pois.iter().map(|p| p.y).collect();
+        let poi_ground: Vec<f32> = self
+            .pois
+            .iter()
+            .map(|p| if p.hidden() { -1.0 } else { p.value })
+            .collect();
+        let poi_channel: Vec<usize> = self.pois.iter().map(|p| p.kind().channel()).collect();
+        let scene = Scene {
+            agents: PerSpecies::from_fn(|s| Seen {
+                x: &columns[s].0,
+                y: &columns[s].1,
+                active: &columns[s].2,
+            }),
+            poi_x: &poi_x,
+            poi_y: &poi_y,
+            poi_ground: &poi_ground,
+            poi_channel: &poi_channel,
+            position: scenario
+                .observe_position
+                .then_some((scenario.world.width, scenario.world.height)),
+        };
+        let sensing = Sensing {
+            species: me.species,
+            index: self.agents[..agent]
+                .iter()
+                .filter(|a| a.species == me.species)
+                .count(),
+            radius: me.radius,
+            energy: me.energy,
+        };
+        let mut out = vec![0.0; scenario.obs_dim(me.species)];
+        match me.species {
+            Species::Drone => scene.drone_obs(&sensing, &mut out),
+            _ => {
+                let mut d2 = Vec::with_capacity(poi_x.len());
+                scene.poi_d2(&sensing, &mut d2);
+                scene.density_obs(&sensing, &d2, &mut out);
+            }
+        }
+        Some(out)
+    }
+
     /// Each POI's score s_k on this state (eq. 8), recomputed from the recorded positions,
     /// radii and values alone: what `mcaa bag eval` checks a recording's `best_score` and
     /// `team_fitness` against. `require_comms` is the scenario's.

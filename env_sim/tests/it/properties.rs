@@ -145,6 +145,36 @@ proptest! {
         });
     }
 
+    /// A recorded state's observations ([`EnvState::observe`], what a fleet computes from poses)
+    /// are the batch's, bit for bit, for every agent of every episode of a batch of mixed
+    /// teams, on every state; and no agent past the state's is observed.
+    #[test]
+    fn a_states_observations_are_the_batchs(
+        name in scenarios(),
+        seed in any::<u64>(),
+        actions in prop::collection::vec(wild_action(), 1..48),
+        other in (0usize..6, 0usize..4, 0usize..4),
+    ) {
+        let s = preset(name);
+        let teams = vec![TeamSpec::new(other.0 + 1, other.1, other.2), s.team];
+        play(&s, teams, &[seed ^ 3, seed], &actions, |b, out| {
+            for e in 0..b.episodes() {
+                let st = b.snapshot(e, 0);
+                let mut k = 0;
+                for sp in Species::ALL {
+                    let dim = b.obs_dim(sp);
+                    for i in b.range(sp, e) {
+                        let want: Vec<u32> = out.obs[sp][i * dim..(i + 1) * dim].iter().map(|x| x.to_bits()).collect();
+                        let got: Vec<u32> = st.observe(&s, k).unwrap().iter().map(|x| x.to_bits()).collect();
+                        assert_eq!(got, want, "episode {e}, {} on state {}", st.agents[k].agent_id, st.step);
+                        k += 1;
+                    }
+                }
+                assert_eq!(st.observe(&s, k), None);
+            }
+        });
+    }
+
     /// The same scenario, seed and actions give the same bytes; and an episode does not depend on
     /// which other episodes share its batch, nor on its place in it (a DDS run of one episode
     /// equals the batched run): every species' observations and rewards, the state and the credit,

@@ -366,6 +366,52 @@ impl EnvBatch {
         self.observe_and_score(out);
     }
 
+    /// As [`EnvBatch::step`], but every agent still active after the actions ends where
+    /// `positions` says (world units, per species in the batch's agent order, clamped into the
+    /// world; a non-finite one is ignored), not where its move would have put it: what a fleet measured its robots at after
+    /// they tracked the moves. The actions still set the radii, the drones' heights, the
+    /// stations' settling and the energy paid (a move costs what the action asked). Given the
+    /// positions `step` would reach, it is `step`, bit for bit.
+    ///
+    /// # Panics
+    /// As `step`, and if a species' `positions` has not one entry per agent.
+    pub fn step_to(
+        &mut self,
+        actions: &PerSpecies<Vec<f32>>,
+        positions: &PerSpecies<Vec<[f32; 2]>>,
+        out: &mut StepOutput,
+    ) {
+        assert!(self.started, "EnvBatch::step_to before reset");
+        assert!(!self.is_done(), "EnvBatch::step_to after the last step");
+        for s in Species::ALL {
+            assert_eq!(
+                actions[s].len(),
+                self.agent_count(s) * ACTION_DIM,
+                "{s} action buffer length"
+            );
+            assert_eq!(positions[s].len(), self.agent_count(s), "{s} positions");
+        }
+        self.t += 1;
+        self.apply_actions(actions);
+        let (w, h) = (self.p.width, self.p.height);
+        for s in Species::ALL {
+            let a = &mut self.agents[s];
+            for (i, &[x, y]) in positions[s].iter().enumerate() {
+                // A position that is not a number leaves the agent where the step put it.
+                if a.active[i] && x.is_finite() && y.is_finite() {
+                    a.x[i] = x.clamp(0.0, w);
+                    a.y[i] = y.clamp(0.0, h);
+                }
+            }
+        }
+        self.update_values();
+        for e in 0..self.episodes() {
+            self.detect(e);
+        }
+        self.update_ground_values();
+        self.observe_and_score(out);
+    }
+
     fn place(&mut self, e: usize) {
         let p = &self.p;
         let start = &self.scenario.start;

@@ -50,24 +50,28 @@ fn play(
     batch.reset(seeds, &mut out).unwrap();
     check(&batch, &out);
     while !batch.is_done() {
-        // Each agent's action depends only on (step, species, its index in its episode), never
-        // on the batch around it.
-        let t = batch.t() as usize;
-        for s in Species::ALL {
-            for e in 0..batch.episodes() {
-                let r = batch.range(s, e);
-                for i in r.clone() {
-                    for c in 0..3 {
-                        let key = t * 31 + s.index() * 7 + (i - r.start) * 3 + c;
-                        act[s][i * 3 + c] = actions[key % actions.len()];
-                    }
-                }
-            }
-        }
+        fill_actions(&batch, actions, &mut act);
         batch.step(&act, &mut out);
         check(&batch, &out);
     }
     batch
+}
+
+/// The actions of the batch's current step: each agent's depends only on (step, species, its
+/// index in its episode), never on the batch around it.
+fn fill_actions(batch: &EnvBatch, actions: &[f32], act: &mut env_sim::PerSpecies<Vec<f32>>) {
+    let t = batch.t() as usize;
+    for s in Species::ALL {
+        for e in 0..batch.episodes() {
+            let r = batch.range(s, e);
+            for i in r.clone() {
+                for c in 0..3 {
+                    let key = t * 31 + s.index() * 7 + (i - r.start) * 3 + c;
+                    act[s][i * 3 + c] = actions[key % actions.len()];
+                }
+            }
+        }
+    }
 }
 
 fn scenarios() -> impl Strategy<Value = &'static str> {
@@ -173,6 +177,63 @@ proptest! {
                 assert_eq!(st.observe(&s, k), None);
             }
         });
+    }
+
+    /// `step_to` the positions `step` reaches is `step`, bit for bit (the observations, rewards
+    /// and every state), and `step_to` elsewhere puts the active agents there, clamped into
+    /// the world.
+    #[test]
+    fn stepping_to_the_positions_a_step_reaches_is_that_step(
+        name in scenarios(),
+        seed in any::<u64>(),
+        actions in prop::collection::vec(wild_action(), 1..48),
+        shift in (-60.0f32..60.0, -60.0f32..60.0),
+    ) {
+        let s = preset(name);
+        let mut by_step = Vec::new();
+        let stepped = play(&s, vec![s.team], &[seed], &actions, |b, out| {
+            by_step.push((serde_json::to_string(&b.snapshot(0, 0)).unwrap(), format!("{out:?}")));
+        });
+        // The same actions again, each step taken to where `step` went.
+        let mut batch = EnvBatch::new(&s, vec![s.team]).unwrap();
+        let mut out = batch.new_output();
+        let mut act = batch.new_actions();
+        batch.reset(&[seed], &mut out).unwrap();
+        let mut t = 0;
+        while !batch.is_done() {
+            let mut twin = batch.clone();
+            let mut twin_out = twin.new_output();
+            fill_actions(&batch, &actions, &mut act);
+            twin.step(&act, &mut twin_out);
+            let reached = env_sim::PerSpecies::from_fn(|sp| {
+                let a = twin.agents(sp);
+                a.x.iter().zip(&a.y).map(|(&x, &y)| [x, y]).collect::<Vec<_>>()
+            });
+            // An elsewhere: where the active agents go when told, clamped.
+            let mut other = batch.clone();
+            let mut other_out = other.new_output();
+            let away = env_sim::PerSpecies::from_fn(|sp| {
+                reached[sp].iter().map(|&[x, y]| [x + shift.0, y + shift.1]).collect::<Vec<_>>()
+            });
+            other.step_to(&act, &away, &mut other_out);
+            for sp in Species::ALL {
+                let a = other.agents(sp);
+                for i in 0..a.x.len() {
+                    if a.active[i] {
+                        let want = [away[sp][i][0].clamp(0.0, s.world.width), away[sp][i][1].clamp(0.0, s.world.height)];
+                        prop_assert_eq!([a.x[i], a.y[i]], want);
+                    }
+                }
+            }
+            batch.step_to(&act, &reached, &mut out);
+            t += 1;
+            prop_assert_eq!(
+                (serde_json::to_string(&batch.snapshot(0, 0)).unwrap(), format!("{out:?}")),
+                by_step[t].clone(),
+                "state {}", t
+            );
+        }
+        prop_assert_eq!(batch.episode_score(0), stepped.episode_score(0));
     }
 
     /// The same scenario, seed and actions give the same bytes; and an episode does not depend on

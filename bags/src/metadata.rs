@@ -73,7 +73,10 @@ pub fn render(m: &FileMetadata) -> String {
                 writeln!(y, "        offered_qos_profiles:")?;
                 y.push_str(&indented(&t.offered_qos_profiles, "          "));
             }
-            writeln!(y, "        type_description_hash: \"\"")?;
+            // Jazzy's rosbag2 writes the type's RIHS01 hash here; empty for a type mcaa does
+            // not define (a recording of another package's topic).
+            let hash = msgs::type_hash::type_hash_of(&t.type_name).unwrap_or("");
+            writeln!(y, "        type_description_hash: {}", quoted(hash))?;
             writeln!(y, "      message_count: {}", t.count)?;
         }
         writeln!(y, "  compression_format: \"\"")?;

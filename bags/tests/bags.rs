@@ -77,6 +77,17 @@ fn metadata_yaml_agrees_with_the_file() {
         ],
         "{yaml}"
     );
+    // Each topic's type hash, as Jazzy's rosbag2 writes it (rosgraph_msgs/Clock's is Jazzy's
+    // own, from its share/rosgraph_msgs/msg/Clock.json).
+    assert!(
+        yaml.contains("        type_description_hash: \"RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564\"\n"),
+        "{yaml}"
+    );
+    let action_hash = format!(
+        "        type_description_hash: \"{}\"\n",
+        <AgentAction as msgs::RosMessage>::type_hash()
+    );
+    assert!(yaml.contains(&action_hash), "{yaml}");
     assert!(
         yaml.contains("  files:\n") && yaml.trim_end().contains("      message_count: 12\n"),
         "{yaml}"

@@ -37,6 +37,7 @@ mod message;
 pub mod services;
 mod standard;
 pub mod topics;
+pub mod type_hash;
 
 pub use convert::{sim_time, state_from_msg, state_to_msg};
 pub use error::Error;

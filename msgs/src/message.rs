@@ -23,6 +23,8 @@ pub struct MessageDef {
     /// `pkg/Type`.
     pub name: String,
     pub definition: String,
+    /// Its fields in wire order, ROS types spelled out ([`RosMessage::fields`]).
+    pub fields: Vec<Field>,
 }
 
 /// A Rust type with a ROS 2 type: the primitives, `String`, `Vec<T>` (unbounded sequences) and
@@ -94,6 +96,12 @@ pub trait RosMessage:
         s
     }
 
+    /// The type hash of REP-2011 (`RIHS01_` and 64 hex digits), as Jazzy's rosidl computes it
+    /// ([`crate::type_hash`]).
+    fn type_hash() -> String {
+        crate::type_hash::rihs01(Self::TYPE_NAME, &Self::fields(), &Self::dependencies())
+    }
+
     /// The DDS type name: `pkg::msg::dds_::Type_`.
     fn dds_type_name() -> String {
         format!("{}::msg::dds_::{}_", Self::PACKAGE, Self::NAME)
@@ -150,6 +158,7 @@ macro_rules! message {
                 out.push($crate::message::MessageDef {
                     name,
                     definition: <$name as $crate::RosMessage>::definition(),
+                    fields: <$name as $crate::RosMessage>::fields(),
                 });
                 $(<$ty as $crate::RosType>::collect_messages(out);)*
             }

@@ -744,3 +744,34 @@ fn rclpy_starts_stops_and_resets_episodes_through_the_simulators_services() {
         assert_eq!(played[..], want[..played.len()], "seed {seed}");
     }
 }
+
+/// Every message type mcaa defines has the type hash (RIHS01) Jazzy's rosidl computed for it:
+/// the standard ones from their packages' JSON in the venv, mcaa_msgs' from the JSON rosidl
+/// generated when it built them here.
+#[test]
+fn every_message_has_the_type_hash_rosidl_computes() {
+    let msgs = rclpy_msgs_env();
+    let hashes = msgs::type_hash::type_hashes();
+    assert!(hashes.len() >= 24, "{} types", hashes.len());
+    for (type_name, hash) in hashes {
+        let (pkg, rest) = type_name.split_once('/').unwrap();
+        let json = msgs
+            .prefix
+            .join("share")
+            .join(pkg)
+            .join(format!("{rest}.json"));
+        let text =
+            std::fs::read_to_string(&json).unwrap_or_else(|e| panic!("{}: {e}", json.display()));
+        let v: Value = serde_json::from_str(&text).unwrap();
+        let want = v["type_hashes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|h| h["type_name"] == *type_name)
+            .unwrap_or_else(|| panic!("{type_name} not in {}", json.display()))["hash_string"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        assert_eq!(hash, &want, "{type_name}");
+    }
+}

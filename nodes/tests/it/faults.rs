@@ -439,18 +439,8 @@ fn a_slot_the_bundle_lacks_is_refused_by_name() {
 /// right length gets one.
 #[test]
 fn a_wrong_length_observation_is_not_answered() {
-    let scenario = Scenario::load("loose").unwrap();
-    let bundle = random_bundle(&scenario, small_team(), 8);
-    let lease = crate::domain::lease();
-    let domain = lease.id();
-    let stop = Arc::new(AtomicBool::new(false));
-    let mut host = AgentHost::new(&context(domain), &bundle, &["rover_0".into()]).unwrap();
-    let s = stop.clone();
-    let agent = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
-    let mut node = topics::new_node(&context(domain), "/", "probe").unwrap();
-    let obs =
-        topics::publisher::<AgentObservation>(&mut node, &topics::observation("rover_0")).unwrap();
-    let act = topics::subscription::<AgentAction>(&mut node, &topics::action("rover_0")).unwrap();
+    let probe = RoverProbe::start();
+    let (obs, act) = (&probe.obs, &probe.act);
     let ask = |len: usize, step: u32, patience: Duration| {
         let deadline = Instant::now() + patience;
         while Instant::now() < deadline {
@@ -494,8 +484,7 @@ fn a_wrong_length_observation_is_not_answered() {
             .enumerate()
             .all(|(c, &v)| v >= lo[c] && v <= hi[c])
     );
-    stop.store(true, Ordering::Relaxed);
-    agent.join().unwrap().unwrap();
+    probe.finish();
 }
 
 /// An observation sent again (same stamp, same step) is answered with the action already sent,
@@ -503,18 +492,8 @@ fn a_wrong_length_observation_is_not_answered() {
 /// final observation was lost, as a best-effort reader may lose it) is answered afresh.
 #[test]
 fn a_repeated_observation_gets_the_same_answer_and_another_episodes_a_new_one() {
-    let scenario = Scenario::load("loose").unwrap();
-    let bundle = random_bundle(&scenario, small_team(), 8);
-    let lease = crate::domain::lease();
-    let domain = lease.id();
-    let stop = Arc::new(AtomicBool::new(false));
-    let mut host = AgentHost::new(&context(domain), &bundle, &["rover_0".into()]).unwrap();
-    let s = stop.clone();
-    let agent = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
-    let mut node = topics::new_node(&context(domain), "/", "probe").unwrap();
-    let obs =
-        topics::publisher::<AgentObservation>(&mut node, &topics::observation("rover_0")).unwrap();
-    let act = topics::subscription::<AgentAction>(&mut node, &topics::action("rover_0")).unwrap();
+    let probe = RoverProbe::start();
+    let (obs, act) = (&probe.obs, &probe.act);
     let ask = |sec: u32, value: f32| {
         let stamp = msgs::builtin_interfaces::Time::from_secs(sec);
         let deadline = Instant::now() + Duration::from_secs(30);
@@ -544,8 +523,50 @@ fn a_repeated_observation_gets_the_same_answer_and_another_episodes_a_new_one() 
         "another episode's step 5 got the cached answer"
     );
     assert_eq!(ask(126, 0.1), other, "a repeat was computed again");
-    stop.store(true, Ordering::Relaxed);
-    agent.join().unwrap().unwrap();
+    probe.finish();
+}
+
+/// rover_0 of an untrained `loose` bundle served by an agent host on a leased domain, and a
+/// probe node that writes its observations and reads its actions.
+struct RoverProbe {
+    obs: ros2_client::Publisher<AgentObservation>,
+    act: ros2_client::Subscription<AgentAction>,
+    stop: Arc<AtomicBool>,
+    agent: std::thread::JoinHandle<Result<AgentExit, nodes::Error>>,
+    _node: ros2_client::Node,
+    _lease: crate::domain::Domain,
+}
+
+impl RoverProbe {
+    fn start() -> RoverProbe {
+        let scenario = Scenario::load("loose").unwrap();
+        let bundle = random_bundle(&scenario, small_team(), 8);
+        let lease = crate::domain::lease();
+        let domain = lease.id();
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut host = AgentHost::new(&context(domain), &bundle, &["rover_0".into()]).unwrap();
+        let s = stop.clone();
+        let agent = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
+        let mut node = topics::new_node(&context(domain), "/", "probe").unwrap();
+        let obs = topics::publisher::<AgentObservation>(&mut node, &topics::observation("rover_0"))
+            .unwrap();
+        let act =
+            topics::subscription::<AgentAction>(&mut node, &topics::action("rover_0")).unwrap();
+        RoverProbe {
+            obs,
+            act,
+            stop,
+            agent,
+            _node: node,
+            _lease: lease,
+        }
+    }
+
+    /// Stops the agent host; it must have run without an error.
+    fn finish(self) {
+        self.stop.store(true, Ordering::Relaxed);
+        self.agent.join().unwrap().unwrap();
+    }
 }
 
 /// Arbitrary bytes published as an action (on the simulator's subscription) and as an

@@ -347,23 +347,7 @@ impl EnvBatch {
     /// If the batch was not reset, is done, or a buffer has the wrong length: these are bugs in the
     /// caller, not conditions of the world.
     pub fn step(&mut self, actions: &PerSpecies<Vec<f32>>, out: &mut StepOutput) {
-        assert!(self.started, "EnvBatch::step before reset");
-        assert!(!self.is_done(), "EnvBatch::step after the last step");
-        for s in Species::ALL {
-            assert_eq!(
-                actions[s].len(),
-                self.agent_count(s) * ACTION_DIM,
-                "{s} action buffer length"
-            );
-        }
-        self.t += 1;
-        self.apply_actions(actions);
-        self.update_values();
-        for e in 0..self.episodes() {
-            self.detect(e);
-        }
-        self.update_ground_values();
-        self.observe_and_score(out);
+        self.advance(actions, None, out);
     }
 
     /// As [`EnvBatch::step`], but every agent still active after the actions ends where
@@ -381,26 +365,40 @@ impl EnvBatch {
         positions: &PerSpecies<Vec<[f32; 2]>>,
         out: &mut StepOutput,
     ) {
-        assert!(self.started, "EnvBatch::step_to before reset");
-        assert!(!self.is_done(), "EnvBatch::step_to after the last step");
+        self.advance(actions, Some(positions), out);
+    }
+
+    /// One step: the actions, then (`step_to`) the measured positions, then the new state.
+    fn advance(
+        &mut self,
+        actions: &PerSpecies<Vec<f32>>,
+        positions: Option<&PerSpecies<Vec<[f32; 2]>>>,
+        out: &mut StepOutput,
+    ) {
+        assert!(self.started, "EnvBatch::step before reset");
+        assert!(!self.is_done(), "EnvBatch::step after the last step");
         for s in Species::ALL {
             assert_eq!(
                 actions[s].len(),
                 self.agent_count(s) * ACTION_DIM,
                 "{s} action buffer length"
             );
-            assert_eq!(positions[s].len(), self.agent_count(s), "{s} positions");
+            if let Some(p) = positions {
+                assert_eq!(p[s].len(), self.agent_count(s), "{s} positions");
+            }
         }
         self.t += 1;
         self.apply_actions(actions);
-        let (w, h) = (self.p.width, self.p.height);
-        for s in Species::ALL {
-            let a = &mut self.agents[s];
-            for (i, &[x, y]) in positions[s].iter().enumerate() {
-                // A position that is not a number leaves the agent where the step put it.
-                if a.active[i] && x.is_finite() && y.is_finite() {
-                    a.x[i] = x.clamp(0.0, w);
-                    a.y[i] = y.clamp(0.0, h);
+        if let Some(positions) = positions {
+            let (w, h) = (self.p.width, self.p.height);
+            for s in Species::ALL {
+                let a = &mut self.agents[s];
+                for (i, &[x, y]) in positions[s].iter().enumerate() {
+                    // A position that is not a number leaves the agent where the step put it.
+                    if a.active[i] && x.is_finite() && y.is_finite() {
+                        a.x[i] = x.clamp(0.0, w);
+                        a.y[i] = y.clamp(0.0, h);
+                    }
                 }
             }
         }

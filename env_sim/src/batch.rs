@@ -120,13 +120,6 @@ pub struct EnvBatch {
     prev_drone: Vec<u32>,
 }
 
-#[inline]
-fn clamp_finite(v: f32, lo: f32, hi: f32) -> f32 {
-    // A non-finite action component (a diverged policy, a malformed message) counts as 0.
-    let v = if v.is_finite() { v } else { 0.0 };
-    v.clamp(lo, hi)
-}
-
 impl EnvBatch {
     /// One episode per team. Call [`EnvBatch::reset`] before stepping.
     pub fn new(scenario: &Scenario, teams: Vec<TeamSpec>) -> Result<EnvBatch> {
@@ -316,6 +309,31 @@ impl EnvBatch {
 
     /// Places every episode anew from its seed and produces state 0.
     pub fn reset(&mut self, seeds: &[u64], out: &mut StepOutput) -> Result<()> {
+        self.restart(seeds, None, out)
+    }
+
+    /// As [`EnvBatch::reset`], but the agents start where `positions` says (world units, per
+    /// species in the batch's agent order, clamped into the world; a non-finite one keeps the
+    /// seed's place): a fleet's robots stand where they stand. The POIs, energies and radii are
+    /// the seed's. Given the seed's own start positions, it is `reset`, bit for bit.
+    ///
+    /// # Panics
+    /// If a species' `positions` has not one entry per agent.
+    pub fn reset_to(
+        &mut self,
+        seeds: &[u64],
+        positions: &PerSpecies<Vec<[f32; 2]>>,
+        out: &mut StepOutput,
+    ) -> Result<()> {
+        self.restart(seeds, Some(positions), out)
+    }
+
+    fn restart(
+        &mut self,
+        seeds: &[u64],
+        positions: Option<&PerSpecies<Vec<[f32; 2]>>>,
+        out: &mut StepOutput,
+    ) -> Result<()> {
         if seeds.len() != self.episodes() {
             return Err(Error::SeedCount {
                 seeds: seeds.len(),
@@ -330,6 +348,9 @@ impl EnvBatch {
             self.seeds[e] = seed;
             self.rngs[e] = EpisodeRng::new(seed);
             self.place(e);
+        }
+        if let Some(positions) = positions {
+            self.move_to(positions);
         }
         self.update_values();
         for e in 0..self.episodes() {
@@ -390,17 +411,7 @@ impl EnvBatch {
         self.t += 1;
         self.apply_actions(actions);
         if let Some(positions) = positions {
-            let (w, h) = (self.p.width, self.p.height);
-            for s in Species::ALL {
-                let a = &mut self.agents[s];
-                for (i, &[x, y]) in positions[s].iter().enumerate() {
-                    // A position that is not a number leaves the agent where the step put it.
-                    if a.active[i] && x.is_finite() && y.is_finite() {
-                        a.x[i] = x.clamp(0.0, w);
-                        a.y[i] = y.clamp(0.0, h);
-                    }
-                }
-            }
+            self.move_to(positions);
         }
         self.update_values();
         for e in 0..self.episodes() {
@@ -408,6 +419,22 @@ impl EnvBatch {
         }
         self.update_ground_values();
         self.observe_and_score(out);
+    }
+
+    /// Every active agent to its given position, clamped into the world.
+    fn move_to(&mut self, positions: &PerSpecies<Vec<[f32; 2]>>) {
+        let (w, h) = (self.p.width, self.p.height);
+        for s in Species::ALL {
+            assert_eq!(positions[s].len(), self.agent_count(s), "{s} positions");
+            let a = &mut self.agents[s];
+            for (i, &[x, y]) in positions[s].iter().enumerate() {
+                // A position that is not a number leaves the agent where it is.
+                if a.active[i] && x.is_finite() && y.is_finite() {
+                    a.x[i] = x.clamp(0.0, w);
+                    a.y[i] = y.clamp(0.0, h);
+                }
+            }
+        }
     }
 
     fn place(&mut self, e: usize) {
@@ -464,8 +491,6 @@ impl EnvBatch {
     fn apply_actions(&mut self, actions: &PerSpecies<Vec<f32>>) {
         let (w, h) = (self.p.width, self.p.height);
         for s in Species::ALL {
-            let lo = s.action_low();
-            let hi = s.action_high();
             let e0 = self.p.start_energy[s];
             let fixed_radius = self.p.rover_fixed_radius;
             let a = &mut self.agents[s];
@@ -474,9 +499,7 @@ impl EnvBatch {
                 if !a.active[i] {
                     continue;
                 }
-                let dx = clamp_finite(act[i * 3], lo[0], hi[0]);
-                let dy = clamp_finite(act[i * 3 + 1], lo[1], hi[1]);
-                let u = clamp_finite(act[i * 3 + 2], lo[2], hi[2]);
+                let [dx, dy, u] = s.clamp_action([act[i * 3], act[i * 3 + 1], act[i * 3 + 2]]);
                 let v = (dx * dx + dy * dy).sqrt();
                 match s {
                     Species::Comms => {
@@ -648,5 +671,25 @@ impl EnvBatch {
     /// answering) counts for nothing from the next step on.
     pub fn deactivate(&mut self, s: Species, i: usize) {
         self.agents[s].active[i] = false;
+    }
+
+    /// Marks agent `i` of species `s` active again: a fleet's robot whose pose came back after
+    /// [`EnvBatch::deactivate`] for a lost pose. The caller reactivates only what it deactivated
+    /// itself: an agent out of energy stays out.
+    pub fn reactivate(&mut self, s: Species, i: usize) {
+        self.agents[s].active[i] = true;
+    }
+
+    /// Sets agent `i`'s energy left to `fraction` of its start energy (a robot's battery
+    /// reading); no effect for a species whose energy is unlimited.
+    pub fn set_energy_fraction(&mut self, s: Species, i: usize, fraction: f32) {
+        if let Some(e0) = self.p.start_energy[s] {
+            let f = if fraction.is_finite() {
+                fraction.clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            self.agents[s].energy[i] = e0 * f;
+        }
     }
 }

@@ -55,6 +55,22 @@ impl Species {
         self as usize
     }
 
+    /// An action as the simulator applies it: each component clamped into
+    /// [`Species::action_low`]..[`Species::action_high`], a non-finite one (a diverged policy, a
+    /// malformed message) counting as 0. A fleet turns the clamped move into a waypoint.
+    #[inline]
+    pub fn clamp_action(self, action: [f32; ACTION_DIM]) -> [f32; ACTION_DIM] {
+        let (lo, hi) = (self.action_low(), self.action_high());
+        std::array::from_fn(|k| {
+            let v = if action[k].is_finite() {
+                action[k]
+            } else {
+                0.0
+            };
+            v.clamp(lo[k], hi[k])
+        })
+    }
+
     /// Lower bounds of the three action components; actions are clamped into them.
     pub fn action_low(self) -> [f32; ACTION_DIM] {
         match self {

@@ -32,6 +32,15 @@ pub enum Error {
         source_name: String,
         source: env_sim::Error,
     },
+    /// The bundle and the fleet do not make a team: slots, POIs, a robot without a pose.
+    #[error("fleet team: {reason}")]
+    Team { reason: String },
+    /// The bundle does not fit the fleet's scenario.
+    #[error("fleet team: {source}")]
+    Bundle { source: policies::Error },
+    /// The fleet's episode cannot be built.
+    #[error("fleet team: {source}")]
+    Env { source: env_sim::Error },
 }
 
 impl Error {
@@ -41,6 +50,7 @@ impl Error {
             Error::Field { field, .. } => Some(field),
             Error::Scenario { .. } => Some("scenario"),
             Error::Yaml { .. } | Error::Read { .. } => Some("(file)"),
+            Error::Team { .. } | Error::Bundle { .. } | Error::Env { .. } => None,
         }
     }
 }

@@ -1,8 +1,18 @@
 //! Real fleets: what carries a trained team onto robots that have poses, not a simulator's world
-//! state. This crate holds the parts that need no DDS, each testable alone: the fleet file
-//! ([`FleetFile`]: robots to slots, pose sources, limits, safety margins, POIs) and the arena's
-//! frame ([`MapFrame`]: `map` metres to world units). A robot's observation is built by
-//! env_sim's own sensor code from a state made of poses (`env_sim::EnvState::observe`).
+//! state. This crate holds the parts that need no DDS, each testable alone, in the order a
+//! control cycle runs them:
+//! - the fleet file ([`FleetFile`]: robots to slots, pose sources, limits, safety margins, POIs)
+//!   and the arena's frame ([`MapFrame`]: `map` metres to world units);
+//! - the team ([`FleetTeam`]): poses in, the simulator's state and sensors on them
+//!   (`EnvBatch::step_to`), the bundle's actions, a [`Goal`] per robot out;
+//! - the waypoint controller ([`WaypointController`]): a goal and a pose to a velocity command
+//!   within the base's limits;
+//! - the safety filter ([`SafetyFilter`]): geofence and separation, barrier certificates;
+//! - the control cycle ([`FleetRuntime`]): all of these at each tick, with the watchdog, the
+//!   emergency stop and the refusal of bad poses;
+//! - kinematic robots ([`KinematicRobot`]) for the wall-time test fleet.
+//!
+//! The nodes (`mcaa fleet`, `mcaa fleet-sim`) put DDS around them.
 //!
 //! ```
 //! use fleet::{Base, FleetFile, PoiSource};
@@ -30,10 +40,20 @@
 //! );
 //! ```
 
+mod control;
 mod error;
 mod file;
 mod frames;
+mod kinematic;
+mod runtime;
+mod safety;
+mod team;
 
+pub use control::{Pose2, Twist2, WaypointController};
 pub use error::{Error, Result};
 pub use file::{Base, Command, FleetFile, FleetPoi, Limits, PoiSource, PoseSource, Robot, Safety};
 pub use frames::{MapFrame, wrap_angle};
+pub use kinematic::KinematicRobot;
+pub use runtime::{FleetRuntime, JUMP_SLACK, PoseRefusal, SafetyLog};
+pub use safety::{BARRIER_GAIN, Body, SEPARATION_MARGIN, SafetyFilter};
+pub use team::{FleetTeam, Goal, Reading};

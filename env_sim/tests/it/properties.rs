@@ -236,6 +236,44 @@ proptest! {
         prop_assert_eq!(batch.episode_score(0), stepped.episode_score(0));
     }
 
+    /// `reset_to` the seed's own start positions is `reset`, bit for bit; `reset_to` elsewhere
+    /// starts the agents there (clamped into the world), with the seed's POIs.
+    #[test]
+    fn resetting_to_the_seeds_start_is_reset(
+        name in scenarios(),
+        seed in any::<u64>(),
+        shift in (-60.0f32..60.0, -60.0f32..60.0),
+    ) {
+        let s = preset(name);
+        let mut batch = EnvBatch::new(&s, vec![s.team]).unwrap();
+        let mut out = batch.new_output();
+        batch.reset(&[seed], &mut out).unwrap();
+        let start = env_sim::PerSpecies::from_fn(|sp| {
+            let a = batch.agents(sp);
+            a.x.iter().zip(&a.y).map(|(&x, &y)| [x, y]).collect::<Vec<_>>()
+        });
+        let mut again = EnvBatch::new(&s, vec![s.team]).unwrap();
+        let mut again_out = again.new_output();
+        again.reset_to(&[seed], &start, &mut again_out).unwrap();
+        prop_assert_eq!(
+            (serde_json::to_string(&again.snapshot(0, 0)).unwrap(), format!("{again_out:?}")),
+            (serde_json::to_string(&batch.snapshot(0, 0)).unwrap(), format!("{out:?}"))
+        );
+        let away = env_sim::PerSpecies::from_fn(|sp| {
+            start[sp].iter().map(|&[x, y]| [x + shift.0, y + shift.1]).collect::<Vec<_>>()
+        });
+        again.reset_to(&[seed], &away, &mut again_out).unwrap();
+        for sp in Species::ALL {
+            let a = again.agents(sp);
+            for i in 0..a.x.len() {
+                let want = [away[sp][i][0].clamp(0.0, s.world.width), away[sp][i][1].clamp(0.0, s.world.height)];
+                prop_assert_eq!([a.x[i], a.y[i]], want);
+            }
+        }
+        prop_assert_eq!(&again.pois().x, &batch.pois().x);
+        prop_assert_eq!(&again.pois().y, &batch.pois().y);
+    }
+
     /// The same scenario, seed and actions give the same bytes; and an episode does not depend on
     /// which other episodes share its batch, nor on its place in it (a DDS run of one episode
     /// equals the batched run): every species' observations and rewards, the state and the credit,

@@ -1,0 +1,294 @@
+//! One control cycle of a fleet, without I/O: poses in as they arrive, a velocity command per
+//! robot out at each tick of the control rate. `mcaa fleet` feeds it from DDS in wall time;
+//! tests feed it kinematic robots in virtual time; both run this code.
+//!
+//! A tick does, in order:
+//! 1. the policy step when one is due (every `step_period` from the first tick at which every
+//!    robot has a fresh pose): the team's new goals;
+//! 2. each robot's command from its controller, or a halt: no fresh pose (the watchdog), the
+//!    policy step overdue by more than a step, the emergency stop, the robot not playing;
+//! 3. the safety filter over the whole fleet.
+//!
+//! Bad poses are refused one by one and never reach the team: not finite, or a jump no robot
+//! could make (more than twice its speed limit allows since its last pose, plus
+//! [`JUMP_SLACK`]).
+
+use crate::control::{Pose2, Twist2, WaypointController};
+use crate::file::FleetFile;
+use crate::safety::{Body, SafetyFilter};
+use crate::team::{FleetTeam, Goal, Reading};
+
+/// Metres a pose may move beyond what the robot's speed allows before it is refused as a jump.
+pub const JUMP_SLACK: f64 = 0.25;
+
+/// Why a pose was not taken.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PoseRefusal {
+    NotFinite,
+    /// It moved `metres` in `seconds`, more than the robot can.
+    Jump {
+        metres: f64,
+        seconds: f64,
+    },
+}
+
+impl std::fmt::Display for PoseRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PoseRefusal::NotFinite => write!(f, "a pose that is not finite"),
+            PoseRefusal::Jump { metres, seconds } => {
+                write!(
+                    f,
+                    "a jump of {metres:.3} m in {seconds:.3} s, more than the robot can move"
+                )
+            }
+        }
+    }
+}
+
+/// What a run's safety looked like.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SafetyLog {
+    /// The smallest distance between two robots' last poses seen at any tick, metres.
+    pub min_distance: f64,
+    /// Times a pair that was at least `min_separation` apart came closer than that.
+    pub separation_violations: u64,
+    /// Robot-ticks halted by the watchdog (no fresh pose, or the policy overdue).
+    pub watchdog_halts: u64,
+    /// Poses refused (not finite, jumps).
+    pub poses_refused: u64,
+}
+
+struct RobotState {
+    controller: WaypointController,
+    /// The last pose taken and when it came (the runtime's clock, seconds).
+    pose: Option<(Pose2, f64)>,
+    battery: Option<f32>,
+    linear_limit: f64,
+    turn_limit: f64,
+    drone: bool,
+    /// Flying at the last tick (a drone given a height): it passes over ground robots.
+    flying: bool,
+}
+
+/// A fleet's control cycle.
+pub struct FleetRuntime {
+    team: FleetTeam,
+    robots: Vec<RobotState>,
+    filter: SafetyFilter,
+    step_period: f64,
+    pose_timeout: f64,
+    min_separation: f64,
+    goals: Vec<Goal>,
+    /// When the next policy step is due; `None` before the first.
+    next_step: Option<f64>,
+    last_step: f64,
+    last_tick: Option<f64>,
+    estop: bool,
+    /// Per pair (i < j, row-major), whether it has been at least `min_separation` apart.
+    apart: Vec<bool>,
+    pub log: SafetyLog,
+}
+
+impl FleetRuntime {
+    pub fn new(file: &FleetFile, team: FleetTeam) -> FleetRuntime {
+        let robots = file
+            .robots
+            .iter()
+            .map(|r| {
+                let limits = file.limits(r.base);
+                RobotState {
+                    controller: WaypointController::new(r.base, limits, file.step_period),
+                    pose: None,
+                    battery: None,
+                    linear_limit: limits.linear,
+                    turn_limit: limits.angular,
+                    drone: r.species == env_sim::Species::Drone,
+                    flying: false,
+                }
+            })
+            .collect::<Vec<_>>();
+        let n = robots.len();
+        FleetRuntime {
+            team,
+            robots,
+            filter: SafetyFilter::new(&file.safety),
+            step_period: file.step_period,
+            pose_timeout: file.safety.pose_timeout,
+            min_separation: file.safety.min_separation,
+            goals: Vec::new(),
+            next_step: None,
+            last_step: 0.0,
+            last_tick: None,
+            estop: false,
+            apart: vec![false; n * n],
+            log: SafetyLog {
+                min_distance: f64::INFINITY,
+                ..SafetyLog::default()
+            },
+        }
+    }
+
+    pub fn team(&self) -> &FleetTeam {
+        &self.team
+    }
+
+    /// The goals of the last policy step (empty before the first).
+    pub fn goals(&self) -> &[Goal] {
+        &self.goals
+    }
+
+    /// Whether the episode has been played to its last step.
+    pub fn is_done(&self) -> bool {
+        self.next_step.is_some() && self.team.is_done()
+    }
+
+    /// Whether the team has started (every robot had a pose at once).
+    pub fn started(&self) -> bool {
+        self.next_step.is_some()
+    }
+
+    /// Robot `k`'s pose, measured `now`. Refused, and not taken, when it is not finite or jumps.
+    pub fn pose(&mut self, k: usize, pose: Pose2, now: f64) -> Result<(), PoseRefusal> {
+        let r = &mut self.robots[k];
+        if !(pose.x.is_finite() && pose.y.is_finite() && pose.yaw.is_finite()) {
+            self.log.poses_refused += 1;
+            return Err(PoseRefusal::NotFinite);
+        }
+        if let Some((last, at)) = r.pose {
+            let seconds = (now - at).max(0.0);
+            let metres = (pose.x - last.x).hypot(pose.y - last.y);
+            if metres > 2.0 * r.linear_limit * seconds + JUMP_SLACK {
+                self.log.poses_refused += 1;
+                return Err(PoseRefusal::Jump { metres, seconds });
+            }
+        }
+        r.pose = Some((pose, now));
+        Ok(())
+    }
+
+    /// Robot `k`'s battery, the fraction left.
+    pub fn battery(&mut self, k: usize, fraction: f32) {
+        self.robots[k].battery = Some(fraction);
+    }
+
+    /// The emergency stop: every robot halted at the next tick, and until it is released.
+    pub fn set_estop(&mut self, on: bool) {
+        self.estop = on;
+    }
+
+    pub fn estop(&self) -> bool {
+        self.estop
+    }
+
+    /// Whether robot `k`'s pose is fresh at `now`.
+    pub fn fresh(&self, k: usize, now: f64) -> bool {
+        self.robots[k]
+            .pose
+            .is_some_and(|(_, at)| now - at <= self.pose_timeout)
+    }
+
+    /// The last pose of robot `k`, however old.
+    pub fn last_pose(&self, k: usize) -> Option<Pose2> {
+        self.robots[k].pose.map(|(p, _)| p)
+    }
+
+    fn readings(&self, now: f64) -> Vec<Reading> {
+        (0..self.robots.len())
+            .map(|k| Reading {
+                pose: self.fresh(k, now).then(|| self.last_pose(k)).flatten(),
+                battery: self.robots[k].battery,
+            })
+            .collect()
+    }
+
+    /// One tick at `now` (seconds, the clock poses are stamped on): the policy step if due, and
+    /// every robot's command. `Ok(true)` when a policy step ran.
+    pub fn tick(&mut self, now: f64, commands: &mut Vec<Twist2>) -> crate::Result<bool> {
+        let n = self.robots.len();
+        let dt = self.last_tick.map_or(0.0, |t| (now - t).max(0.0));
+        self.last_tick = Some(now);
+        let mut stepped = false;
+        match self.next_step {
+            None => {
+                if (0..n).all(|k| self.fresh(k, now)) {
+                    self.goals = self.team.start(&self.readings(now))?;
+                    self.next_step = Some(now + self.step_period);
+                    self.last_step = now;
+                    stepped = true;
+                }
+            }
+            Some(due) if now >= due && !self.team.is_done() => {
+                self.goals = self.team.step(&self.readings(now));
+                // A late step does not make the next one early.
+                self.next_step = Some((due + self.step_period).max(now));
+                self.last_step = now;
+                stepped = true;
+            }
+            _ => {}
+        }
+        let done = self.is_done();
+        let started = self.started();
+        let overdue = started && !done && now - self.last_step > 2.0 * self.step_period;
+        commands.clear();
+        let mut bodies = Vec::with_capacity(n);
+        for k in 0..n {
+            let fresh = self.fresh(k, now);
+            let goal = self.goals.get(k).filter(|g| g.active);
+            let r = &mut self.robots[k];
+            let pose = r.pose.map(|(p, _)| p).unwrap_or_default();
+            let drive = match goal {
+                Some(g) if fresh && !overdue && !self.estop && !done => Some(g.position),
+                _ => None,
+            };
+            if started && !done && (!fresh || overdue) {
+                self.log.watchdog_halts += 1;
+            }
+            commands.push(match drive {
+                Some(goal) => r.controller.command(pose, goal, dt),
+                None => r.controller.halt(),
+            });
+            // A drone flies once the team has given it a height.
+            r.flying = r.drone && goal.is_some_and(|g| g.height > 0.0);
+            bodies.push(Body {
+                pose,
+                base: r.controller.base(),
+                driven: drive.is_some(),
+                airborne: r.flying,
+                turn_limit: r.turn_limit,
+            });
+        }
+        self.filter.filter(&bodies, commands);
+        for (r, c) in self.robots.iter_mut().zip(commands.iter()) {
+            r.controller.set_last(*c);
+        }
+        self.watch_separation(now);
+        Ok(stepped)
+    }
+
+    fn watch_separation(&mut self, now: f64) {
+        let n = self.robots.len();
+        for i in 0..n {
+            let Some(p) = self.robots[i].pose.filter(|_| self.fresh(i, now)) else {
+                continue;
+            };
+            for j in i + 1..n {
+                let Some(q) = self.robots[j].pose.filter(|_| self.fresh(j, now)) else {
+                    continue;
+                };
+                if self.robots[i].flying != self.robots[j].flying {
+                    continue;
+                }
+                let d = (p.0.x - q.0.x).hypot(p.0.y - q.0.y);
+                self.log.min_distance = self.log.min_distance.min(d);
+                let apart = &mut self.apart[i * n + j];
+                if d >= self.min_separation {
+                    *apart = true;
+                } else if *apart {
+                    self.log.separation_violations += 1;
+                    *apart = false;
+                }
+            }
+        }
+    }
+}

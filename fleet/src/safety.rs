@@ -1,0 +1,361 @@
+//! The safety filter every command passes before it is sent: a geofence and a minimum
+//! separation between robots, kept by barrier certificates as the Robotarium keeps them.
+//!
+//! Each margin is a function h of the positions that is positive when safe: `d^2 - D^2` for a
+//! pair at distance d (D the separation kept), the distance to each wall of the fence. A command
+//! is let through when it keeps `dh/dt >= -gamma * h`: far from a margin anything goes, near it
+//! only slowing down, on it only moving away, so h never crosses 0 in continuous time. A pair
+//! shares its constraint, each robot taking half (the filter runs over the whole fleet at once);
+//! a robot the fleet does not drive (stopped: lost, halted) is a fixed obstacle, and the driven
+//! one takes it all.
+//!
+//! Commands come out of the filter as close to what was asked as the constraints allow. A
+//! holonomic base's planar velocity is projected onto them in turn (it slides along a margin); a
+//! unicycle, which cannot move sideways, keeps its turn rate and has its forward speed scaled
+//! down until every constraint holds, to a stop if need be. The separation kept is
+//! `min_separation` times [`SEPARATION_MARGIN`], so that the sampled control, latency and pose
+//! noise do not eat into the distance promised.
+
+use crate::control::{Pose2, Twist2};
+use crate::file::{Base, Safety};
+use crate::frames::wrap_angle;
+
+/// The separation the filter keeps, over the one a fleet file asks for.
+pub const SEPARATION_MARGIN: f64 = 1.25;
+
+/// The barrier's rate, 1/s: how fast a robot may close on a margin, per unit of margin left.
+pub const BARRIER_GAIN: f64 = 2.0;
+
+/// rad/s per radian: how hard a unicycle steers towards the direction a margin slides it.
+const STEER_GAIN: f64 = 4.0;
+
+/// One robot as the filter sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct Body {
+    /// Its last known pose (the fixed frame, metres).
+    pub pose: Pose2,
+    pub base: Base,
+    /// Whether the fleet drives it now; one that is not stands still, an obstacle.
+    pub driven: bool,
+    /// A drone in flight: it keeps its separation from the other flying robots, and passes over
+    /// the ground ones.
+    pub airborne: bool,
+    /// rad/s: the turn rate the filter may ask of a unicycle to steer it round a margin.
+    pub turn_limit: f64,
+}
+
+/// The geofence and the separation, as barrier constraints on the commands.
+#[derive(Clone, Debug)]
+pub struct SafetyFilter {
+    geofence: Option<[[f64; 2]; 2]>,
+    separation: f64,
+}
+
+/// `a . v >= b` on a robot's planar velocity (the fixed frame).
+#[derive(Clone, Copy, Debug)]
+struct Constraint {
+    a: [f64; 2],
+    b: f64,
+}
+
+impl SafetyFilter {
+    pub fn new(safety: &Safety) -> SafetyFilter {
+        SafetyFilter {
+            geofence: safety.geofence,
+            separation: safety.min_separation * SEPARATION_MARGIN,
+        }
+    }
+
+    /// Filters `commands` (one per robot, body frames) in place; a robot not driven gets zero.
+    pub fn filter(&self, bodies: &[Body], commands: &mut [Twist2]) {
+        assert_eq!(bodies.len(), commands.len());
+        let mut constraints = Vec::new();
+        for i in 0..bodies.len() {
+            if !bodies[i].driven {
+                commands[i] = Twist2::ZERO;
+                continue;
+            }
+            constraints.clear();
+            self.constraints_of(i, bodies, &mut constraints);
+            let me = &bodies[i];
+            commands[i] = match me.base {
+                Base::Holonomic => {
+                    let v = me.pose.to_fixed(commands[i].linear);
+                    let v = project(v, &constraints);
+                    Twist2 {
+                        linear: me.pose.to_body(v),
+                        angular: commands[i].angular,
+                    }
+                }
+                Base::Unicycle => {
+                    let c = commands[i];
+                    let u = me.pose.to_fixed([c.linear[0], 0.0]);
+                    let slide = project(u, &constraints);
+                    let (dx, dy) = (slide[0] - u[0], slide[1] - u[1]);
+                    // Where the margins would slide a point robot, a unicycle steers: it turns
+                    // (on top of the turn asked) towards the slide (or away from it, backing up) and goes on at the speed
+                    // along its heading that keeps every margin.
+                    let angular = if dx.hypot(dy) > 1e-9 && slide[0].hypot(slide[1]) > 1e-9 {
+                        let mut bearing = wrap_angle(slide[1].atan2(slide[0]) - me.pose.yaw);
+                        if c.linear[0] < 0.0 {
+                            bearing = wrap_angle(bearing - std::f64::consts::PI);
+                        }
+                        (c.angular + STEER_GAIN * bearing).clamp(-me.turn_limit, me.turn_limit)
+                    } else {
+                        c.angular
+                    };
+                    let k = largest_scale(u, &constraints);
+                    Twist2 {
+                        linear: [k * c.linear[0], 0.0],
+                        angular,
+                    }
+                }
+            };
+        }
+    }
+
+    fn constraints_of(&self, i: usize, bodies: &[Body], out: &mut Vec<Constraint>) {
+        let p = bodies[i].pose.position();
+        let g = BARRIER_GAIN;
+        if let Some([lo, hi]) = self.geofence {
+            // h = x - x_min: dh/dt = v_x >= -g h; and so on for each wall.
+            out.push(Constraint {
+                a: [1.0, 0.0],
+                b: -g * (p[0] - lo[0]),
+            });
+            out.push(Constraint {
+                a: [-1.0, 0.0],
+                b: -g * (hi[0] - p[0]),
+            });
+            out.push(Constraint {
+                a: [0.0, 1.0],
+                b: -g * (p[1] - lo[1]),
+            });
+            out.push(Constraint {
+                a: [0.0, -1.0],
+                b: -g * (hi[1] - p[1]),
+            });
+        }
+        let d2_min = self.separation * self.separation;
+        for (j, other) in bodies.iter().enumerate() {
+            // A drone in flight passes over robots on the ground.
+            if j == i || other.airborne != bodies[i].airborne {
+                continue;
+            }
+            let q = other.pose.position();
+            let n = [p[0] - q[0], p[1] - q[1]];
+            let h = n[0] * n[0] + n[1] * n[1] - d2_min;
+            // Pairs far apart cannot meet within a control period; skip them.
+            if h > 16.0 * d2_min {
+                continue;
+            }
+            // dh/dt = 2 n . (v_i - v_j) >= -g h; a driven pair splits it, 2 n . v_i >= -g h / 2.
+            let share = if other.driven { 0.5 } else { 1.0 };
+            out.push(Constraint {
+                a: [2.0 * n[0], 2.0 * n[1]],
+                b: -g * h * share,
+            });
+        }
+    }
+
+    /// The smallest distance between two of the positions, and the pair (`None` for fewer than
+    /// two): what a run logs to show the separation held.
+    pub fn closest_pair(positions: &[[f64; 2]]) -> Option<(f64, usize, usize)> {
+        let mut best: Option<(f64, usize, usize)> = None;
+        for i in 0..positions.len() {
+            for j in i + 1..positions.len() {
+                let d =
+                    (positions[i][0] - positions[j][0]).hypot(positions[i][1] - positions[j][1]);
+                if best.is_none_or(|(b, _, _)| d < b) {
+                    best = Some((d, i, j));
+                }
+            }
+        }
+        best
+    }
+}
+
+/// `v` projected onto each violated constraint in turn, a few rounds (they are few and rarely
+/// conflict); whatever still fails is then scaled away.
+fn project(mut v: [f64; 2], constraints: &[Constraint]) -> [f64; 2] {
+    for _ in 0..4 {
+        let mut moved = false;
+        for c in constraints {
+            let av = c.a[0] * v[0] + c.a[1] * v[1];
+            let aa = c.a[0] * c.a[0] + c.a[1] * c.a[1];
+            if av < c.b && aa > 0.0 {
+                let k = (c.b - av) / aa;
+                v = [v[0] + k * c.a[0], v[1] + k * c.a[1]];
+                moved = true;
+            }
+        }
+        if !moved {
+            return v;
+        }
+    }
+    let k = largest_scale(v, constraints);
+    [k * v[0], k * v[1]]
+}
+
+/// The largest k in [0, 1] for which `k * u` keeps every constraint that standing still keeps.
+fn largest_scale(u: [f64; 2], constraints: &[Constraint]) -> f64 {
+    let mut k: f64 = 1.0;
+    for c in constraints {
+        let au = c.a[0] * u[0] + c.a[1] * u[1];
+        if au >= c.b {
+            continue;
+        }
+        // au < b: moving along u closes on the margin faster than allowed at full speed.
+        if c.b <= 0.0 {
+            // Standing still is allowed (inside the margin): slow to the speed that is.
+            k = k.min(c.b / au);
+        } else if au < 0.0 {
+            // Already past the margin and moving further in: stop.
+            k = 0.0;
+        }
+        // Past the margin and moving out (0 <= au < b): keep going, as fast as asked.
+    }
+    k.clamp(0.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn filter(fence: Option<[[f64; 2]; 2]>) -> SafetyFilter {
+        SafetyFilter::new(&Safety {
+            geofence: fence,
+            min_separation: 0.4,
+            pose_timeout: 0.5,
+        })
+    }
+
+    fn body(x: f64, y: f64, yaw: f64, base: Base) -> Body {
+        Body {
+            pose: Pose2 { x, y, yaw },
+            base,
+            driven: true,
+            airborne: false,
+            turn_limit: 2.0,
+        }
+    }
+
+    #[test]
+    fn two_robots_head_on_slow_by_hand_computed_amounts() {
+        // Kept separation 0.5 (0.4 x 1.25). At distance 1: h = 1 - 0.25 = 0.75, each may close
+        // at 2 n . v >= -2 * 0.75 / 2 with |n| = 1, so at 0.375 m/s.
+        let f = filter(None);
+        let bodies = [
+            body(0.0, 0.0, 0.0, Base::Unicycle),
+            body(1.0, 0.0, std::f64::consts::PI, Base::Unicycle),
+        ];
+        let mut cmd = [
+            Twist2 {
+                linear: [1.0, 0.0],
+                angular: 0.3,
+            },
+            Twist2 {
+                linear: [0.2, 0.0],
+                angular: 0.0,
+            },
+        ];
+        f.filter(&bodies, &mut cmd);
+        assert!((cmd[0].linear[0] - 0.375).abs() < 1e-12, "{cmd:?}");
+        assert_eq!(cmd[0].angular, 0.3, "the turn is kept");
+        assert!(
+            (cmd[1].linear[0] - 0.2).abs() < 1e-12,
+            "slow enough already"
+        );
+    }
+
+    #[test]
+    fn a_holonomic_robot_slides_along_a_stopped_one() {
+        let f = filter(None);
+        let mut stopped = body(1.0, 0.0, 0.0, Base::Holonomic);
+        stopped.driven = false;
+        let bodies = [body(0.0, 0.0, 0.0, Base::Holonomic), stopped];
+        // Asked (1, 1): the x part closes at 1 > the allowed 0.75 (whole share); projected onto
+        // 2 v_x <= 1.5 it keeps its y part.
+        let mut cmd = [
+            Twist2 {
+                linear: [1.0, 1.0],
+                angular: 0.0,
+            },
+            Twist2 {
+                linear: [1.0, 0.0],
+                angular: 0.0,
+            },
+        ];
+        f.filter(&bodies, &mut cmd);
+        assert!(
+            (cmd[0].linear[0] - 0.75).abs() < 1e-12 && (cmd[0].linear[1] - 1.0).abs() < 1e-12,
+            "{cmd:?}"
+        );
+        assert_eq!(cmd[1], Twist2::ZERO, "a robot not driven is stopped");
+    }
+
+    #[test]
+    fn the_fence_stops_a_robot_at_its_wall_and_lets_it_back_in() {
+        let f = filter(Some([[0.0, 0.0], [5.0, 5.0]]));
+        let at_wall = [body(5.0, 2.0, 0.0, Base::Unicycle)];
+        let mut cmd = [Twist2 {
+            linear: [0.5, 0.0],
+            angular: 0.0,
+        }];
+        f.filter(&at_wall, &mut cmd);
+        assert_eq!(cmd[0].linear[0], 0.0);
+        let mut back = [Twist2 {
+            linear: [-0.5, 0.0],
+            angular: 0.0,
+        }];
+        f.filter(&at_wall, &mut back);
+        assert_eq!(back[0].linear[0], -0.5);
+        // 0.1 m from the wall: at most 2 * 0.1 = 0.2 m/s towards it.
+        let near = [body(4.9, 2.0, 0.0, Base::Unicycle)];
+        let mut cmd = [Twist2 {
+            linear: [0.5, 0.0],
+            angular: 0.0,
+        }];
+        f.filter(&near, &mut cmd);
+        assert!((cmd[0].linear[0] - 0.2).abs() < 1e-9, "{cmd:?}");
+    }
+
+    #[test]
+    fn robots_driven_at_each_other_never_close_below_the_separation() {
+        // Eight robots on a circle, every one driven at full speed through the centre, stepped
+        // at 20 Hz: the closest pair never comes nearer than the separation asked.
+        let f = filter(None);
+        let n = 8;
+        let mut bodies: Vec<Body> = (0..n)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / n as f64;
+                body(
+                    2.0 * a.cos(),
+                    2.0 * a.sin(),
+                    a + std::f64::consts::PI,
+                    Base::Holonomic,
+                )
+            })
+            .collect();
+        let mut closest = f64::MAX;
+        for _ in 0..400 {
+            let mut cmd: Vec<Twist2> = bodies
+                .iter()
+                .map(|_| Twist2 {
+                    linear: [0.5, 0.0],
+                    angular: 0.0,
+                })
+                .collect();
+            f.filter(&bodies, &mut cmd);
+            for (b, c) in bodies.iter_mut().zip(&cmd) {
+                let v = b.pose.to_fixed(c.linear);
+                b.pose.x += 0.05 * v[0];
+                b.pose.y += 0.05 * v[1];
+            }
+            let ps: Vec<[f64; 2]> = bodies.iter().map(|b| b.pose.position()).collect();
+            closest = closest.min(SafetyFilter::closest_pair(&ps).unwrap().0);
+        }
+        assert!(closest >= 0.4, "closest {closest}");
+        assert!(closest < 0.6, "they did close in: {closest}");
+    }
+}

@@ -1,0 +1,291 @@
+//! A trained team playing on a fleet's poses: one episode of the simulator whose agents stand
+//! where the robots were measured ([`EnvBatch::reset_to`], [`EnvBatch::step_to`]), its
+//! observations the simulator's own sensors on that state, its actions the bundle's, each turned
+//! into a goal in the arena's frame for the robot's controller.
+//!
+//! A policy step reads every robot's latest pose. A robot without a fresh one counts as lost:
+//! inactive to the others (it is not sensed, it captures nothing, it is sent no goal) until its
+//! pose comes back, when it rejoins where it is. Given the poses `mcaa simulate` would reach, the
+//! team plays `simulate`'s episode, bit for bit (a test holds it).
+
+use crate::control::Pose2;
+use crate::error::{Error, Result};
+use crate::file::{FleetFile, PoiSource};
+use crate::frames::MapFrame;
+use env_sim::scripted::TeamPolicy;
+use env_sim::{
+    ACTION_DIM, EnvBatch, EnvState, PerSpecies, PoiGroup, Scenario, Species, StepOutput, TeamSpec,
+    agent_id,
+};
+use policies::TeamBundle;
+
+/// What the fleet knows of one robot when a policy step runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reading {
+    /// Its pose in the arena's frame, `None` when stale or never seen (the robot is lost).
+    pub pose: Option<Pose2>,
+    /// The fraction of its battery left (`sensor_msgs/BatteryState.percentage`), if it reports.
+    pub battery: Option<f32>,
+}
+
+/// What one robot is to do until the next policy step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Goal {
+    /// Where its move ends, in the arena's frame (metres); where it is when it holds.
+    pub position: [f64; 2],
+    /// A drone's height setpoint, metres; 0 for the others.
+    pub height: f64,
+    /// A station that has settled: it holds its place for good.
+    pub settled: bool,
+    /// Whether it plays on: false for a robot lost, out of energy, or the episode over.
+    pub active: bool,
+}
+
+/// One episode of a bundle on a fleet.
+pub struct FleetTeam {
+    scenario: Scenario,
+    frame: MapFrame,
+    seed: u64,
+    /// Each robot's (species, row in the batch), in the fleet file's order.
+    rows: Vec<(Species, usize)>,
+    batch: EnvBatch,
+    out: StepOutput,
+    actions: PerSpecies<Vec<f32>>,
+    policy: Box<dyn TeamPolicy>,
+    /// Robots this team made inactive for a lost pose, and may make active again.
+    lost: Vec<bool>,
+    started: bool,
+}
+
+impl FleetTeam {
+    /// The team of `bundle` (named `name` in errors) on the fleet of `file`. The POIs are the
+    /// file's (moved into the world through its frame) or those the scenario places for the
+    /// file's seed; `seed`, when given, stands in for the file's.
+    pub fn new(
+        file: &FleetFile,
+        bundle: &TeamBundle,
+        name: &str,
+        seed: Option<u64>,
+    ) -> Result<FleetTeam> {
+        let slots: Vec<String> = bundle
+            .meta
+            .slots
+            .iter()
+            .map(|s| s.agent_id.clone())
+            .collect();
+        FleetTeam::build(file, &slots, name, bundle.team(), seed, |batch| {
+            let controller = bundle
+                .controller(batch)
+                .map_err(|source| Error::Bundle { source })?;
+            Ok(Box::new(controller))
+        })
+    }
+
+    /// A built-in team (`greedy`, ...) on the fleet, playing the scenario's own team: a fleet
+    /// tried out before any bundle is trained.
+    pub fn scripted(
+        file: &FleetFile,
+        policy: Box<dyn TeamPolicy>,
+        name: &str,
+        seed: Option<u64>,
+    ) -> Result<FleetTeam> {
+        let team = file.scenario.team;
+        let slots: Vec<String> = Species::ALL
+            .into_iter()
+            .flat_map(|s| (0..team.count(s)).map(move |i| agent_id(s, i)))
+            .collect();
+        let name = format!("{name} (the scenario's team)");
+        FleetTeam::build(file, &slots, &name, team, seed, |_| Ok(policy))
+    }
+
+    fn build(
+        file: &FleetFile,
+        slots: &[String],
+        name: &str,
+        team: TeamSpec,
+        seed: Option<u64>,
+        policy: impl FnOnce(&EnvBatch) -> Result<Box<dyn TeamPolicy>>,
+    ) -> Result<FleetTeam> {
+        file.check_slots(slots, name)
+            .map_err(|reason| Error::Team { reason })?;
+        let mut scenario = file.scenario.clone();
+        let seed = match &file.pois {
+            PoiSource::Seed(s) => seed.unwrap_or(*s),
+            PoiSource::Listed(pois) => {
+                let (w, h) = (scenario.world.width, scenario.world.height);
+                let mut groups = Vec::with_capacity(pois.len());
+                for (k, p) in pois.iter().enumerate() {
+                    let [x, y] = file.frame.to_world(p.position);
+                    if !(0.0..=w).contains(&x) || !(0.0..=h).contains(&y) {
+                        return Err(Error::Team {
+                            reason: format!(
+                                "pois[{k}] at {:?} m is at ({x}, {y}) in the world, outside its {w} x {h}",
+                                p.position
+                            ),
+                        });
+                    }
+                    groups.push(PoiGroup {
+                        count: 1,
+                        value: p.value,
+                        coupling: p.coupling,
+                        timed: p.kind == env_sim::PoiKind::Timed,
+                        low_power: p.kind == env_sim::PoiKind::LowPower,
+                        positions: Some(vec![[x, y]]),
+                    });
+                }
+                scenario.pois = groups;
+                seed.unwrap_or(0)
+            }
+        };
+        let batch = EnvBatch::new(&scenario, vec![team]).map_err(|source| Error::Env { source })?;
+        let policy = policy(&batch)?;
+        let rows = file
+            .robots
+            .iter()
+            .map(|r| {
+                let index = r.slot.rsplit('_').next().and_then(|i| i.parse().ok());
+                (
+                    r.species,
+                    index.expect("check_slots passed: slots are species_index"),
+                )
+            })
+            .collect();
+        Ok(FleetTeam {
+            out: batch.new_output(),
+            actions: batch.new_actions(),
+            lost: vec![false; file.robots.len()],
+            scenario,
+            frame: file.frame.clone(),
+            seed,
+            rows,
+            batch,
+            policy,
+            started: false,
+        })
+    }
+
+    /// The scenario played: the file's, with its POIs when it lists them.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The episode seed (the POIs' when the scenario places them).
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Policy steps taken; the state's number.
+    pub fn t(&self) -> u32 {
+        self.batch.t()
+    }
+
+    /// Whether the episode has had all its steps (or not yet started).
+    pub fn is_done(&self) -> bool {
+        !self.started || self.batch.is_done()
+    }
+
+    /// The world's state now, as the simulator records it (`/env/state`, bags).
+    pub fn state(&self, episode: u32) -> EnvState {
+        self.batch.snapshot(0, episode)
+    }
+
+    /// The robots' positions in the world, where the readings have one.
+    fn positions(&self, readings: &[Reading]) -> PerSpecies<Vec<[f32; 2]>> {
+        let mut p = PerSpecies::from_fn(|s| vec![[f32::NAN; 2]; self.batch.agent_count(s)]);
+        for (&(s, i), r) in self.rows.iter().zip(readings) {
+            if let Some(pose) = r.pose {
+                p[s][i] = self.frame.to_world(pose.position());
+            }
+        }
+        p
+    }
+
+    /// State 0 where the robots stand, and every robot's first goal. Refused when a robot has
+    /// no pose: a team does not start blind.
+    pub fn start(&mut self, readings: &[Reading]) -> Result<Vec<Goal>> {
+        assert_eq!(readings.len(), self.rows.len(), "one reading a robot");
+        if let Some(k) = readings.iter().position(|r| r.pose.is_none()) {
+            return Err(Error::Team {
+                reason: format!("robot {k} has no pose to start from"),
+            });
+        }
+        let positions = self.positions(readings);
+        self.batch
+            .reset_to(&[self.seed], &positions, &mut self.out)
+            .map_err(|source| Error::Env { source })?;
+        self.lost.fill(false);
+        self.started = true;
+        self.policy.reset(&self.batch);
+        self.read_batteries(readings);
+        Ok(self.act())
+    }
+
+    /// One policy step: the last goals' moves taken to where the robots now are, the new
+    /// state, the new goals. Robots without a pose are lost for this step.
+    ///
+    /// # Panics
+    /// Before [`FleetTeam::start`] or after the last step.
+    pub fn step(&mut self, readings: &[Reading]) -> Vec<Goal> {
+        assert_eq!(readings.len(), self.rows.len(), "one reading a robot");
+        for (k, (&(s, i), r)) in self.rows.iter().zip(readings).enumerate() {
+            match (r.pose.is_some(), self.lost[k]) {
+                (false, false) if self.batch.agents(s).active[i] => {
+                    self.batch.deactivate(s, i);
+                    self.lost[k] = true;
+                }
+                (true, true) => {
+                    self.batch.reactivate(s, i);
+                    self.lost[k] = false;
+                }
+                _ => {}
+            }
+        }
+        let positions = self.positions(readings);
+        self.batch.step_to(&self.actions, &positions, &mut self.out);
+        self.read_batteries(readings);
+        self.act()
+    }
+
+    fn read_batteries(&mut self, readings: &[Reading]) {
+        for (&(s, i), r) in self.rows.iter().zip(readings) {
+            if let Some(f) = r.battery {
+                self.batch.set_energy_fraction(s, i, f);
+            }
+        }
+    }
+
+    /// The bundle's actions on the current state, and each robot's goal from its own.
+    fn act(&mut self) -> Vec<Goal> {
+        let done = self.batch.is_done();
+        if !done {
+            self.policy.act(&self.batch, &self.out, &mut self.actions);
+        }
+        let (w, h) = (self.scenario.world.width, self.scenario.world.height);
+        self.rows
+            .iter()
+            .map(|&(s, i)| {
+                let a = self.batch.agents(s);
+                let here = [a.x[i], a.y[i]];
+                let active = a.active[i] && !done;
+                let row = &self.actions[s][i * ACTION_DIM..(i + 1) * ACTION_DIM];
+                let [dx, dy, u] = s.clamp_action([row[0], row[1], row[2]]);
+                let settled = s == Species::Comms && (a.settled[i] || u >= 0.5);
+                let target = if active && !settled {
+                    [(here[0] + dx).clamp(0.0, w), (here[1] + dy).clamp(0.0, h)]
+                } else {
+                    here
+                };
+                Goal {
+                    position: self.frame.to_map(target),
+                    height: if s == Species::Drone && active {
+                        self.frame.length_to_map(u)
+                    } else {
+                        self.frame.length_to_map(a.z[i])
+                    },
+                    settled,
+                    active,
+                }
+            })
+            .collect()
+    }
+}

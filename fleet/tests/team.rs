@@ -1,0 +1,340 @@
+//! The fleet's team and control cycle against the simulator: given the poses `simulate` reaches
+//! the team plays `simulate`'s episode bit for bit; kinematic robots driven through the whole
+//! cycle (controller, safety filter, watchdog) in virtual time score close to it; lost robots
+//! stop and rejoin; bad poses never move a robot.
+
+use env_sim::scripted::{GreedyTeam, TeamPolicy};
+use env_sim::{EnvBatch, PerSpecies, Scenario, Species, TeamSpec, agent_id};
+use fleet::{
+    FleetFile, FleetRuntime, FleetTeam, KinematicRobot, Pose2, PoseRefusal, Reading, Twist2,
+};
+use policies::TeamBundle;
+
+/// A fleet file for the whole of `loose`'s team, POIs from `seed`.
+fn fleet_text(frame: &str, seed: u64, extra: &str) -> String {
+    let team = Scenario::load("loose").unwrap().team;
+    let mut robots = String::new();
+    for s in Species::ALL {
+        for i in 0..team.count(s) {
+            robots.push_str(&format!(
+                "  - {{ name: r_{s}_{i}, slot: {} }}\n",
+                agent_id(s, i)
+            ));
+        }
+    }
+    format!("scenario: loose\nframe: {frame}\nrobots:\n{robots}pois: {{ seed: {seed} }}\n{extra}")
+}
+
+fn positions(batch: &EnvBatch) -> PerSpecies<Vec<[f32; 2]>> {
+    PerSpecies::from_fn(|s| {
+        let a = batch.agents(s);
+        a.x.iter().zip(&a.y).map(|(&x, &y)| [x, y]).collect()
+    })
+}
+
+/// The fleet's readings of robots standing where `batch` has its agents.
+fn readings(file: &FleetFile, batch: &EnvBatch) -> Vec<Reading> {
+    let p = positions(batch);
+    file.robots
+        .iter()
+        .map(|r| {
+            let i: usize = r.slot.rsplit('_').next().unwrap().parse().unwrap();
+            let [x, y] = file.frame.to_map(p[r.species][i]);
+            Reading {
+                pose: Some(Pose2 { x, y, yaw: 0.0 }),
+                battery: None,
+            }
+        })
+        .collect()
+}
+
+/// Plays one episode with `policy` in the simulator and, beside it, the fleet's team fed the
+/// simulator's positions as poses: every state equal, and each goal where the simulator's agent
+/// went next.
+fn ideal_poses_replay(file: &FleetFile, mut team: FleetTeam, mut policy: Box<dyn TeamPolicy>) {
+    let scenario = team.scenario().clone();
+    let mut batch = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
+    let mut out = batch.new_output();
+    let mut actions = batch.new_actions();
+    batch.reset(&[team.seed()], &mut out).unwrap();
+    policy.reset(&batch);
+    let mut goals = team.start(&readings(file, &batch)).unwrap();
+    let json = |s: &env_sim::EnvState| serde_json::to_string(s).unwrap();
+    assert_eq!(json(&team.state(0)), json(&batch.snapshot(0, 0)));
+    while !batch.is_done() {
+        policy.act(&batch, &out, &mut actions);
+        batch.step(&actions, &mut out);
+        let reached = readings(file, &batch);
+        let still = team.state(0).agents;
+        let now = batch.snapshot(0, 0).agents;
+        for (k, (g, r)) in goals.iter().zip(&reached).enumerate() {
+            let p = r.pose.unwrap();
+            // An agent whose energy ran out on this step stayed where it was.
+            let id = &file.robots[k].slot;
+            let ran_out = now.iter().any(|a| &a.agent_id == id && !a.active)
+                && still.iter().any(|a| &a.agent_id == id && a.active);
+            if g.active && !g.settled && !ran_out {
+                let d = (g.position[0] - p.x).hypot(g.position[1] - p.y);
+                assert!(
+                    d < 1e-5,
+                    "robot {k}'s goal {:?} is not where it went {p:?} on step {}",
+                    g.position,
+                    batch.t()
+                );
+            }
+        }
+        goals = team.step(&reached);
+        assert_eq!(
+            json(&team.state(0)),
+            json(&batch.snapshot(0, 0)),
+            "state {}",
+            batch.t()
+        );
+    }
+    assert!(team.is_done());
+    assert!(
+        goals.iter().all(|g| !g.active),
+        "no goals after the last step"
+    );
+}
+
+#[test]
+fn given_simulates_poses_the_team_plays_simulates_episode_bit_for_bit() {
+    let frame = "{ origin: [1.5, -2.0], metres_per_unit: 0.1, yaw: 0.3 }";
+    let file = FleetFile::from_yaml(&fleet_text(frame, 4242, ""), "t.yaml").unwrap();
+    let scenario = file.scenario.clone();
+    let bundle = TeamBundle::untrained(&scenario, scenario.team, 3);
+    let team = FleetTeam::new(&file, &bundle, "untrained", None).unwrap();
+    let policy = Box::new(
+        bundle
+            .controller(&EnvBatch::new(&scenario, vec![scenario.team]).unwrap())
+            .unwrap(),
+    );
+    ideal_poses_replay(&file, team, policy);
+    // A scripted team too, and another seed given on the side.
+    let team = FleetTeam::scripted(
+        &file,
+        Box::new(GreedyTeam::new(&scenario)),
+        "greedy",
+        Some(77),
+    )
+    .unwrap();
+    assert_eq!(team.seed(), 77);
+    ideal_poses_replay(&file, team, Box::new(GreedyTeam::new(&scenario)));
+}
+
+#[test]
+fn a_bundle_whose_slots_are_not_the_fleets_is_refused_with_both_lists() {
+    let file =
+        FleetFile::from_yaml(&fleet_text("{ metres_per_unit: 0.1 }", 1, ""), "t.yaml").unwrap();
+    let scenario = file.scenario.clone();
+    let small = TeamBundle::untrained(&scenario, TeamSpec::new(9, 6, 4), 3);
+    let e = FleetTeam::new(&file, &small, "small.safetensors", None)
+        .err()
+        .unwrap();
+    assert_eq!(
+        e.to_string(),
+        "fleet team: the fleet does not match bundle `small.safetensors`: slots without a robot [], robots' slots the bundle lacks [rover_9]"
+    );
+}
+
+/// A fleet of kinematic robots, driven through the control cycle in virtual time.
+struct VirtualFleet {
+    runtime: FleetRuntime,
+    robots: Vec<KinematicRobot>,
+    now: f64,
+    dt: f64,
+    commands: Vec<Twist2>,
+}
+
+impl VirtualFleet {
+    fn new(file: &FleetFile, team: FleetTeam) -> VirtualFleet {
+        // The robots stand where the simulator starts the episode.
+        let scenario = team.scenario().clone();
+        let mut batch = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
+        let mut out = batch.new_output();
+        batch.reset(&[team.seed()], &mut out).unwrap();
+        let robots = readings(file, &batch)
+            .iter()
+            .zip(&file.robots)
+            .map(|(r, robot)| KinematicRobot::new(robot.base, r.pose.unwrap()))
+            .collect();
+        VirtualFleet {
+            runtime: FleetRuntime::new(file, team),
+            robots,
+            now: 0.0,
+            dt: 1.0 / file.control_rate,
+            commands: Vec::new(),
+        }
+    }
+
+    /// One control period: poses of the robots `seen` in, commands out, the robots moved.
+    fn period(&mut self, seen: impl Fn(usize) -> bool) {
+        for (k, r) in self.robots.iter().enumerate() {
+            if seen(k) {
+                self.runtime.pose(k, r.pose, self.now).unwrap();
+            }
+        }
+        self.runtime.tick(self.now, &mut self.commands).unwrap();
+        for (r, c) in self.robots.iter_mut().zip(&self.commands) {
+            r.command = *c;
+            r.advance(self.dt);
+        }
+        self.now += self.dt;
+    }
+}
+
+const LAB: &str = "
+step_period: 1.0
+control_rate: 20
+limits:
+  unicycle: { linear: 3.0, angular: 8.0, linear_accel: 8.0, angular_accel: 40.0 }
+  holonomic: { linear: 3.0, linear_accel: 8.0 }
+safety: { min_separation: 0.1, pose_timeout: 0.3 }
+";
+
+#[test]
+fn kinematic_robots_in_virtual_time_score_close_to_the_simulator() {
+    // greedy on loose at 0.5 m a unit (a 25 m field, a 5 m start square), rovers and stations
+    // on unicycle bases, drones holonomic. The fleet's scores sum to within 10 % of the
+    // simulator's on the same seeds (greedy is chaotic: a seed alone moves more), and no pair
+    // of robots that was apart came closer than the separation.
+    let frame = "{ origin: [0.0, 0.0], metres_per_unit: 0.5 }";
+    let (mut fleet_sum, mut sim_sum) = (0.0, 0.0);
+    for seed in [11u64, 12, 13, 14, 15] {
+        let file = FleetFile::from_yaml(&fleet_text(frame, seed, LAB), "lab.yaml").unwrap();
+        let scenario = file.scenario.clone();
+        let team = FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None)
+            .unwrap();
+        let mut fleet = VirtualFleet::new(&file, team);
+        while !fleet.runtime.is_done() {
+            fleet.period(|_| true);
+            assert!(
+                fleet.now < 70.0,
+                "the episode of 60 steps ends in about 60 s"
+            );
+        }
+        let got = fleet.runtime.team().state(0).team_fitness;
+        let mut batch = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
+        let mut out = batch.new_output();
+        let mut actions = batch.new_actions();
+        batch.reset(&[seed], &mut out).unwrap();
+        let mut greedy = GreedyTeam::new(&scenario);
+        greedy.reset(&batch);
+        while !batch.is_done() {
+            greedy.act(&batch, &out, &mut actions);
+            batch.step(&actions, &mut out);
+        }
+        let want = batch.snapshot(0, 0).team_fitness;
+        let log = &fleet.runtime.log;
+        eprintln!("seed {seed}: fleet {got:.1}, simulate {want:.1}, {log:?}");
+        assert!(
+            (got - want).abs() <= 0.25 * want,
+            "seed {seed}: fleet {got}, simulate {want}"
+        );
+        assert_eq!(log.separation_violations, 0, "{log:?}");
+        assert_eq!(log.watchdog_halts, 0);
+        fleet_sum += got;
+        sim_sum += want;
+    }
+    assert!(
+        (fleet_sum - sim_sum).abs() <= 0.1 * sim_sum,
+        "fleet {fleet_sum}, simulate {sim_sum}"
+    );
+}
+
+#[test]
+fn the_watchdog_halts_a_robot_within_two_control_periods_of_its_lost_pose_and_it_rejoins() {
+    let file =
+        FleetFile::from_yaml(&fleet_text("{ metres_per_unit: 0.25 }", 5, LAB), "lab.yaml").unwrap();
+    let scenario = file.scenario.clone();
+    let team =
+        FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None).unwrap();
+    let mut fleet = VirtualFleet::new(&file, team);
+    // Three seconds of play, so rover 0 is moving.
+    for _ in 0..60 {
+        fleet.period(|_| true);
+    }
+    assert_ne!(fleet.commands[0], Twist2::ZERO, "rover 0 drives");
+    // Its pose stops coming: timeout 0.3 s is 6 periods; the halt comes at the first tick past
+    // it, so within 2 periods of the pose going stale.
+    let lost_at = fleet.now;
+    let mut halted_at = None;
+    for _ in 0..20 {
+        fleet.period(|k| k != 0);
+        if halted_at.is_none() && fleet.commands[0] == Twist2::ZERO {
+            halted_at = Some(fleet.now - fleet.dt);
+        }
+    }
+    let halted_at = halted_at.expect("halted");
+    let stale_at = lost_at - fleet.dt + 0.3;
+    assert!(
+        halted_at > stale_at - 1e-9 && halted_at <= stale_at + 2.0 * fleet.dt + 1e-9,
+        "stale at {stale_at:.3} s, halted at {halted_at:.3} s"
+    );
+    // The team counts it inactive at the next policy step, and the others still play.
+    for _ in 0..20 {
+        fleet.period(|k| k != 0);
+    }
+    let state = fleet.runtime.team().state(0);
+    assert!(!state.agents[0].active, "lost rover 0 is inactive");
+    assert!(state.agents[1].active);
+    assert!(fleet.runtime.log.watchdog_halts > 0);
+    // Its pose returns: it rejoins at the next step and drives again.
+    for _ in 0..40 {
+        fleet.period(|_| true);
+    }
+    assert!(
+        fleet.runtime.team().state(0).agents[0].active,
+        "rover 0 rejoined"
+    );
+    assert!(fleet.commands.iter().any(|c| *c != Twist2::ZERO));
+}
+
+#[test]
+fn bad_poses_are_refused_and_the_emergency_stop_halts_everyone() {
+    let file =
+        FleetFile::from_yaml(&fleet_text("{ metres_per_unit: 0.25 }", 5, LAB), "lab.yaml").unwrap();
+    let scenario = file.scenario.clone();
+    let team =
+        FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None).unwrap();
+    let mut fleet = VirtualFleet::new(&file, team);
+    for _ in 0..40 {
+        fleet.period(|_| true);
+    }
+    let good = fleet.runtime.last_pose(0).unwrap();
+    let now = fleet.now;
+    let nan = Pose2 {
+        x: f64::NAN,
+        ..good
+    };
+    assert_eq!(fleet.runtime.pose(0, nan, now), Err(PoseRefusal::NotFinite));
+    // 3 m in 50 ms from a robot limited to 2 m/s: a jump.
+    // Its last pose came one period before `now`.
+    let jump = Pose2 {
+        x: good.x + 3.0,
+        ..good
+    };
+    match fleet.runtime.pose(0, jump, now) {
+        Err(PoseRefusal::Jump { metres, seconds }) => {
+            assert!((metres - 3.0).abs() < 1e-9 && (seconds - fleet.dt).abs() < 1e-9)
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(
+        fleet.runtime.last_pose(0),
+        Some(good),
+        "the refused poses were not taken"
+    );
+    assert_eq!(fleet.runtime.log.poses_refused, 2);
+    fleet.runtime.set_estop(true);
+    fleet.period(|_| true);
+    assert!(
+        fleet.commands.iter().all(|c| *c == Twist2::ZERO),
+        "{:?}",
+        fleet.commands
+    );
+    fleet.runtime.set_estop(false);
+    fleet.period(|_| true);
+    assert!(fleet.commands.iter().any(|c| *c != Twist2::ZERO));
+}

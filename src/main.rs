@@ -37,6 +37,12 @@ enum Command {
     Sim(cli::launch::SimArgs),
     /// Serve one slot of a bundle (or every slot: the team host) as ROS 2 agent nodes.
     Agent(cli::agent::AgentArgs),
+    /// Drive a fleet of robots with a team in wall time: poses (odometry or motion capture) in,
+    /// velocity commands out, through the waypoint controller and the safety filter.
+    Fleet(cli::fleet::FleetArgs),
+    /// Kinematic robots in wall time that publish odometry and take velocity commands (pose
+    /// noise, latency, drops, robots that die): a fleet to drive without hardware.
+    FleetSim(cli::fleet::FleetSimArgs),
     /// Record topics from ROS 2 (DDS) to a bag, as `ros2 bag record` does.
     Record(cli::record::RecordArgs),
     /// Bags: info, eval (re-score the episodes), render (PNG / GIF), recover, replay.
@@ -80,6 +86,8 @@ fn main() {
         Command::Launch(args) => cli::launch::run(args, ros),
         Command::Sim(args) => cli::launch::run_sim(args, ros),
         Command::Agent(args) => cli::agent::run(args, ros),
+        Command::Fleet(args) => cli::fleet::run_fleet(args),
+        Command::FleetSim(args) => cli::fleet::run_fleet_sim(args),
         Command::Record(args) => cli::record::run(args),
         Command::Bag(args) => cli::bag::run(args),
     };

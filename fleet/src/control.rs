@@ -128,6 +128,11 @@ impl WaypointController {
         Twist2::ZERO
     }
 
+    /// The last command sent.
+    pub fn last(&self) -> Twist2 {
+        self.last
+    }
+
     /// The last command, as the safety filter left it (the acceleration limits count from it).
     pub fn set_last(&mut self, sent: Twist2) {
         self.last = sent;

@@ -334,8 +334,7 @@ fn robots(list: &Field<'_>, scenario: &Scenario, pose_default: PoseSource) -> Re
     Ok(out)
 }
 
-/// The species of slot `slot` (`rover_3`): a species name, `_`, an index the scenario's team
-/// has.
+/// The species of slot `slot` (`rover_3`): a species name, `_`, an index.
 fn slot_species(slot: &str, scenario: &Scenario) -> std::result::Result<Species, String> {
     let (name, index) = slot
         .rsplit_once('_')
@@ -347,14 +346,9 @@ fn slot_species(slot: &str, scenario: &Scenario) -> std::result::Result<Species,
     let index: usize = index
         .parse()
         .map_err(|_| format!("{slot:?}: {index:?} is not an index"))?;
-    let count = scenario.team.count(species);
-    if index >= count {
-        return Err(format!(
-            "{slot:?}: scenario `{}` has {count} {} slots",
-            scenario.name,
-            species.name()
-        ));
-    }
+    // Any index: a bundle's team is learned (its composition is the mainland's), so the slots
+    // are checked against the bundle's own (`check_slots`), not the scenario's default team.
+    let _ = (index, scenario);
     Ok(species)
 }
 

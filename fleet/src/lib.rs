@@ -32,11 +32,11 @@
 //! assert_eq!(fleet.frame.to_map([10.0, 0.0]), [2.0, 1.0]);
 //!
 //! // A refusal names the field.
-//! let e = FleetFile::from_yaml(&text.replace("rover_0", "rover_99"), "lab.yaml").unwrap_err();
+//! let e = FleetFile::from_yaml(&text.replace("rover_0", "rover_x"), "lab.yaml").unwrap_err();
 //! assert_eq!(e.field(), Some("robots[0].slot"));
 //! assert_eq!(
 //!     e.to_string(),
-//!     "fleet `lab.yaml`: field `robots[0].slot`: \"rover_99\": scenario `loose` has 10 rover slots"
+//!     "fleet `lab.yaml`: field `robots[0].slot`: \"rover_x\": \"x\" is not an index"
 //! );
 //! ```
 

@@ -51,6 +51,8 @@ pub struct FleetTeam {
     batch: EnvBatch,
     out: StepOutput,
     actions: PerSpecies<Vec<f32>>,
+    /// The actions that produced the current state (what a recording writes beside it).
+    played: PerSpecies<Vec<f32>>,
     policy: Box<dyn TeamPolicy>,
     /// Robots this team made inactive for a lost pose, and may make active again.
     lost: Vec<bool>,
@@ -153,6 +155,7 @@ impl FleetTeam {
         Ok(FleetTeam {
             out: batch.new_output(),
             actions: batch.new_actions(),
+            played: batch.new_actions(),
             lost: vec![false; file.robots.len()],
             scenario,
             frame: file.frame.clone(),
@@ -187,6 +190,12 @@ impl FleetTeam {
     /// The world's state now, as the simulator records it (`/env/state`, bags).
     pub fn state(&self, episode: u32) -> EnvState {
         self.batch.snapshot(0, episode)
+    }
+
+    /// The episode as the simulator holds it: the batch (one episode), its observations, and
+    /// the actions that produced the current state (zeros on state 0). What a recording writes.
+    pub fn played(&self) -> (&EnvBatch, &StepOutput, &PerSpecies<Vec<f32>>) {
+        (&self.batch, &self.out, &self.played)
     }
 
     /// The robots' positions in the world, where the readings have one.
@@ -242,6 +251,7 @@ impl FleetTeam {
         }
         let positions = self.positions(readings);
         self.batch.step_to(&self.actions, &positions, &mut self.out);
+        self.played.clone_from(&self.actions);
         self.read_batteries(readings);
         self.act()
     }

@@ -191,9 +191,9 @@ fn each_bad_field_is_refused_by_its_path() {
     );
     refused(
         "slot: drone_2",
-        "slot: drone_6",
+        "slot: drone_x",
         "robots[2].slot",
-        "has 6 drone slots",
+        "\"x\" is not an index",
     );
     refused(
         "slot: drone_2",

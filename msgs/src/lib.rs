@@ -43,9 +43,10 @@ pub use convert::{sim_time, state_from_msg, state_to_msg};
 pub use error::Error;
 pub use frame::{Frame, FrameMessage, FrameRef, TopicName};
 pub use message::{Field, MessageDef, RosMessage, RosType};
-pub use services::{RosService, ServicePart, lifecycle_msgs, mcaa_srv};
+pub use services::{RosService, ServicePart, lifecycle_msgs, mcaa_srv, std_srvs};
 pub use standard::{
-    builtin_interfaces, geometry_msgs, rosgraph_msgs, sensor_msgs, std_msgs, visualization_msgs,
+    builtin_interfaces, geometry_msgs, nav_msgs, rosgraph_msgs, sensor_msgs, std_msgs,
+    visualization_msgs,
 };
 
 /// The messages of the `mcaa_msgs` package.

@@ -216,3 +216,13 @@ pub mod lifecycle_msgs {
         GetAvailableTransitionsResponse { available_transitions: Vec<TransitionDescription> }
     }
 }
+
+/// `std_srvs` as ROS 2 Jazzy defines it: the fleet's emergency stop is a `SetBool`.
+pub mod std_srvs {
+    service! {
+        /// `/fleet/emergency_stop`: `data` true halts every robot, false releases them.
+        "std_srvs", SetBool,
+        SetBoolRequest { data: bool },
+        SetBoolResponse { success: bool, message: String }
+    }
+}

@@ -53,6 +53,12 @@ pub mod std_msgs {
     }
 
     message! {
+        "std_msgs", Bool, constants [] {
+            data: bool,
+        }
+    }
+
+    message! {
         "std_msgs", ColorRGBA, constants [] {
             r: f32,
             g: f32,
@@ -76,6 +82,7 @@ pub mod rosgraph_msgs {
 
 pub mod geometry_msgs {
     use crate::message;
+    use crate::std_msgs::Header;
 
     message! {
         "geometry_msgs", Point, constants [] {
@@ -111,7 +118,112 @@ pub mod geometry_msgs {
         }
     }
 
+    message! {
+        "geometry_msgs", Twist, constants [] {
+            linear: Vector3,
+            angular: Vector3,
+        }
+    }
+
+    message! {
+        "geometry_msgs", TwistStamped, constants [] {
+            header: Header,
+            twist: Twist,
+        }
+    }
+
+    message! {
+        "geometry_msgs", PoseStamped, constants [] {
+            header: Header,
+            pose: Pose,
+        }
+    }
+
+    message! {
+        "geometry_msgs", PoseWithCovariance, constants [] {
+            pose: Pose,
+            covariance: Covariance,
+        }
+    }
+
+    message! {
+        "geometry_msgs", TwistWithCovariance, constants [] {
+            twist: Twist,
+            covariance: Covariance,
+        }
+    }
+
+    /// A 6 x 6 covariance, row-major (`float64[36]`): a fixed-size array, so no length on the
+    /// wire. serde derives arrays only up to 32, so it is written by hand.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct Covariance(pub [f64; 36]);
+
+    impl Default for Covariance {
+        fn default() -> Self {
+            Covariance([0.0; 36])
+        }
+    }
+
+    impl crate::RosType for Covariance {
+        fn ros_type() -> String {
+            "float64[36]".into()
+        }
+    }
+
+    impl serde::Serialize for Covariance {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            use serde::ser::SerializeTuple;
+            let mut t = s.serialize_tuple(36)?;
+            for v in &self.0 {
+                t.serialize_element(v)?;
+            }
+            t.end()
+        }
+    }
+
+    impl<'de> serde::Deserialize<'de> for Covariance {
+        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct Visit;
+            impl<'de> serde::de::Visitor<'de> for Visit {
+                type Value = Covariance;
+                fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                    f.write_str("36 float64")
+                }
+                fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                    self,
+                    mut a: A,
+                ) -> Result<Covariance, A::Error> {
+                    let mut c = [0.0; 36];
+                    for (k, v) in c.iter_mut().enumerate() {
+                        *v = a
+                            .next_element()?
+                            .ok_or_else(|| serde::de::Error::invalid_length(k, &self))?;
+                    }
+                    Ok(Covariance(c))
+                }
+            }
+            d.deserialize_tuple(36, Visit)
+        }
+    }
+
     impl Quaternion {
+        /// The rotation by `yaw` about z.
+        pub fn from_yaw(yaw: f64) -> Quaternion {
+            let (s, c) = (yaw / 2.0).sin_cos();
+            Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: s,
+                w: c,
+            }
+        }
+
+        /// The heading (rotation about z) of this orientation; roll and pitch are ignored.
+        pub fn yaw(&self) -> f64 {
+            let (x, y, z, w) = (self.x, self.y, self.z, self.w);
+            (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+        }
+
         pub fn identity() -> Quaternion {
             Quaternion {
                 x: 0.0,
@@ -119,6 +231,21 @@ pub mod geometry_msgs {
                 z: 0.0,
                 w: 1.0,
             }
+        }
+    }
+}
+
+pub mod nav_msgs {
+    use crate::geometry_msgs::{PoseWithCovariance, TwistWithCovariance};
+    use crate::message;
+    use crate::std_msgs::Header;
+
+    message! {
+        "nav_msgs", Odometry, constants [] {
+            header: Header,
+            child_frame_id: String,
+            pose: PoseWithCovariance,
+            twist: TwistWithCovariance,
         }
     }
 }
@@ -203,5 +330,36 @@ pub mod visualization_msgs {
         pub const TEXT_VIEW_FACING: i32 = 9;
         pub const ADD: i32 = 0;
         pub const DELETEALL: i32 = 3;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::geometry_msgs::{Covariance, Quaternion};
+    use super::nav_msgs::Odometry;
+    use super::std_msgs::Header;
+
+    #[test]
+    fn an_odometry_has_the_cdr_layout_counted_by_hand_and_reads_back() {
+        let mut o = Odometry {
+            header: Header {
+                frame_id: "odom".into(),
+                ..Header::default()
+            },
+            child_frame_id: "base_link".into(),
+            ..Odometry::default()
+        };
+        o.pose.pose.orientation = Quaternion::from_yaw(0.5);
+        o.pose.covariance = Covariance(std::array::from_fn(|k| k as f64));
+        let bytes = crate::cdr::encode(&o).unwrap();
+        // Payload: stamp 8, "odom\0" 4 + 5 = 17, pad to 20, "base_link\0" 4 + 10 = 34, pad to
+        // 40 for the f64s, pose 7 x 8 = 96, covariance 36 x 8 (no length: a fixed array) = 384,
+        // twist 6 x 8 = 432, covariance 720; and the 4-byte encapsulation header.
+        assert_eq!(bytes.len(), 4 + 720);
+        assert_eq!(&bytes[4 + 96..4 + 104], &0.0f64.to_le_bytes());
+        assert_eq!(&bytes[4 + 104..4 + 112], &1.0f64.to_le_bytes());
+        let back: Odometry = crate::cdr::decode(&bytes).unwrap();
+        assert_eq!(back, o);
+        assert!((back.pose.pose.orientation.yaw() - 0.5).abs() < 1e-12);
     }
 }

@@ -15,7 +15,8 @@ pub fn type_hashes() -> &'static [(&'static str, String)] {
     HASHES.get_or_init(|| {
         use crate::{
             builtin_interfaces as bi, geometry_msgs as gm, lifecycle_msgs as lm, mcaa_msgs as mm,
-            rosgraph_msgs as rg, sensor_msgs as sm, std_msgs as st, visualization_msgs as vm,
+            nav_msgs as nm, rosgraph_msgs as rg, sensor_msgs as sm, std_msgs as st,
+            visualization_msgs as vm,
         };
         each![
             bi::Time,
@@ -27,6 +28,13 @@ pub fn type_hashes() -> &'static [(&'static str, String)] {
             gm::Pose,
             gm::Quaternion,
             gm::Vector3,
+            gm::Twist,
+            gm::TwistStamped,
+            gm::PoseStamped,
+            gm::PoseWithCovariance,
+            gm::TwistWithCovariance,
+            nm::Odometry,
+            st::Bool,
             sm::CompressedImage,
             vm::Marker,
             vm::MarkerArray,

@@ -4,6 +4,7 @@ pub mod agent;
 pub mod bag;
 pub mod demo;
 pub mod experiment;
+pub mod fleet;
 pub mod launch;
 pub mod plot;
 pub mod ppo;

@@ -9,6 +9,7 @@ mod demo;
 mod domain;
 mod dump_rules;
 mod experiment;
+mod fleet;
 mod launch;
 mod launch_files;
 mod ppo;

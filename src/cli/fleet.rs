@@ -1,0 +1,520 @@
+//! `mcaa fleet`: a team drives robots in wall time, poses in over DDS, velocity commands out;
+//! `mcaa fleet-sim`: kinematic robots in wall time that publish odometry and take velocity
+//! commands, to drive in tests and benchmarks. The control cycle itself (team, controller,
+//! safety, watchdog) is the `fleet` crate's [`fleet::FleetRuntime`]; this file is its I/O.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use fleet::{
+    Command as CmdKind, FleetFile, FleetRuntime, FleetTeam, KinematicRobot, Pose2, PoseSource,
+    Twist2,
+};
+use msgs::geometry_msgs::{PoseStamped, Quaternion, Twist, TwistStamped, Vector3};
+use msgs::nav_msgs::Odometry;
+use msgs::std_msgs::{Bool, Header};
+use nodes::topics;
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+#[derive(Args, Debug)]
+pub struct FleetArgs {
+    /// The fleet file (YAML): robots and their slots, frame, limits, safety, POIs.
+    #[arg(long)]
+    pub fleet: PathBuf,
+    /// The team bundle to play.
+    #[arg(long, conflicts_with = "policy")]
+    pub bundle: Option<PathBuf>,
+    /// A built-in team instead of a bundle: greedy, greedy-basic.
+    #[arg(long)]
+    pub policy: Option<String>,
+    /// The episode seed, in place of the fleet file's `pois: { seed }`.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Record the episode into this bag directory (`mcaa bag eval` scores it).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Seconds to wait for every robot's first pose.
+    #[arg(long, default_value_t = 30.0)]
+    pub start_timeout: f64,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct FleetSimArgs {
+    /// The fleet file whose robots to simulate (names, bases).
+    #[arg(long)]
+    pub fleet: PathBuf,
+    /// Start where the simulator starts the agents of this episode seed (default: the file's
+    /// `pois: { seed }`, else 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Odometry messages per second, per robot.
+    #[arg(long, default_value_t = 50.0)]
+    pub odom_rate: f64,
+    /// Standard deviation of the noise on each published position, world units.
+    #[arg(long, default_value_t = 0.0)]
+    pub pose_noise: f64,
+    /// Seconds between a command's arrival and its effect.
+    #[arg(long, default_value_t = 0.0)]
+    pub latency: f64,
+    /// Fraction of odometry and command messages lost.
+    #[arg(long, default_value_t = 0.0)]
+    pub drop: f64,
+    /// Robots (by name) that die, and when: `NAME@SECONDS`, repeatable. A dead robot stops
+    /// publishing and moving.
+    #[arg(long = "kill", value_name = "NAME@SECONDS")]
+    pub kills: Vec<String>,
+    /// Stop after this many seconds.
+    #[arg(long, default_value_t = 3600.0)]
+    pub duration: f64,
+    /// The noise's and drops' seed.
+    #[arg(long, default_value_t = 1)]
+    pub noise_seed: u64,
+}
+
+/// The summary `mcaa fleet` prints.
+#[derive(serde::Serialize, Debug)]
+struct Summary {
+    team_fitness: f64,
+    steps: u32,
+    seed: u64,
+    min_distance: f64,
+    separation_violations: u64,
+    watchdog_halts: u64,
+    poses_refused: u64,
+    wall_seconds: f64,
+    step_period_measured: f64,
+}
+
+fn stamp(t: f64) -> msgs::builtin_interfaces::Time {
+    msgs::builtin_interfaces::Time {
+        sec: t.floor() as i32,
+        nanosec: ((t - t.floor()) * 1e9) as u32,
+    }
+}
+
+fn wall_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+enum PoseSub {
+    Odom(ros2_client::Subscription<Odometry>),
+    Mocap(ros2_client::Subscription<PoseStamped>),
+}
+
+enum CmdPub {
+    Twist(ros2_client::Publisher<Twist>),
+    Stamped(ros2_client::Publisher<TwistStamped>),
+}
+
+fn twist(c: &Twist2) -> Twist {
+    Twist {
+        linear: Vector3 {
+            x: c.linear[0],
+            y: c.linear[1],
+            z: 0.0,
+        },
+        angular: Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: c.angular,
+        },
+    }
+}
+
+pub fn run_fleet(args: FleetArgs) -> Result<()> {
+    let file = FleetFile::load(&args.fleet)?;
+    let scenario = file.scenario.clone();
+    let (team, label) = match (&args.bundle, &args.policy) {
+        (Some(b), _) => {
+            let bundle = policies::TeamBundle::load(b)?;
+            let name = b.display().to_string();
+            (FleetTeam::new(&file, &bundle, &name, args.seed)?, name)
+        }
+        (None, Some(p)) => {
+            let policy: Box<dyn env_sim::scripted::TeamPolicy> = match p.as_str() {
+                "greedy" => Box::new(env_sim::scripted::GreedyTeam::new(&scenario)),
+                "greedy-basic" => Box::new(env_sim::scripted::GreedyBasicTeam::new(&scenario)),
+                other => bail!("--policy {other}: a fleet plays greedy or greedy-basic"),
+            };
+            (FleetTeam::scripted(&file, policy, p, args.seed)?, p.clone())
+        }
+        (None, None) => bail!("give --bundle or --policy"),
+    };
+    let seed = team.seed();
+    let mut runtime = FleetRuntime::new(&file, team);
+
+    let ctx = nodes::DdsSettings::from_env()?.context()?;
+    let mut node = topics::new_node(&ctx, "/", "mcaa_fleet")?;
+    let mut poses = Vec::new();
+    let mut cmds = Vec::new();
+    for r in &file.robots {
+        poses.push(match r.pose_source {
+            PoseSource::Odometry => PoseSub::Odom(topics::subscription(
+                &mut node,
+                &format!("/{}/odom", r.name),
+            )?),
+            PoseSource::Mocap => PoseSub::Mocap(topics::subscription(
+                &mut node,
+                &format!("/{}/pose", r.name),
+            )?),
+        });
+        let topic = format!("/{}/cmd_vel", r.name);
+        cmds.push(match file.command {
+            CmdKind::Twist => CmdPub::Twist(topics::publisher(&mut node, &topic)?),
+            CmdKind::TwistStamped => CmdPub::Stamped(topics::publisher(&mut node, &topic)?),
+        });
+    }
+    let estop_sub = topics::subscription::<Bool>(&mut node, "/fleet/emergency_stop")?;
+    let state_pub = topics::publisher::<msgs::mcaa_msgs::EnvState>(&mut node, topics::ENV_STATE)?;
+    let mut recorder = super::simulate::recorder(
+        &args.record,
+        &scenario,
+        team_scenario(&runtime),
+        1,
+        &label,
+        seed,
+        "fleet",
+    )?;
+
+    let period = 1.0 / file.control_rate;
+    let t0 = Instant::now();
+    let clock = |t0: Instant| t0.elapsed().as_secs_f64();
+    let mut commands = Vec::new();
+    let mut refused_logged = vec![0u32; file.robots.len()];
+    let mut step_times = Vec::new();
+    let mut next = 0.0;
+    let frame_id = file.frame.frame_id.clone();
+    loop {
+        let now = clock(t0);
+        for (k, sub) in poses.iter().enumerate() {
+            loop {
+                let (pose, frame) = match sub {
+                    PoseSub::Odom(s) => match s.take() {
+                        Ok(Some((m, _))) => (m.pose.pose, m.header.frame_id),
+                        _ => break,
+                    },
+                    PoseSub::Mocap(s) => match s.take() {
+                        Ok(Some((m, _))) => (m.pose, m.header.frame_id),
+                        _ => break,
+                    },
+                };
+                let robot = &file.robots[k].name;
+                if frame != frame_id {
+                    if refused_logged[k] < 3 {
+                        tracing::warn!(
+                            "{robot}: refused a pose in frame `{frame}`: the fleet's frame is `{frame_id}`"
+                        );
+                        refused_logged[k] += 1;
+                    }
+                    continue;
+                }
+                let p = Pose2 {
+                    x: pose.position.x,
+                    y: pose.position.y,
+                    yaw: pose.orientation.yaw(),
+                };
+                if let Err(why) = runtime.pose(k, p, now)
+                    && refused_logged[k] < 3
+                {
+                    tracing::warn!("{robot}: refused {why}");
+                    refused_logged[k] += 1;
+                }
+            }
+        }
+        while let Ok(Some((m, _))) = estop_sub.take() {
+            if m.data != runtime.estop() {
+                tracing::warn!("emergency stop {}", if m.data { "ON" } else { "released" });
+            }
+            runtime.set_estop(m.data);
+        }
+        if !runtime.started() && now > args.start_timeout {
+            let missing: Vec<&str> = (0..file.robots.len())
+                .filter(|&k| !runtime.fresh(k, now))
+                .map(|k| file.robots[k].name.as_str())
+                .collect();
+            bail!(
+                "no pose within {} s from: {}",
+                args.start_timeout,
+                missing.join(", ")
+            );
+        }
+        let stepped = runtime.tick(now, &mut commands)?;
+        let wall = stamp(wall_now());
+        for (c, p) in commands.iter().zip(&cmds) {
+            let t = twist(c);
+            let patience = Duration::from_millis(5);
+            match p {
+                CmdPub::Twist(p) => topics::publish(p, t, patience)?,
+                CmdPub::Stamped(p) => topics::publish(
+                    p,
+                    TwistStamped {
+                        header: Header {
+                            stamp: wall,
+                            frame_id: String::new(),
+                        },
+                        twist: t,
+                    },
+                    patience,
+                )?,
+            }
+        }
+        if stepped {
+            step_times.push(now);
+            let state = runtime.team().state(0);
+            let msg = msgs::state_to_msg(&state, wall);
+            topics::publish(&state_pub, msg, Duration::from_millis(5))?;
+            if let Some(r) = recorder.as_mut() {
+                let (batch, out, actions) = runtime.team().played();
+                let acted = (batch.t() > 0).then_some(actions);
+                let frame = msgs::Frame::of(batch, out, 0, 0, team_scenario(&runtime), acted);
+                r.record(frame.as_ref())?;
+            }
+        }
+        if runtime.is_done() {
+            break;
+        }
+        next += period;
+        let sleep = next - clock(t0);
+        if sleep > 0.0 {
+            std::thread::sleep(Duration::from_secs_f64(sleep));
+        } else {
+            next = clock(t0);
+        }
+    }
+    // Leave every robot stopped.
+    for _ in 0..3 {
+        for p in &cmds {
+            match p {
+                CmdPub::Twist(p) => {
+                    topics::publish(p, twist(&Twist2::ZERO), Duration::from_millis(5))?
+                }
+                CmdPub::Stamped(p) => topics::publish(
+                    p,
+                    TwistStamped {
+                        header: Header {
+                            stamp: stamp(wall_now()),
+                            frame_id: String::new(),
+                        },
+                        twist: twist(&Twist2::ZERO),
+                    },
+                    Duration::from_millis(5),
+                )?,
+            }
+        }
+        std::thread::sleep(Duration::from_secs_f64(period));
+    }
+    if let Some(r) = recorder {
+        r.finish().context("cannot finish the bag")?;
+    }
+    let state = runtime.team().state(0);
+    let log = &runtime.log;
+    let measured = if step_times.len() > 1 {
+        (step_times[step_times.len() - 1] - step_times[0]) / (step_times.len() - 1) as f64
+    } else {
+        0.0
+    };
+    let summary = Summary {
+        team_fitness: state.team_fitness,
+        steps: state.step,
+        seed,
+        min_distance: log.min_distance,
+        separation_violations: log.separation_violations,
+        watchdog_halts: log.watchdog_halts,
+        poses_refused: log.poses_refused,
+        wall_seconds: clock(t0),
+        step_period_measured: measured,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string(&summary)?);
+    } else {
+        println!(
+            "team fitness {:.2} after {} steps (seed {}); closest robots {:.3} m, {} separation violations, {} watchdog halts, {} poses refused",
+            summary.team_fitness,
+            summary.steps,
+            seed,
+            summary.min_distance,
+            summary.separation_violations,
+            summary.watchdog_halts,
+            summary.poses_refused
+        );
+    }
+    Ok(())
+}
+
+fn team_scenario(runtime: &FleetRuntime) -> &env_sim::Scenario {
+    runtime.team().scenario()
+}
+
+/// A small deterministic generator for the fleet-sim's noise and drops (splitmix64).
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform().max(1e-300), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
+    let file = FleetFile::load(&args.fleet)?;
+    if !(0.0..1.0).contains(&args.drop) {
+        bail!("--drop {}: a fraction in [0, 1)", args.drop);
+    }
+    let mut kills = Vec::new();
+    for k in &args.kills {
+        let (name, at) = k
+            .split_once('@')
+            .with_context(|| format!("--kill {k}: want NAME@SECONDS"))?;
+        let at: f64 = at
+            .parse()
+            .with_context(|| format!("--kill {k}: want NAME@SECONDS"))?;
+        let Some(i) = file.robots.iter().position(|r| r.name == name) else {
+            bail!("--kill {k}: no robot `{name}` in {}", args.fleet.display());
+        };
+        kills.push((i, at));
+    }
+    let seed = args.seed.unwrap_or(match file.pois {
+        fleet::PoiSource::Seed(s) => s,
+        fleet::PoiSource::Listed(_) => 0,
+    });
+    // Start where the simulator starts this seed's agents.
+    let scenario = &file.scenario;
+    // The team the robots make (a bundle's is learned): as many of a species as its highest slot.
+    let slot_index =
+        |r: &fleet::Robot| -> usize { r.slot.rsplit('_').next().unwrap().parse().unwrap() };
+    let count = |s: env_sim::Species| {
+        file.robots
+            .iter()
+            .filter(|r| r.species == s)
+            .map(|r| slot_index(r) + 1)
+            .max()
+            .unwrap_or(0)
+    };
+    let team = env_sim::TeamSpec::new(
+        count(env_sim::Species::Rover),
+        count(env_sim::Species::Drone),
+        count(env_sim::Species::Comms),
+    );
+    let mut batch = env_sim::EnvBatch::new(scenario, vec![team])?;
+    let mut out = batch.new_output();
+    batch.reset(&[seed], &mut out)?;
+    let mut robots: Vec<KinematicRobot> = file
+        .robots
+        .iter()
+        .map(|r| {
+            let i = slot_index(r);
+            let a = batch.agents(r.species);
+            let [x, y] = file.frame.to_map([a.x[i], a.y[i]]);
+            KinematicRobot::new(r.base, Pose2 { x, y, yaw: 0.0 })
+        })
+        .collect();
+    let ctx = nodes::DdsSettings::from_env()?.context()?;
+    let mut node = topics::new_node(&ctx, "/", "mcaa_fleet_sim")?;
+    let mut odom = Vec::new();
+    let mut cmd_subs = Vec::new();
+    for r in &file.robots {
+        odom.push(topics::publisher::<Odometry>(
+            &mut node,
+            &format!("/{}/odom", r.name),
+        )?);
+        cmd_subs.push(match file.command {
+            CmdKind::Twist => Err(topics::subscription::<Twist>(
+                &mut node,
+                &format!("/{}/cmd_vel", r.name),
+            )?),
+            CmdKind::TwistStamped => Ok(topics::subscription::<TwistStamped>(
+                &mut node,
+                &format!("/{}/cmd_vel", r.name),
+            )?),
+        });
+    }
+    let mut rng = Rng(args.noise_seed);
+    let mut pending: Vec<VecDeque<(f64, Twist2)>> = vec![VecDeque::new(); robots.len()];
+    let noise_m = file.frame.length_to_map(args.pose_noise as f32);
+    let dt = 0.005;
+    let odom_every = (1.0 / args.odom_rate / dt).round().max(1.0) as u64;
+    let t0 = Instant::now();
+    let mut tick: u64 = 0;
+    loop {
+        let now = t0.elapsed().as_secs_f64();
+        if now > args.duration {
+            break;
+        }
+        for (k, sub) in cmd_subs.iter().enumerate() {
+            loop {
+                let t = match sub {
+                    Err(s) => match s.take() {
+                        Ok(Some((m, _))) => m,
+                        _ => break,
+                    },
+                    Ok(s) => match s.take() {
+                        Ok(Some((m, _))) => m.twist,
+                        _ => break,
+                    },
+                };
+                if args.drop > 0.0 && rng.uniform() < args.drop {
+                    continue;
+                }
+                let c = Twist2 {
+                    linear: [t.linear.x, t.linear.y],
+                    angular: t.angular.z,
+                };
+                pending[k].push_back((now + args.latency, c));
+            }
+        }
+        let dead = |k: usize| kills.iter().any(|&(i, at)| i == k && now >= at);
+        for (k, r) in robots.iter_mut().enumerate() {
+            while pending[k].front().is_some_and(|(at, _)| *at <= now) {
+                r.command = pending[k].pop_front().unwrap().1;
+            }
+            if dead(k) {
+                r.command = Twist2::ZERO;
+                continue;
+            }
+            r.advance(dt);
+        }
+        if tick % odom_every == 0 {
+            let wall = stamp(wall_now());
+            for (k, (r, p)) in robots.iter().zip(&odom).enumerate() {
+                if dead(k) || (args.drop > 0.0 && rng.uniform() < args.drop) {
+                    continue;
+                }
+                let mut m = Odometry {
+                    header: Header {
+                        stamp: wall,
+                        frame_id: file.frame.frame_id.clone(),
+                    },
+                    child_frame_id: format!("{}/base_link", file.robots[k].name),
+                    ..Odometry::default()
+                };
+                m.pose.pose.position.x = r.pose.x + noise_m * rng.normal();
+                m.pose.pose.position.y = r.pose.y + noise_m * rng.normal();
+                m.pose.pose.orientation = Quaternion::from_yaw(r.pose.yaw);
+                m.twist.twist = twist(&r.command);
+                let _ = topics::publish(p, m, Duration::from_millis(1));
+            }
+        }
+        tick += 1;
+        let sleep = (tick as f64) * dt - t0.elapsed().as_secs_f64();
+        if sleep > 0.0 {
+            std::thread::sleep(Duration::from_secs_f64(sleep));
+        }
+    }
+    Ok(())
+}

@@ -35,25 +35,28 @@ else
   who=(--policy "$team")
 fi
 first=7000000
-# name | fleet-sim knobs
+# name | fleet-sim knobs | the fleet file's command_latency (a lab measures its own once; the
+# fleet-sim applies a command at its next 5 ms tick)
 settings=(
-  "ideal|"
-  "noise 0.1|--pose-noise 0.1"
-  "noise 0.5|--pose-noise 0.5"
-  "latency 50 ms|--latency 0.05"
-  "latency 200 ms|--latency 0.2"
-  "drop 10 %|--drop 0.1"
-  "drop 30 %|--drop 0.3"
-  "1 killed|--kill rover3@10"
-  "3 killed|--kill rover3@10 --kill rover5@10 --kill comms2@10"
+  "ideal||0.005"
+  "noise 0.1|--pose-noise 0.1|0.005"
+  "noise 0.5|--pose-noise 0.5|0.005"
+  "latency 50 ms|--latency 0.05|0.055"
+  "latency 200 ms|--latency 0.2|0.205"
+  "drop 10 %|--drop 0.1|0.005"
+  "drop 30 %|--drop 0.3|0.005"
+  "1 killed|--kill rover3@10|0.005"
+  "3 killed|--kill rover3@10 --kill rover5@10 --kill comms2@10|0.005"
 )
 run_one() { # setting-index seed domain
-  local i=$1 seed=$2 domain=$3 knobs=${settings[$1]#*|}
+  local i=$1 seed=$2 domain=$3 rest=${settings[$1]#*|}
+  local knobs=${rest%|*} latency=${rest##*|}
   local tag="$out/s$i-$seed"
+  sed "s/pose_timeout: \([0-9.]*\) }/pose_timeout: \1, command_latency: $latency }/" "$file" >"$tag.yaml"
   # shellcheck disable=SC2086
-  ROS_DOMAIN_ID=$domain $mcaa fleet-sim --fleet "$file" --seed "$seed" --duration 90 --noise-seed "$seed" $knobs >/dev/null 2>&1 &
+  ROS_DOMAIN_ID=$domain $mcaa fleet-sim --fleet "$tag.yaml" --seed "$seed" --duration 90 --noise-seed "$seed" $knobs >/dev/null 2>&1 &
   local sim=$!
-  ROS_DOMAIN_ID=$domain $mcaa fleet --fleet "$file" "${who[@]}" --seed "$seed" --json --record "$tag.bag" >"$tag.json" 2>"$tag.log" || true
+  ROS_DOMAIN_ID=$domain $mcaa fleet --fleet "$tag.yaml" "${who[@]}" --seed "$seed" --json --record "$tag.bag" >"$tag.json" 2>"$tag.log" || true
   kill $sim 2>/dev/null || true
   wait $sim 2>/dev/null || true
   $mcaa bag eval "$tag.bag" --json >"$tag.eval.json" 2>/dev/null || true

@@ -75,6 +75,9 @@ pub struct Safety {
     /// Seconds after which a robot's pose is stale: it gets zero velocity and counts as
     /// inactive until a fresh pose comes.
     pub pose_timeout: f64,
+    /// Seconds between a command sent and its effect on the base (the drivers' and the
+    /// network's), which the safety filter looks ahead by, beside each pose's own age.
+    pub command_latency: f64,
 }
 
 /// One robot of the fleet.
@@ -209,9 +212,15 @@ impl FleetFile {
                 geofence: None,
                 min_separation: 0.3,
                 pose_timeout: 0.5,
+                command_latency: 0.0,
             },
             Some(s) => {
-                s.keys(&["geofence", "min_separation", "pose_timeout"])?;
+                s.keys(&[
+                    "geofence",
+                    "min_separation",
+                    "pose_timeout",
+                    "command_latency",
+                ])?;
                 let geofence = match s.opt("geofence") {
                     None => None,
                     Some(g) => {
@@ -234,6 +243,9 @@ impl FleetFile {
                         .opt("min_separation")
                         .map_or(Ok(0.3), |v| v.non_negative())?,
                     pose_timeout: s.opt("pose_timeout").map_or(Ok(0.5), |v| v.positive())?,
+                    command_latency: s
+                        .opt("command_latency")
+                        .map_or(Ok(0.0), |v| v.non_negative())?,
                 }
             }
         };

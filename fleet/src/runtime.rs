@@ -69,6 +69,44 @@ struct RobotState {
     drone: bool,
     /// Flying at the last tick (a drone given a height): it passes over ground robots.
     flying: bool,
+    /// The commands sent lately and when, oldest first: what the robot has been executing since
+    /// its last pose was measured (dead reckoning).
+    sent: std::collections::VecDeque<(f64, Twist2)>,
+}
+
+impl RobotState {
+    /// Where the robot will be at `until`, from its pose measured at `at`: it executes each
+    /// command `latency` after it was sent, and holds it until the next one acts.
+    fn reckon(&self, pose: Pose2, at: f64, until: f64, latency: f64) -> Pose2 {
+        let mut p = pose;
+        let mut t = at;
+        // The command acting at time t: the last sent at or before t - latency.
+        let acting = |t: f64| {
+            self.sent
+                .iter()
+                .rev()
+                .find(|(sent, _)| *sent + latency <= t + 1e-12)
+                .map_or(Twist2::ZERO, |&(_, c)| c)
+        };
+        while t < until - 1e-12 {
+            // The next change of command, or the end.
+            let next = self
+                .sent
+                .iter()
+                .map(|(sent, _)| sent + latency)
+                .find(|&change| change > t + 1e-12)
+                .unwrap_or(until)
+                .min(until);
+            let c = acting(t);
+            let h = next - t;
+            let v = p.to_fixed(c.linear);
+            p.x += v[0] * h;
+            p.y += v[1] * h;
+            p.yaw += c.angular * h;
+            t = next;
+        }
+        p
+    }
 }
 
 /// A fleet's control cycle.
@@ -78,6 +116,7 @@ pub struct FleetRuntime {
     filter: SafetyFilter,
     step_period: f64,
     pose_timeout: f64,
+    command_latency: f64,
     min_separation: f64,
     goals: Vec<Goal>,
     /// When the next policy step is due; `None` before the first.
@@ -105,6 +144,7 @@ impl FleetRuntime {
                     turn_limit: limits.angular,
                     drone: r.species == env_sim::Species::Drone,
                     flying: false,
+                    sent: Default::default(),
                 }
             })
             .collect::<Vec<_>>();
@@ -115,6 +155,7 @@ impl FleetRuntime {
             filter: SafetyFilter::new(&file.safety),
             step_period: file.step_period,
             pose_timeout: file.safety.pose_timeout,
+            command_latency: file.safety.command_latency,
             min_separation: file.safety.min_separation,
             goals: Vec::new(),
             next_step: None,
@@ -236,7 +277,12 @@ impl FleetRuntime {
             let fresh = self.fresh(k, now);
             let goal = self.goals.get(k).filter(|g| g.active);
             let r = &mut self.robots[k];
-            let pose = r.pose.map(|(p, _)| p).unwrap_or_default();
+            let (pose, at) = r.pose.map_or((Pose2::default(), now), |(p, at)| (p, at));
+            // Where the robot is by the time this command acts: its pose was measured at `at`,
+            // the command takes `command_latency` to arrive, and all that while it executes the
+            // commands already sent. The margins are kept there (fast robots would close a
+            // small separation between a pose and the command that answers it).
+            let ahead = r.reckon(pose, at, now + self.command_latency, self.command_latency);
             let drive = match goal {
                 Some(g) if fresh && !overdue && !self.estop && !done => Some(g.position),
                 _ => None,
@@ -244,14 +290,15 @@ impl FleetRuntime {
             if started && !done && (!fresh || overdue) {
                 self.log.watchdog_halts += 1;
             }
+            // The controller steers from there too, so latency does not make it overshoot.
             commands.push(match drive {
-                Some(goal) => r.controller.command(pose, goal, dt),
+                Some(goal) => r.controller.command(ahead, goal, dt),
                 None => r.controller.halt(),
             });
             // A drone flies once the team has given it a height.
             r.flying = r.drone && goal.is_some_and(|g| g.height > 0.0);
             bodies.push(Body {
-                pose,
+                pose: ahead,
                 base: r.controller.base(),
                 driven: drive.is_some(),
                 airborne: r.flying,
@@ -259,8 +306,13 @@ impl FleetRuntime {
             });
         }
         self.filter.filter(&bodies, commands);
+        let keep = self.pose_timeout + self.command_latency + 1.0;
         for (r, c) in self.robots.iter_mut().zip(commands.iter()) {
             r.controller.set_last(*c);
+            r.sent.push_back((now, *c));
+            while r.sent.front().is_some_and(|(t, _)| *t < now - keep) {
+                r.sent.pop_front();
+            }
         }
         self.watch_separation(now);
         Ok(stepped)

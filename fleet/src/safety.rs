@@ -227,6 +227,7 @@ mod tests {
             geofence: fence,
             min_separation: 0.4,
             pose_timeout: 0.5,
+            command_latency: 0.0,
         })
     }
 

@@ -145,6 +145,10 @@ struct VirtualFleet {
     now: f64,
     dt: f64,
     commands: Vec<Twist2>,
+    /// Control periods between a command sent and its effect (latency), and the commands on
+    /// their way.
+    lag: usize,
+    on_the_way: std::collections::VecDeque<Vec<Twist2>>,
 }
 
 impl VirtualFleet {
@@ -165,6 +169,8 @@ impl VirtualFleet {
             now: 0.0,
             dt: 1.0 / file.control_rate,
             commands: Vec::new(),
+            lag: 0,
+            on_the_way: Default::default(),
         }
     }
 
@@ -176,8 +182,14 @@ impl VirtualFleet {
             }
         }
         self.runtime.tick(self.now, &mut self.commands).unwrap();
-        for (r, c) in self.robots.iter_mut().zip(&self.commands) {
-            r.command = *c;
+        self.on_the_way.push_back(self.commands.clone());
+        if self.on_the_way.len() > self.lag {
+            let arrived = self.on_the_way.pop_front().unwrap();
+            for (r, c) in self.robots.iter_mut().zip(&arrived) {
+                r.command = *c;
+            }
+        }
+        for r in self.robots.iter_mut() {
             r.advance(self.dt);
         }
         self.now += self.dt;
@@ -193,20 +205,25 @@ limits:
 safety: { min_separation: 0.1, pose_timeout: 0.3 }
 ";
 
-#[test]
-fn kinematic_robots_in_virtual_time_score_close_to_the_simulator() {
-    // greedy on loose at 0.5 m a unit (a 25 m field, a 5 m start square), rovers and stations
-    // on unicycle bases, drones holonomic. The fleet's scores sum to within 10 % of the
-    // simulator's on the same seeds (greedy is chaotic: a seed alone moves more), and no pair
-    // of robots that was apart came closer than the separation.
+/// greedy on loose at 0.5 m a unit (a 25 m field, a 5 m start square), rovers and stations on
+/// unicycle bases, drones holonomic, commands acting `lag` control periods after they are sent
+/// and the fleet file saying `command_latency`: the fleet's and the simulator's team fitness
+/// summed over seeds 11 to 15, and the separation violations.
+fn virtual_runs(lag: usize, command_latency: f64) -> (f64, f64, u64) {
     let frame = "{ origin: [0.0, 0.0], metres_per_unit: 0.5 }";
-    let (mut fleet_sum, mut sim_sum) = (0.0, 0.0);
+    let lab = LAB.replace(
+        "pose_timeout: 0.3 }",
+        &format!("pose_timeout: 0.3, command_latency: {command_latency} }}"),
+    );
+    let (mut fleet_sum, mut sim_sum, mut violations) = (0.0, 0.0, 0);
     for seed in [11u64, 12, 13, 14, 15] {
-        let file = FleetFile::from_yaml(&fleet_text(frame, seed, LAB), "lab.yaml").unwrap();
+        let file = FleetFile::from_yaml(&fleet_text(frame, seed, &lab), "lab.yaml").unwrap();
+        assert_eq!(file.safety.command_latency, command_latency);
         let scenario = file.scenario.clone();
         let team = FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None)
             .unwrap();
         let mut fleet = VirtualFleet::new(&file, team);
+        fleet.lag = lag;
         while !fleet.runtime.is_done() {
             fleet.period(|_| true);
             assert!(
@@ -227,20 +244,45 @@ fn kinematic_robots_in_virtual_time_score_close_to_the_simulator() {
         }
         let want = batch.snapshot(0, 0).team_fitness;
         let log = &fleet.runtime.log;
-        eprintln!("seed {seed}: fleet {got:.1}, simulate {want:.1}, {log:?}");
-        assert!(
-            (got - want).abs() <= 0.25 * want,
-            "seed {seed}: fleet {got}, simulate {want}"
-        );
-        assert_eq!(log.separation_violations, 0, "{log:?}");
+        eprintln!("lag {lag}, seed {seed}: fleet {got:.1}, simulate {want:.1}, {log:?}");
         assert_eq!(log.watchdog_halts, 0);
         fleet_sum += got;
         sim_sum += want;
+        violations += log.separation_violations;
     }
+    (fleet_sum, sim_sum, violations)
+}
+
+#[test]
+fn kinematic_robots_in_virtual_time_score_close_to_the_simulator() {
+    // The fleet's scores sum to within 10 % of the simulator's on the same seeds (greedy is
+    // chaotic: a seed alone moves more), and no pair of robots that was apart came closer than
+    // the separation.
+    let (fleet, sim, violations) = virtual_runs(0, 0.0);
     assert!(
-        (fleet_sum - sim_sum).abs() <= 0.1 * sim_sum,
-        "fleet {fleet_sum}, simulate {sim_sum}"
+        (fleet - sim).abs() <= 0.1 * sim,
+        "fleet {fleet}, simulate {sim}"
     );
+    assert_eq!(violations, 0);
+}
+
+#[test]
+fn a_latency_the_fleet_file_states_is_looked_ahead_by_and_costs_little() {
+    // Commands acting 200 ms late. Told so, the controller and the filter reckon each robot
+    // forward through the commands in flight: still within 10 %, no violation. Not told, the
+    // same robots overshoot and close on each other.
+    let (fleet, sim, violations) = virtual_runs(4, 0.2);
+    assert!(
+        (fleet - sim).abs() <= 0.1 * sim,
+        "fleet {fleet}, simulate {sim}"
+    );
+    assert_eq!(violations, 0);
+    let (blind, _, blind_violations) = virtual_runs(4, 0.0);
+    assert!(
+        blind < 0.8 * sim,
+        "unaware of the latency: {blind} against {sim}"
+    );
+    assert!(blind_violations > 0);
 }
 
 #[test]

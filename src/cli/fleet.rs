@@ -40,6 +40,10 @@ pub struct FleetArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Write every command sent into this file, one JSON line each: the time (seconds from the
+    /// start), the robot, and the command.
+    #[arg(long)]
+    pub command_log: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -73,6 +77,10 @@ pub struct FleetSimArgs {
     /// The noise's and drops' seed.
     #[arg(long, default_value_t = 1)]
     pub noise_seed: u64,
+    /// Robots (by name) not to simulate: another process drives them (an rclpy robot, a real
+    /// one). Each one's start pose is printed on stdout as one JSON line.
+    #[arg(long = "except", value_name = "NAME")]
+    pub except: Vec<String>,
 }
 
 /// The summary `mcaa fleet` prints.
@@ -171,6 +179,7 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
         });
     }
     let estop_sub = topics::subscription::<Bool>(&mut node, "/fleet/emergency_stop")?;
+    let estop_srv = topics::server::<msgs::std_srvs::SetBool>(&mut node, "/fleet/emergency_stop")?;
     let state_pub = topics::publisher::<msgs::mcaa_msgs::EnvState>(&mut node, topics::ENV_STATE)?;
     let mut recorder = super::simulate::recorder(
         &args.record,
@@ -182,6 +191,12 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
         "fleet",
     )?;
 
+    let mut command_log = match &args.command_log {
+        Some(p) => Some(std::io::BufWriter::new(
+            std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?,
+        )),
+        None => None,
+    };
     let period = 1.0 / file.control_rate;
     let t0 = Instant::now();
     let clock = |t0: Instant| t0.elapsed().as_secs_f64();
@@ -233,6 +248,29 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
             }
             runtime.set_estop(m.data);
         }
+        for (id, req) in topics::requests(&estop_srv, "emergency_stop") {
+            if req.data != runtime.estop() {
+                tracing::warn!(
+                    "emergency stop {} (service)",
+                    if req.data { "ON" } else { "released" }
+                );
+            }
+            runtime.set_estop(req.data);
+            let message = if req.data {
+                "every robot halted at the next control tick".to_string()
+            } else {
+                "released".to_string()
+            };
+            topics::respond(
+                &estop_srv,
+                "emergency_stop",
+                id,
+                msgs::std_srvs::SetBoolResponse {
+                    success: true,
+                    message,
+                },
+            );
+        }
         if !runtime.started() && now > args.start_timeout {
             let missing: Vec<&str> = (0..file.robots.len())
                 .filter(|&k| !runtime.fresh(k, now))
@@ -246,6 +284,16 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
         }
         let stepped = runtime.tick(now, &mut commands)?;
         let wall = stamp(wall_now());
+        if let Some(w) = command_log.as_mut() {
+            use std::io::Write;
+            for (r, c) in file.robots.iter().zip(&commands) {
+                writeln!(
+                    w,
+                    "{}",
+                    serde_json::json!({"t": now, "robot": r.name, "linear": c.linear, "angular": c.angular})
+                )?;
+            }
+        }
         for (c, p) in commands.iter().zip(&cmds) {
             let t = twist(c);
             let patience = Duration::from_millis(5);
@@ -311,6 +359,10 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
     }
     if let Some(r) = recorder {
         r.finish().context("cannot finish the bag")?;
+    }
+    if let Some(mut w) = command_log {
+        use std::io::Write;
+        w.flush()?;
     }
     let state = runtime.team().state(0);
     let log = &runtime.log;
@@ -424,15 +476,35 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
             KinematicRobot::new(r.base, Pose2 { x, y, yaw: 0.0 })
         })
         .collect();
+    let mut simulated = vec![true; robots.len()];
+    for name in &args.except {
+        let Some(k) = file.robots.iter().position(|r| &r.name == name) else {
+            bail!(
+                "--except {name}: no robot `{name}` in {}",
+                args.fleet.display()
+            );
+        };
+        simulated[k] = false;
+        let p = robots[k].pose;
+        println!(
+            "{}",
+            serde_json::json!({"name": name, "x": p.x, "y": p.y, "yaw": p.yaw, "frame_id": file.frame.frame_id})
+        );
+    }
     let ctx = nodes::DdsSettings::from_env()?.context()?;
     let mut node = topics::new_node(&ctx, "/", "mcaa_fleet_sim")?;
     let mut odom = Vec::new();
     let mut cmd_subs = Vec::new();
-    for r in &file.robots {
-        odom.push(topics::publisher::<Odometry>(
-            &mut node,
-            &format!("/{}/odom", r.name),
-        )?);
+    for (k, r) in file.robots.iter().enumerate() {
+        // A robot driven elsewhere publishes its own odometry.
+        odom.push(if simulated[k] {
+            Some(topics::publisher::<Odometry>(
+                &mut node,
+                &format!("/{}/odom", r.name),
+            )?)
+        } else {
+            None
+        });
         cmd_subs.push(match file.command {
             CmdKind::Twist => Err(topics::subscription::<Twist>(
                 &mut node,
@@ -478,7 +550,7 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
                 pending[k].push_back((now + args.latency, c));
             }
         }
-        let dead = |k: usize| kills.iter().any(|&(i, at)| i == k && now >= at);
+        let dead = |k: usize| !simulated[k] || kills.iter().any(|&(i, at)| i == k && now >= at);
         for (k, r) in robots.iter_mut().enumerate() {
             while pending[k].front().is_some_and(|(at, _)| *at <= now) {
                 r.command = pending[k].pop_front().unwrap().1;
@@ -492,6 +564,7 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
         if tick % odom_every == 0 {
             let wall = stamp(wall_now());
             for (k, (r, p)) in robots.iter().zip(&odom).enumerate() {
+                let Some(p) = p else { continue };
                 if dead(k) || (args.drop > 0.0 && rng.uniform() < args.drop) {
                     continue;
                 }

@@ -121,3 +121,169 @@ fn a_fleet_whose_slots_are_not_the_teams_or_a_bad_file_is_refused_before_anythin
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("field `step_period`"), "{err}");
 }
+
+/// One robot of the fleet is an rclpy node (Fast DDS) beside `fleet-sim`'s 19 (RustDDS): the
+/// fleet drives it through the whole episode, and every command it received is the one the
+/// fleet sent it, bit for bit and in order. Mid-run it calls the fleet's emergency stop
+/// (`std_srvs/SetBool`), and every robot is sent zero until it releases it.
+#[test]
+fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet_sent() {
+    let dir = common::temp_dir("fleet-rclpy");
+    let file = fast_lab(&dir);
+    let py = crate::rclpy_peer::rclpy_python();
+    let domain = crate::domain::lease();
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "fleet-sim",
+            "--fleet",
+            file.to_str().unwrap(),
+            "--seed",
+            "32",
+        ])
+        .args(["--duration", "120", "--except", "rover0"])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(sim.stdout.take().unwrap()),
+        &mut line,
+    )
+    .unwrap();
+    let start: Value = serde_json::from_str(&line).unwrap();
+    assert_eq!(start["name"], "rover0");
+    let mut robot = Command::new(&py);
+    robot
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/examples/rclpy_fleet_robot.py"
+        ))
+        .args([
+            "--ros-args",
+            "-p",
+            "name:=rover0",
+            "-p",
+            "print_commands:=true",
+        ])
+        .args([
+            "-p",
+            "duration:=90.0",
+            "-p",
+            "estop_at:=4.0",
+            "-p",
+            "release_at:=6.0",
+        ])
+        .args(["-p", &format!("x:={:?}", start["x"].as_f64().unwrap())])
+        .args(["-p", &format!("y:={:?}", start["y"].as_f64().unwrap())])
+        .args(["-p", &format!("yaw:={:?}", start["yaw"].as_f64().unwrap())])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    crate::rclpy_peer::fast_dds_loopback(&mut robot, &domain.env());
+    let robot = robot.spawn().unwrap();
+    let log = dir.join("commands.jsonl");
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "fleet",
+            "--fleet",
+            file.to_str().unwrap(),
+            "--policy",
+            "greedy",
+        ])
+        .args(["--seed", "32", "--json", "--start-timeout", "60"])
+        .args(["--command-log", log.to_str().unwrap()])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .output()
+        .unwrap();
+    let _ = sim.kill();
+    let _ = sim.wait();
+    // Stop the robot as Ctrl-C would: it prints what it received and where it ended.
+    unsafe { libc::kill(robot.id() as i32, libc::SIGINT) };
+    let robot = robot.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["steps"], 60, "{summary}");
+    let command = |v: &Value| -> (u64, u64, u64) {
+        let l = v["linear"].as_array().unwrap();
+        (
+            l[0].as_f64().unwrap().to_bits(),
+            l[1].as_f64().unwrap().to_bits(),
+            v["angular"].as_f64().unwrap().to_bits(),
+        )
+    };
+    let sent: Vec<(u64, u64, u64)> = std::fs::read_to_string(&log)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .filter(|v| v["robot"] == "rover0")
+        .map(|v| command(&v))
+        .collect();
+    let text = String::from_utf8_lossy(&robot.stdout);
+    let lines: Vec<Value> = text
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    let received: Vec<(u64, u64, u64)> = lines
+        .iter()
+        .filter(|v| v.get("linear").is_some())
+        .map(command)
+        .collect();
+    let done = lines
+        .iter()
+        .find(|v| v.get("done").is_some())
+        .unwrap_or_else(|| panic!("{text}\n{}", String::from_utf8_lossy(&robot.stderr)));
+    // Every command came (reliable, in order) but the last few sent as the fleet stopped.
+    assert!(
+        received.len() * 10 >= sent.len() * 9,
+        "received {} of {}",
+        received.len(),
+        sent.len()
+    );
+    let mut it = sent.iter();
+    for (k, c) in received.iter().enumerate() {
+        assert!(
+            it.any(|s| s == c),
+            "command {k} received {c:?} was not sent in that order"
+        );
+    }
+    assert!(
+        sent.iter().filter(|c| c.0 != 0.0f64.to_bits()).count() > 50,
+        "rover0 was driven"
+    );
+    // The emergency stop: both calls answered, and a stretch of ticks in mid-run with every
+    // robot sent zero, of about the 2 s between them (a tick is 50 ms).
+    let answers: Vec<&Value> = lines.iter().filter(|v| v.get("estop").is_some()).collect();
+    assert_eq!(answers.len(), 2, "{text}");
+    assert!(answers.iter().all(|a| a["success"] == true), "{answers:?}");
+    let mut ticks: Vec<(f64, bool)> = Vec::new();
+    for v in std::fs::read_to_string(&log)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+    {
+        let t = v["t"].as_f64().unwrap();
+        let zero = command(&v) == (0.0f64.to_bits(), 0.0f64.to_bits(), 0.0f64.to_bits());
+        match ticks.last_mut() {
+            Some((last, all)) if *last == t => *all &= zero,
+            _ => ticks.push((t, zero)),
+        }
+    }
+    let (mut longest, mut run) = (0usize, 0usize);
+    for &(_, all_zero) in &ticks[20..ticks.len() - 20] {
+        run = if all_zero { run + 1 } else { 0 };
+        longest = longest.max(run);
+    }
+    assert!(
+        (30..=60).contains(&longest),
+        "{longest} ticks with every robot stopped"
+    );
+    let end = done["pose"].as_array().unwrap();
+    let moved = (end[0].as_f64().unwrap() - start["x"].as_f64().unwrap())
+        .hypot(end[1].as_f64().unwrap() - start["y"].as_f64().unwrap());
+    assert!(moved > 0.1, "the rclpy robot moved {moved} m");
+}

@@ -13,6 +13,9 @@ const RCLPY: &[&str] = &[
     "ros-jazzy-lifecycle-msgs",
     "ros-jazzy-rosgraph-msgs",
     "ros-jazzy-visualization-msgs",
+    "ros-jazzy-geometry-msgs",
+    "ros-jazzy-nav-msgs",
+    "ros-jazzy-std-srvs",
 ];
 
 /// A Python 3.11 with rclpy, in a venv under the target dir, made on first use.

@@ -337,6 +337,17 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
     }
     // Leave every robot stopped.
     for _ in 0..3 {
+        if let Some(w) = command_log.as_mut() {
+            use std::io::Write;
+            let now = clock(t0);
+            for r in &file.robots {
+                writeln!(
+                    w,
+                    "{}",
+                    serde_json::json!({"t": now, "robot": r.name, "linear": [0.0, 0.0], "angular": 0.0})
+                )?;
+            }
+        }
         for p in &cmds {
             match p {
                 CmdPub::Twist(p) => {

@@ -626,6 +626,17 @@ impl EnvBatch {
     /// Steps (c) and (d) of a state, episode by episode: the distances, the sensors and the
     /// dense reward (`observe.rs`, `reward.rs`), the scoring (`score.rs`), then the increment
     /// reward when the batch writes it.
+    /// The observations of the current state written again into `out` (scores and rewards
+    /// untouched): after [`EnvBatch::set_energy_fraction`], whose energy the sensors read.
+    pub fn reobserve(&mut self, out: &mut StepOutput) {
+        let mut d2 = std::mem::take(&mut self.poi_d2);
+        for e in 0..self.episodes() {
+            self.fill_poi_d2(e, &mut d2);
+            self.observe_episode(e, &d2, out);
+        }
+        self.poi_d2 = d2;
+    }
+
     fn observe_and_score(&mut self, out: &mut StepOutput) {
         for s in Species::ALL {
             let dim = self.obs_dim(s);
@@ -681,7 +692,8 @@ impl EnvBatch {
     }
 
     /// Sets agent `i`'s energy left to `fraction` of its start energy (a robot's battery
-    /// reading); no effect for a species whose energy is unlimited.
+    /// reading); no effect for a species whose energy is unlimited. The observations already
+    /// written read the old energy: [`EnvBatch::reobserve`] writes them again.
     pub fn set_energy_fraction(&mut self, s: Species, i: usize, fraction: f32) {
         if let Some(e0) = self.p.start_energy[s] {
             let f = if fraction.is_finite() {

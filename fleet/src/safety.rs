@@ -11,10 +11,13 @@
 //!
 //! Commands come out of the filter as close to what was asked as the constraints allow. A
 //! holonomic base's planar velocity is projected onto them in turn (it slides along a margin); a
-//! unicycle, which cannot move sideways, keeps its turn rate and has its forward speed scaled
-//! down until every constraint holds, to a stop if need be. The separation kept is
-//! `min_separation` times [`SEPARATION_MARGIN`], so that the sampled control, latency and pose
-//! noise do not eat into the distance promised.
+//! unicycle, which cannot move sideways, keeps as much of its speed along its heading as the
+//! margins allow and steers towards where they would slide a point robot. A robot held back by
+//! another keeps right first ([`KEEP_RIGHT`]): two robots head on both swerve and pass, where
+//! exact projection would leave them facing each other for good. The separation kept is
+//! `min_separation` times [`SEPARATION_MARGIN`], so that the sampled control does not eat into
+//! the distance promised. (Filtering a point ahead of a unicycle, as the Robotarium does, was
+//! tried and measured worse here: it locked crowded start squares more often.)
 
 use crate::control::{Pose2, Twist2};
 use crate::file::{Base, Safety};
@@ -56,6 +59,8 @@ pub struct SafetyFilter {
 struct Constraint {
     a: [f64; 2],
     b: f64,
+    /// A separation from another robot (not a wall).
+    pair: bool,
 }
 
 impl SafetyFilter {
@@ -81,7 +86,7 @@ impl SafetyFilter {
             commands[i] = match me.base {
                 Base::Holonomic => {
                     let v = me.pose.to_fixed(commands[i].linear);
-                    let v = project(v, &constraints);
+                    let v = project(keep_right(v, &constraints), &constraints);
                     Twist2 {
                         linear: me.pose.to_body(v),
                         angular: commands[i].angular,
@@ -90,7 +95,7 @@ impl SafetyFilter {
                 Base::Unicycle => {
                     let c = commands[i];
                     let u = me.pose.to_fixed([c.linear[0], 0.0]);
-                    let slide = project(u, &constraints);
+                    let slide = project(keep_right(u, &constraints), &constraints);
                     let (dx, dy) = (slide[0] - u[0], slide[1] - u[1]);
                     // Where the margins would slide a point robot, a unicycle steers: it turns
                     // (on top of the turn asked) towards the slide (or away from it, backing up) and goes on at the speed
@@ -122,18 +127,22 @@ impl SafetyFilter {
             out.push(Constraint {
                 a: [1.0, 0.0],
                 b: -g * (p[0] - lo[0]),
+                pair: false,
             });
             out.push(Constraint {
                 a: [-1.0, 0.0],
                 b: -g * (hi[0] - p[0]),
+                pair: false,
             });
             out.push(Constraint {
                 a: [0.0, 1.0],
                 b: -g * (p[1] - lo[1]),
+                pair: false,
             });
             out.push(Constraint {
                 a: [0.0, -1.0],
                 b: -g * (hi[1] - p[1]),
+                pair: false,
             });
         }
         let d2_min = self.separation * self.separation;
@@ -154,6 +163,7 @@ impl SafetyFilter {
             out.push(Constraint {
                 a: [2.0 * n[0], 2.0 * n[1]],
                 b: -g * h * share,
+                pair: true,
             });
         }
     }
@@ -172,6 +182,23 @@ impl SafetyFilter {
             }
         }
         best
+    }
+}
+
+/// Metres a second to the right, per metre a second asked, that a robot held back by another
+/// adds before projection: two robots head on both keep right and pass, where exact projection
+/// would leave them facing each other for good.
+pub const KEEP_RIGHT: f64 = 0.5;
+
+/// `v` with a push to its right when it closes on another robot faster than allowed.
+fn keep_right(v: [f64; 2], constraints: &[Constraint]) -> [f64; 2] {
+    let blocked = constraints
+        .iter()
+        .any(|c| c.pair && c.a[0] * v[0] + c.a[1] * v[1] < c.b);
+    if blocked {
+        [v[0] + KEEP_RIGHT * v[1], v[1] - KEEP_RIGHT * v[0]]
+    } else {
+        v
     }
 }
 
@@ -262,11 +289,35 @@ mod tests {
         ];
         f.filter(&bodies, &mut cmd);
         assert!((cmd[0].linear[0] - 0.375).abs() < 1e-12, "{cmd:?}");
-        assert_eq!(cmd[0].angular, 0.3, "the turn is kept");
+        // Held back, it keeps right: the point-robot slide is (1, -0.5) projected, (0.375,
+        // -0.5), 53 degrees to its right, and it steers that way at its turn limit.
+        assert_eq!(cmd[0].angular, -2.0, "it turns right");
         assert!(
             (cmd[1].linear[0] - 0.2).abs() < 1e-12,
             "slow enough already"
         );
+    }
+
+    #[test]
+    fn a_drone_in_flight_passes_over_a_rover_but_not_another_drone() {
+        let f = filter(None);
+        let mut drone = body(0.0, 0.0, 0.0, Base::Holonomic);
+        drone.airborne = true;
+        let rover = body(0.3, 0.0, 0.0, Base::Unicycle);
+        let fast = Twist2 {
+            linear: [1.0, 0.0],
+            angular: 0.0,
+        };
+        let mut cmd = [fast, Twist2::ZERO];
+        f.filter(&[drone, rover], &mut cmd);
+        assert_eq!(cmd[0], fast, "over the rover at full speed");
+        let mut other = rover;
+        other.airborne = true;
+        let mut cmd = [fast, Twist2::ZERO];
+        f.filter(&[drone, other], &mut cmd);
+        // 0.3 m from a drone, inside the kept 0.5 m: it may not close at all (the projection
+        // backs it away).
+        assert!(cmd[0].linear[0] <= 0.0, "{cmd:?}");
     }
 
     #[test]
@@ -275,8 +326,9 @@ mod tests {
         let mut stopped = body(1.0, 0.0, 0.0, Base::Holonomic);
         stopped.driven = false;
         let bodies = [body(0.0, 0.0, 0.0, Base::Holonomic), stopped];
-        // Asked (1, 1): the x part closes at 1 > the allowed 0.75 (whole share); projected onto
-        // 2 v_x <= 1.5 it keeps its y part.
+        // Asked (1, 1): the x part closes at 1 > the allowed 0.75 (whole share). Held back, it
+        // keeps right, (1, 1) + 0.5 (1, -1), and is projected onto 2 v_x <= 1.5: it slides on
+        // along y.
         let mut cmd = [
             Twist2 {
                 linear: [1.0, 1.0],
@@ -289,7 +341,7 @@ mod tests {
         ];
         f.filter(&bodies, &mut cmd);
         assert!(
-            (cmd[0].linear[0] - 0.75).abs() < 1e-12 && (cmd[0].linear[1] - 1.0).abs() < 1e-12,
+            (cmd[0].linear[0] - 0.75).abs() < 1e-12 && (cmd[0].linear[1] - 0.5).abs() < 1e-12,
             "{cmd:?}"
         );
         assert_eq!(cmd[1], Twist2::ZERO, "a robot not driven is stopped");
@@ -358,5 +410,87 @@ mod tests {
         }
         assert!(closest >= 0.4, "closest {closest}");
         assert!(closest < 0.6, "they did close in: {closest}");
+    }
+
+    /// Unicycles driven by their controllers to goals across each other, stepped at 20 Hz.
+    fn drive_unicycles(
+        starts: &[(f64, f64, f64)],
+        goals: &[[f64; 2]],
+        stopped: &[bool],
+    ) -> (f64, Vec<f64>) {
+        use crate::control::WaypointController;
+        use crate::file::Limits;
+        let f = filter(None);
+        let limits = Limits {
+            linear: 0.5,
+            angular: 2.0,
+            linear_accel: 2.0,
+            angular_accel: 8.0,
+        };
+        let mut bodies: Vec<Body> = starts
+            .iter()
+            .zip(stopped)
+            .map(|(&(x, y, yaw), &s)| Body {
+                driven: !s,
+                ..body(x, y, yaw, Base::Unicycle)
+            })
+            .collect();
+        let mut ctl: Vec<_> = bodies
+            .iter()
+            .map(|_| WaypointController::new(Base::Unicycle, limits, 1.0))
+            .collect();
+        let mut closest = f64::MAX;
+        for _ in 0..800 {
+            let mut cmd: Vec<Twist2> = bodies
+                .iter()
+                .zip(goals)
+                .zip(ctl.iter_mut())
+                .map(|((b, g), c)| c.command(b.pose, *g, 0.05))
+                .collect();
+            f.filter(&bodies, &mut cmd);
+            for ((b, c), k) in bodies.iter_mut().zip(&cmd).zip(ctl.iter_mut()) {
+                k.set_last(*c);
+                let mut r = crate::KinematicRobot::new(Base::Unicycle, b.pose);
+                r.command = *c;
+                r.advance(0.05);
+                b.pose = r.pose;
+            }
+            let ps: Vec<[f64; 2]> = bodies.iter().map(|b| b.pose.position()).collect();
+            closest = closest.min(SafetyFilter::closest_pair(&ps).unwrap().0);
+        }
+        let left = bodies
+            .iter()
+            .zip(goals)
+            .map(|(b, g)| (b.pose.x - g[0]).hypot(b.pose.y - g[1]))
+            .collect();
+        (closest, left)
+    }
+
+    #[test]
+    fn unicycles_swapping_places_pass_each_other_at_the_separation() {
+        // Head on, each to the other's start: they keep 0.4 m and both arrive.
+        let (closest, left) = drive_unicycles(
+            &[(0.0, 0.0, 0.0), (3.0, 0.0, std::f64::consts::PI)],
+            &[[3.0, 0.0], [0.0, 0.0]],
+            &[false, false],
+        );
+        assert!(closest >= 0.4, "closest {closest}");
+        assert!(left.iter().all(|&d| d < 0.05), "left {left:?}");
+    }
+
+    #[test]
+    fn a_unicycle_facing_a_stopped_robot_gets_round_it() {
+        // A robot stands on the straight line to the goal, and another is stopped just beside
+        // the start, inside the margin: no lock, the driven one gets round both and arrives.
+        let (closest, left) = drive_unicycles(
+            &[(0.0, 0.0, 0.0), (1.5, 0.0, 0.0), (0.2, 0.25, 0.0)],
+            &[[3.0, 0.0], [1.5, 0.0], [0.2, 0.25]],
+            &[false, true, true],
+        );
+        assert!(left[0] < 0.05, "left {left:?}");
+        assert!(
+            closest > 0.3,
+            "closest {closest}: the start pair only drew apart"
+        );
     }
 }

@@ -256,11 +256,17 @@ impl FleetTeam {
         self.act()
     }
 
+    /// The batteries' energies into the state, and the observations read again with them.
     fn read_batteries(&mut self, readings: &[Reading]) {
+        let mut any = false;
         for (&(s, i), r) in self.rows.iter().zip(readings) {
             if let Some(f) = r.battery {
                 self.batch.set_energy_fraction(s, i, f);
+                any = true;
             }
+        }
+        if any {
+            self.batch.reobserve(&mut self.out);
         }
     }
 

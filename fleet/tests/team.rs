@@ -123,6 +123,41 @@ fn given_simulates_poses_the_team_plays_simulates_episode_bit_for_bit() {
     ideal_poses_replay(&file, team, Box::new(GreedyTeam::new(&scenario)));
 }
 
+/// Actions far out of range and not numbers: the simulator clamps them (a non-finite component
+/// counts as 0), and so must the goals.
+struct WildTeam(u32);
+
+impl TeamPolicy for WildTeam {
+    fn reset(&mut self, _: &EnvBatch) {}
+    fn act(&mut self, _: &EnvBatch, _: &env_sim::StepOutput, actions: &mut PerSpecies<Vec<f32>>) {
+        self.0 += 1;
+        let wild = [
+            7.5,
+            -9.0,
+            f32::NAN,
+            0.3,
+            f32::INFINITY,
+            40.0,
+            -0.2,
+            0.1,
+            -5.0,
+        ];
+        for s in Species::ALL {
+            for (k, a) in actions[s].iter_mut().enumerate() {
+                *a = wild[(k + self.0 as usize) % wild.len()];
+            }
+        }
+    }
+}
+
+#[test]
+fn wild_actions_make_the_goals_the_clamped_moves_the_simulator_makes() {
+    let frame = "{ origin: [1.5, -2.0], metres_per_unit: 0.1, yaw: 0.3 }";
+    let file = FleetFile::from_yaml(&fleet_text(frame, 99, ""), "t.yaml").unwrap();
+    let team = FleetTeam::scripted(&file, Box::new(WildTeam(0)), "wild", None).unwrap();
+    ideal_poses_replay(&file, team, Box::new(WildTeam(0)));
+}
+
 #[test]
 fn a_bundle_whose_slots_are_not_the_fleets_is_refused_with_both_lists() {
     let file =
@@ -206,19 +241,22 @@ safety: { min_separation: 0.1, pose_timeout: 0.3 }
 ";
 
 /// greedy on loose at 0.5 m a unit (a 25 m field, a 5 m start square), rovers and stations on
-/// unicycle bases, drones holonomic, commands acting `lag` control periods after they are sent
-/// and the fleet file saying `command_latency`: the fleet's and the simulator's team fitness
-/// summed over seeds 11 to 15, and the separation violations.
-fn virtual_runs(lag: usize, command_latency: f64) -> (f64, f64, u64) {
+/// unicycle bases, drones holonomic, `separation` metres apart, commands acting `lag` control
+/// periods after they are sent and the fleet file saying `command_latency`: the fleet's and the
+/// simulator's team fitness summed over seeds 11 to 20, and the separation violations.
+fn virtual_runs(lag: usize, command_latency: f64, separation: f64) -> (f64, f64, u64) {
     let frame = "{ origin: [0.0, 0.0], metres_per_unit: 0.5 }";
     let lab = LAB.replace(
-        "pose_timeout: 0.3 }",
-        &format!("pose_timeout: 0.3, command_latency: {command_latency} }}"),
+        "min_separation: 0.1, pose_timeout: 0.3 }",
+        &format!(
+            "min_separation: {separation}, pose_timeout: 0.3, command_latency: {command_latency} }}"
+        ),
     );
     let (mut fleet_sum, mut sim_sum, mut violations) = (0.0, 0.0, 0);
-    for seed in [11u64, 12, 13, 14, 15] {
+    for seed in 11u64..=20 {
         let file = FleetFile::from_yaml(&fleet_text(frame, seed, &lab), "lab.yaml").unwrap();
         assert_eq!(file.safety.command_latency, command_latency);
+        assert_eq!(file.safety.min_separation, separation);
         let scenario = file.scenario.clone();
         let team = FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None)
             .unwrap();
@@ -257,12 +295,25 @@ fn virtual_runs(lag: usize, command_latency: f64) -> (f64, f64, u64) {
 fn kinematic_robots_in_virtual_time_score_close_to_the_simulator() {
     // The fleet's scores sum to within 10 % of the simulator's on the same seeds (greedy is
     // chaotic: a seed alone moves more), and no pair of robots that was apart came closer than
-    // the separation.
-    let (fleet, sim, violations) = virtual_runs(0, 0.0);
+    // the separation: 0.1 m (0.2 units) apart.
+    let (fleet, sim, violations) = virtual_runs(0, 0.0, 0.1);
+    eprintln!(
+        "separation 0.1 m: fleet {fleet:.0}, simulate {sim:.0}, {:.3}",
+        fleet / sim
+    );
     assert!(
         (fleet - sim).abs() <= 0.1 * sim,
         "fleet {fleet}, simulate {sim}"
     );
+    assert_eq!(violations, 0);
+    // 0.3 m (0.6 units; the simulator lets agents share a point): still safe; the price is
+    // measured (docs/FLEET.md), with a floor that catches robots locking each other in place.
+    let (fleet, sim, violations) = virtual_runs(0, 0.0, 0.3);
+    eprintln!(
+        "separation 0.3 m: fleet {fleet:.0}, simulate {sim:.0}, {:.3}",
+        fleet / sim
+    );
+    assert!(fleet > 0.65 * sim, "fleet {fleet}, simulate {sim}");
     assert_eq!(violations, 0);
 }
 
@@ -271,13 +322,13 @@ fn a_latency_the_fleet_file_states_is_looked_ahead_by_and_costs_little() {
     // Commands acting 200 ms late. Told so, the controller and the filter reckon each robot
     // forward through the commands in flight: still within 10 %, no violation. Not told, the
     // same robots overshoot and close on each other.
-    let (fleet, sim, violations) = virtual_runs(4, 0.2);
+    let (fleet, sim, violations) = virtual_runs(4, 0.2, 0.1);
     assert!(
         (fleet - sim).abs() <= 0.1 * sim,
         "fleet {fleet}, simulate {sim}"
     );
     assert_eq!(violations, 0);
-    let (blind, _, blind_violations) = virtual_runs(4, 0.0);
+    let (blind, _, blind_violations) = virtual_runs(4, 0.0, 0.1);
     assert!(
         blind < 0.8 * sim,
         "unaware of the latency: {blind} against {sim}"
@@ -379,4 +430,35 @@ fn bad_poses_are_refused_and_the_emergency_stop_halts_everyone() {
     fleet.runtime.set_estop(false);
     fleet.period(|_| true);
     assert!(fleet.commands.iter().any(|c| *c != Twist2::ZERO));
+}
+
+#[test]
+fn a_robots_battery_is_the_energy_its_policy_reads() {
+    let file =
+        FleetFile::from_yaml(&fleet_text("{ metres_per_unit: 0.1 }", 8, ""), "t.yaml").unwrap();
+    let scenario = file.scenario.clone();
+    let mut team =
+        FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None).unwrap();
+    let batch = {
+        let mut b = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
+        let mut out = b.new_output();
+        b.reset(&[8], &mut out).unwrap();
+        b
+    };
+    let mut r = readings(&file, &batch);
+    r[0].battery = Some(0.25);
+    team.start(&r).unwrap();
+    let state = team.state(0);
+    assert_eq!(state.agents[0].energy, 0.25, "rover_0 reads its battery");
+    assert_eq!(
+        state.agents[1].energy, 1.0,
+        "rover_1 has none: the start energy"
+    );
+    // Its observation's energy is the battery's (rovers' energy fraction is one of its inputs).
+    let (b, out, _) = team.played();
+    let dim = b.obs_dim(Species::Rover);
+    assert_eq!(
+        state.observe(team.scenario(), 0).unwrap(),
+        out.obs[Species::Rover][..dim]
+    );
 }

@@ -118,9 +118,74 @@ pub fn of_state(state: &EnvState, scenario: &env_sim::Scenario) -> MarkerArray {
     MarkerArray { markers }
 }
 
+/// The markers moved into another fixed frame (a fleet's `map`): each position goes to
+/// `origin + R(yaw) * metres_per_unit * p` (heights scaled, not shifted), each size scales by
+/// `metres_per_unit`, each orientation turns by `yaw`, and the frame id is `frame_id`.
+pub fn to_frame(
+    array: &mut MarkerArray,
+    frame_id: &str,
+    origin: [f64; 2],
+    metres_per_unit: f64,
+    yaw: f64,
+) {
+    let (s, c) = yaw.sin_cos();
+    let turn = Quaternion::from_yaw(yaw);
+    for m in &mut array.markers {
+        m.header.frame_id = frame_id.to_string();
+        let p = &mut m.pose.position;
+        let (x, y) = (p.x * metres_per_unit, p.y * metres_per_unit);
+        p.x = origin[0] + c * x - s * y;
+        p.y = origin[1] + s * x + c * y;
+        p.z *= metres_per_unit;
+        let q = m.pose.orientation.clone();
+        // turn * q (Hamilton product; turn is about z alone).
+        m.pose.orientation = Quaternion {
+            x: turn.w * q.x - turn.z * q.y,
+            y: turn.w * q.y + turn.z * q.x,
+            z: turn.w * q.z + turn.z * q.w,
+            w: turn.w * q.w - turn.z * q.z,
+        };
+        m.scale.x *= metres_per_unit;
+        m.scale.y *= metres_per_unit;
+        m.scale.z *= metres_per_unit;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn markers_move_into_a_fleets_frame_by_hand_computed_amounts() {
+        let mut a = MarkerArray {
+            markers: vec![Marker {
+                pose: Pose {
+                    position: Point {
+                        x: 10.0,
+                        y: 0.0,
+                        z: 2.0,
+                    },
+                    orientation: Quaternion::identity(),
+                },
+                scale: Vector3 {
+                    x: 1.0,
+                    y: 2.0,
+                    z: 0.5,
+                },
+                ..Default::default()
+            }],
+        };
+        to_frame(&mut a, "map", [2.0, -1.0], 0.1, std::f64::consts::FRAC_PI_2);
+        let m = &a.markers[0];
+        assert_eq!(m.header.frame_id, "map");
+        // World (10, 0) is 1 m along the world's x, which is map's y.
+        let p = &m.pose.position;
+        assert!(
+            (p.x - 2.0).abs() < 1e-12 && (p.y - 0.0).abs() < 1e-12 && (p.z - 0.2).abs() < 1e-12
+        );
+        assert!((m.pose.orientation.yaw() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((m.scale.x - 0.1).abs() < 1e-12 && (m.scale.y - 0.2).abs() < 1e-12);
+    }
 
     #[test]
     fn a_state_draws_as_markers_in_the_world_frame() {

@@ -255,6 +255,28 @@ pub mod sensor_msgs {
     use crate::std_msgs::Header;
 
     message! {
+        /// A robot's battery: a fleet reads `percentage` (0 to 1) as the energy its policy sees.
+        "sensor_msgs", BatteryState, constants [] {
+            header: Header,
+            voltage: f32,
+            temperature: f32,
+            current: f32,
+            charge: f32,
+            capacity: f32,
+            design_capacity: f32,
+            percentage: f32,
+            power_supply_status: u8,
+            power_supply_health: u8,
+            power_supply_technology: u8,
+            present: bool,
+            cell_voltage: Vec<f32>,
+            cell_temperature: Vec<f32>,
+            location: String,
+            serial_number: String,
+        }
+    }
+
+    message! {
         "sensor_msgs", CompressedImage, constants [] {
             header: Header,
             format: String,

@@ -36,6 +36,7 @@ pub fn type_hashes() -> &'static [(&'static str, String)] {
             nm::Odometry,
             st::Bool,
             sm::CompressedImage,
+            sm::BatteryState,
             vm::Marker,
             vm::MarkerArray,
             vm::MeshFile,

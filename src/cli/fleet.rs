@@ -178,9 +178,22 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
             CmdKind::TwistStamped => CmdPub::Stamped(topics::publisher(&mut node, &topic)?),
         });
     }
+    // Batteries, for the robots that report one.
+    let mut batteries = Vec::new();
+    for (k, r) in file.robots.iter().enumerate() {
+        if r.battery {
+            let topic = format!("/{}/battery_state", r.name);
+            batteries.push((
+                k,
+                topics::subscription::<msgs::sensor_msgs::BatteryState>(&mut node, &topic)?,
+            ));
+        }
+    }
     let estop_sub = topics::subscription::<Bool>(&mut node, "/fleet/emergency_stop")?;
     let estop_srv = topics::server::<msgs::std_srvs::SetBool>(&mut node, "/fleet/emergency_stop")?;
     let state_pub = topics::publisher::<msgs::mcaa_msgs::EnvState>(&mut node, topics::ENV_STATE)?;
+    let markers_pub =
+        topics::publisher::<msgs::visualization_msgs::MarkerArray>(&mut node, topics::ENV_MARKERS)?;
     let mut recorder = super::simulate::recorder(
         &args.record,
         &scenario,
@@ -239,6 +252,20 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
                 {
                     tracing::warn!("{robot}: refused {why}");
                     refused_logged[k] += 1;
+                }
+            }
+        }
+        for (k, sub) in &batteries {
+            while let Ok(Some((m, _))) = sub.take() {
+                if m.percentage.is_finite() && (0.0..=1.0).contains(&m.percentage) {
+                    runtime.battery(*k, m.percentage);
+                } else if refused_logged[*k] < 3 {
+                    tracing::warn!(
+                        "{}: refused a battery percentage of {} (want 0 to 1)",
+                        file.robots[*k].name,
+                        m.percentage
+                    );
+                    refused_logged[*k] += 1;
                 }
             }
         }
@@ -316,7 +343,18 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
             step_times.push(now);
             let state = runtime.team().state(0);
             let msg = msgs::state_to_msg(&state, wall);
+            // The markers in the arena's frame, where RViz shows the robots' own poses.
+            let mut markers = msgs::markers::of_state(&msg, team_scenario(&runtime));
+            let f = &file.frame;
+            msgs::markers::to_frame(
+                &mut markers,
+                &f.frame_id,
+                f.origin,
+                f.metres_per_unit,
+                f.yaw,
+            );
             topics::publish(&state_pub, msg, Duration::from_millis(5))?;
+            topics::publish(&markers_pub, markers, Duration::from_millis(5))?;
             if let Some(r) = recorder.as_mut() {
                 let (batch, out, actions) = runtime.team().played();
                 let acted = (batch.t() > 0).then_some(actions);

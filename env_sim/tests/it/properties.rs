@@ -272,6 +272,13 @@ proptest! {
         }
         prop_assert_eq!(&again.pois().x, &batch.pois().x);
         prop_assert_eq!(&again.pois().y, &batch.pois().y);
+        // Observing the same state again writes the same observations.
+        let mut seen = again_out.clone();
+        for sp in Species::ALL {
+            seen.obs[sp].fill(-7.0);
+        }
+        again.reobserve(&mut seen);
+        prop_assert_eq!(format!("{:?}", seen.obs), format!("{:?}", again_out.obs));
     }
 
     /// The same scenario, seed and actions give the same bytes; and an episode does not depend on

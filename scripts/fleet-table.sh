@@ -8,7 +8,7 @@
 #   TEAM: a bundle path, or `greedy`
 set -euo pipefail
 team=$1
-file=${2:-examples/fleet/loose-lab.yaml}
+file=${2:-examples/fleet/loose-field.yaml}
 seeds=${3:-10}
 parallel=${4:-3}
 mcaa=${MCAA:-./target/release/mcaa}
@@ -45,8 +45,8 @@ settings=(
   "latency 200 ms|--latency 0.2|0.205"
   "drop 10 %|--drop 0.1|0.005"
   "drop 30 %|--drop 0.3|0.005"
-  "1 killed|--kill rover3@10|0.005"
-  "3 killed|--kill rover3@10 --kill rover5@10 --kill comms2@10|0.005"
+  "1 killed|--kill rover3@20|0.005"
+  "3 killed|--kill rover3@20 --kill rover5@20 --kill comms2@20|0.005"
 )
 run_one() { # setting-index seed domain
   local i=$1 seed=$2 domain=$3 rest=${settings[$1]#*|}
@@ -54,16 +54,16 @@ run_one() { # setting-index seed domain
   local tag="$out/s$i-$seed"
   sed "s/pose_timeout: \([0-9.]*\) }/pose_timeout: \1, command_latency: $latency }/" "$file" >"$tag.yaml"
   # shellcheck disable=SC2086
-  ROS_DOMAIN_ID=$domain $mcaa fleet-sim --fleet "$tag.yaml" --seed "$seed" --duration 90 --noise-seed "$seed" $knobs >/dev/null 2>&1 &
+  ROS_DOMAIN_ID=$domain $mcaa fleet-sim --fleet "$tag.yaml" --seed "$seed" --duration 150 --noise-seed "$seed" --truth "$tag.truth.json" $knobs >/dev/null 2>&1 &
   local sim=$!
   ROS_DOMAIN_ID=$domain $mcaa fleet --fleet "$tag.yaml" "${who[@]}" --seed "$seed" --json --record "$tag.bag" >"$tag.json" 2>"$tag.log" || true
-  kill $sim 2>/dev/null || true
+  kill -TERM $sim 2>/dev/null || true
   wait $sim 2>/dev/null || true
   $mcaa bag eval "$tag.bag" --json >"$tag.eval.json" 2>/dev/null || true
 }
 simulated=$($mcaa simulate --scenario "$(grep '^scenario:' "$file" | awk '{print $2}')" "${who[@]}" --seed $first --episodes "$seeds" --json | python3 -c 'import json,sys; print(json.load(sys.stdin)["team_fitness"]["mean"])')
-echo "| setting | team fitness (bag eval, mean of $seeds) | against simulate ($simulated) | closest robots (m) | separation violations |"
-echo "|---|---|---|---|---|"
+printf '| setting | team fitness (bag eval, mean of %s) | against simulate (%.1f) | closest robots, true (m) | separation violations, true | as the fleet saw them |\n' "$seeds" "$simulated"
+echo "|---|---|---|---|---|---|"
 domain=140
 for i in "${!settings[@]}"; do
   for ((k = 0; k < seeds; k++)); do
@@ -74,19 +74,20 @@ for i in "${!settings[@]}"; do
   python3 - "$out" "$i" "$seeds" "$first" "$simulated" "${settings[$i]%%|*}" <<'PY'
 import json, sys, os
 out, i, seeds, first, sim, name = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5]), sys.argv[6]
-fit, mind, viol, missing = [], [], 0, 0
+fit, mind, viol, seen, missing = [], [], 0, 0, 0
 for k in range(seeds):
     tag = f"{out}/s{i}-{first + k}"
     try:
         ev = json.load(open(tag + ".eval.json"))
         s = json.load(open(tag + ".json"))
+        t = json.load(open(tag + ".truth.json"))
     except Exception:
         missing += 1
         continue
     fit.append(ev["episodes"][0]["recomputed"])
-    mind.append(s["min_distance"]); viol += s["separation_violations"]
+    mind.append(t["min_distance"]); viol += t["separation_violations"]; seen += s["separation_violations"]
 m = sum(fit) / len(fit) if fit else float("nan")
 extra = f" ({missing} runs failed)" if missing else ""
-print(f"| {name} | {m:.1f}{extra} | {100 * m / sim:.0f} % | {min(mind) if mind else float('nan'):.3f} | {viol} |")
+print(f"| {name} | {m:.1f}{extra} | {100 * m / sim:.0f} % | {min(mind) if mind else float('nan'):.3f} | {viol} | {seen} |")
 PY
 done

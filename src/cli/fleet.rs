@@ -81,6 +81,12 @@ pub struct FleetSimArgs {
     /// one). Each one's start pose is printed on stdout as one JSON line.
     #[arg(long = "except", value_name = "NAME")]
     pub except: Vec<String>,
+    /// Write the robots' true separation (not the noisy poses it publishes) into this file as
+    /// JSON when it stops: the closest two robots ever came, and how often a pair that was
+    /// `min_separation` apart came closer. Ground robots only against ground robots, drones
+    /// against drones.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
 }
 
 /// The summary `mcaa fleet` prints.
@@ -572,9 +578,19 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
     let odom_every = (1.0 / args.odom_rate / dt).round().max(1.0) as u64;
     let t0 = Instant::now();
     let mut tick: u64 = 0;
+    let n = robots.len();
+    let min_sep = file.safety.min_separation;
+    let drone: Vec<bool> = file.robots.iter().map(|r| r.species == env_sim::Species::Drone).collect();
+    let mut apart = vec![false; n * n];
+    let (mut closest, mut violations) = (f64::INFINITY, 0u64);
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst));
+    }
     loop {
         let now = t0.elapsed().as_secs_f64();
-        if now > args.duration {
+        if now > args.duration || stop.load(std::sync::atomic::Ordering::SeqCst) {
             break;
         }
         for (k, sub) in cmd_subs.iter().enumerate() {
@@ -610,6 +626,26 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
             }
             r.advance(dt);
         }
+        // The truth, every tick: robots that stand (alive, simulated here), same level.
+        for i in 0..n {
+            if dead(i) {
+                continue;
+            }
+            for j in i + 1..n {
+                if dead(j) || drone[i] != drone[j] {
+                    continue;
+                }
+                let (p, q) = (robots[i].pose, robots[j].pose);
+                let d = (p.x - q.x).hypot(p.y - q.y);
+                closest = closest.min(d);
+                if d >= min_sep {
+                    apart[i * n + j] = true;
+                } else if apart[i * n + j] {
+                    violations += 1;
+                    apart[i * n + j] = false;
+                }
+            }
+        }
         if tick % odom_every == 0 {
             let wall = stamp(wall_now());
             for (k, (r, p)) in robots.iter().zip(&odom).enumerate() {
@@ -637,6 +673,15 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
         if sleep > 0.0 {
             std::thread::sleep(Duration::from_secs_f64(sleep));
         }
+    }
+    if let Some(p) = &args.truth {
+        let json = serde_json::json!({
+            "min_distance": closest,
+            "separation_violations": violations,
+            "min_separation": min_sep,
+            "seconds": t0.elapsed().as_secs_f64(),
+        });
+        std::fs::write(p, json.to_string()).with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(())
 }

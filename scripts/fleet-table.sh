@@ -64,8 +64,10 @@ run_one() { # setting-index seed domain
 simulated=$($mcaa simulate --scenario "$(grep '^scenario:' "$file" | awk '{print $2}')" "${who[@]}" --seed $first --episodes "$seeds" --json | python3 -c 'import json,sys; print(json.load(sys.stdin)["team_fitness"]["mean"])')
 printf '| setting | team fitness (bag eval, mean of %s) | against simulate (%.1f) | closest robots, true (m) | separation violations, true | as the fleet saw them |\n' "$seeds" "$simulated"
 echo "|---|---|---|---|---|---|"
-domain=140
-for i in "${!settings[@]}"; do
+# DOMAIN: the first of PARALLEL DDS domains (another table at once takes others); ONLY: the
+# settings to run (their indices, e.g. "0" for ideal alone).
+domain=${DOMAIN:-140}
+for i in ${ONLY:-${!settings[@]}}; do
   for ((k = 0; k < seeds; k++)); do
     run_one "$i" $((first + k)) $((domain + k % parallel)) &
     if (( (k + 1) % parallel == 0 )); then wait; fi

@@ -9,6 +9,16 @@ if ! command -v cargo >/dev/null; then
   exit 1
 fi
 
+# `ss` (iproute2) reads the nodes' sockets in the network-safety test.
+if ! command -v ss >/dev/null; then
+  if command -v apt-get >/dev/null; then
+    (apt-get update -qq && apt-get install -y -qq iproute2) >/dev/null
+  else
+    echo "ss (iproute2) is needed by the socket test" >&2
+    exit 1
+  fi
+fi
+
 # candle's thread pool on one thread, as the binary runs it for small batches: the tests then
 # exercise the configuration users run (and two test binaries never fight over the cores).
 export RAYON_NUM_THREADS=1

@@ -287,3 +287,47 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
         .hypot(end[1].as_f64().unwrap() - start["y"].as_f64().unwrap());
     assert!(moved > 0.1, "the rclpy robot moved {moved} m");
 }
+
+/// On the default discovery range (localhost) every UDP socket of an mcaa node is bound to
+/// loopback or to the discovery multicast group, never to all interfaces: no other host can
+/// send it a datagram (`ss -uapn`, as a user would check).
+#[test]
+fn on_localhost_every_socket_is_bound_to_loopback() {
+    let dir = common::temp_dir("fleet-sockets");
+    let file = fast_lab(&dir);
+    let domain = crate::domain::lease();
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(["fleet-sim", "--fleet", file.to_str().unwrap(), "--duration", "20"])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .env_remove("ROS_STATIC_PEERS")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let pid = format!("pid={},", sim.id());
+    let mut bound: Vec<String> = Vec::new();
+    let start = std::time::Instant::now();
+    // The participant opens its sockets as it starts: wait until the user-traffic ones are up.
+    while start.elapsed() < std::time::Duration::from_secs(10) {
+        let ss = Command::new("ss").args(["-uapn"]).output().expect("ss (iproute2)");
+        bound = String::from_utf8_lossy(&ss.stdout)
+            .lines()
+            .filter(|l| l.contains(&pid))
+            .map(|l| l.split_whitespace().nth(3).unwrap_or("").to_string())
+            .collect();
+        if bound.len() >= 5 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    let _ = sim.kill();
+    let _ = sim.wait();
+    assert!(bound.len() >= 5, "sockets of the fleet-sim: {bound:?}");
+    for local in &bound {
+        assert!(
+            local.starts_with("127.0.0.1:") || local.starts_with("239.255.0.1:"),
+            "a socket bound to {local}: {bound:?}"
+        );
+    }
+}

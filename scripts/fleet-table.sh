@@ -35,24 +35,25 @@ else
   who=(--policy "$team")
 fi
 first=7000000
-# name | fleet-sim knobs | the fleet file's command_latency (a lab measures its own once; the
-# fleet-sim applies a command at its next 5 ms tick)
+# name | fleet-sim knobs | what the fleet file says of the robots (a lab measures it once): its
+# command latency (fleet-sim applies a command at its next 5 ms tick) and how far a pose may be
+# off (three standard deviations of the noise, in metres: 0.1 unit at 0.5 m a unit is 5 cm)
 settings=(
-  "ideal||0.005"
-  "noise 0.1|--pose-noise 0.1|0.005"
-  "noise 0.5|--pose-noise 0.5|0.005"
-  "latency 50 ms|--latency 0.05|0.055"
-  "latency 200 ms|--latency 0.2|0.205"
-  "drop 10 %|--drop 0.1|0.005"
-  "drop 30 %|--drop 0.3|0.005"
-  "1 killed|--kill rover3@20|0.005"
-  "3 killed|--kill rover3@20 --kill rover5@20 --kill comms2@20|0.005"
+  "ideal||command_latency: 0.005"
+  "noise 0.1|--pose-noise 0.1|command_latency: 0.005, pose_uncertainty: 0.15"
+  "noise 0.5|--pose-noise 0.5|command_latency: 0.005, pose_uncertainty: 0.75"
+  "latency 50 ms|--latency 0.05|command_latency: 0.055"
+  "latency 200 ms|--latency 0.2|command_latency: 0.205"
+  "drop 10 %|--drop 0.1|command_latency: 0.005"
+  "drop 30 %|--drop 0.3|command_latency: 0.005"
+  "1 killed|--kill rover3@20|command_latency: 0.005"
+  "3 killed|--kill rover3@20 --kill rover5@20 --kill comms2@20|command_latency: 0.005"
 )
 run_one() { # setting-index seed domain
   local i=$1 seed=$2 domain=$3 rest=${settings[$1]#*|}
-  local knobs=${rest%|*} latency=${rest##*|}
+  local knobs=${rest%|*} safety=${rest##*|}
   local tag="$out/s$i-$seed"
-  sed "s/pose_timeout: \([0-9.]*\) }/pose_timeout: \1, command_latency: $latency }/" "$file" >"$tag.yaml"
+  sed "s/pose_timeout: \([0-9.]*\) }/pose_timeout: \1, $safety }/" "$file" >"$tag.yaml"
   # shellcheck disable=SC2086
   ROS_DOMAIN_ID=$domain $mcaa fleet-sim --fleet "$tag.yaml" --seed "$seed" --duration 150 --noise-seed "$seed" --truth "$tag.truth.json" $knobs >/dev/null 2>&1 &
   local sim=$!

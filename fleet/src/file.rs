@@ -78,6 +78,9 @@ pub struct Safety {
     /// Seconds between a command sent and its effect on the base (the drivers' and the
     /// network's), which the safety filter looks ahead by, beside each pose's own age.
     pub command_latency: f64,
+    /// Metres a pose may be off (a few standard deviations of the odometry's or motion
+    /// capture's noise): the filter keeps that much more from every other robot and every wall.
+    pub pose_uncertainty: f64,
 }
 
 /// One robot of the fleet.
@@ -213,6 +216,7 @@ impl FleetFile {
                 min_separation: 0.3,
                 pose_timeout: 0.5,
                 command_latency: 0.0,
+                pose_uncertainty: 0.0,
             },
             Some(s) => {
                 s.keys(&[
@@ -245,6 +249,9 @@ impl FleetFile {
                     pose_timeout: s.opt("pose_timeout").map_or(Ok(0.5), |v| v.positive())?,
                     command_latency: s
                         .opt("command_latency")
+                        .map_or(Ok(0.0), |v| v.non_negative())?,
+                    pose_uncertainty: s
+                        .opt("pose_uncertainty")
                         .map_or(Ok(0.0), |v| v.non_negative())?,
                 }
             }

@@ -11,7 +11,7 @@
 //!
 //! Bad poses are refused one by one and never reach the team: not finite, or a jump no robot
 //! could make (more than twice its speed limit allows since its last pose, plus
-//! [`JUMP_SLACK`]).
+//! [`JUMP_SLACK`] and twice the fleet file's `pose_uncertainty`).
 
 use crate::control::{Pose2, Twist2, WaypointController};
 use crate::file::FleetFile;
@@ -117,6 +117,7 @@ pub struct FleetRuntime {
     step_period: f64,
     pose_timeout: f64,
     command_latency: f64,
+    pose_uncertainty: f64,
     min_separation: f64,
     goals: Vec<Goal>,
     /// When the next policy step is due; `None` before the first.
@@ -156,6 +157,7 @@ impl FleetRuntime {
             step_period: file.step_period,
             pose_timeout: file.safety.pose_timeout,
             command_latency: file.safety.command_latency,
+            pose_uncertainty: file.safety.pose_uncertainty,
             min_separation: file.safety.min_separation,
             goals: Vec::new(),
             next_step: None,
@@ -199,7 +201,7 @@ impl FleetRuntime {
         if let Some((last, at)) = r.pose {
             let seconds = (now - at).max(0.0);
             let metres = (pose.x - last.x).hypot(pose.y - last.y);
-            if metres > 2.0 * r.linear_limit * seconds + JUMP_SLACK {
+            if metres > 2.0 * r.linear_limit * seconds + JUMP_SLACK + 2.0 * self.pose_uncertainty {
                 self.log.poses_refused += 1;
                 return Err(PoseRefusal::Jump { metres, seconds });
             }

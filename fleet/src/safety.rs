@@ -65,9 +65,14 @@ struct Constraint {
 
 impl SafetyFilter {
     pub fn new(safety: &Safety) -> SafetyFilter {
+        // A pose off by up to u: two robots may each be u nearer than measured, a robot u
+        // nearer a wall.
+        let u = safety.pose_uncertainty;
         SafetyFilter {
-            geofence: safety.geofence,
-            separation: safety.min_separation * SEPARATION_MARGIN,
+            geofence: safety
+                .geofence
+                .map(|[lo, hi]| [[lo[0] + u, lo[1] + u], [hi[0] - u, hi[1] - u]]),
+            separation: safety.min_separation * SEPARATION_MARGIN + 2.0 * u,
         }
     }
 
@@ -255,6 +260,7 @@ mod tests {
             min_separation: 0.4,
             pose_timeout: 0.5,
             command_latency: 0.0,
+            pose_uncertainty: 0.0,
         })
     }
 
@@ -317,6 +323,35 @@ mod tests {
         f.filter(&[drone, other], &mut cmd);
         // 0.3 m from a drone, inside the kept 0.5 m: it may not close at all (the projection
         // backs it away).
+        assert!(cmd[0].linear[0] <= 0.0, "{cmd:?}");
+    }
+
+    #[test]
+    fn an_uncertain_pose_widens_every_margin_by_it() {
+        // Off by up to 0.1 m: 0.4 x 1.25 + 2 x 0.1 = 0.7 kept, the fence 0.1 m in.
+        let f = SafetyFilter::new(&Safety {
+            geofence: Some([[0.0, 0.0], [5.0, 5.0]]),
+            min_separation: 0.4,
+            pose_timeout: 0.5,
+            command_latency: 0.0,
+            pose_uncertainty: 0.1,
+        });
+        let bodies = [
+            body(1.0, 1.0, 0.0, Base::Holonomic),
+            body(2.0, 1.0, std::f64::consts::PI, Base::Holonomic),
+        ];
+        let ahead = Twist2 {
+            linear: [1.0, 0.0],
+            angular: 0.0,
+        };
+        let mut cmd = [ahead, Twist2::ZERO];
+        f.filter(&bodies, &mut cmd);
+        let h = 1.0 - 0.7 * 0.7;
+        assert!((cmd[0].linear[0] - h / 2.0).abs() < 1e-12, "{cmd:?}");
+        // 0.05 m from the wall, inside the 0.1 m: no closer.
+        let near = [body(4.95, 2.0, 0.0, Base::Holonomic)];
+        let mut cmd = [ahead];
+        f.filter(&near, &mut cmd);
         assert!(cmd[0].linear[0] <= 0.0, "{cmd:?}");
     }
 

@@ -224,6 +224,7 @@ impl FleetFile {
                     "min_separation",
                     "pose_timeout",
                     "command_latency",
+                    "pose_uncertainty",
                 ])?;
                 let geofence = match s.opt("geofence") {
                     None => None,

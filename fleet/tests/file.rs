@@ -18,7 +18,7 @@ robots:
 limits:
   unicycle: { linear: 0.3, angular: 1.5, linear_accel: 0.8, angular_accel: 3 }
   holonomic: { linear: 0.4, linear_accel: 0.6 }
-safety: { geofence: [[0.0, 0.0], [5.0, 4.0]], min_separation: 0.25, pose_timeout: 0.4 }
+safety: { geofence: [[0.0, 0.0], [5.0, 4.0]], min_separation: 0.25, pose_timeout: 0.4, command_latency: 0.03, pose_uncertainty: 0.02 }
 pois:
   - { position: [1.0, 2.5], value: 10.0, kind: vanilla }
   - { position: [3, 1], value: 30, kind: timed, coupling: 2 }
@@ -88,6 +88,10 @@ fn a_full_file_reads_back_field_by_field() {
     assert_eq!(
         (f.safety.min_separation, f.safety.pose_timeout),
         (0.25, 0.4)
+    );
+    assert_eq!(
+        (f.safety.command_latency, f.safety.pose_uncertainty),
+        (0.03, 0.02)
     );
     let PoiSource::Listed(pois) = &f.pois else {
         panic!("{:?}", f.pois)

@@ -87,6 +87,10 @@ pub struct FleetSimArgs {
     /// against drones.
     #[arg(long)]
     pub truth: Option<PathBuf>,
+    /// Robots (by name) whose poses go out in the frame `odom` instead of the fleet's: a
+    /// misconfigured driver, which the fleet must refuse.
+    #[arg(long = "wrong-frame", value_name = "NAME")]
+    pub wrong_frame: Vec<String>,
 }
 
 /// The summary `mcaa fleet` prints.
@@ -531,6 +535,16 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
             KinematicRobot::new(r.base, Pose2 { x, y, yaw: 0.0 })
         })
         .collect();
+    let mut wrong = vec![false; robots.len()];
+    for name in &args.wrong_frame {
+        let Some(k) = file.robots.iter().position(|r| &r.name == name) else {
+            bail!(
+                "--wrong-frame {name}: no robot `{name}` in {}",
+                args.fleet.display()
+            );
+        };
+        wrong[k] = true;
+    }
     let mut simulated = vec![true; robots.len()];
     for name in &args.except {
         let Some(k) = file.robots.iter().position(|r| &r.name == name) else {
@@ -552,13 +566,16 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
     let mut cmd_subs = Vec::new();
     for (k, r) in file.robots.iter().enumerate() {
         // A robot driven elsewhere publishes its own odometry.
-        odom.push(if simulated[k] {
-            Some(topics::publisher::<Odometry>(
+        odom.push(match (simulated[k], r.pose_source) {
+            (false, _) => None,
+            (true, PoseSource::Odometry) => Some(Ok(topics::publisher::<Odometry>(
                 &mut node,
                 &format!("/{}/odom", r.name),
-            )?)
-        } else {
-            None
+            )?)),
+            (true, PoseSource::Mocap) => Some(Err(topics::publisher::<PoseStamped>(
+                &mut node,
+                &format!("/{}/pose", r.name),
+            )?)),
         });
         cmd_subs.push(match file.command {
             CmdKind::Twist => Err(topics::subscription::<Twist>(
@@ -580,7 +597,11 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
     let mut tick: u64 = 0;
     let n = robots.len();
     let min_sep = file.safety.min_separation;
-    let drone: Vec<bool> = file.robots.iter().map(|r| r.species == env_sim::Species::Drone).collect();
+    let drone: Vec<bool> = file
+        .robots
+        .iter()
+        .map(|r| r.species == env_sim::Species::Drone)
+        .collect();
     let mut apart = vec![false; n * n];
     let (mut closest, mut violations) = (f64::INFINITY, 0u64);
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -653,19 +674,42 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
                 if dead(k) || (args.drop > 0.0 && rng.uniform() < args.drop) {
                     continue;
                 }
-                let mut m = Odometry {
-                    header: Header {
-                        stamp: wall,
-                        frame_id: file.frame.frame_id.clone(),
-                    },
-                    child_frame_id: format!("{}/base_link", file.robots[k].name),
-                    ..Odometry::default()
+                let frame_id = if wrong[k] {
+                    "odom".to_string()
+                } else {
+                    file.frame.frame_id.clone()
                 };
-                m.pose.pose.position.x = r.pose.x + noise_m * rng.normal();
-                m.pose.pose.position.y = r.pose.y + noise_m * rng.normal();
-                m.pose.pose.orientation = Quaternion::from_yaw(r.pose.yaw);
-                m.twist.twist = twist(&r.command);
-                let _ = topics::publish(p, m, Duration::from_millis(1));
+                let header = Header {
+                    stamp: wall,
+                    frame_id,
+                };
+                let x = r.pose.x + noise_m * rng.normal();
+                let y = r.pose.y + noise_m * rng.normal();
+                let orientation = Quaternion::from_yaw(r.pose.yaw);
+                match p {
+                    Ok(p) => {
+                        let mut m = Odometry {
+                            header,
+                            child_frame_id: format!("{}/base_link", file.robots[k].name),
+                            ..Odometry::default()
+                        };
+                        m.pose.pose.position.x = x;
+                        m.pose.pose.position.y = y;
+                        m.pose.pose.orientation = orientation;
+                        m.twist.twist = twist(&r.command);
+                        let _ = topics::publish(p, m, Duration::from_millis(1));
+                    }
+                    Err(p) => {
+                        let mut m = PoseStamped {
+                            header,
+                            ..PoseStamped::default()
+                        };
+                        m.pose.position.x = x;
+                        m.pose.position.y = y;
+                        m.pose.orientation = orientation;
+                        let _ = topics::publish(p, m, Duration::from_millis(1));
+                    }
+                }
             }
         }
         tick += 1;
@@ -681,7 +725,8 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
             "min_separation": min_sep,
             "seconds": t0.elapsed().as_secs_f64(),
         });
-        std::fs::write(p, json.to_string()).with_context(|| format!("cannot write {}", p.display()))?;
+        std::fs::write(p, json.to_string())
+            .with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(())
 }

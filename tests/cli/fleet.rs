@@ -7,7 +7,7 @@ use serde_json::Value;
 use std::process::{Command, Stdio};
 
 /// `examples/fleet/loose-lab.yaml`, faster: a step every 0.25 s (15 s an episode) on bases that
-/// move 3 m/s.
+/// move 3 m/s; comms0 and drone0 located by motion capture (`PoseStamped`), the rest by odometry.
 fn fast_lab(dir: &std::path::Path) -> std::path::PathBuf {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -15,7 +15,16 @@ fn fast_lab(dir: &std::path::Path) -> std::path::PathBuf {
     ))
     .unwrap()
     .replace("step_period: 0.4", "step_period: 0.25")
-    .replace("linear: 1.5", "linear: 3.0");
+    .replace("linear: 1.5", "linear: 3.0")
+    .replace(
+        "slot: comms_0, base: unicycle }",
+        "slot: comms_0, base: unicycle, pose_source: mocap }",
+    )
+    .replace(
+        "slot: drone_0, base: holonomic }",
+        "slot: drone_0, base: holonomic, pose_source: mocap }",
+    );
+    assert_eq!(text.matches("pose_source: mocap").count(), 2);
     let path = dir.join("lab.yaml");
     std::fs::write(&path, text).unwrap();
     path
@@ -85,6 +94,62 @@ fn greedy_drives_the_wall_time_fleet_through_a_recorded_episode_and_a_dead_robot
     assert!((fitness - summary["team_fitness"].as_f64().unwrap()).abs() < 1e-6);
     // A team that plays: well above the random team's 57 on loose, with one rover lost.
     assert!(fitness > 120.0, "{fitness}");
+}
+
+#[test]
+fn poses_in_the_wrong_frame_are_refused_and_the_fleet_never_starts() {
+    let dir = common::temp_dir("fleet-frame");
+    let file = fast_lab(&dir);
+    let domain = crate::domain::lease();
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "fleet-sim",
+            "--fleet",
+            file.to_str().unwrap(),
+            "--duration",
+            "30",
+        ])
+        .args(["--wrong-frame", "rover2"])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let log = dir.join("commands.jsonl");
+    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args([
+            "fleet",
+            "--fleet",
+            file.to_str().unwrap(),
+            "--policy",
+            "greedy",
+        ])
+        .args([
+            "--start-timeout",
+            "4",
+            "--command-log",
+            log.to_str().unwrap(),
+        ])
+        .env("ROS_DOMAIN_ID", domain.env())
+        .output()
+        .unwrap();
+    let _ = sim.kill();
+    let _ = sim.wait();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("rover2: refused a pose in frame `odom`: the fleet's frame is `map`"),
+        "{err}"
+    );
+    assert!(err.contains("no pose within 4 s from: rover2"), "{err}");
+    // No robot was ever commanded to move.
+    let log = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(
+        log.lines()
+            .all(|l| l.contains("\"linear\":[0.0,0.0]") && l.contains("\"angular\":0.0")),
+        "a command that moved: {}",
+        log.lines().find(|l| !l.contains("[0.0,0.0]")).unwrap_or("")
+    );
 }
 
 #[test]
@@ -297,7 +362,13 @@ fn on_localhost_every_socket_is_bound_to_loopback() {
     let file = fast_lab(&dir);
     let domain = crate::domain::lease();
     let mut sim = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args(["fleet-sim", "--fleet", file.to_str().unwrap(), "--duration", "20"])
+        .args([
+            "fleet-sim",
+            "--fleet",
+            file.to_str().unwrap(),
+            "--duration",
+            "20",
+        ])
         .env("ROS_DOMAIN_ID", domain.env())
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .env_remove("ROS_STATIC_PEERS")
@@ -310,7 +381,10 @@ fn on_localhost_every_socket_is_bound_to_loopback() {
     let start = std::time::Instant::now();
     // The participant opens its sockets as it starts: wait until the user-traffic ones are up.
     while start.elapsed() < std::time::Duration::from_secs(10) {
-        let ss = Command::new("ss").args(["-uapn"]).output().expect("ss (iproute2)");
+        let ss = Command::new("ss")
+            .args(["-uapn"])
+            .output()
+            .expect("ss (iproute2)");
         bound = String::from_utf8_lossy(&ss.stdout)
             .lines()
             .filter(|l| l.contains(&pid))

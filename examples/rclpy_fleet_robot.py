@@ -12,7 +12,7 @@ Parameters: `name` (its topics are /<name>/odom and /<name>/cmd_vel), `x`, `y`, 
 pose in `frame_id`, metres and radians), `base` (`unicycle` or `holonomic`), `frame_id` (`map`),
 `odom_rate` (Hz, 50), `duration` (seconds before it leaves, 0: until Ctrl-C), `print_commands`
 (each command received on stdout as one JSON line: linear x, y and angular z); `estop_at` and
-`release_at` (seconds after its first command: call the fleet's `/fleet/emergency_stop`
+`release_at` (seconds after the first command that moves it: call the fleet's `/fleet/emergency_stop`
 service, std_srvs/SetBool, with true, then false; 0: never).
 
 Its motion is the same as the Rust robots': a unicycle integrates exact arcs, a holonomic base
@@ -77,7 +77,10 @@ class Robot(Node):
         self.advance()
         self.cmd = (msg.linear.x, msg.linear.y, msg.angular.z)
         self.commands += 1
-        if self.first_command is None:
+        # The calls count from the team's first move (before it, the fleet sends zeros while
+        # it waits for every robot's first pose).
+        moving = msg.linear.x != 0.0 or msg.linear.y != 0.0 or msg.angular.z != 0.0
+        if self.first_command is None and moving:
             self.first_command = time.monotonic()
         if self.print_commands:
             print(json.dumps({"linear": [msg.linear.x, msg.linear.y], "angular": msg.angular.z}), flush=True)

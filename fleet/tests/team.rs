@@ -336,14 +336,22 @@ fn a_latency_the_fleet_file_states_is_looked_ahead_by_and_costs_little() {
     assert!(blind_violations > 0);
 }
 
-#[test]
-fn the_watchdog_halts_a_robot_within_two_control_periods_of_its_lost_pose_and_it_rejoins() {
-    let file =
-        FleetFile::from_yaml(&fleet_text("{ metres_per_unit: 0.25 }", 5, LAB), "lab.yaml").unwrap();
+/// greedy on the whole of loose's team at 0.25 m a unit, episode seed `seed`, in virtual time.
+fn greedy_lab(seed: u64) -> VirtualFleet {
+    let file = FleetFile::from_yaml(
+        &fleet_text("{ metres_per_unit: 0.25 }", seed, LAB),
+        "lab.yaml",
+    )
+    .unwrap();
     let scenario = file.scenario.clone();
     let team =
         FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None).unwrap();
-    let mut fleet = VirtualFleet::new(&file, team);
+    VirtualFleet::new(&file, team)
+}
+
+#[test]
+fn the_watchdog_halts_a_robot_within_two_control_periods_of_its_lost_pose_and_it_rejoins() {
+    let mut fleet = greedy_lab(5);
     // Three seconds of play, so rover 0 is moving.
     for _ in 0..60 {
         fleet.period(|_| true);
@@ -386,12 +394,7 @@ fn the_watchdog_halts_a_robot_within_two_control_periods_of_its_lost_pose_and_it
 
 #[test]
 fn bad_poses_are_refused_and_the_emergency_stop_halts_everyone() {
-    let file =
-        FleetFile::from_yaml(&fleet_text("{ metres_per_unit: 0.25 }", 5, LAB), "lab.yaml").unwrap();
-    let scenario = file.scenario.clone();
-    let team =
-        FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None).unwrap();
-    let mut fleet = VirtualFleet::new(&file, team);
+    let mut fleet = greedy_lab(5);
     for _ in 0..40 {
         fleet.period(|_| true);
     }

@@ -41,7 +41,8 @@ pub struct FleetArgs {
     #[arg(long)]
     pub json: bool,
     /// Write every command sent into this file, one JSON line each: the time (seconds from the
-    /// start), the robot, and the command.
+    /// start), the robot, the command, and whether the team was playing (false before the first
+    /// policy step and after the last).
     #[arg(long)]
     pub command_log: Option<PathBuf>,
 }
@@ -323,11 +324,12 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
         let wall = stamp(wall_now());
         if let Some(w) = command_log.as_mut() {
             use std::io::Write;
+            let playing = runtime.started();
             for (r, c) in file.robots.iter().zip(&commands) {
                 writeln!(
                     w,
                     "{}",
-                    serde_json::json!({"t": now, "robot": r.name, "linear": c.linear, "angular": c.angular})
+                    serde_json::json!({"t": now, "robot": r.name, "linear": c.linear, "angular": c.angular, "playing": playing})
                 )?;
             }
         }
@@ -392,7 +394,7 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
                 writeln!(
                     w,
                     "{}",
-                    serde_json::json!({"t": now, "robot": r.name, "linear": [0.0, 0.0], "angular": 0.0})
+                    serde_json::json!({"t": now, "robot": r.name, "linear": [0.0, 0.0], "angular": 0.0, "playing": false})
                 )?;
             }
         }

@@ -4,7 +4,8 @@
 
 use crate::common;
 use serde_json::Value;
-use std::process::{Command, Stdio};
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
 
 /// `examples/fleet/loose-lab.yaml`, faster: a step every 0.25 s (15 s an episode) on bases that
 /// move 3 m/s; comms0 and drone0 located by motion capture (`PoseStamped`), the rest by odometry.
@@ -30,26 +31,28 @@ fn fast_lab(dir: &std::path::Path) -> std::path::PathBuf {
     path
 }
 
-#[test]
-fn greedy_drives_the_wall_time_fleet_through_a_recorded_episode_and_a_dead_robot_stops() {
-    let dir = common::temp_dir("fleet-greedy");
-    let file = fast_lab(&dir);
-    let domain = crate::domain::lease();
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "fleet-sim",
-            "--fleet",
-            file.to_str().unwrap(),
-            "--seed",
-            "31",
-        ])
-        .args(["--duration", "60", "--kill", "rover3@5"])
-        .env("ROS_DOMAIN_ID", domain.env())
-        .stdout(Stdio::null())
+/// `mcaa fleet-sim` on `file` in `domain` (localhost discovery), with `args`; its stdout piped
+/// when `read_stdout`.
+fn fleet_sim(file: &Path, domain: &str, args: &[&str], read_stdout: bool) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_mcaa"))
+        .args(["fleet-sim", "--fleet", file.to_str().unwrap()])
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain)
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .env_remove("ROS_STATIC_PEERS")
+        .stdout(if read_stdout {
+            Stdio::piped()
+        } else {
+            Stdio::null()
+        })
         .stderr(Stdio::null())
         .spawn()
-        .unwrap();
-    let bag = dir.join("run.bag");
+        .unwrap()
+}
+
+/// `mcaa fleet --policy greedy` on `file` in `domain`, with `args`, to its end; then `sim` is
+/// stopped.
+fn greedy_fleet(file: &Path, domain: &str, args: &[&str], mut sim: Child) -> Output {
     let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
         .args([
             "fleet",
@@ -58,12 +61,33 @@ fn greedy_drives_the_wall_time_fleet_through_a_recorded_episode_and_a_dead_robot
             "--policy",
             "greedy",
         ])
-        .args(["--seed", "31", "--json", "--record", bag.to_str().unwrap()])
-        .env("ROS_DOMAIN_ID", domain.env())
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain)
         .output()
         .unwrap();
     let _ = sim.kill();
     let _ = sim.wait();
+    out
+}
+
+#[test]
+fn greedy_drives_the_wall_time_fleet_through_a_recorded_episode_and_a_dead_robot_stops() {
+    let dir = common::temp_dir("fleet-greedy");
+    let file = fast_lab(&dir);
+    let domain = crate::domain::lease();
+    let sim = fleet_sim(
+        &file,
+        &domain.env(),
+        &["--seed", "31", "--duration", "60", "--kill", "rover3@5"],
+        false,
+    );
+    let bag = dir.join("run.bag");
+    let out = greedy_fleet(
+        &file,
+        &domain.env(),
+        &["--seed", "31", "--json", "--record", bag.to_str().unwrap()],
+        sim,
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -101,40 +125,24 @@ fn poses_in_the_wrong_frame_are_refused_and_the_fleet_never_starts() {
     let dir = common::temp_dir("fleet-frame");
     let file = fast_lab(&dir);
     let domain = crate::domain::lease();
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "fleet-sim",
-            "--fleet",
-            file.to_str().unwrap(),
-            "--duration",
-            "30",
-        ])
-        .args(["--wrong-frame", "rover2"])
-        .env("ROS_DOMAIN_ID", domain.env())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let sim = fleet_sim(
+        &file,
+        &domain.env(),
+        &["--duration", "30", "--wrong-frame", "rover2"],
+        false,
+    );
     let log = dir.join("commands.jsonl");
-    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "fleet",
-            "--fleet",
-            file.to_str().unwrap(),
-            "--policy",
-            "greedy",
-        ])
-        .args([
+    let out = greedy_fleet(
+        &file,
+        &domain.env(),
+        &[
             "--start-timeout",
             "4",
             "--command-log",
             log.to_str().unwrap(),
-        ])
-        .env("ROS_DOMAIN_ID", domain.env())
-        .output()
-        .unwrap();
-    let _ = sim.kill();
-    let _ = sim.wait();
+        ],
+        sim,
+    );
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -197,20 +205,12 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
     let file = fast_lab(&dir);
     let py = crate::rclpy_peer::rclpy_python();
     let domain = crate::domain::lease();
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "fleet-sim",
-            "--fleet",
-            file.to_str().unwrap(),
-            "--seed",
-            "32",
-        ])
-        .args(["--duration", "120", "--except", "rover0"])
-        .env("ROS_DOMAIN_ID", domain.env())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut sim = fleet_sim(
+        &file,
+        &domain.env(),
+        &["--seed", "32", "--duration", "120", "--except", "rover0"],
+        true,
+    );
     let mut line = String::new();
     std::io::BufRead::read_line(
         &mut std::io::BufReader::new(sim.stdout.take().unwrap()),
@@ -248,21 +248,20 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
     crate::rclpy_peer::fast_dds_loopback(&mut robot, &domain.env());
     let robot = robot.spawn().unwrap();
     let log = dir.join("commands.jsonl");
-    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "fleet",
-            "--fleet",
-            file.to_str().unwrap(),
-            "--policy",
-            "greedy",
-        ])
-        .args(["--seed", "32", "--json", "--start-timeout", "60"])
-        .args(["--command-log", log.to_str().unwrap()])
-        .env("ROS_DOMAIN_ID", domain.env())
-        .output()
-        .unwrap();
-    let _ = sim.kill();
-    let _ = sim.wait();
+    let out = greedy_fleet(
+        &file,
+        &domain.env(),
+        &[
+            "--seed",
+            "32",
+            "--json",
+            "--start-timeout",
+            "60",
+            "--command-log",
+            log.to_str().unwrap(),
+        ],
+        sim,
+    );
     // Stop the robot as Ctrl-C would: it prints what it received and where it ended.
     unsafe { libc::kill(robot.id() as i32, libc::SIGINT) };
     let robot = robot.wait_with_output().unwrap();
@@ -281,12 +280,21 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
             v["angular"].as_f64().unwrap().to_bits(),
         )
     };
+    // The commands before the team started (every robot's first pose) may go before the rclpy
+    // robot's subscription matched; those of the episode must all come.
+    let mut playing_sent = 0usize;
     let sent: Vec<(u64, u64, u64)> = std::fs::read_to_string(&log)
         .unwrap()
         .lines()
         .map(|l| serde_json::from_str::<Value>(l).unwrap())
         .filter(|v| v["robot"] == "rover0")
-        .map(|v| command(&v))
+        .map(|v| (v["playing"] == true, command(&v)))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .map(|(playing, c)| {
+            playing_sent += playing as usize;
+            c
+        })
         .collect();
     let text = String::from_utf8_lossy(&robot.stdout);
     let lines: Vec<Value> = text
@@ -302,10 +310,10 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
         .iter()
         .find(|v| v.get("done").is_some())
         .unwrap_or_else(|| panic!("{text}\n{}", String::from_utf8_lossy(&robot.stderr)));
-    // Every command came (reliable, in order) but the last few sent as the fleet stopped.
+    // Every command of the episode came (reliable, in order).
     assert!(
-        received.len() * 10 >= sent.len() * 9,
-        "received {} of {}",
+        received.len() >= playing_sent,
+        "received {} of {} sent, {playing_sent} of them in the episode",
         received.len(),
         sent.len()
     );
@@ -320,7 +328,7 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
         sent.iter().filter(|c| c.0 != 0.0f64.to_bits()).count() > 50,
         "rover0 was driven"
     );
-    // The emergency stop: both calls answered, and a stretch of ticks in mid-run with every
+    // The emergency stop: both calls answered, and a stretch of the episode's ticks with every
     // robot sent zero, of about the 2 s between them (a tick is 50 ms).
     let answers: Vec<&Value> = lines.iter().filter(|v| v.get("estop").is_some()).collect();
     assert_eq!(answers.len(), 2, "{text}");
@@ -330,6 +338,7 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
         .unwrap()
         .lines()
         .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .filter(|v| v["playing"] == true)
     {
         let t = v["t"].as_f64().unwrap();
         let zero = command(&v) == (0.0f64.to_bits(), 0.0f64.to_bits(), 0.0f64.to_bits());
@@ -339,7 +348,7 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
         }
     }
     let (mut longest, mut run) = (0usize, 0usize);
-    for &(_, all_zero) in &ticks[20..ticks.len() - 20] {
+    for &(_, all_zero) in &ticks {
         run = if all_zero { run + 1 } else { 0 };
         longest = longest.max(run);
     }
@@ -361,21 +370,7 @@ fn on_localhost_every_socket_is_bound_to_loopback() {
     let dir = common::temp_dir("fleet-sockets");
     let file = fast_lab(&dir);
     let domain = crate::domain::lease();
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "fleet-sim",
-            "--fleet",
-            file.to_str().unwrap(),
-            "--duration",
-            "20",
-        ])
-        .env("ROS_DOMAIN_ID", domain.env())
-        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
-        .env_remove("ROS_STATIC_PEERS")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut sim = fleet_sim(&file, &domain.env(), &["--duration", "20"], false);
     let pid = format!("pid={},", sim.id());
     let mut bound: Vec<String> = Vec::new();
     let start = std::time::Instant::now();

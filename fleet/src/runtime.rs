@@ -69,6 +69,10 @@ struct RobotState {
     drone: bool,
     /// Flying at the last tick (a drone given a height): it passes over ground robots.
     flying: bool,
+    /// A drone's measured height (metres), when its pose carries one.
+    height: Option<f64>,
+    /// Its climb rate command, m/s (0 for ground robots).
+    vertical: f64,
     /// The commands sent lately and when, oldest first: what the robot has been executing since
     /// its last pose was measured (dead reckoning).
     sent: std::collections::VecDeque<(f64, Twist2)>,
@@ -146,6 +150,8 @@ impl FleetRuntime {
                     drone: r.species == env_sim::Species::Drone,
                     flying: false,
                     sent: Default::default(),
+                    height: None,
+                    vertical: 0.0,
                 }
             })
             .collect::<Vec<_>>();
@@ -208,6 +214,21 @@ impl FleetRuntime {
         }
         r.pose = Some((pose, now));
         Ok(())
+    }
+
+    /// A drone's measured height, metres (`pose.position.z`); a value that is not finite is
+    /// ignored.
+    pub fn height(&mut self, k: usize, z: f64) {
+        if z.is_finite() {
+            self.robots[k].height = Some(z);
+        }
+    }
+
+    /// Robot `k`'s climb rate command at the last tick, m/s: a drone's height setpoint tracked
+    /// proportionally within its speed limit (0 for a ground robot, or one not driven). It goes
+    /// out as the command's `linear.z`.
+    pub fn vertical(&self, k: usize) -> f64 {
+        self.robots[k].vertical
     }
 
     /// Robot `k`'s battery, the fraction left.
@@ -297,8 +318,14 @@ impl FleetRuntime {
                 Some(goal) => r.controller.command(ahead, goal, dt),
                 None => r.controller.halt(),
             });
-            // A drone flies once the team has given it a height.
+            // A drone flies once the team has given it a height, and climbs or sinks to it.
             r.flying = r.drone && goal.is_some_and(|g| g.height > 0.0);
+            r.vertical = match (drive, goal, r.height) {
+                (Some(_), Some(g), Some(z)) if r.drone => {
+                    (4.0 / self.step_period * (g.height - z)).clamp(-r.linear_limit, r.linear_limit)
+                }
+                _ => 0.0,
+            };
             bodies.push(Body {
                 pose: ahead,
                 base: r.controller.base(),

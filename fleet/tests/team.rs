@@ -465,3 +465,41 @@ fn a_robots_battery_is_the_energy_its_policy_reads() {
         out.obs[Species::Rover][..dim]
     );
 }
+
+#[test]
+fn a_drones_height_setpoint_is_tracked_by_its_climb_rate() {
+    // Drones start on the ground; fed their heights, they climb to the heights their policy
+    // asks (goal.height) within a step, and ground robots get no climb rate.
+    let mut fleet = greedy_lab(6);
+    let mut z = vec![0.0f64; fleet.robots.len()];
+    for _ in 0..100 {
+        for (k, h) in z.iter().enumerate() {
+            fleet.runtime.height(k, *h);
+        }
+        fleet.period(|_| true);
+        for (k, h) in z.iter_mut().enumerate() {
+            *h += fleet.runtime.vertical(k) * fleet.dt;
+        }
+    }
+    let state = fleet.runtime.team().state(0);
+    let mut checked = 0;
+    // The robots are in the state's agent order (fleet_text lists them so).
+    for k in 0..fleet.robots.len() {
+        let g = fleet.runtime.goals()[k];
+        if state.agents[k].species == Species::Drone {
+            if g.active {
+                assert!(g.height > 0.0);
+                assert!(
+                    (z[k] - g.height).abs() < 0.05,
+                    "drone {k} at {} for {}",
+                    z[k],
+                    g.height
+                );
+                checked += 1;
+            }
+        } else {
+            assert_eq!(fleet.runtime.vertical(k), 0.0);
+        }
+    }
+    assert_eq!(checked, 6, "loose's six drones");
+}

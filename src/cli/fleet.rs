@@ -258,6 +258,7 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
                     y: pose.position.y,
                     yaw: pose.orientation.yaw(),
                 };
+                runtime.height(k, pose.position.z);
                 if let Err(why) = runtime.pose(k, p, now)
                     && refused_logged[k] < 3
                 {
@@ -333,8 +334,9 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
                 )?;
             }
         }
-        for (c, p) in commands.iter().zip(&cmds) {
-            let t = twist(c);
+        for (k, (c, p)) in commands.iter().zip(&cmds).enumerate() {
+            let mut t = twist(c);
+            t.linear.z = runtime.vertical(k);
             let patience = Duration::from_millis(5);
             match p {
                 CmdPub::Twist(p) => topics::publish(p, t, patience)?,
@@ -591,7 +593,10 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
         });
     }
     let mut rng = Rng(args.noise_seed);
-    let mut pending: Vec<VecDeque<(f64, Twist2)>> = vec![VecDeque::new(); robots.len()];
+    // Heights (a drone's climb rate is the command's linear.z), and each robot's latest.
+    let mut heights = vec![0.0f64; robots.len()];
+    let mut climb = vec![0.0f64; robots.len()];
+    let mut pending: Vec<VecDeque<(f64, Twist2, f64)>> = vec![VecDeque::new(); robots.len()];
     let noise_m = file.frame.length_to_map(args.pose_noise as f32);
     let dt = 0.005;
     let odom_every = (1.0 / args.odom_rate / dt).round().max(1.0) as u64;
@@ -635,19 +640,23 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
                     linear: [t.linear.x, t.linear.y],
                     angular: t.angular.z,
                 };
-                pending[k].push_back((now + args.latency, c));
+                pending[k].push_back((now + args.latency, c, t.linear.z));
             }
         }
         let dead = |k: usize| !simulated[k] || kills.iter().any(|&(i, at)| i == k && now >= at);
         for (k, r) in robots.iter_mut().enumerate() {
-            while pending[k].front().is_some_and(|(at, _)| *at <= now) {
-                r.command = pending[k].pop_front().unwrap().1;
+            while pending[k].front().is_some_and(|(at, _, _)| *at <= now) {
+                let (_, c, z) = pending[k].pop_front().unwrap();
+                r.command = c;
+                climb[k] = z;
             }
             if dead(k) {
                 r.command = Twist2::ZERO;
+                climb[k] = 0.0;
                 continue;
             }
             r.advance(dt);
+            heights[k] = (heights[k] + climb[k] * dt).max(0.0);
         }
         // The truth, every tick: robots that stand (alive, simulated here), same level.
         for i in 0..n {
@@ -697,6 +706,7 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
                         };
                         m.pose.pose.position.x = x;
                         m.pose.pose.position.y = y;
+                        m.pose.pose.position.z = heights[k];
                         m.pose.pose.orientation = orientation;
                         m.twist.twist = twist(&r.command);
                         let _ = topics::publish(p, m, Duration::from_millis(1));
@@ -708,6 +718,7 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
                         };
                         m.pose.position.x = x;
                         m.pose.position.y = y;
+                        m.pose.position.z = heights[k];
                         m.pose.orientation = orientation;
                         let _ = topics::publish(p, m, Duration::from_millis(1));
                     }

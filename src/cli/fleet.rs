@@ -131,6 +131,28 @@ enum CmdPub {
     Stamped(ros2_client::Publisher<TwistStamped>),
 }
 
+impl CmdPub {
+    /// Sends `t`, stamped `at` when the fleet file asks for `TwistStamped`.
+    fn send(&self, t: Twist, at: msgs::builtin_interfaces::Time) -> Result<()> {
+        let patience = Duration::from_millis(5);
+        match self {
+            CmdPub::Twist(p) => topics::publish(p, t, patience)?,
+            CmdPub::Stamped(p) => topics::publish(
+                p,
+                TwistStamped {
+                    header: Header {
+                        stamp: at,
+                        frame_id: String::new(),
+                    },
+                    twist: t,
+                },
+                patience,
+            )?,
+        }
+        Ok(())
+    }
+}
+
 fn twist(c: &Twist2) -> Twist {
     Twist {
         linear: Vector3 {
@@ -337,21 +359,7 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
         for (k, (c, p)) in commands.iter().zip(&cmds).enumerate() {
             let mut t = twist(c);
             t.linear.z = runtime.vertical(k);
-            let patience = Duration::from_millis(5);
-            match p {
-                CmdPub::Twist(p) => topics::publish(p, t, patience)?,
-                CmdPub::Stamped(p) => topics::publish(
-                    p,
-                    TwistStamped {
-                        header: Header {
-                            stamp: wall,
-                            frame_id: String::new(),
-                        },
-                        twist: t,
-                    },
-                    patience,
-                )?,
-            }
+            p.send(t, wall)?;
         }
         if stepped {
             step_times.push(now);
@@ -401,22 +409,7 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
             }
         }
         for p in &cmds {
-            match p {
-                CmdPub::Twist(p) => {
-                    topics::publish(p, twist(&Twist2::ZERO), Duration::from_millis(5))?
-                }
-                CmdPub::Stamped(p) => topics::publish(
-                    p,
-                    TwistStamped {
-                        header: Header {
-                            stamp: stamp(wall_now()),
-                            frame_id: String::new(),
-                        },
-                        twist: twist(&Twist2::ZERO),
-                    },
-                    Duration::from_millis(5),
-                )?,
-            }
+            p.send(twist(&Twist2::ZERO), stamp(wall_now()))?;
         }
         std::thread::sleep(Duration::from_secs_f64(period));
     }

@@ -73,7 +73,15 @@ fn greedy_fleet(file: &Path, domain: &str, args: &[&str], mut sim: Child) -> Out
 #[test]
 fn greedy_drives_the_wall_time_fleet_through_a_recorded_episode_and_a_dead_robot_stops() {
     let dir = common::temp_dir("fleet-greedy");
+    // Commands as TwistStamped (Nav2's default in Jazzy) here; the rclpy test takes Twist.
     let file = fast_lab(&dir);
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("command: twist\n"));
+    std::fs::write(
+        &file,
+        text.replace("command: twist\n", "command: twist_stamped\n"),
+    )
+    .unwrap();
     let domain = crate::domain::lease();
     let sim = fleet_sim(
         &file,
@@ -165,34 +173,33 @@ fn a_fleet_whose_slots_are_not_the_teams_or_a_bad_file_is_refused_before_anythin
     let dir = common::temp_dir("fleet-refusals");
     let file = fast_lab(&dir);
     let text = std::fs::read_to_string(&file).unwrap();
-    let short = dir.join("short.yaml");
-    std::fs::write(
-        &short,
-        text.replace("  - { name: comms3, slot: comms_3, base: unicycle }\n", ""),
-    )
-    .unwrap();
-    let out = common::mcaa(&[
-        "fleet",
-        "--fleet",
-        short.to_str().unwrap(),
-        "--policy",
-        "greedy",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("slots without a robot [comms_3]"), "{err}");
-    let bad = dir.join("bad.yaml");
-    std::fs::write(&bad, text.replace("step_period: 0.25", "step_period: -1")).unwrap();
-    let out = common::mcaa(&[
-        "fleet",
-        "--fleet",
-        bad.to_str().unwrap(),
-        "--policy",
-        "greedy",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("field `step_period`"), "{err}");
+    // The fleet file `text` with `from` replaced by `to`, refused with `reason` in its error.
+    let refused = |name: &str, from: &str, to: &str, reason: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, text.replace(from, to)).unwrap();
+        let out = common::mcaa(&[
+            "fleet",
+            "--fleet",
+            path.to_str().unwrap(),
+            "--policy",
+            "greedy",
+        ]);
+        assert!(!out.status.success(), "{name}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(reason), "{name}: {err}");
+    };
+    refused(
+        "short.yaml",
+        "  - { name: comms3, slot: comms_3, base: unicycle }\n",
+        "",
+        "slots without a robot [comms_3]",
+    );
+    refused(
+        "bad.yaml",
+        "step_period: 0.25",
+        "step_period: -1",
+        "field `step_period`",
+    );
 }
 
 /// One robot of the fleet is an rclpy node (Fast DDS) beside `fleet-sim`'s 19 (RustDDS): the

@@ -42,7 +42,7 @@ pub mod type_hash;
 pub use convert::{sim_time, state_from_msg, state_to_msg};
 pub use error::Error;
 pub use frame::{Frame, FrameMessage, FrameRef, TopicName};
-pub use message::{Field, MessageDef, RosMessage, RosType};
+pub use message::{Field, MessageDef, RosMessage, RosType, dds_type_name};
 pub use services::{RosService, ServicePart, lifecycle_msgs, mcaa_srv, std_srvs};
 pub use standard::{
     builtin_interfaces, geometry_msgs, nav_msgs, rosgraph_msgs, sensor_msgs, std_msgs,

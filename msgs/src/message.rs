@@ -104,7 +104,15 @@ pub trait RosMessage:
 
     /// The DDS type name: `pkg::msg::dds_::Type_`.
     fn dds_type_name() -> String {
-        format!("{}::msg::dds_::{}_", Self::PACKAGE, Self::NAME)
+        dds_type_name(Self::TYPE_NAME)
+    }
+}
+
+/// The DDS name of ROS type `pkg/msg/Type`: `pkg::msg::dds_::Type_`.
+pub fn dds_type_name(type_name: &str) -> String {
+    match type_name.rsplit_once('/') {
+        Some((path, leaf)) => format!("{}::dds_::{leaf}_", path.replace('/', "::")),
+        None => format!("{type_name}_"),
     }
 }
 

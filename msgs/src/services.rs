@@ -14,6 +14,66 @@ pub trait RosService {
     const NAME: &'static str;
     type Request: ServicePart;
     type Response: ServicePart;
+
+    /// `pkg/srv/Name`.
+    fn type_name() -> String {
+        format!("{}/srv/{}", Self::PACKAGE, Self::NAME)
+    }
+
+    /// REP-2011's type hash of the service, as rosidl computes it: the description of
+    /// `pkg/srv/Name` with its request, response and event messages (the event as Jazzy's
+    /// service introspection defines it). rmw announces it on both of a service's endpoints.
+    fn type_hash() -> String {
+        let base = Self::type_name();
+        let (req, resp, event) = (
+            format!("{base}_Request"),
+            format!("{base}_Response"),
+            format!("{base}_Event"),
+        );
+        let field = |name: &'static str, ros_type: &str| Field {
+            name,
+            ros_type: ros_type.to_string(),
+        };
+        let def = |name: &str, fields: Vec<Field>| crate::MessageDef {
+            name: name.to_string(),
+            definition: String::new(),
+            fields,
+        };
+        let mut deps = Self::Request::dependencies();
+        deps.extend(Self::Response::dependencies());
+        deps.push(def(&req, Self::Request::fields()));
+        deps.push(def(&resp, Self::Response::fields()));
+        deps.push(def(
+            &event,
+            vec![
+                field("info", "service_msgs/msg/ServiceEventInfo"),
+                field("request", &format!("{req}[<=1]")),
+                field("response", &format!("{resp}[<=1]")),
+            ],
+        ));
+        deps.push(def(
+            "service_msgs/msg/ServiceEventInfo",
+            vec![
+                field("event_type", "uint8"),
+                field("stamp", "builtin_interfaces/msg/Time"),
+                field("client_gid", "char[16]"),
+                field("sequence_number", "int64"),
+            ],
+        ));
+        deps.push(def(
+            "builtin_interfaces/msg/Time",
+            vec![field("sec", "int32"), field("nanosec", "uint32")],
+        ));
+        crate::type_hash::rihs01(
+            &base,
+            &[
+                field("request_message", &req),
+                field("response_message", &resp),
+                field("event_message", &event),
+            ],
+            &deps,
+        )
+    }
 }
 
 /// One half of a service: a plain structure on the wire.
@@ -22,6 +82,8 @@ pub trait ServicePart:
 {
     /// The fields in wire order, as the `.srv` file lists them.
     fn fields() -> Vec<Field>;
+    /// The messages its fields use, recursively, each once.
+    fn dependencies() -> Vec<crate::MessageDef>;
 }
 
 /// Declares a service: the request and response structs and the service type.
@@ -59,6 +121,13 @@ macro_rules! service {
                     name: $crate::message::field_name(stringify!($field)),
                     ros_type: <$ty as $crate::RosType>::ros_type(),
                 }),*]
+            }
+
+            fn dependencies() -> Vec<$crate::MessageDef> {
+                #[allow(unused_mut)]
+                let mut out = Vec::new();
+                $(<$ty as $crate::RosType>::collect_messages(&mut out);)*
+                out
             }
         }
 

@@ -55,6 +55,95 @@ pub fn type_hashes() -> &'static [(&'static str, String)] {
     })
 }
 
+/// Every service type the crate defines, by `pkg/srv/Name`, with its type hash.
+pub fn service_type_hashes() -> &'static [(String, String)] {
+    use crate::RosService;
+    static HASHES: std::sync::OnceLock<Vec<(String, String)>> = std::sync::OnceLock::new();
+    macro_rules! each {
+        ($($t:ty),* $(,)?) => { vec![$((<$t>::type_name(), <$t>::type_hash())),*] };
+    }
+    HASHES.get_or_init(|| {
+        use crate::{lifecycle_msgs as lm, mcaa_srv as ms, std_srvs as ss};
+        each![
+            ms::StartEpisode,
+            ms::StopEpisode,
+            ms::LoadBundle,
+            lm::ChangeState,
+            lm::GetState,
+            lm::GetAvailableStates,
+            lm::GetAvailableTransitions,
+            ss::SetBool,
+        ]
+    })
+}
+
+/// The types of the endpoints ros2-client makes for every node (`/rosout`, `/parameter_events`,
+/// `/ros_discovery_info` and the six parameter services), which this crate does not define, with
+/// the type hashes rosidl gives them in Jazzy (a test holds each to the installed packages' type
+/// descriptions).
+pub const CLIENT_TYPE_HASHES: &[(&str, &str)] = &[
+    (
+        "rcl_interfaces/msg/Log",
+        "RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac",
+    ),
+    (
+        "rcl_interfaces/msg/ParameterEvent",
+        "RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204",
+    ),
+    (
+        "rmw_dds_common/msg/ParticipantEntitiesInfo",
+        "RIHS01_91a0593bacdcc50ea9bdcf849a938b128412cc1ea821245c663bcd26f83c295e",
+    ),
+    (
+        "rcl_interfaces/srv/GetParameters",
+        "RIHS01_bf9803d5c74cf989a5de3e0c2e99444599a627c7ff75f97b8c05b01003675cbc",
+    ),
+    (
+        "rcl_interfaces/srv/GetParameterTypes",
+        "RIHS01_da199c878688b3e530bdfe3ca8f74cb9fa0c303101e980a9e8f260e25e1c80ca",
+    ),
+    (
+        "rcl_interfaces/srv/SetParameters",
+        "RIHS01_56eed9a67e169f9cb6c1f987bc88f868c14a8fc9f743a263bc734c154015d7e0",
+    ),
+    (
+        "rcl_interfaces/srv/SetParametersAtomically",
+        "RIHS01_0e192ef259c07fc3c07a13191d27002222e65e00ccec653ca05e856f79285fcd",
+    ),
+    (
+        "rcl_interfaces/srv/ListParameters",
+        "RIHS01_3e6062bfbb27bfb8730d4cef2558221f51a11646d78e7bb30a1e83afac3aad9d",
+    ),
+    (
+        "rcl_interfaces/srv/DescribeParameters",
+        "RIHS01_845b484d71eb0673dae682f2e3ba3c4851a65a3dcfb97bddd82c5b57e91e4cff",
+    ),
+];
+
+/// Every DDS type name an mcaa endpoint may carry (`pkg::msg::dds_::Type_`, and a service's
+/// `pkg::srv::dds_::Name_Request_` and `_Response_`), with the type hash ROS 2 announces for it.
+pub fn dds_type_hashes() -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = type_hashes()
+        .iter()
+        .map(|(n, h)| (crate::dds_type_name(n), h.clone()))
+        .collect();
+    let services = service_type_hashes()
+        .iter()
+        .map(|(n, h)| (n.as_str(), h.as_str()))
+        .chain(CLIENT_TYPE_HASHES.iter().copied());
+    for (name, hash) in services {
+        if name.contains("/srv/") {
+            for part in ["Request", "Response"] {
+                let dds = crate::dds_type_name(&format!("{name}_{part}"));
+                out.push((dds, hash.to_string()));
+            }
+        } else {
+            out.push((crate::dds_type_name(name), hash.to_string()));
+        }
+    }
+    out
+}
+
 /// The type hash of `type_name` (`pkg/msg/Type`), if the crate defines that type.
 pub fn type_hash_of(type_name: &str) -> Option<&'static str> {
     type_hashes()

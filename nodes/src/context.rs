@@ -90,6 +90,7 @@ impl DdsSettings {
     /// A ros2-client context on a participant bound as these settings say: on localhost, to
     /// 127.0.0.1 only (no multicast on any other interface).
     pub fn context(&self) -> Result<ros2_client::Context, Error> {
+        announce_type_hashes();
         let mut builder = rustdds::DomainParticipantBuilder::new(self.domain_id);
         match self.range {
             DiscoveryRange::Localhost => {
@@ -105,4 +106,22 @@ impl DdsSettings {
         let participant = builder.build().map_err(Error::Participant)?;
         ros2_client::Context::from_domain_participant(participant).map_err(Error::Context)
     }
+}
+
+/// The USER_DATA a ROS 2 endpoint of a type announces (REP-2011, as rmw_dds_common encodes it):
+/// `typehash=RIHS01_<hex>;`.
+pub fn type_hash_user_data(hash: &str) -> Vec<u8> {
+    format!("typehash={hash};").into_bytes()
+}
+
+/// Every reader and writer of a message type this crate knows announces its Jazzy type hash in
+/// its USER_DATA, so that `ros2 topic info -v` shows it (RustDDS's `set_type_user_data`, a
+/// patch of the vendored copy). Once per process, before any endpoint.
+fn announce_type_hashes() {
+    static DONE: std::sync::Once = std::sync::Once::new();
+    DONE.call_once(|| {
+        for (dds_name, hash) in msgs::type_hash::dds_type_hashes() {
+            rustdds::set_type_user_data(&dds_name, type_hash_user_data(&hash));
+        }
+    });
 }

@@ -745,14 +745,26 @@ fn rclpy_starts_stops_and_resets_episodes_through_the_simulators_services() {
     }
 }
 
-/// Every message type mcaa defines has the type hash (RIHS01) Jazzy's rosidl computed for it:
-/// the standard ones from their packages' JSON in the venv, mcaa_msgs' from the JSON rosidl
-/// generated when it built them here.
+/// Every message and service type mcaa defines, and every type of ros2-client's own endpoints,
+/// has the type hash (RIHS01) Jazzy's rosidl computed for it: the standard ones from their
+/// packages' JSON in the venv, mcaa_msgs' from the JSON rosidl generated when it built them here.
 #[test]
-fn every_message_has_the_type_hash_rosidl_computes() {
+fn every_message_and_service_has_the_type_hash_rosidl_computes() {
     let msgs = rclpy_msgs_env();
-    let hashes = msgs::type_hash::type_hashes();
-    assert!(hashes.len() >= 24, "{} types", hashes.len());
+    let messages = msgs::type_hash::type_hashes();
+    assert!(messages.len() >= 24, "{} types", messages.len());
+    // The crate's messages, its services (request, response and event, as rosidl describes a
+    // service) and the types ros2-client's own endpoints carry.
+    let hashes: Vec<(&str, &str)> = messages
+        .iter()
+        .map(|(n, h)| (*n, h.as_str()))
+        .chain(
+            msgs::type_hash::service_type_hashes()
+                .iter()
+                .map(|(n, h)| (n.as_str(), h.as_str())),
+        )
+        .chain(msgs::type_hash::CLIENT_TYPE_HASHES.iter().copied())
+        .collect();
     for (type_name, hash) in hashes {
         let (pkg, rest) = type_name.split_once('/').unwrap();
         let json = msgs
@@ -767,11 +779,11 @@ fn every_message_has_the_type_hash_rosidl_computes() {
             .as_array()
             .unwrap()
             .iter()
-            .find(|h| h["type_name"] == *type_name)
+            .find(|h| h["type_name"] == type_name)
             .unwrap_or_else(|| panic!("{type_name} not in {}", json.display()))["hash_string"]
             .as_str()
             .unwrap()
             .to_string();
-        assert_eq!(hash, &want, "{type_name}");
+        assert_eq!(hash, want, "{type_name}");
     }
 }

@@ -45,8 +45,8 @@ pub fn fast_dds_loopback(cmd: &mut Command, domain: &str) {
 }
 
 /// An agent moved by `-r __ns`, its parameter set by `-p`: rclpy finds `/robot7/mcaa_agent` in
-/// the graph, reads its parameters, sets `idle_timeout`, is refused the read-only `slot`, and
-/// reads the node's log on `/rosout`.
+/// the graph, reads its parameters, sets `idle_timeout`, is refused the read-only `slot`, reads
+/// the node's log on `/rosout`, and reads each of its topics' type hash from the endpoints.
 #[test]
 fn rclpy_lists_the_agent_in_its_namespace_gets_and_sets_its_parameters_and_reads_its_rosout() {
     let dir = common::temp_dir("rclpy-params");
@@ -124,6 +124,26 @@ fn rclpy_lists_the_agent_in_its_namespace_gets_and_sets_its_parameters_and_reads
     );
     assert_eq!(seen["after"]["idle_timeout"], 42.5);
     assert_eq!(seen["after"]["slot"], "rover_1");
+    // Each of its endpoints announces its type's hash in USER_DATA, as rmw reads it: what
+    // `ros2 topic info -v` prints.
+    let announced = &seen["type_hashes"];
+    for (topic, type_name) in [
+        ("/robot7/observation", "mcaa_msgs/msg/AgentObservation"),
+        ("/robot7/action", "mcaa_msgs/msg/AgentAction"),
+        ("/rosout", "rcl_interfaces/msg/Log"),
+        ("/parameter_events", "rcl_interfaces/msg/ParameterEvent"),
+    ] {
+        let want = msgs::type_hash::type_hash_of(type_name)
+            .or_else(|| {
+                msgs::type_hash::CLIENT_TYPE_HASHES
+                    .iter()
+                    .find(|(n, _)| *n == type_name)
+                    .map(|(_, h)| *h)
+            })
+            .unwrap();
+        assert_eq!(announced[topic]["type"], type_name, "{announced}");
+        assert_eq!(announced[topic]["hash"], want, "{topic}: {announced}");
+    }
     // Its log on /rosout, under rcl's logger name of the node, at INFO (20).
     let logs = seen["rosout"].as_array().unwrap();
     assert!(

@@ -1,6 +1,7 @@
 """A real ROS 2 Jazzy client (rclpy on Fast DDS) against an mcaa agent node: finds the node in
 the graph by namespace and name, reads its parameters, sets one, tries to set a read-only one,
-and reads what the node logged on /rosout. Prints one JSON object on stdout.
+reads what the node logged on /rosout, and each of the node's topics' type hash as rmw reads
+it from the endpoint's USER_DATA. Prints one JSON object on stdout.
 
     python rclpy_params.py /robot7/mcaa_agent
 """
@@ -71,7 +72,25 @@ def main():
     while time.monotonic() < deadline and not any(l["name"] != "rclpy_params_probe" for l in logs):
         rclpy.spin_once(node, timeout_sec=0.1)
 
+    # Each endpoint's type hash, as rmw reads it from the endpoint's USER_DATA (REP-2011):
+    # RIHS01_<hex>, or version -1 where an endpoint announces none.
+    hashes = {}
+    deadline = time.monotonic() + 10.0
+    wanted = (f"{target.rpartition('/')[0]}/observation", f"{target.rpartition('/')[0]}/action")
+    wanted += ("/rosout", "/parameter_events")
+    while time.monotonic() < deadline and not all(t in hashes for t in wanted):
+        for topic, _types in node.get_topic_names_and_types():
+            infos = (node.get_publishers_info_by_topic(topic)
+                     + node.get_subscriptions_info_by_topic(topic))
+            for info in infos:
+                if (info.node_namespace, info.node_name) == (namespace, name):
+                    h = info.topic_type_hash
+                    hashes[topic] = {"type": info.topic_type,
+                                     "hash": f"RIHS{h.version:02d}_{h.value.hex()}"}
+        rclpy.spin_once(node, timeout_sec=0.1)
+
     print(json.dumps({
+        "type_hashes": hashes,
         "nodes": sorted(f"{ns.rstrip('/')}/{n}" for n, ns in found),
         "listed": sorted(listed.result.names),
         "before": dict(zip(names, map(plain, before.values))),

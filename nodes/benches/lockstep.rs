@@ -46,28 +46,40 @@ fn main() {
         println!("lockstep: run with `cargo bench -p nodes --bench lockstep`");
         return;
     }
+    // `LOCKSTEP_EPISODES` (default 10) episodes a measure; `LOCKSTEP_ONLY=host` (or `process`,
+    // `latency`) runs one part alone, as a profile of it needs.
+    let episodes: u64 = std::env::var("LOCKSTEP_EPISODES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10);
+    let only = std::env::var("LOCKSTEP_ONLY").ok();
+    let part = |name: &str| only.as_deref().is_none_or(|o| o == name);
     let scenario = Scenario::load("loose").unwrap();
     let b = bundle(&scenario);
     let team = b.team();
     println!("team of {} (loose), loopback DDS", team.total());
 
     // The team host: every slot its own node, on a thread of this process.
-    let stop = Arc::new(AtomicBool::new(false));
-    let host_domain = domain::lease();
-    let mut host = AgentHost::new(&ctx(host_domain.id()), &b, &[]).unwrap();
-    let s = stop.clone();
-    let t = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
-    let mut sim =
-        SimulatorNode::new(&ctx(host_domain.id()), &scenario, team, Lockstep::default()).unwrap();
-    let host_rate = steps_per_second(&mut sim, 10, &stop);
-    println!("team host:          {host_rate:8.0} steps/s");
-    stop.store(true, Ordering::Relaxed);
-    t.join().unwrap().unwrap();
-    drop(sim);
+    if part("host") {
+        let stop = Arc::new(AtomicBool::new(false));
+        let host_domain = domain::lease();
+        let mut host = AgentHost::new(&ctx(host_domain.id()), &b, &[]).unwrap();
+        let s = stop.clone();
+        let t = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
+        let mut sim =
+            SimulatorNode::new(&ctx(host_domain.id()), &scenario, team, Lockstep::default())
+                .unwrap();
+        let host_rate = steps_per_second(&mut sim, episodes, &stop);
+        println!("team host:          {host_rate:8.0} steps/s");
+        stop.store(true, Ordering::Relaxed);
+        t.join().unwrap().unwrap();
+        drop(sim);
+    }
 
     // One process per slot: the inference-only agent binary.
     let exe = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/release/mcaa-agent");
-    if exe.exists() {
+    if !part("process") {
+    } else if exe.exists() {
         let dir = std::env::temp_dir().join(format!("mcaa-bench-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("team.safetensors");
@@ -92,7 +104,7 @@ fn main() {
                     .unwrap()
             })
             .collect();
-        let rate = steps_per_second(&mut sim, 10, &stop);
+        let rate = steps_per_second(&mut sim, episodes, &stop);
         println!("process per agent:  {rate:8.0} steps/s");
         for ch in &mut children {
             let _ = ch.kill();
@@ -106,6 +118,9 @@ fn main() {
     }
 
     // One agent node's latency: observation published -> action received, on one rover.
+    if !part("latency") {
+        return;
+    }
     let stop = Arc::new(AtomicBool::new(false));
     let probe_domain = domain::lease();
     let mut host = AgentHost::new(&ctx(probe_domain.id()), &b, &["rover_0".into()]).unwrap();

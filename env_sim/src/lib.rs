@@ -72,7 +72,9 @@ pub use rng::EpisodeRng;
 pub use scenario::{PoiGroup, Scenario, TeamSpec, toml_field_at};
 pub use score::EpisodeScore;
 pub use snapshot::{AgentState, EnvState, PoiState, agent_id};
-pub use species::{ACTION_DIM, DENSITY_OBS_DIM, DRONE_OBS_DIM, PerSpecies, Species};
+pub use species::{
+    ACTION_DIM, DENSITY_CHANNELS, DENSITY_OBS_DIM, DRONE_OBS_DIM, PerSpecies, Species,
+};
 
 /// The seed of episode `i` of a run started with `run_seed`: consecutive, so runs on disjoint seed
 /// ranges never share an episode.

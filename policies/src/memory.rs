@@ -24,10 +24,18 @@
 //!   each count n read as 1 - 0.8^n (five inputs). A rover that has stood on a spot has served
 //!   what is there; this is the memory that lets it pass on. Needs the own position in the
 //!   observation (`observe_position`).
+//! - `locate`: where the strongest POI of each sensed kind lies, from two readings, as the
+//!   `greedy` script finds it. A quadrant's density of one kind is v / d, and v, that kind's
+//!   value on this state, is a constant of the scenario, so one reading gives the distance d;
+//!   the previous state's reading, taken where the agent stood then, gives a second circle, and
+//!   the quadrants pick one of their two meeting points. Per kind: whether it was found, then
+//!   its offset from the agent over [`TRAIL_NEAR`], each of x and y mapped from [-1, 1] onto
+//!   [0, 1] (three inputs a kind, nine in all). Two POIs of a kind in one quadrant, or an agent
+//!   that did not move, find nothing. Rovers and comms only; needs the own position.
 
 use crate::mlp::{Features, log1p};
 use crate::policy::PolicySpec;
-use env_sim::{ACTION_DIM, Scenario, Species, quadrant};
+use env_sim::{ACTION_DIM, PoiKind, Scenario, Species, quadrant};
 use serde::{Deserialize, Serialize};
 
 /// One memory input group ([`Memory::features`]).
@@ -38,14 +46,16 @@ pub enum MemoryFeature {
     LastAction,
     PreviousSensors,
     Trail,
+    Locate,
 }
 
 impl MemoryFeature {
-    pub const ALL: [MemoryFeature; 4] = [
+    pub const ALL: [MemoryFeature; 5] = [
         MemoryFeature::Clock,
         MemoryFeature::LastAction,
         MemoryFeature::PreviousSensors,
         MemoryFeature::Trail,
+        MemoryFeature::Locate,
     ];
 
     /// Its name in configs and bundles.
@@ -55,6 +65,7 @@ impl MemoryFeature {
             MemoryFeature::LastAction => "last-action",
             MemoryFeature::PreviousSensors => "previous-sensors",
             MemoryFeature::Trail => "trail",
+            MemoryFeature::Locate => "locate",
         }
     }
 }
@@ -67,6 +78,8 @@ pub const TRAIL_HERE: f32 = 2.0;
 pub const TRAIL_NEAR: f32 = 10.0;
 /// Trail inputs: here, then the four quadrants (NE, NW, SW, SE, as the sensors).
 pub const TRAIL_DIM: usize = 5;
+/// Locate inputs: found, x and y, for each POI kind.
+pub const LOCATE_DIM: usize = 3 * PoiKind::COUNT;
 
 /// What a policy remembers: the feature groups it reads and the scenario's constants they
 /// need. Part of a policy's interface, so a bundle records it; empty (the default, and every
@@ -82,6 +95,10 @@ pub struct Memory {
     /// distances for the trail.
     #[serde(default)]
     pub world: [f32; 2],
+    /// Each POI kind's value at t = 0 (by [`PoiKind::index`]; 0 where the scenario has none),
+    /// from which `locate` reads a density as a distance. Timed POIs lose one a state.
+    #[serde(default)]
+    pub values: [f32; PoiKind::COUNT],
 }
 
 impl Memory {
@@ -95,10 +112,25 @@ impl Memory {
         let mut features = features.to_vec();
         features.sort();
         features.dedup();
+        let mut values = [0.0f32; PoiKind::COUNT];
+        for g in &scenario.pois {
+            let k = g.kind().index();
+            values[k] = values[k].max(g.value);
+        }
         Memory {
             features,
             steps: scenario.steps,
             world: [scenario.world.width, scenario.world.height],
+            values,
+        }
+    }
+
+    /// The value on state `t` of the POIs of kind `k`, as the scenario's rules give it.
+    fn value(&self, k: usize, t: u32) -> f32 {
+        if k == PoiKind::Timed.index() {
+            (self.values[k] - t as f32).max(0.0)
+        } else {
+            self.values[k]
         }
     }
 
@@ -112,11 +144,14 @@ impl Memory {
 
     /// Why `features` cannot be read by species `s` of `scenario`, if they cannot.
     pub fn refusal(features: &[MemoryFeature], scenario: &Scenario) -> Option<String> {
-        if features.contains(&MemoryFeature::Trail) && !scenario.observe_position {
-            return Some(format!(
-                "`trail` needs the own position, and scenario `{}` does not observe it (observe_position = false)",
-                scenario.name
-            ));
+        for f in [MemoryFeature::Trail, MemoryFeature::Locate] {
+            if features.contains(&f) && !scenario.observe_position {
+                return Some(format!(
+                    "`{}` needs the own position, and scenario `{}` does not observe it (observe_position = false)",
+                    f.name(),
+                    scenario.name
+                ));
+            }
         }
         None
     }
@@ -141,6 +176,10 @@ impl PolicySpec {
                 MemoryFeature::LastAction => ACTION_DIM,
                 MemoryFeature::PreviousSensors => remembered_sensors(self),
                 MemoryFeature::Trail => TRAIL_DIM,
+                MemoryFeature::Locate => match self.species {
+                    Species::Drone => 0,
+                    _ => LOCATE_DIM,
+                },
             })
             .sum()
     }
@@ -164,6 +203,9 @@ pub struct AgentMemory {
     previous: Vec<f32>,
     /// Earlier positions, in world units, oldest first.
     trail: Vec<[f32; 2]>,
+    /// The previous observation as `locate` reads it: where the agent stood, and per POI kind
+    /// the quadrant of its strongest density and that density (0: none sensed).
+    sighted: Option<([f32; 2], [(usize, f32); PoiKind::COUNT])>,
 }
 
 impl AgentMemory {
@@ -173,6 +215,7 @@ impl AgentMemory {
         self.last_action = [0.0; ACTION_DIM];
         self.previous.clear();
         self.trail.clear();
+        self.sighted = None;
     }
 
     /// Appends the memory inputs of `spec` for the observation `obs` of state `step` to `out`
@@ -223,6 +266,37 @@ impl AgentMemory {
                     }
                     out.extend(counts.iter().map(|&n| 1.0 - 0.8f32.powi(n as i32)));
                 }
+                MemoryFeature::Locate => {
+                    if spec.species == Species::Drone {
+                        continue;
+                    }
+                    let here = position(spec, obs);
+                    let now = strongest(obs);
+                    for (k, &(q, rho)) in now.iter().enumerate() {
+                        let earlier = self.sighted.filter(|_| self.started && step > 0);
+                        let found = earlier.and_then(|(p0, then)| {
+                            let (q0, rho0) = then[k];
+                            let (v, v0) = (m.value(k, step), m.value(k, step - 1));
+                            if rho <= 1e-6 || rho0 <= 1e-6 || v <= 0.0 || v0 <= 0.0 {
+                                return None;
+                            }
+                            let d = (v / rho).max(1.0);
+                            if d <= 1.0 {
+                                return Some(here);
+                            }
+                            meeting_point(p0, (v0 / rho0).max(1.0), q0, here, d, q)
+                        });
+                        match found {
+                            Some(p) => {
+                                let rel = |a: f32, b: f32| {
+                                    0.5 * (((a - b) / TRAIL_NEAR).clamp(-1.0, 1.0) + 1.0)
+                                };
+                                out.extend([1.0, rel(p[0], here[0]), rel(p[1], here[1])]);
+                            }
+                            None => out.extend([0.0, 0.5, 0.5]),
+                        }
+                    }
+                }
             }
         }
     }
@@ -248,7 +322,55 @@ impl AgentMemory {
         if m.reads(MemoryFeature::Trail) {
             self.trail.push(position(spec, obs));
         }
+        if m.reads(MemoryFeature::Locate) && spec.species != Species::Drone {
+            self.sighted = Some((position(spec, obs), strongest(obs)));
+        }
     }
+}
+
+/// Per POI kind, the quadrant of its strongest density in a rover's or station's observation
+/// and that density (the first quadrant of the largest; 0 where nothing of the kind is sensed).
+fn strongest(obs: &[f32]) -> [(usize, f32); PoiKind::COUNT] {
+    std::array::from_fn(|k| {
+        let ch = PoiKind::ALL[k].channel();
+        (0..4).fold((0, 0.0f32), |best, q| {
+            let rho = obs[q * env_sim::DENSITY_CHANNELS + ch];
+            if rho > best.1 { (q, rho) } else { best }
+        })
+    })
+}
+
+/// Where a POI lies that is `d0` from `p0` in quadrant `q0` of it and `d` from `p` in
+/// quadrant `q` of it: the meeting point of the two circles that both quadrants hold, if the
+/// circles meet (within a unit: the densities round) and the two points are apart. The same
+/// construction as the `greedy` script's.
+fn meeting_point(
+    p0: [f32; 2],
+    d0: f32,
+    q0: usize,
+    p: [f32; 2],
+    d: f32,
+    q: usize,
+) -> Option<[f32; 2]> {
+    let base = [p[0] - p0[0], p[1] - p0[1]];
+    let s = (base[0] * base[0] + base[1] * base[1]).sqrt();
+    if s < 1e-3 {
+        return None;
+    }
+    let a = (d0 * d0 - d * d + s * s) / (2.0 * s);
+    let h2 = d0 * d0 - a * a;
+    if h2 < -1.0 {
+        return None;
+    }
+    let h = h2.max(0.0).sqrt();
+    let (ux, uy) = (base[0] / s, base[1] / s);
+    let mid = [p0[0] + a * ux, p0[1] + a * uy];
+    [1.0f32, -1.0]
+        .iter()
+        .map(|&sign| [mid[0] - sign * h * uy, mid[1] + sign * h * ux])
+        .find(|c| {
+            quadrant(c[0] - p0[0], c[1] - p0[1]) == q0 && quadrant(c[0] - p[0], c[1] - p[1]) == q
+        })
 }
 
 /// A sensor value `v` as the previous-sensors memory stores it: the value whose network input

@@ -27,8 +27,9 @@ fn obs(density0: f32, x: f32, y: f32) -> Vec<f32> {
 #[test]
 fn each_memory_feature_is_what_the_agent_saw_and_did() {
     let scenario = Scenario::load("loose").unwrap();
-    let spec = rover_spec(&scenario, &MemoryFeature::ALL);
-    // 27 observed, clock 1, last action 3, previous sensors 24, trail 5.
+    let spec = rover_spec(&scenario, &MemoryFeature::ALL[..4]);
+    // 27 observed, clock 1, last action 3, previous sensors 24, trail 5 (`locate` has a test
+    // of its own).
     assert_eq!(spec.memory_dim(), 1 + 3 + 24 + 5);
     assert_eq!(spec.input_dim(), 27 + 33);
     let mut m = AgentMemory::default();
@@ -80,6 +81,96 @@ fn each_memory_feature_is_what_the_agent_saw_and_did() {
     assert_eq!(&v[28..], &[0.0; 5]);
     let v = inputs(&mut m, 0, &o2);
     assert_eq!(v, nothing);
+}
+
+/// `locate` on hand-computed readings. `loose`'s vanilla POIs are worth 10 and its timed ones 30
+/// less one a state; a rover's sensors are 4 quadrants of 6 channels (rovers, drones, comms,
+/// then vanilla, timed and low-power POIs).
+#[test]
+fn locate_finds_a_poi_from_two_readings_as_the_greedy_script_does() {
+    let scenario = Scenario::load("loose").unwrap();
+    let spec = rover_spec(&scenario, &[MemoryFeature::Locate]);
+    assert_eq!(spec.memory_dim(), 9);
+    let (vanilla, timed) = (3, 4);
+    let ne = 0;
+    // One vanilla POI at (13, 14) and one timed POI at (24, 26), read from (10, 10) on state 4
+    // and from (12, 10) on state 5: both in the north-east quadrant each time.
+    let reading = |x: f32, y: f32, t: u32| {
+        let mut o = obs(0.0, x, y);
+        let d = ((13.0 - x).powi(2) + (14.0 - y).powi(2)).sqrt();
+        o[ne * 6 + vanilla] = 10.0 / d;
+        let d = ((24.0 - x).powi(2) + (26.0 - y).powi(2)).sqrt();
+        o[ne * 6 + timed] = (30.0 - t as f32) / d;
+        o
+    };
+    let mut m = AgentMemory::default();
+    let mut v = Vec::new();
+    let o4 = reading(10.0, 10.0, 4);
+    // Nothing found on an episode's first reading (state 0 starts the memory afresh).
+    m.push_inputs(&spec, 0, &o4, &mut v);
+    assert_eq!(v, [0.0, 0.5, 0.5].repeat(3));
+    m.record(&spec, &o4, &[2.0, 0.0, 10.0]);
+    v.clear();
+    m.push_inputs(&spec, 1, &reading(12.0, 10.0, 5), &mut v);
+    // The values the densities were read with are state 1's and state 0's, so the timed POI's
+    // circles (value 29 and 30, not 25 and 26) meet elsewhere, or not at all.
+    let close = |a: f32, b: f32| (a - b).abs() < 1e-4;
+    // Vanilla: found at (13, 14), offset (1, 4) from (12, 10): 0.5 (1 + 1 / 10), 0.5 (1 + 4 / 10).
+    assert_eq!(v[0], 1.0);
+    assert!(close(v[1], 0.55) && close(v[2], 0.7), "{v:?}");
+    // Low-power: none sensed.
+    assert_eq!(&v[6..9], &[0.0, 0.5, 0.5]);
+
+    // With densities as the rules give them on states 0 and 1, the timed POI is found too:
+    // (24, 26) is offset (12, 16) from (12, 10), beyond 10 on both axes, so both read the edge.
+    let mut m = AgentMemory::default();
+    let o = reading(10.0, 10.0, 4);
+    v.clear();
+    m.push_inputs(&spec, 0, &o, &mut v);
+    m.record(&spec, &o, &[2.0, 0.0, 10.0]);
+    let mut o = reading(12.0, 10.0, 5);
+    // Re-read state 5's timed density with state 1's value, as the rules give it then.
+    o[ne * 6 + timed] *= 29.0 / 25.0;
+    let o0 = {
+        let mut o = reading(10.0, 10.0, 4);
+        o[ne * 6 + timed] *= 30.0 / 26.0;
+        o
+    };
+    let mut m = AgentMemory::default();
+    v.clear();
+    m.push_inputs(&spec, 0, &o0, &mut v);
+    m.record(&spec, &o0, &[2.0, 0.0, 10.0]);
+    v.clear();
+    m.push_inputs(&spec, 1, &o, &mut v);
+    assert_eq!(v[3], 1.0, "{v:?}");
+    assert!(close(v[4], 1.0) && close(v[5], 1.0), "{v:?}");
+
+    // Standing still finds nothing (one circle twice); nor do two POIs in one quadrant, whose
+    // summed density reads as one nearer POI the circles cannot agree on.
+    let mut m = AgentMemory::default();
+    v.clear();
+    m.push_inputs(&spec, 0, &o0, &mut v);
+    m.record(&spec, &o0, &[0.0, 0.0, 10.0]);
+    v.clear();
+    m.push_inputs(&spec, 1, &o0, &mut v);
+    assert_eq!(v[0], 0.0);
+    let mut m = AgentMemory::default();
+    let mut two = reading(10.0, 10.0, 4);
+    two[ne * 6 + vanilla] += 10.0 / 2.0;
+    v.clear();
+    m.push_inputs(&spec, 0, &two, &mut v);
+    m.record(&spec, &two, &[2.0, 0.0, 10.0]);
+    let mut two = reading(12.0, 10.0, 5);
+    two[ne * 6 + vanilla] += 10.0 / 30.0;
+    v.clear();
+    m.push_inputs(&spec, 1, &two, &mut v);
+    assert_eq!(v[0], 0.0, "{v:?}");
+    // On the POI (density at least its value), it is where the rover stands.
+    let mut on = reading(12.0, 10.0, 5);
+    on[ne * 6 + vanilla] = 10.0;
+    v.clear();
+    m.push_inputs(&spec, 2, &on, &mut v);
+    assert_eq!(&v[..3], &[1.0, 0.5, 0.5]);
 }
 
 #[test]
@@ -208,7 +299,7 @@ fn a_bundle_records_what_its_policies_remember_and_old_bundles_read_none() {
     }
     let json = serde_json::to_string(&again.meta).unwrap();
     assert!(
-        json.contains(r#""features":["clock","last-action","previous-sensors","trail"]"#),
+        json.contains(r#""features":["clock","last-action","previous-sensors","trail","locate"]"#),
         "{json}"
     );
     // A memoryless bundle writes no memory field, so its bytes are those of the bundles before

@@ -65,7 +65,7 @@ mod species;
 
 pub use batch::{EnvBatch, NO_AGENT, StepOutput};
 pub use error::{BatchError, Error, Result, ScenarioError};
-pub use observe::quadrant;
+pub use observe::{locate_poi, quadrant};
 pub use poi::{PoiKind, PoiSpec};
 pub use reward::RewardKind;
 pub use rng::EpisodeRng;

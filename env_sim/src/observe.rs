@@ -28,6 +28,41 @@ pub fn quadrant(dx: f32, dy: f32) -> usize {
     }
 }
 
+/// Where a POI lies that is `d0` from `p0` in quadrant `q0` of it and `d` from `p` in quadrant
+/// `q` of it: the meeting point of the two circles that both quadrants hold, if the circles meet
+/// (within a unit: densities round, and v / d reads a POI closer than 1 as at 1) and `p0` and
+/// `p` are apart. Two readings of one quadrant density, each a distance once the POI's value is
+/// known, locate it: how the `greedy` script and the `locate` memory find a POI.
+pub fn locate_poi(
+    p0: [f32; 2],
+    d0: f32,
+    q0: usize,
+    p: [f32; 2],
+    d: f32,
+    q: usize,
+) -> Option<[f32; 2]> {
+    let base = [p[0] - p0[0], p[1] - p0[1]];
+    let s = (base[0] * base[0] + base[1] * base[1]).sqrt();
+    if s < 1e-3 {
+        return None;
+    }
+    let a = (d0 * d0 - d * d + s * s) / (2.0 * s);
+    let h2 = d0 * d0 - a * a;
+    // Two POIs in the same cell, or one that left the radius: the circles do not meet.
+    if h2 < -1.0 {
+        return None;
+    }
+    let h = h2.max(0.0).sqrt();
+    let (ux, uy) = (base[0] / s, base[1] / s);
+    let mid = [p0[0] + a * ux, p0[1] + a * uy];
+    [1.0f32, -1.0]
+        .iter()
+        .map(|&sign| [mid[0] - sign * h * uy, mid[1] + sign * h * ux])
+        .find(|c| {
+            quadrant(c[0] - p0[0], c[1] - p0[1]) == q0 && quadrant(c[0] - p[0], c[1] - p[1]) == q
+        })
+}
+
 impl EnvBatch {
     pub(crate) fn fill_poi_d2(&self, e: usize, d2: &mut PerSpecies<Vec<f32>>) {
         let n = self.n_pois;

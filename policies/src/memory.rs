@@ -284,7 +284,7 @@ impl AgentMemory {
                             if d <= 1.0 {
                                 return Some(here);
                             }
-                            meeting_point(p0, (v0 / rho0).max(1.0), q0, here, d, q)
+                            env_sim::locate_poi(p0, (v0 / rho0).max(1.0), q0, here, d, q)
                         });
                         match found {
                             Some(p) => {
@@ -338,39 +338,6 @@ fn strongest(obs: &[f32]) -> [(usize, f32); PoiKind::COUNT] {
             if rho > best.1 { (q, rho) } else { best }
         })
     })
-}
-
-/// Where a POI lies that is `d0` from `p0` in quadrant `q0` of it and `d` from `p` in
-/// quadrant `q` of it: the meeting point of the two circles that both quadrants hold, if the
-/// circles meet (within a unit: the densities round) and the two points are apart. The same
-/// construction as the `greedy` script's.
-fn meeting_point(
-    p0: [f32; 2],
-    d0: f32,
-    q0: usize,
-    p: [f32; 2],
-    d: f32,
-    q: usize,
-) -> Option<[f32; 2]> {
-    let base = [p[0] - p0[0], p[1] - p0[1]];
-    let s = (base[0] * base[0] + base[1] * base[1]).sqrt();
-    if s < 1e-3 {
-        return None;
-    }
-    let a = (d0 * d0 - d * d + s * s) / (2.0 * s);
-    let h2 = d0 * d0 - a * a;
-    if h2 < -1.0 {
-        return None;
-    }
-    let h = h2.max(0.0).sqrt();
-    let (ux, uy) = (base[0] / s, base[1] / s);
-    let mid = [p0[0] + a * ux, p0[1] + a * uy];
-    [1.0f32, -1.0]
-        .iter()
-        .map(|&sign| [mid[0] - sign * h * uy, mid[1] + sign * h * ux])
-        .find(|c| {
-            quadrant(c[0] - p0[0], c[1] - p0[1]) == q0 && quadrant(c[0] - p[0], c[1] - p[1]) == q
-        })
 }
 
 /// A sensor value `v` as the previous-sensors memory stores it: the value whose network input

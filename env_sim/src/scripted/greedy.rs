@@ -495,28 +495,7 @@ fn toward(pos: [f32; 2], target: [f32; 2]) -> (f32, f32) {
 /// Where a POI lies that was `probe.distance` from `probe.pos` in `probe.quadrant` and is `d`
 /// from `pos` in `q`: the intersection of the two circles on the side the quadrants agree on.
 fn locate(probe: Probe, pos: [f32; 2], d: f32, q: usize) -> Option<[f32; 2]> {
-    let (p0, d0) = (probe.pos, probe.distance);
-    let base = [pos[0] - p0[0], pos[1] - p0[1]];
-    let s = (base[0] * base[0] + base[1] * base[1]).sqrt();
-    if s < 1e-3 {
-        return None;
-    }
-    let a = (d0 * d0 - d * d + s * s) / (2.0 * s);
-    let h2 = d0 * d0 - a * a;
-    // Two POIs in the same cell, or one that left the radius: the circles do not meet.
-    if h2 < -1.0 {
-        return None;
-    }
-    let h = h2.max(0.0).sqrt();
-    let (ux, uy) = (base[0] / s, base[1] / s);
-    let mid = [p0[0] + a * ux, p0[1] + a * uy];
-    [1.0f32, -1.0]
-        .iter()
-        .map(|&sign| [mid[0] - sign * h * uy, mid[1] + sign * h * ux])
-        .find(|c| {
-            quadrant(c[0] - p0[0], c[1] - p0[1]) == probe.quadrant
-                && quadrant(c[0] - pos[0], c[1] - pos[1]) == q
-        })
+    crate::locate_poi(probe.pos, probe.distance, probe.quadrant, pos, d, q)
 }
 
 impl TeamPolicy for GreedyTeam {

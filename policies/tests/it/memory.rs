@@ -103,73 +103,63 @@ fn locate_finds_a_poi_from_two_readings_as_the_greedy_script_does() {
         o[ne * 6 + timed] = (30.0 - t as f32) / d;
         o
     };
-    let mut m = AgentMemory::default();
-    let mut v = Vec::new();
-    let o4 = reading(10.0, 10.0, 4);
-    // Nothing found on an episode's first reading (state 0 starts the memory afresh).
-    m.push_inputs(&spec, 0, &o4, &mut v);
-    assert_eq!(v, [0.0, 0.5, 0.5].repeat(3));
-    m.record(&spec, &o4, &[2.0, 0.0, 10.0]);
-    v.clear();
-    m.push_inputs(&spec, 1, &reading(12.0, 10.0, 5), &mut v);
-    // The values the densities were read with are state 1's and state 0's, so the timed POI's
-    // circles (value 29 and 30, not 25 and 26) meet elsewhere, or not at all.
+    // A memory that read `first` on state 0 and then moved by `moved`; and what it reads next.
+    let after = |first: &[f32], moved: [f32; 3]| {
+        let mut m = AgentMemory::default();
+        let mut v = Vec::new();
+        m.push_inputs(&spec, 0, first, &mut v);
+        // Nothing found on an episode's first reading (state 0 starts the memory afresh).
+        assert_eq!(v, [0.0, 0.5, 0.5].repeat(3));
+        m.record(&spec, first, &moved);
+        m
+    };
+    let next = |m: &mut AgentMemory, step: u32, o: &[f32]| {
+        let mut v = Vec::new();
+        m.push_inputs(&spec, step, o, &mut v);
+        v
+    };
     let close = |a: f32, b: f32| (a - b).abs() < 1e-4;
+    let east = [2.0, 0.0, 10.0];
+
+    let mut m = after(&reading(10.0, 10.0, 4), east);
+    let v = next(&mut m, 1, &reading(12.0, 10.0, 5));
     // Vanilla: found at (13, 14), offset (1, 4) from (12, 10): 0.5 (1 + 1 / 10), 0.5 (1 + 4 / 10).
+    // (The timed densities were built with states 4 and 5's values and are read as states 0
+    // and 1's, so whatever they give is not checked.)
     assert_eq!(v[0], 1.0);
     assert!(close(v[1], 0.55) && close(v[2], 0.7), "{v:?}");
     // Low-power: none sensed.
     assert_eq!(&v[6..9], &[0.0, 0.5, 0.5]);
 
-    // With densities as the rules give them on states 0 and 1, the timed POI is found too:
-    // (24, 26) is offset (12, 16) from (12, 10), beyond 10 on both axes, so both read the edge.
-    let mut m = AgentMemory::default();
-    let o = reading(10.0, 10.0, 4);
-    v.clear();
-    m.push_inputs(&spec, 0, &o, &mut v);
-    m.record(&spec, &o, &[2.0, 0.0, 10.0]);
-    let mut o = reading(12.0, 10.0, 5);
-    // Re-read state 5's timed density with state 1's value, as the rules give it then.
-    o[ne * 6 + timed] *= 29.0 / 25.0;
-    let o0 = {
-        let mut o = reading(10.0, 10.0, 4);
-        o[ne * 6 + timed] *= 30.0 / 26.0;
-        o
-    };
-    let mut m = AgentMemory::default();
-    v.clear();
-    m.push_inputs(&spec, 0, &o0, &mut v);
-    m.record(&spec, &o0, &[2.0, 0.0, 10.0]);
-    v.clear();
-    m.push_inputs(&spec, 1, &o, &mut v);
+    // With densities as the rules give them on states 0 and 1 (values 30 and 29), the timed POI
+    // is found too: (24, 26) is offset (12, 16) from (12, 10), beyond 10 on both axes, so both
+    // read the edge.
+    let as_state = |o: &mut Vec<f32>, then: f32, now: f32| o[ne * 6 + timed] *= now / then;
+    let mut o0 = reading(10.0, 10.0, 4);
+    as_state(&mut o0, 26.0, 30.0);
+    let mut o1 = reading(12.0, 10.0, 5);
+    as_state(&mut o1, 25.0, 29.0);
+    let v = next(&mut after(&o0, east), 1, &o1);
     assert_eq!(v[3], 1.0, "{v:?}");
     assert!(close(v[4], 1.0) && close(v[5], 1.0), "{v:?}");
 
-    // Standing still finds nothing (one circle twice); nor do two POIs in one quadrant, whose
-    // summed density reads as one nearer POI the circles cannot agree on.
-    let mut m = AgentMemory::default();
-    v.clear();
-    m.push_inputs(&spec, 0, &o0, &mut v);
-    m.record(&spec, &o0, &[0.0, 0.0, 10.0]);
-    v.clear();
-    m.push_inputs(&spec, 1, &o0, &mut v);
+    // Standing still finds nothing (one circle twice).
+    let v = next(&mut after(&o0, [0.0, 0.0, 10.0]), 1, &o0);
     assert_eq!(v[0], 0.0);
-    let mut m = AgentMemory::default();
-    let mut two = reading(10.0, 10.0, 4);
-    two[ne * 6 + vanilla] += 10.0 / 2.0;
-    v.clear();
-    m.push_inputs(&spec, 0, &two, &mut v);
-    m.record(&spec, &two, &[2.0, 0.0, 10.0]);
-    let mut two = reading(12.0, 10.0, 5);
-    two[ne * 6 + vanilla] += 10.0 / 30.0;
-    v.clear();
-    m.push_inputs(&spec, 1, &two, &mut v);
+    // Nor do two POIs in one quadrant here: their summed density reads as one nearer POI, and
+    // these two readings' circles (1.43 from (10, 10), 3.62 from (12, 10)) do not meet.
+    let mut two0 = reading(10.0, 10.0, 4);
+    two0[ne * 6 + vanilla] += 10.0 / 2.0;
+    let mut two1 = reading(12.0, 10.0, 5);
+    two1[ne * 6 + vanilla] += 10.0 / 30.0;
+    let mut m = after(&two0, east);
+    let v = next(&mut m, 1, &two1);
     assert_eq!(v[0], 0.0, "{v:?}");
     // On the POI (density at least its value), it is where the rover stands.
     let mut on = reading(12.0, 10.0, 5);
     on[ne * 6 + vanilla] = 10.0;
-    v.clear();
-    m.push_inputs(&spec, 2, &on, &mut v);
+    m.record(&spec, &two1, &east);
+    let v = next(&mut m, 2, &on);
     assert_eq!(&v[..3], &[1.0, 0.5, 0.5]);
 }
 

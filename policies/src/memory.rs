@@ -205,8 +205,12 @@ pub struct AgentMemory {
     trail: Vec<[f32; 2]>,
     /// The previous observation as `locate` reads it: where the agent stood, and per POI kind
     /// the quadrant of its strongest density and that density (0: none sensed).
-    sighted: Option<([f32; 2], [(usize, f32); PoiKind::COUNT])>,
+    sighted: Option<Sighting>,
 }
+
+/// Where an agent stood, and per POI kind the quadrant of its strongest density and that
+/// density: what `locate` keeps of an observation.
+type Sighting = ([f32; 2], [(usize, f32); PoiKind::COUNT]);
 
 impl AgentMemory {
     /// Forgets the episode: what a new one starts from.

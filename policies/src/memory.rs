@@ -32,6 +32,13 @@
 //!   its offset from the agent over [`TRAIL_NEAR`], each of x and y mapped from [-1, 1] onto
 //!   [0, 1] (three inputs a kind, nine in all). Two POIs of a kind in one quadrant, or an agent
 //!   that did not move, find nothing. Rovers and comms only; needs the own position.
+//! - `reach`: what `locate` finds, written as the move that lands on it: per kind, whether it
+//!   was found, then its offset over the move's reach on each axis (the action's bound, 2),
+//!   clamped to [-1, 1] and mapped onto [0, 1]. The squash maps a network output u onto the
+//!   move 2 tanh(u), so driving onto a located POI is about an identity from these inputs to
+//!   the move's outputs; `locate`'s offset over 10 needs weights twenty times larger for the
+//!   last unit of a capture, where closeness is won. Beyond the reach it says the direction
+//!   alone, which is all a full-speed move needs. Rovers and comms only; needs the own position.
 
 use crate::mlp::{Features, log1p};
 use crate::policy::PolicySpec;
@@ -47,15 +54,17 @@ pub enum MemoryFeature {
     PreviousSensors,
     Trail,
     Locate,
+    Reach,
 }
 
 impl MemoryFeature {
-    pub const ALL: [MemoryFeature; 5] = [
+    pub const ALL: [MemoryFeature; 6] = [
         MemoryFeature::Clock,
         MemoryFeature::LastAction,
         MemoryFeature::PreviousSensors,
         MemoryFeature::Trail,
         MemoryFeature::Locate,
+        MemoryFeature::Reach,
     ];
 
     /// Its name in configs and bundles.
@@ -66,7 +75,13 @@ impl MemoryFeature {
             MemoryFeature::PreviousSensors => "previous-sensors",
             MemoryFeature::Trail => "trail",
             MemoryFeature::Locate => "locate",
+            MemoryFeature::Reach => "reach",
         }
+    }
+
+    /// Whether it reads what two sightings locate (`locate`, `reach`).
+    fn locates(self) -> bool {
+        matches!(self, MemoryFeature::Locate | MemoryFeature::Reach)
     }
 }
 
@@ -144,7 +159,11 @@ impl Memory {
 
     /// Why `features` cannot be read by species `s` of `scenario`, if they cannot.
     pub fn refusal(features: &[MemoryFeature], scenario: &Scenario) -> Option<String> {
-        for f in [MemoryFeature::Trail, MemoryFeature::Locate] {
+        for f in [
+            MemoryFeature::Trail,
+            MemoryFeature::Locate,
+            MemoryFeature::Reach,
+        ] {
             if features.contains(&f) && !scenario.observe_position {
                 return Some(format!(
                     "`{}` needs the own position, and scenario `{}` does not observe it (observe_position = false)",
@@ -176,7 +195,7 @@ impl PolicySpec {
                 MemoryFeature::LastAction => ACTION_DIM,
                 MemoryFeature::PreviousSensors => remembered_sensors(self),
                 MemoryFeature::Trail => TRAIL_DIM,
-                MemoryFeature::Locate => match self.species {
+                MemoryFeature::Locate | MemoryFeature::Reach => match self.species {
                     Species::Drone => 0,
                     _ => LOCATE_DIM,
                 },
@@ -270,30 +289,22 @@ impl AgentMemory {
                     }
                     out.extend(counts.iter().map(|&n| 1.0 - 0.8f32.powi(n as i32)));
                 }
-                MemoryFeature::Locate => {
+                MemoryFeature::Locate | MemoryFeature::Reach => {
                     if spec.species == Species::Drone {
                         continue;
                     }
+                    // Locate's offsets over the widest radius; reach's over the move's bound.
+                    let scale = if *f == MemoryFeature::Locate {
+                        TRAIL_NEAR
+                    } else {
+                        spec.high[0]
+                    };
                     let here = position(spec, obs);
-                    let now = strongest(obs);
-                    for (k, &(q, rho)) in now.iter().enumerate() {
-                        let earlier = self.sighted.filter(|_| self.started && step > 0);
-                        let found = earlier.and_then(|(p0, then)| {
-                            let (q0, rho0) = then[k];
-                            let (v, v0) = (m.value(k, step), m.value(k, step - 1));
-                            if rho <= 1e-6 || rho0 <= 1e-6 || v <= 0.0 || v0 <= 0.0 {
-                                return None;
-                            }
-                            let d = (v / rho).max(1.0);
-                            if d <= 1.0 {
-                                return Some(here);
-                            }
-                            env_sim::locate_poi(p0, (v0 / rho0).max(1.0), q0, here, d, q)
-                        });
+                    for found in self.located(spec, step, obs, here) {
                         match found {
                             Some(p) => {
                                 let rel = |a: f32, b: f32| {
-                                    0.5 * (((a - b) / TRAIL_NEAR).clamp(-1.0, 1.0) + 1.0)
+                                    0.5 * (((a - b) / scale).clamp(-1.0, 1.0) + 1.0)
                                 };
                                 out.extend([1.0, rel(p[0], here[0]), rel(p[1], here[1])]);
                             }
@@ -303,6 +314,34 @@ impl AgentMemory {
                 }
             }
         }
+    }
+
+    /// Per POI kind, where its strongest POI lies, from the previous sighting and `obs` (seen
+    /// at `here` on state `step`), if two readings find it.
+    fn located(
+        &self,
+        spec: &PolicySpec,
+        step: u32,
+        obs: &[f32],
+        here: [f32; 2],
+    ) -> [Option<[f32; 2]>; PoiKind::COUNT] {
+        let m = &spec.memory;
+        let now = strongest(obs);
+        let earlier = self.sighted.filter(|_| self.started && step > 0);
+        std::array::from_fn(|k| {
+            let (q, rho) = now[k];
+            let (p0, then) = earlier?;
+            let (q0, rho0) = then[k];
+            let (v, v0) = (m.value(k, step), m.value(k, step - 1));
+            if rho <= 1e-6 || rho0 <= 1e-6 || v <= 0.0 || v0 <= 0.0 {
+                return None;
+            }
+            let d = (v / rho).max(1.0);
+            if d <= 1.0 {
+                return Some(here);
+            }
+            env_sim::locate_poi(p0, (v0 / rho0).max(1.0), q0, here, d, q)
+        })
     }
 
     /// The agent saw `obs` and sent `action`: what its next inputs remember.
@@ -326,7 +365,7 @@ impl AgentMemory {
         if m.reads(MemoryFeature::Trail) {
             self.trail.push(position(spec, obs));
         }
-        if m.reads(MemoryFeature::Locate) && spec.species != Species::Drone {
+        if m.features.iter().any(|f| f.locates()) && spec.species != Species::Drone {
             self.sighted = Some((position(spec, obs), strongest(obs)));
         }
     }

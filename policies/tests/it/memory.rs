@@ -289,7 +289,9 @@ fn a_bundle_records_what_its_policies_remember_and_old_bundles_read_none() {
     }
     let json = serde_json::to_string(&again.meta).unwrap();
     assert!(
-        json.contains(r#""features":["clock","last-action","previous-sensors","trail","locate"]"#),
+        json.contains(
+            r#""features":["clock","last-action","previous-sensors","trail","locate","reach"]"#
+        ),
         "{json}"
     );
     // A memoryless bundle writes no memory field, so its bytes are those of the bundles before
@@ -300,4 +302,43 @@ fn a_bundle_records_what_its_policies_remember_and_old_bundles_read_none() {
     let old = TeamBundle::from_bytes(&plain.to_bytes()).unwrap();
     assert!(old.policies.iter().all(|p| p.spec.memory.is_empty()));
     assert!(!old.policies[0].spec.reads_beyond_observation());
+}
+
+/// `reach` reads what `locate` finds as the move onto it: the offset over the move's bound (2)
+/// on each axis, clamped. The readings are `locate`'s test's first: a vanilla POI at (13, 14),
+/// read from (10, 10) and then from (12, 10).
+#[test]
+fn reach_reads_the_located_poi_as_the_move_onto_it() {
+    let scenario = Scenario::load("loose").unwrap();
+    let spec = rover_spec(&scenario, &[MemoryFeature::Locate, MemoryFeature::Reach]);
+    assert_eq!(spec.memory_dim(), 18);
+    let (vanilla, ne) = (3, 0);
+    let reading = |x: f32, y: f32, poi: [f32; 2]| {
+        let mut o = obs(0.0, x, y);
+        let d = ((poi[0] - x).powi(2) + (poi[1] - y).powi(2)).sqrt();
+        o[ne * 6 + vanilla] = 10.0 / d;
+        o
+    };
+    let inputs = |poi: [f32; 2]| {
+        let mut m = AgentMemory::default();
+        let mut v = Vec::new();
+        let first = reading(10.0, 10.0, poi);
+        m.push_inputs(&spec, 0, &first, &mut v);
+        m.record(&spec, &first, &[2.0, 0.0, 10.0]);
+        v.clear();
+        m.push_inputs(&spec, 1, &reading(12.0, 10.0, poi), &mut v);
+        v
+    };
+    let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-4);
+    // Offset (1, 4) from (12, 10): locate 0.5 (1 + 1/10), 0.5 (1 + 4/10); reach 0.5 (1 + 1/2),
+    // and 4/2 clamped to 1.
+    let v = inputs([13.0, 14.0]);
+    assert!(close(&v[..3], &[1.0, 0.55, 0.7]), "{v:?}");
+    assert!(close(&v[9..12], &[1.0, 0.75, 1.0]), "{v:?}");
+    // A POI within one move, offset (0.5, 1.5): the move that lands on it is (0.5, 1.5), read
+    // 0.5 (1 + 0.25), 0.5 (1 + 0.75).
+    let v = inputs([12.5, 11.5]);
+    assert!(close(&v[9..12], &[1.0, 0.625, 0.875]), "{v:?}");
+    // The other kinds: none sensed, as in locate.
+    assert_eq!(&v[12..18], &[0.0, 0.5, 0.5, 0.0, 0.5, 0.5]);
 }

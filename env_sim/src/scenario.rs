@@ -306,6 +306,11 @@ impl Scenario {
         toml::to_string(self).expect("a scenario always serialises")
     }
 
+    /// The built-in scenarios' names, in the order `mcaa` lists them.
+    pub fn presets() -> impl Iterator<Item = &'static str> {
+        PRESETS.iter().map(|(n, _)| *n)
+    }
+
     pub fn is_staged(&self) -> bool {
         !self.stages.is_empty()
     }

@@ -202,6 +202,18 @@ pub struct Mcaa {
     pub run_id: String,
 }
 
+impl Metrics {
+    /// Zeroes the wall-clock fields, which no seed fixes.
+    pub fn zero_wall_clock(&mut self) {
+        self.island_seconds = 0.0;
+        self.mainland_seconds = 0.0;
+        self.refine_seconds = 0.0;
+        self.pca_seconds = 0.0;
+        self.step_seconds = 0.0;
+        self.seconds = 0.0;
+    }
+}
+
 impl Mcaa {
     /// A fresh run on `threads` threads (results are the same for any count).
     pub fn new(
@@ -246,6 +258,18 @@ impl Mcaa {
             elapsed: 0.0,
             run_id: format!("mcaa-{}-seed{seed}", scenario.name),
         })
+    }
+
+    /// The run with its wall-clock readings zeroed (`elapsed`, and each step's seconds): what
+    /// a seeded run must reproduce bit for bit, whatever its threads, executor or machine, and
+    /// what two checkpoints are compared by.
+    pub fn learned_state(&self) -> Mcaa {
+        let mut run = self.clone();
+        run.elapsed = 0.0;
+        for m in &mut run.history {
+            m.zero_wall_clock();
+        }
+        run
     }
 
     /// The 0-based stage of the coming ecological step: stages switch every `stage_length`

@@ -14,6 +14,7 @@ mod launch;
 mod launch_files;
 mod ppo;
 mod python_peer;
+mod python_pkg;
 mod rclpy_msgs;
 mod rclpy_peer;
 mod ros_lifecycle;

@@ -1,0 +1,173 @@
+//! The Python package `mcaa` (python/): PettingZoo's own API test on every preset, a random
+//! episode stepped from Python equal to `mcaa simulate`'s dump, and the learner and a bundle
+//! driven from Python equal to the Rust paths.
+//!
+//! The package is the one this build made: the workspace builds `python/` as a cdylib
+//! (`lib_mcaa.so` beside the `mcaa` binary), which the tests put beside the package's Python
+//! half as `mcaa/_mcaa.abi3.so`, so no second build runs. `pip install ./python` builds the
+//! same library through maturin (docs/PYTHON.md).
+
+use crate::common;
+use crate::python_peer::venv;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The package's Python dependencies, pinned.
+pub const PACKAGES: &[&str] = &["numpy==2.4.6", "pettingzoo==1.28.0", "gymnasium==1.4.0"];
+
+/// The package, as the test binary's build made it, in a fresh directory: its path to put on
+/// PYTHONPATH.
+pub fn package() -> PathBuf {
+    let bin_dir = Path::new(env!("CARGO_BIN_EXE_mcaa")).parent().unwrap();
+    let lib = bin_dir.join("lib_mcaa.so");
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("python");
+    let built = std::fs::metadata(&lib)
+        .and_then(|m| m.modified())
+        .unwrap_or_else(|_| {
+            panic!(
+                "{} is missing: the workspace build makes it (`cargo test --workspace`, or \
+             `cargo build -p mcaa-python` with this profile)",
+                lib.display()
+            )
+        });
+    // A library older than its sources would test old code: refuse it by name.
+    for f in std::fs::read_dir(src.join("src")).unwrap() {
+        let f = f.unwrap().path();
+        let changed = std::fs::metadata(&f).unwrap().modified().unwrap();
+        assert!(
+            changed <= built,
+            "{} is older than {}: rebuild it (`cargo build -p mcaa-python` with this profile)",
+            lib.display(),
+            f.display()
+        );
+    }
+    let dir = common::temp_dir("python-pkg");
+    let pkg = dir.join("mcaa");
+    std::fs::create_dir_all(&pkg).unwrap();
+    for f in std::fs::read_dir(src.join("mcaa")).unwrap() {
+        let f = f.unwrap().path();
+        if f.extension().is_some_and(|e| e == "py") {
+            std::fs::copy(&f, pkg.join(f.file_name().unwrap())).unwrap();
+        }
+    }
+    std::fs::copy(&lib, pkg.join("_mcaa.abi3.so")).unwrap();
+    dir
+}
+
+/// A Python with the package's dependencies and the package on its path.
+pub fn python_with_package() -> Command {
+    let py = venv("pyenv-mcaa", "python3", PACKAGES);
+    let mut c = Command::new(py);
+    c.env("PYTHONPATH", package());
+    c
+}
+
+fn script(name: &str) -> String {
+    format!("{}/tests/python/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn run(mut c: Command) -> String {
+    let out = c.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn pettingzoo_parallel_api_test_passes_on_every_preset_and_stage() {
+    let mut c = python_with_package();
+    c.arg(script("mcaa_api_test.py"));
+    let out = run(c);
+    // Six presets, adapt in its three stages.
+    let passed: Vec<&str> = out.lines().filter(|l| l.ends_with(" passed")).collect();
+    assert_eq!(passed.len(), 8, "{out}");
+    for p in [
+        "loose", "tight-3", "tight-5", "tight-7", "adapt 3", "classic",
+    ] {
+        assert!(
+            passed.iter().any(|l| l.starts_with(p)),
+            "{p} missing: {out}"
+        );
+    }
+}
+
+#[test]
+fn a_random_episode_from_python_equals_simulate_on_the_same_seed() {
+    let dir = common::temp_dir("python-random");
+    for (scenario, stage, seed) in [("loose", 1, 77), ("tight-3", 1, 5000001), ("adapt", 2, 9)] {
+        let dump = dir.join(format!("{scenario}-{stage}.jsonl"));
+        let stage_text = stage.to_string();
+        let seed_text = seed.to_string();
+        let out = common::mcaa(&[
+            "simulate",
+            "--scenario",
+            scenario,
+            "--stage",
+            &stage_text,
+            "--policy",
+            "random",
+            "--episodes",
+            "1",
+            "--seed",
+            &seed_text,
+            "--dump",
+            dump.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let mut c = python_with_package();
+        c.arg(script("mcaa_random_episode.py"))
+            .args([scenario, &stage_text, &seed_text])
+            .arg(&dump);
+        let line = run(c);
+        let v: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
+        // Every state of the episode, T = 60 steps; random rovers run dry.
+        assert_eq!(v["states"], 61, "{line}");
+        assert!(v["terminated"].as_u64().unwrap() > 0, "{line}");
+        let report: serde_json::Value = serde_json::from_slice(
+            &common::mcaa(&[
+                "simulate",
+                "--scenario",
+                scenario,
+                "--stage",
+                &stage_text,
+                "--policy",
+                "random",
+                "--episodes",
+                "1",
+                "--seed",
+                &seed_text,
+                "--json",
+            ])
+            .stdout,
+        )
+        .unwrap();
+        assert_eq!(
+            v["team_fitness"], report["team_fitness"]["mean"],
+            "{scenario}"
+        );
+    }
+}
+
+#[test]
+fn the_learner_and_a_bundle_from_python_equal_the_rust_paths() {
+    let dir = common::temp_dir("python-learner");
+    let mut c = python_with_package();
+    c.arg(script("mcaa_bundle_learner.py"))
+        .arg(env!("CARGO_BIN_EXE_mcaa"))
+        .arg(&dir)
+        .env("RAYON_NUM_THREADS", "1");
+    let line = run(c);
+    let v: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
+    // Every active agent's action on every state compared: at least the first state's.
+    assert!(v["actions_compared"].as_u64().unwrap() >= 10, "{line}");
+    assert_eq!(v["states"], 61, "{line}");
+}

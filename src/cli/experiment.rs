@@ -59,6 +59,30 @@ pub struct ExperimentArgs {
     /// `OUT/configs/<scenario>.scenario.toml` and trained from there.
     #[arg(long)]
     pub no_position: bool,
+    /// Only this shard's runs, I of N (0 <= I < N): the runs, in the order the experiment lists
+    /// them, dealt out in turn, run k to shard k mod N. For job arrays (Slurm, Kubernetes) on
+    /// one shared `--out`; then `--merge` writes the tables and figures. merl-mu needs every
+    /// mcaa run finished first (it trains on the composition they learnt).
+    #[arg(long, value_parser = parse_shard, conflicts_with = "merge")]
+    pub shard: Option<(usize, usize)>,
+    /// Trains nothing: gathers the finished runs of every shard in `--out` and writes the
+    /// tables, curves and figures the unsharded command writes. Refuses, naming them, runs
+    /// that have not finished.
+    #[arg(long)]
+    pub merge: bool,
+}
+
+fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{text}` is not I/N with 0 <= I < N (0/3, 1/3, 2/3)");
+    let (i, n) = text.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -202,7 +226,9 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     std::fs::create_dir_all(args.out.join("configs"))
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let total = args.experiment.scenarios().len() * methods.len() * args.seeds as usize;
+    // Runs are numbered 1..=total in the order below, which `--shard` deals out.
     let mut k = 0;
+    let mut missing: Vec<String> = Vec::new();
     let mut summary = String::new();
     writeln!(
         summary,
@@ -226,27 +252,76 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
         let mut scored: Vec<Scored> = Vec::new();
         let mut histories: Vec<(Method, u64, Vec<Metrics>)> = Vec::new();
         for method in &methods {
-            let learnt_mu = learnt_mu(&histories);
+            let runs: Vec<(usize, u64)> = (0..args.seeds)
+                .map(|seed| (k + 1 + seed as usize, seed))
+                .collect();
+            k += runs.len();
+            let mine: Vec<(usize, u64)> = runs
+                .iter()
+                .copied()
+                .filter(|&(j, _)| args.shard.is_none_or(|(i, n)| (j - 1) % n == i))
+                .collect();
+            if mine.is_empty() {
+                continue;
+            }
+            // merl-mu trains on the composition the mcaa runs learnt: in a shard, every one of
+            // them, finished by whichever shard ran it.
+            let learnt_mu = if *method == Method::MerlMu && args.shard.is_some() {
+                let mut mcaa_runs = Vec::new();
+                for seed in 0..args.seeds {
+                    let run_dir = dir.join(format!("{}-s{seed}", Method::Mcaa.name()));
+                    if finished(&args, &run_dir).is_none() {
+                        bail!(
+                            "merl-mu trains on the composition the mcaa runs learn, and {} has not \
+                             finished: run every shard with --methods mcaa first",
+                            run_dir.display()
+                        );
+                    }
+                    let history = Mcaa::load_checkpoint(&run_dir.join(CHECKPOINT))?.history;
+                    mcaa_runs.push((Method::Mcaa, seed, history));
+                }
+                learnt_mu(&mcaa_runs)
+            } else {
+                learnt_mu(&histories)
+            };
             let config = args
                 .out
                 .join("configs")
                 .join(format!("{name}-{}.toml", method.name()));
             std::fs::write(&config, method.config(&base, learnt_mu).to_toml())?;
             let config = &config;
-            for seed in 0..args.seeds {
-                k += 1;
+            for (j, seed) in mine {
                 let run_dir = dir.join(format!("{}-s{seed}", method.name()));
-                eprintln!(
-                    "[{k}/{total}] {name}: {} seed {seed} -> {}",
-                    method.name(),
-                    run_dir.display()
-                );
-                let s =
-                    train_and_score(&args, scenario, *method, config, seed, &run_dir, iterations)?;
+                let s = if args.merge {
+                    match finished(&args, &run_dir) {
+                        Some(s) => s,
+                        None => {
+                            missing.push(run_dir.display().to_string());
+                            continue;
+                        }
+                    }
+                } else {
+                    eprintln!(
+                        "[{j}/{total}] {name}: {} seed {seed} -> {}",
+                        method.name(),
+                        run_dir.display()
+                    );
+                    train_and_score(&args, scenario, *method, config, seed, &run_dir, iterations)?
+                };
                 let history = Mcaa::load_checkpoint(&run_dir.join(CHECKPOINT))?.history;
                 histories.push((*method, seed, history));
                 scored.push(s);
             }
+        }
+        if args.shard.is_some() {
+            continue;
+        }
+        if !missing.is_empty() {
+            bail!(
+                "--merge: {} of the runs have not finished: {}",
+                missing.len(),
+                missing.join(", ")
+            );
         }
         let stage = if adapt { 3 } else { 1 };
         let mut levels = Vec::new();
@@ -256,6 +331,13 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
         }
         write_scenario(&dir, name, &methods, &scored, &histories, &levels, adapt)?;
         summary.push_str(&table(name, stage, &scored, &levels, &methods));
+    }
+    if let Some((i, n)) = args.shard {
+        println!(
+            "shard {i}/{n} done; when every shard is, `mcaa experiment ... --merge` (the same \
+             arguments) writes the tables and figures"
+        );
+        return Ok(());
     }
     let path = args.out.join("summary.md");
     std::fs::write(&path, &summary)?;
@@ -290,6 +372,14 @@ fn budget_text(minutes: Option<f64>, iterations: Option<usize>) -> String {
     }
 }
 
+/// The score of a run in `dir` that finished and was scored on this experiment's unseen
+/// episodes, if it did.
+fn finished(args: &ExperimentArgs, dir: &Path) -> Option<Scored> {
+    let text = std::fs::read_to_string(dir.join("eval.json")).ok()?;
+    let s: Scored = serde_json::from_str(&text).ok()?;
+    (s.eval_seed == Some(args.eval_seed) && s.episodes == Some(args.episodes)).then_some(s)
+}
+
 /// Trains (or resumes, or keeps) one run, then scores its exported team.
 fn train_and_score(
     args: &ExperimentArgs,
@@ -301,13 +391,11 @@ fn train_and_score(
     iterations: Option<usize>,
 ) -> Result<Scored> {
     let eval = dir.join("eval.json");
-    if let Ok(text) = std::fs::read_to_string(&eval)
-        && let Ok(s) = serde_json::from_str::<Scored>(&text)
-    {
-        if s.eval_seed == Some(args.eval_seed) && s.episodes == Some(args.episodes) {
-            eprintln!("  finished before: {:.1}", s.team_fitness);
-            return Ok(s);
-        }
+    if let Some(s) = finished(args, dir) {
+        eprintln!("  finished before: {:.1}", s.team_fitness);
+        return Ok(s);
+    }
+    if eval.exists() {
         // The summary's rows must all be scored on the same unseen episodes.
         eprintln!("  scored on other episodes before: scored again");
     }

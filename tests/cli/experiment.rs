@@ -320,3 +320,101 @@ fn without_the_position_every_team_reads_the_papers_vectors() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("reads 25 observation values"), "{stderr}");
 }
+
+/// `--shard I/N` on three shards, then `--merge`: the same summary as the experiment run in
+/// one go; a merge before every shard finished, and merl-mu in a shard before the mcaa runs
+/// it reads, are refused by name.
+#[test]
+fn three_shards_merged_equal_the_unsharded_experiment() {
+    let methods = ["--iterations", "1", "--methods", "mcaa,paper"];
+    let whole = temp_dir("experiment-unsharded");
+    run(&whole, "loose", &methods);
+    let summary = std::fs::read_to_string(whole.join("exp/summary.md")).unwrap();
+
+    let sharded = temp_dir("experiment-sharded");
+    let with = |extra: &[&'static str]| -> Vec<&'static str> { [&methods[..], extra].concat() };
+    // Four runs (mcaa s0, s1, paper s0, s1) dealt to three shards: 0 takes mcaa s0 and paper s1.
+    let stderr = run(&sharded, "loose", &with(&["--shard", "0/3"]));
+    assert!(
+        stderr.contains("[1/4]") && stderr.contains("[4/4]"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("[2/4]"), "{stderr}");
+    assert!(!sharded.join("exp/summary.md").exists());
+    // Merging before shards 1 and 2 ran names what is missing.
+    let config = sharded.join("tiny.toml");
+    let out = sharded.join("exp");
+    let merge_args = |extra: &[&str]| {
+        let mut a = vec![
+            "experiment",
+            "loose",
+            "--seeds",
+            "2",
+            "--config",
+            config.to_str().unwrap(),
+            "--episodes",
+            "4",
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(&methods);
+        a.extend_from_slice(extra);
+        a.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let args = merge_args(&["--merge"]);
+    let o = mcaa(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains("2 of the runs have not finished") && err.contains("mcaa-s1"),
+        "{err}"
+    );
+    run(&sharded, "loose", &with(&["--shard", "1/3"]));
+    run(&sharded, "loose", &with(&["--shard", "2/3"]));
+    let stderr = run(&sharded, "loose", &with(&["--merge"]));
+    assert!(!stderr.contains("/4]"), "a merge trains nothing: {stderr}");
+    let merged = std::fs::read_to_string(sharded.join("exp/summary.md")).unwrap();
+    assert_eq!(merged, summary);
+
+    // merl-mu in a shard needs every mcaa run: here seed 1's has not run.
+    let early = temp_dir("experiment-shard-merl");
+    let config = early.join("tiny.toml");
+    std::fs::write(&config, crate::train::TINY).unwrap();
+    let out = early.join("exp");
+    let o = mcaa(&[
+        "experiment",
+        "loose",
+        "--seeds",
+        "2",
+        "--config",
+        config.to_str().unwrap(),
+        "--episodes",
+        "4",
+        "--threads",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--iterations",
+        "1",
+        "--methods",
+        "mcaa,merl-mu",
+        "--shard",
+        "2/3",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("mcaa-s0 has not finished"), "{err}");
+    let o = mcaa(&[
+        "experiment",
+        "loose",
+        "--out",
+        "x",
+        "--iterations",
+        "1",
+        "--shard",
+        "3/3",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("0 <= I < N"));
+}

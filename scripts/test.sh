@@ -23,6 +23,10 @@ fi
 # exercise the configuration users run (and two test binaries never fight over the cores).
 export RAYON_NUM_THREADS=1
 
+# Built first as `cargo test` builds it (same targets, so the same features): `cargo test`
+# builds a library only for the tests that link it, and the Python package's extension module
+# (python/, a cdylib) is linked by none; its tests load the file this build writes.
+cargo build --workspace --all-targets --profile ci
 cargo test --workspace --all-targets --profile ci
 cargo test --workspace --doc --profile ci
 

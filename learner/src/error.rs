@@ -14,6 +14,9 @@ pub enum Error {
     Sim(#[from] env_sim::Error),
     #[error(transparent)]
     Policies(#[from] policies::Error),
+    /// Work that an executor could not run or return ([`crate::Executor`]).
+    #[error(transparent)]
+    Work(#[from] crate::work::WorkError),
     /// A config file that does not parse or validate.
     #[error(transparent)]
     ConfigFile(#[from] crate::config::ConfigError),

@@ -50,7 +50,9 @@ impl Emitter<'_> {
     }
 }
 
-/// A policy to retrain and evaluate: everything it needs, so that candidates train in parallel.
+/// A policy to retrain and evaluate: everything it needs, so that candidates train in parallel,
+/// here or elsewhere ([`crate::WorkItem::Candidate`]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Candidate {
     pub policy: Policy,
     pub critic: Option<Critic>,
@@ -60,6 +62,7 @@ pub struct Candidate {
 }
 
 /// A trained, evaluated candidate and the critic its training left.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Trained {
     pub entry: Entry,
     pub critic: Critic,

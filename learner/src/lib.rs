@@ -60,6 +60,7 @@ mod pca;
 mod play;
 pub mod plot;
 mod run;
+pub mod work;
 
 pub use archive::{Archive, Entry, Insert};
 pub use balance::TeamBalance;
@@ -67,7 +68,7 @@ pub use config::TrainConfig;
 pub use descriptor::{FEATURES, island_rollout};
 pub use error::{Error, Result};
 pub use island::{Emitter, FIRST_EVAL_SEED, Island};
-pub use mainland::{KeptTeam, TeamSnapshot, evolve, fixed_counts, species_fitness};
+pub use mainland::{KeptTeam, TeamSnapshot, evolve, evolve_on, fixed_counts, species_fitness};
 pub use mcaa::{
     CHECKPOINT_VERSION, EXPORT_SEED, FAULT_CHECKPOINT, Mcaa, Metrics, Phase, TrainError,
 };
@@ -75,3 +76,6 @@ pub use parallel::{available_threads, par_map};
 pub use pca::Pca;
 pub use play::{BuiltIn, KindTally, Play, Played, Player, play};
 pub use run::{BUNDLE, CHECKPOINT, RunEvent, RunOptions, SAVE_EVERY, Trained, train};
+pub use work::{
+    Executor, OverTheWire, Threads, WORK_VERSION, WorkContext, WorkError, WorkItem, WorkResult,
+};

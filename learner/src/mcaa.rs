@@ -4,8 +4,9 @@
 use crate::balance::TeamBalance;
 use crate::config::{BalanceRule, Composition, SpeciesFitness, TrainConfig};
 use crate::island::{Island, QdReport};
-use crate::mainland::{KeptTeam, MainlandOutcome, TeamSnapshot, evolve};
+use crate::mainland::{KeptTeam, MainlandOutcome, TeamSnapshot, evolve_on};
 use crate::parallel::{available_threads, par_map};
+use crate::work::{Executor, WorkContext, WorkError, WorkItem, WorkResult};
 use env_sim::{PerSpecies, Scenario, Species};
 use policies::{Noise, Partners, Policy, TeamBundle};
 use serde::{Deserialize, Serialize};
@@ -287,14 +288,26 @@ impl Mcaa {
 
     /// One ecological step: QD on every island, G mainland generations, the mu update, and the
     /// policies of the best teams back to the islands.
-    pub fn step(&mut self, mut progress: impl FnMut(Phase)) -> Result<Metrics, TrainError> {
+    pub fn step(&mut self, progress: impl FnMut(Phase)) -> Result<Metrics, TrainError> {
+        let threads = crate::work::Threads(self.threads.max(1));
+        self.step_on(&threads, progress)
+    }
+
+    /// [`Mcaa::step`], the islands' candidates and the mainland's team evaluations run by
+    /// `exec` ([`crate::work`]); the rest on this process's threads. The result is the same
+    /// for any executor.
+    pub fn step_on(
+        &mut self,
+        exec: &dyn Executor,
+        mut progress: impl FnMut(Phase),
+    ) -> Result<Metrics, TrainError> {
         let start = Instant::now();
         let stage = self.stage_index();
         let scenario = self.scenario.stage(stage)?;
         let threads = self.threads.max(1);
         let partners = self.island_partners();
         let partners = partners.as_ref();
-        let islands = self.islands_phase(&scenario, partners, threads, &mut progress)?;
+        let islands = self.islands_phase(&scenario, partners, exec, &mut progress)?;
         let island_seconds = start.elapsed().as_secs_f64();
 
         progress(Phase::Mainland);
@@ -302,7 +315,7 @@ impl Mcaa {
         if self.stage_changed(stage) {
             self.forget_kept_scores();
         }
-        let mut out = self.mainland_phase(&scenario, threads);
+        let mut out = self.mainland_phase(&scenario, exec)?;
         self.rebalance(&out);
         let mainland_seconds = t.elapsed().as_secs_f64();
 
@@ -347,21 +360,32 @@ impl Mcaa {
         &mut self,
         scenario: &Scenario,
         partners: Option<&Partners>,
-        threads: usize,
+        exec: &dyn Executor,
         progress: &mut impl FnMut(Phase),
     ) -> Result<IslandSummary, TrainError> {
-        let mut jobs = Vec::new();
+        let mut owner = Vec::new();
+        let mut items = Vec::new();
         for (i, island) in self.islands.iter_mut().enumerate() {
             progress(Phase::Island(island.species));
-            jobs.extend(island.ask(&self.cfg).into_iter().map(|c| (i, c)));
+            for c in island.ask(&self.cfg) {
+                owner.push(i);
+                items.push(WorkItem::Candidate(Box::new(c)));
+            }
         }
-        let cfg = &self.cfg;
-        let trained = par_map(threads, jobs, |(i, c)| {
-            (i, c.train(scenario, cfg, partners))
-        });
+        let mut ctx = WorkContext::new(scenario, &self.cfg);
+        ctx.partners = partners.cloned();
+        let trained = exec.run(&ctx, items)?;
         let mut per_island: Vec<Vec<_>> = (0..self.islands.len()).map(|_| Vec::new()).collect();
-        for (i, t) in trained {
-            per_island[i].push(t?);
+        for (i, t) in owner.into_iter().zip(trained) {
+            match t {
+                WorkResult::Trained(t) => per_island[i].push(*t),
+                WorkResult::Failed(e) => return Err(WorkError::Item(e).into()),
+                WorkResult::Teams(_) => {
+                    return Err(
+                        WorkError::Executor("a candidate came back as team scores".into()).into(),
+                    );
+                }
+            }
         }
         let mut reports: Vec<QdReport> = Vec::new();
         for (island, t) in self.islands.iter_mut().zip(per_island) {
@@ -405,7 +429,11 @@ impl Mcaa {
 
     /// G mainland generations on the islands' populations (and migrants), from the kept elites;
     /// the elites to keep replace the old.
-    fn mainland_phase(&mut self, scenario: &Scenario, threads: usize) -> MainlandOutcome {
+    fn mainland_phase(
+        &mut self,
+        scenario: &Scenario,
+        exec: &dyn Executor,
+    ) -> Result<MainlandOutcome, TrainError> {
         let populations = PerSpecies::from_fn(|s| {
             self.islands[s.index()]
                 .population()
@@ -421,7 +449,7 @@ impl Mcaa {
                 .collect::<Vec<Policy>>()
         });
         let mu = self.mu();
-        let mut out = evolve(
+        let mut out = evolve_on(
             scenario,
             &populations,
             &migrants,
@@ -430,10 +458,10 @@ impl Mcaa {
             &self.cfg,
             &mut self.noise,
             &mut self.mainland_seed,
-            threads,
-        );
+            exec,
+        )?;
         self.kept = std::mem::take(&mut out.kept);
-        out
+        Ok(out)
     }
 
     /// The mu update (eq. 3) by the configured rule, from the mainland's species fitness.

@@ -5,7 +5,7 @@ use crate::bundle::TeamBundle;
 use crate::value_error;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBytes, PyDict, PyList};
 use std::path::PathBuf;
 
 /// A JSON value as the Python value `json.loads` would give.
@@ -87,10 +87,29 @@ impl Mcaa {
         })
     }
 
-    /// One ecological step, without the GIL: its metrics (the row `metrics.csv` gets).
-    fn step<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+    /// One ecological step, without the GIL: its metrics (the row `metrics.csv` gets). With
+    /// `executor`, the step's islands candidates and mainland team evaluations go to it as
+    /// work items (`mcaa.ray.RayExecutor`, or any object with `run(context, items)` returning
+    /// one result per item, in order, and `parallelism`); the result is the same bit for bit.
+    #[pyo3(signature = (executor = None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        executor: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let run = &mut self.run;
-        let m = py.detach(|| run.step(|_| {})).map_err(value_error)?;
+        let m = match executor {
+            None => py.detach(|| run.step(|_| {})),
+            Some(e) => {
+                let parallelism: usize = e.getattr("parallelism")?.extract()?;
+                let exec = PyExecutor {
+                    executor: e.unbind(),
+                    parallelism,
+                };
+                py.detach(|| run.step_on(&exec, |_| {}))
+            }
+        }
+        .map_err(value_error)?;
         metrics_dict(py, &m)
     }
 
@@ -157,6 +176,66 @@ impl Mcaa {
     fn run_id(&self) -> String {
         self.run.run_id.clone()
     }
+}
+
+/// A Python object that runs work items: `run(context: bytes, items: list[bytes]) -> list[bytes]`.
+struct PyExecutor {
+    executor: Py<PyAny>,
+    parallelism: usize,
+}
+
+impl learner::Executor for PyExecutor {
+    fn run(
+        &self,
+        ctx: &learner::WorkContext,
+        items: Vec<learner::WorkItem>,
+    ) -> Result<Vec<learner::WorkResult>, learner::WorkError> {
+        let context = ctx.to_bytes();
+        let sent: Vec<Vec<u8>> = items.iter().map(learner::WorkItem::to_bytes).collect();
+        let n = sent.len();
+        let back: Vec<Vec<u8>> = Python::attach(|py| {
+            let items: Vec<Bound<'_, PyBytes>> = sent.iter().map(|b| PyBytes::new(py, b)).collect();
+            self.executor
+                .bind(py)
+                .call_method1("run", (PyBytes::new(py, &context), items))?
+                .extract::<Vec<Vec<u8>>>()
+        })
+        .map_err(|e| learner::WorkError::Executor(e.to_string()))?;
+        if back.len() != n {
+            return Err(learner::WorkError::Executor(format!(
+                "{n} items sent, {} results back",
+                back.len()
+            )));
+        }
+        back.iter()
+            .map(|b| learner::WorkResult::from_bytes(b))
+            .collect()
+    }
+
+    fn parallelism(&self) -> usize {
+        self.parallelism.max(1)
+    }
+}
+
+/// Runs one work item (bytes) under its context (bytes), without the GIL: what a worker of a
+/// remote executor calls. Refuses a context of another mcaa version.
+#[pyfunction]
+pub fn run_work<'py>(
+    py: Python<'py>,
+    context: &[u8],
+    item: &[u8],
+) -> PyResult<Bound<'py, PyBytes>> {
+    let (context, item) = (context.to_vec(), item.to_vec());
+    let out = py
+        .detach(move || learner::work::run_bytes(&context, &item))
+        .map_err(value_error)?;
+    Ok(PyBytes::new(py, &out))
+}
+
+/// The version driver and workers must share to exchange work.
+#[pyfunction]
+pub fn work_version() -> &'static str {
+    learner::WORK_VERSION
 }
 
 /// A whole `mcaa train` run into `out`: its checkpoint, metrics, plots and bundle there, to

@@ -171,3 +171,47 @@ fn the_learner_and_a_bundle_from_python_equal_the_rust_paths() {
     assert!(v["actions_compared"].as_u64().unwrap() >= 10, "{line}");
     assert_eq!(v["states"], 61, "{line}");
 }
+
+/// Ray from PyPI, pinned, beside the package's dependencies.
+const RAY: &[&str] = &["numpy==2.4.6", "ray==2.61.0"];
+
+#[test]
+fn the_learner_on_ray_equals_the_threaded_run_with_a_worker_killed_too() {
+    let dir = common::temp_dir("python-ray");
+    let py = venv("pyenv-mcaa-ray", "python3", RAY);
+    let out = Command::new(py)
+        .env("PYTHONPATH", package())
+        .env("RAY_USAGE_STATS_ENABLED", "0")
+        .env("RAYON_NUM_THREADS", "1")
+        .arg(script("mcaa_ray.py"))
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = stdout.lines().last().unwrap_or_default();
+    let v: serde_json::Value = serde_json::from_str(line).unwrap();
+    assert!(v["killed_worker_pid"].as_u64().unwrap() > 0, "{line}");
+    // Work went through Ray: candidates and team slices, and their bytes.
+    assert!(v["items_per_step"].as_f64().unwrap() >= 5.0, "{line}");
+    assert!(v["bytes_per_step"].as_f64().unwrap() > 1e5, "{line}");
+    // What Ray listens on is named in docs/SCALE.md; on this machine's loopback setup, a
+    // socket bound beyond loopback must be one the doc names.
+    let named =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/SCALE.md")).unwrap();
+    for s in v["ray_listening"].as_array().unwrap() {
+        let addr = s["address"].as_str().unwrap();
+        let process = s["process"].as_str().unwrap();
+        let loopback = ["127.", "[::1]", "[::ffff:127."]
+            .iter()
+            .any(|p| addr.starts_with(p));
+        assert!(
+            loopback || named.contains(&format!("`{process}`")),
+            "Ray's {process} listens on {addr}, beyond loopback, and docs/SCALE.md does not name it"
+        );
+    }
+}

@@ -3,17 +3,14 @@
 
 use super::{Score, Team, spec_of};
 use crate::config::SpeciesFitness;
-use crate::parallel::par_map;
+use crate::work::{Executor, WorkContext, WorkError, WorkItem, WorkResult};
 use env_sim::scripted::run_episodes;
 use env_sim::{EnvBatch, PerSpecies, Scenario, Species, TeamSpec};
 use policies::{Policy, TeamController};
 
-pub(super) struct Evaluated {
-    pub(super) fitness: Vec<f64>,
-    pub(super) visited: Vec<f64>,
-    /// Per team: each species' credit (eq. 1-2) averaged over the episodes.
-    pub(super) species: Vec<[f64; 3]>,
-}
+/// Per team: team fitness, POIs visited, and each species' credit (eq. 1-2), averaged over the
+/// episodes.
+pub(super) type Evaluated = crate::work::TeamScores;
 
 /// Evaluates every team over `episodes` seeds (the same seeds for every team: common random
 /// numbers make the ranking fairer). Teams are split into slices simulated on up to `threads`
@@ -21,36 +18,50 @@ pub(super) struct Evaluated {
 /// the rows beside it, so the results are the same for any number of threads.
 pub(super) fn evaluate(
     scenario: &Scenario,
+    cfg: &crate::TrainConfig,
     teams: &[Team],
     pool: &[Policy],
     episodes: usize,
     seed: u64,
-    threads: usize,
-) -> Evaluated {
-    let slices = if threads <= 1 {
+    exec: &dyn Executor,
+) -> Result<Evaluated, WorkError> {
+    let parallel = exec.parallelism();
+    let slices = if parallel <= 1 {
         1
     } else {
-        (threads * 2).min(teams.len())
+        (parallel * 2).min(teams.len())
     };
     let per = teams.len().div_ceil(slices.max(1)).max(1);
-    let chunks: Vec<&[Team]> = teams.chunks(per).collect();
-    let parts = par_map(threads, chunks, |chunk| {
-        evaluate_slice(scenario, chunk, pool, episodes, seed)
-    });
-    let mut ev = Evaluated {
-        fitness: Vec::new(),
-        visited: Vec::new(),
-        species: Vec::new(),
-    };
-    for p in parts {
-        ev.fitness.extend(p.fitness);
-        ev.visited.extend(p.visited);
-        ev.species.extend(p.species);
+    let items: Vec<WorkItem> = teams
+        .chunks(per)
+        .map(|chunk| WorkItem::Teams {
+            teams: chunk.to_vec(),
+            episodes,
+            seed,
+        })
+        .collect();
+    let mut ctx = WorkContext::new(scenario, cfg);
+    ctx.pool = pool.to_vec();
+    let mut ev = Evaluated::default();
+    for r in exec.run(&ctx, items)? {
+        match r {
+            WorkResult::Teams(p) => {
+                ev.fitness.extend(p.fitness);
+                ev.visited.extend(p.visited);
+                ev.species.extend(p.species);
+            }
+            WorkResult::Failed(e) => return Err(WorkError::Item(e)),
+            WorkResult::Trained(_) => {
+                return Err(WorkError::Executor(
+                    "a team slice came back as a candidate".into(),
+                ));
+            }
+        }
     }
-    ev
+    Ok(ev)
 }
 
-pub(super) fn evaluate_slice(
+pub(crate) fn evaluate_slice(
     scenario: &Scenario,
     teams: &[Team],
     pool: &[Policy],

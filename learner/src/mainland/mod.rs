@@ -11,13 +11,15 @@ pub use evaluate::{seed_difficulty, species_fitness};
 
 use crate::config::{Ranking, SpeciesFitness, TrainConfig};
 use crate::parallel::par_map;
+use crate::work::{Executor, Threads, WorkError};
 use breed::{Assembled, assemble, compact, next_generation, refine};
 use env_sim::{PerSpecies, Scenario, Species, TeamSpec};
+pub(crate) use evaluate::evaluate_slice as score_teams;
 use evaluate::{evaluate, evaluate_slice, mean_sd, rank};
 use policies::{Noise, Policy};
 
 /// A team: pool indices of its slots, rovers first, then drones, then comms.
-type Team = Vec<(Species, usize)>;
+use crate::work::Team;
 
 /// A frozen copy of a team, ready to become a bundle.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -160,6 +162,34 @@ pub fn evolve(
     seed: &mut u64,
     threads: usize,
 ) -> MainlandOutcome {
+    evolve_on(
+        scenario,
+        populations,
+        migrants,
+        kept,
+        mu,
+        cfg,
+        noise,
+        seed,
+        &Threads(threads),
+    )
+    .expect("threads run every item")
+}
+
+/// [`evolve`], every generation's team evaluations run by `exec` (a run's result is the same
+/// for any executor).
+#[allow(clippy::too_many_arguments)]
+pub fn evolve_on(
+    scenario: &Scenario,
+    populations: &PerSpecies<Vec<Policy>>,
+    migrants: &PerSpecies<Vec<Policy>>,
+    kept: Vec<KeptTeam>,
+    mu: &[f64],
+    cfg: &TrainConfig,
+    noise: &mut Noise,
+    seed: &mut u64,
+    exec: &dyn Executor,
+) -> Result<MainlandOutcome, WorkError> {
     let m = &cfg.mainland;
     let Assembled {
         mut teams,
@@ -178,7 +208,7 @@ pub fn evolve(
     let mut ev;
     let mut g = 0;
     loop {
-        ev = evaluate(scenario, &teams, &pool, m.eval_episodes, *seed, threads);
+        ev = evaluate(scenario, cfg, &teams, &pool, m.eval_episodes, *seed, exec)?;
         *seed += m.eval_episodes as u64;
         if first_generation.is_none() {
             first_generation = Some((
@@ -271,7 +301,7 @@ pub fn evolve(
         Vec::new()
     };
     let mean_fitness = ev.fitness.iter().sum::<f64>() / ev.fitness.len() as f64;
-    MainlandOutcome {
+    Ok(MainlandOutcome {
         best_fitness: scores[best].fitness(),
         mean_fitness,
         balance_mean,
@@ -282,7 +312,7 @@ pub fn evolve(
         species_fitness,
         refined,
         kept,
-    }
+    })
 }
 
 fn snapshot(team: &Team, pool: &[Policy], fitness: f64, visited: f64) -> TeamSnapshot {

@@ -500,3 +500,41 @@ fn a_state_with_a_nan_or_an_infinity_is_refused_and_the_last_checkpoint_kept() {
     Mcaa::load_checkpoint(&path).unwrap();
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The step's work sent through bytes, as a remote executor sends it: the same run bit for bit
+/// as on threads, with the options on too; another version's context is refused by name.
+#[test]
+fn a_run_whose_work_goes_through_bytes_equals_the_threaded_run() {
+    use learner::{OverTheWire, Threads, WorkContext, WorkError};
+    let scenario = Scenario::load("loose").unwrap();
+    let run_on = |cfg: learner::TrainConfig, exec: &dyn learner::Executor| {
+        let mut r = Mcaa::new(&scenario, cfg, 9, 2).unwrap();
+        for _ in 0..2 {
+            r.step_on(exec, |_| {}).unwrap();
+        }
+        serde_json::to_string(&r.learned_state()).unwrap()
+    };
+    let threads = run_on(common::tiny(), &Threads(2));
+    assert!(
+        threads == run_on(common::tiny(), &OverTheWire(1)),
+        "1 worker differs"
+    );
+    assert!(
+        threads == run_on(common::tiny(), &OverTheWire(3)),
+        "3 workers differ"
+    );
+    let mut options = common::tiny();
+    options.islands.partners = true;
+    options.ppo.memory = policies::MemoryFeature::ALL.to_vec();
+    assert!(
+        run_on(options.clone(), &Threads(1)) == run_on(options, &OverTheWire(2)),
+        "with partners and memory"
+    );
+
+    let mut ctx = WorkContext::new(&scenario, &common::tiny());
+    ctx.version = "0.0.1+work0".into();
+    match WorkContext::from_bytes(&ctx.to_bytes()) {
+        Err(e @ WorkError::Version { .. }) => assert!(e.to_string().contains("0.0.1+work0"), "{e}"),
+        other => panic!("another version's work was taken: {other:?}"),
+    }
+}

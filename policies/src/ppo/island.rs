@@ -19,7 +19,7 @@ pub fn island_team(scenario: &Scenario, s: Species) -> TeamSpec {
 /// Fixed teammates on an island: the other species of a team, driven by frozen policies, so a
 /// species can learn in the world its team will make (beyond the paper, whose islands hold one
 /// species alone).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Partners {
     pub policies: Vec<Policy>,
     /// For each species, the policy index of each slot, in agent order. The trained species'

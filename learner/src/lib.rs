@@ -68,7 +68,7 @@ pub use config::TrainConfig;
 pub use descriptor::{FEATURES, island_rollout};
 pub use error::{Error, Result};
 pub use island::{Emitter, FIRST_EVAL_SEED, Island};
-pub use mainland::{KeptTeam, TeamSnapshot, evolve, evolve_on, fixed_counts, species_fitness};
+pub use mainland::{KeptTeam, TeamSnapshot, evolve_on, fixed_counts, species_fitness};
 pub use mcaa::{
     CHECKPOINT_VERSION, EXPORT_SEED, FAULT_CHECKPOINT, Mcaa, Metrics, Phase, TrainError,
 };

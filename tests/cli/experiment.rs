@@ -8,28 +8,31 @@ use std::path::Path;
 use crate::common::{mcaa, temp_dir};
 use crate::train::TINY;
 
-fn run(dir: &Path, experiment: &str, extra: &[&str]) -> String {
+/// `mcaa experiment EXPERIMENT` at the tiny budget into `dir/exp`, two seeds, with `extra`.
+fn experiment(dir: &Path, experiment: &str, extra: &[&str]) -> std::process::Output {
     let config = dir.join("tiny.toml");
     std::fs::write(&config, TINY).unwrap();
     let out = dir.join("exp");
-    let mut args = vec![
-        "experiment",
-        experiment,
-        "--seeds",
-        "2",
-        "--config",
-        config.to_str().unwrap(),
-        "--episodes",
-        "4",
-        "--threads",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let mut args = vec!["experiment", experiment, "--seeds", "2"];
+    args.extend(["--config", config.to_str().unwrap(), "--episodes", "4"]);
+    args.extend(["--threads", "1", "--out", out.to_str().unwrap()]);
     args.extend_from_slice(extra);
-    let o = mcaa(&args);
+    mcaa(&args)
+}
+
+/// [`experiment`], which must succeed: its stderr.
+fn run(dir: &Path, name: &str, extra: &[&str]) -> String {
+    let o = experiment(dir, name, extra);
     let stderr = String::from_utf8_lossy(&o.stderr).to_string();
     assert!(o.status.success(), "{stderr}");
+    stderr
+}
+
+/// [`experiment`], which must fail: its stderr.
+fn refused(dir: &Path, name: &str, extra: &[&str]) -> String {
+    let o = experiment(dir, name, extra);
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!o.status.success(), "{stderr}");
     stderr
 }
 
@@ -342,31 +345,7 @@ fn three_shards_merged_equal_the_unsharded_experiment() {
     assert!(!stderr.contains("[2/4]"), "{stderr}");
     assert!(!sharded.join("exp/summary.md").exists());
     // Merging before shards 1 and 2 ran names what is missing.
-    let config = sharded.join("tiny.toml");
-    let out = sharded.join("exp");
-    let merge_args = |extra: &[&str]| {
-        let mut a = vec![
-            "experiment",
-            "loose",
-            "--seeds",
-            "2",
-            "--config",
-            config.to_str().unwrap(),
-            "--episodes",
-            "4",
-            "--threads",
-            "1",
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        a.extend_from_slice(&methods);
-        a.extend_from_slice(extra);
-        a.into_iter().map(String::from).collect::<Vec<_>>()
-    };
-    let args = merge_args(&["--merge"]);
-    let o = mcaa(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "{err}");
+    let err = refused(&sharded, "loose", &with(&["--merge"]));
     assert!(
         err.contains("2 of the runs have not finished") && err.contains("mcaa-s1"),
         "{err}"
@@ -380,31 +359,15 @@ fn three_shards_merged_equal_the_unsharded_experiment() {
 
     // merl-mu in a shard needs every mcaa run: here seed 1's has not run.
     let early = temp_dir("experiment-shard-merl");
-    let config = early.join("tiny.toml");
-    std::fs::write(&config, crate::train::TINY).unwrap();
-    let out = early.join("exp");
-    let o = mcaa(&[
-        "experiment",
-        "loose",
-        "--seeds",
-        "2",
-        "--config",
-        config.to_str().unwrap(),
-        "--episodes",
-        "4",
-        "--threads",
-        "1",
-        "--out",
-        out.to_str().unwrap(),
+    let merl = [
         "--iterations",
         "1",
         "--methods",
         "mcaa,merl-mu",
         "--shard",
         "2/3",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "{err}");
+    ];
+    let err = refused(&early, "loose", &merl);
     assert!(err.contains("mcaa-s0 has not finished"), "{err}");
     let o = mcaa(&[
         "experiment",

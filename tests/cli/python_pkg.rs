@@ -62,6 +62,13 @@ pub fn python_with_package() -> Command {
     c
 }
 
+/// The suite's tiny training config, as a file in `dir`.
+fn tiny_config(dir: &Path) -> PathBuf {
+    let path = dir.join("tiny.toml");
+    std::fs::write(&path, crate::train::TINY).unwrap();
+    path
+}
+
 fn script(name: &str) -> String {
     format!("{}/tests/python/{name}", env!("CARGO_MANIFEST_DIR"))
 }
@@ -100,29 +107,26 @@ fn a_random_episode_from_python_equals_simulate_on_the_same_seed() {
     let dir = common::temp_dir("python-random");
     for (scenario, stage, seed) in [("loose", 1, 77), ("tight-3", 1, 5000001), ("adapt", 2, 9)] {
         let dump = dir.join(format!("{scenario}-{stage}.jsonl"));
-        let stage_text = stage.to_string();
-        let seed_text = seed.to_string();
-        let out = common::mcaa(&[
-            "simulate",
-            "--scenario",
-            scenario,
-            "--stage",
-            &stage_text,
+        let (stage_text, seed_text) = (stage.to_string(), seed.to_string());
+        // simulate's random team on the episode: its report, every state written to `dump`.
+        let mut args = vec!["simulate", "--scenario", scenario, "--stage", &stage_text];
+        args.extend([
             "--policy",
             "random",
             "--episodes",
             "1",
             "--seed",
             &seed_text,
-            "--dump",
-            dump.to_str().unwrap(),
             "--json",
         ]);
+        args.extend(["--dump", dump.to_str().unwrap()]);
+        let out = common::mcaa(&args);
         assert!(
             out.status.success(),
             "{}",
             String::from_utf8_lossy(&out.stderr)
         );
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let mut c = python_with_package();
         c.arg(script("mcaa_random_episode.py"))
             .args([scenario, &stage_text, &seed_text])
@@ -132,24 +136,6 @@ fn a_random_episode_from_python_equals_simulate_on_the_same_seed() {
         // Every state of the episode, T = 60 steps; random rovers run dry.
         assert_eq!(v["states"], 61, "{line}");
         assert!(v["terminated"].as_u64().unwrap() > 0, "{line}");
-        let report: serde_json::Value = serde_json::from_slice(
-            &common::mcaa(&[
-                "simulate",
-                "--scenario",
-                scenario,
-                "--stage",
-                &stage_text,
-                "--policy",
-                "random",
-                "--episodes",
-                "1",
-                "--seed",
-                &seed_text,
-                "--json",
-            ])
-            .stdout,
-        )
-        .unwrap();
         assert_eq!(
             v["team_fitness"], report["team_fitness"]["mean"],
             "{scenario}"
@@ -164,6 +150,7 @@ fn the_learner_and_a_bundle_from_python_equal_the_rust_paths() {
     c.arg(script("mcaa_bundle_learner.py"))
         .arg(env!("CARGO_BIN_EXE_mcaa"))
         .arg(&dir)
+        .arg(tiny_config(&dir))
         .env("RAYON_NUM_THREADS", "1");
     let line = run(c);
     let v: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
@@ -185,6 +172,7 @@ fn the_learner_on_ray_equals_the_threaded_run_with_a_worker_killed_too() {
         .env("RAYON_NUM_THREADS", "1")
         .arg(script("mcaa_ray.py"))
         .arg(&dir)
+        .arg(tiny_config(&dir))
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);

@@ -1,6 +1,6 @@
 """The learner and a bundle from Python, against the Rust code's own paths.
 
-Usage: mcaa_bundle_learner.py MCAA_BINARY WORKDIR
+Usage: mcaa_bundle_learner.py MCAA_BINARY WORKDIR CONFIG
 
 - `mcaa.Mcaa` on 1 and on 2 threads gives the same checkpoint bytes; a run saved, loaded and
   stepped equals the run stepped on (resume).
@@ -20,29 +20,13 @@ import numpy as np
 import mcaa
 import mcaa.env
 
-binary, work = sys.argv[1], sys.argv[2]
+binary, work, config_path = sys.argv[1], sys.argv[2], sys.argv[3]
 os.makedirs(work, exist_ok=True)
-config = """
-[islands]
-population = 4
-qd_iterations = 2
-ppo_updates = 1
-eval_episodes = 1
-max_archive = 8
-
-[mainland]
-teams = 8
-team_size = 10
-generations = 3
-eval_episodes = 2
-
-[ppo]
-envs = 1
-epochs = 2
-minibatch = 128
-hidden = [16, 16]
-memory = ["clock", "last-action", "previous-sensors", "trail", "locate", "reach"]
-"""
+# The suite's tiny training config (tests/cli/train.rs), its last table [ppo], and every
+# memory feature on top.
+config = open(config_path).read() + (
+    '\nmemory = ["clock", "last-action", "previous-sensors", "trail", "locate", "reach"]\n'
+)
 
 # Threads change nothing; a checkpoint resumed goes on as the run would have.
 one = mcaa.Mcaa("loose", config, seed=3, threads=1)

@@ -1,6 +1,6 @@
 """The learner's work on Ray, against the threaded run.
 
-Usage: mcaa_ray.py WORKDIR
+Usage: mcaa_ray.py WORKDIR CONFIG
 
 A 2-step training run on threads is the reference. The same run with its work items on Ray must
 give the same checkpoint bit for bit (`checkpoint_bytes(wall_clock=False)`): 1 worker; 2 and 3
@@ -30,26 +30,7 @@ import mcaa.ray  # noqa: E402
 
 work = sys.argv[1]
 os.makedirs(work, exist_ok=True)
-CONFIG = """
-[islands]
-population = 4
-qd_iterations = 2
-ppo_updates = 1
-eval_episodes = 1
-max_archive = 8
-
-[mainland]
-teams = 8
-team_size = 10
-generations = 3
-eval_episodes = 2
-
-[ppo]
-envs = 1
-epochs = 2
-minibatch = 128
-hidden = [16, 16]
-"""
+CONFIG = open(sys.argv[2]).read()  # the suite's tiny training config (tests/cli/train.rs)
 STEPS = 2
 
 

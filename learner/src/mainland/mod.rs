@@ -11,7 +11,7 @@ pub use evaluate::{seed_difficulty, species_fitness};
 
 use crate::config::{Ranking, SpeciesFitness, TrainConfig};
 use crate::parallel::par_map;
-use crate::work::{Executor, Threads, WorkError};
+use crate::work::{Executor, WorkError};
 use breed::{Assembled, assemble, compact, next_generation, refine};
 use env_sim::{PerSpecies, Scenario, Species, TeamSpec};
 pub(crate) use evaluate::evaluate_slice as score_teams;
@@ -149,35 +149,9 @@ fn spec_of(team: &Team) -> TeamSpec {
 
 /// One ecological step of the mainland: the kept elites and teams sampled from mu (or of the
 /// fixed composition) and the islands' populations, evolved for G generations; a mutated child
-/// slot takes one of `migrants` with probability `mainland.island_migration`.
-#[allow(clippy::too_many_arguments)]
-pub fn evolve(
-    scenario: &Scenario,
-    populations: &PerSpecies<Vec<Policy>>,
-    migrants: &PerSpecies<Vec<Policy>>,
-    kept: Vec<KeptTeam>,
-    mu: &[f64],
-    cfg: &TrainConfig,
-    noise: &mut Noise,
-    seed: &mut u64,
-    threads: usize,
-) -> MainlandOutcome {
-    evolve_on(
-        scenario,
-        populations,
-        migrants,
-        kept,
-        mu,
-        cfg,
-        noise,
-        seed,
-        &Threads(threads),
-    )
-    .expect("threads run every item")
-}
-
-/// [`evolve`], every generation's team evaluations run by `exec` (a run's result is the same
-/// for any executor).
+/// slot takes one of `migrants` with probability `mainland.island_migration`. Each
+/// generation's team evaluations run on `exec` (`Threads(n)` for this process's threads); the
+/// result is the same for any executor.
 #[allow(clippy::too_many_arguments)]
 pub fn evolve_on(
     scenario: &Scenario,

@@ -5,7 +5,7 @@
 use crate::common;
 
 use env_sim::{PerSpecies, Scenario, Species};
-use learner::{KeptTeam, TeamSnapshot, evolve};
+use learner::{KeptTeam, TeamSnapshot, Threads, evolve_on};
 use policies::PolicySpec;
 use policies::{Noise, Policy};
 
@@ -27,7 +27,7 @@ fn the_papers_mainland_rescored_on_the_last_generations_seeds_gives_its_figure()
     cfg.mainland.export_candidates = cfg.mainland.teams;
     let pops = populations(&scenario, 3, &cfg.ppo.hidden);
     let mut seed = 1000;
-    let out = evolve(
+    let out = evolve_on(
         &scenario,
         &pops,
         &pops,
@@ -36,8 +36,9 @@ fn the_papers_mainland_rescored_on_the_last_generations_seeds_gives_its_figure()
         &cfg,
         &mut Noise::new(4),
         &mut seed,
-        2,
-    );
+        &Threads(2),
+    )
+    .unwrap();
     let m = &cfg.mainland;
     assert_eq!(
         seed,
@@ -102,7 +103,7 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
     let cfg = common::tiny();
     let pops = populations(&scenario, 3, &cfg.ppo.hidden);
     let (mut noise, mut seed) = (Noise::new(8), 500);
-    let first = evolve(
+    let first = evolve_on(
         &scenario,
         &pops,
         &pops,
@@ -111,8 +112,9 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
         &cfg,
         &mut noise,
         &mut seed,
-        1,
-    );
+        &Threads(1),
+    )
+    .unwrap();
     let m = &cfg.mainland;
     let n_elite = (m.elite_fraction * m.teams as f32).round() as usize;
     assert_eq!(first.kept.len(), n_elite);
@@ -147,7 +149,7 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
         k.score.episodes = 1;
     }
     let step_seed = seed;
-    let second = evolve(
+    let second = evolve_on(
         &scenario,
         &pops,
         &pops,
@@ -156,8 +158,9 @@ fn elites_survive_an_ecological_step_and_accumulate_their_episodes() {
         &cfg,
         &mut noise,
         &mut seed,
-        1,
-    );
+        &Threads(1),
+    )
+    .unwrap();
     assert_eq!(second.kept.len(), n_elite);
     for k in &second.kept {
         assert!(
@@ -181,7 +184,7 @@ fn teams_are_drawn_from_mu() {
     let scenario = Scenario::load("loose").unwrap();
     let cfg = common::tiny();
     let pops = populations(&scenario, 2, &cfg.ppo.hidden);
-    let out = evolve(
+    let out = evolve_on(
         &scenario,
         &pops,
         &pops,
@@ -190,8 +193,9 @@ fn teams_are_drawn_from_mu() {
         &cfg,
         &mut Noise::new(5),
         &mut 7,
-        1,
-    );
+        &Threads(1),
+    )
+    .unwrap();
     let team = out.candidates[0].team();
     assert_eq!(
         (
@@ -215,7 +219,7 @@ fn the_mainland_is_the_same_on_any_number_of_threads() {
     let pops = populations(&scenario, 3, &cfg.ppo.hidden);
     let run = |threads| {
         let mut seed = 40;
-        let out = evolve(
+        let out = evolve_on(
             &scenario,
             &pops,
             &pops,
@@ -224,8 +228,9 @@ fn the_mainland_is_the_same_on_any_number_of_threads() {
             &cfg,
             &mut Noise::new(3),
             &mut seed,
-            threads,
-        );
+            &Threads(threads),
+        )
+        .unwrap();
         (
             out.generation_best,
             out.candidates,

@@ -34,11 +34,6 @@ pub fn tiny() -> TrainConfig {
 
 /// A step's metrics with the wall-clock fields zeroed: what two runs of the same seed share.
 pub fn without_clock(mut m: Metrics) -> Metrics {
-    m.island_seconds = 0.0;
-    m.mainland_seconds = 0.0;
-    m.refine_seconds = 0.0;
-    m.pca_seconds = 0.0;
-    m.step_seconds = 0.0;
-    m.seconds = 0.0;
+    m.zero_wall_clock();
     m
 }

@@ -21,11 +21,14 @@ for name in mcaa.presets():
             low, high = batch.action_bounds(species)
             assert np.array_equal(env.action_space(agent).low, np.array(low, np.float32))
             assert np.array_equal(env.action_space(agent).high, np.array(high, np.float32))
-        # Sampled actions to the end: the episode lasts T steps, then no agent is left.
-        env.reset(seed=3)
+        # Sampled actions to the end: every observation in its space (float32, non-negative,
+        # its size), the episode T steps at most, then no agent left.
+        obs, _ = env.reset(seed=3)
         steps = 0
         while env.agents:
-            env.step({a: env.action_space(a).sample() for a in env.agents})
+            for a, o in obs.items():
+                assert env.observation_space(a).contains(o), (name, a, o.dtype, o.shape)
+            obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
             steps += 1
         assert steps <= env.num_steps, (name, steps)
         print(f"{name} {stage} passed")

@@ -21,10 +21,13 @@ pub fn launch_loose(bundle: &std::path::Path) -> Command {
     cmd
 }
 
-/// An empty folder for one test (named by the test's tag and the process, so tests and
-/// concurrent runs never share one).
+/// An empty folder for one call (named by the test's tag, the process and a count of calls,
+/// so neither two tests, nor two calls of one helper from concurrent tests, nor concurrent runs
+/// ever share one).
 pub fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mcaa-cli-{tag}-{}", std::process::id()));
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = std::env::temp_dir().join(format!("mcaa-cli-{tag}-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d

@@ -16,8 +16,13 @@ use std::process::Command;
 pub const PACKAGES: &[&str] = &["numpy==2.4.6", "pettingzoo==1.28.0", "gymnasium==1.4.0"];
 
 /// The package, as the test binary's build made it, in a fresh directory: its path to put on
-/// PYTHONPATH.
+/// PYTHONPATH. Assembled once per test process: concurrent tests share the one copy.
 pub fn package() -> PathBuf {
+    static PACKAGE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    PACKAGE.get_or_init(assemble_package).clone()
+}
+
+fn assemble_package() -> PathBuf {
     let bin_dir = Path::new(env!("CARGO_BIN_EXE_mcaa")).parent().unwrap();
     let lib = bin_dir.join("lib_mcaa.so");
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("python");

@@ -31,14 +31,28 @@ fn ctx(domain: u16) -> ros2_client::Context {
     .unwrap()
 }
 
-/// Steps per second over `episodes` episodes after one warm-up episode.
+/// Steps per second over `episodes` episodes after one warm-up episode. Panics unless every
+/// active agent answered every state: a team that went quiet would make the steps fast and the figure
+/// a lie.
 fn steps_per_second(sim: &mut SimulatorNode, episodes: u64, stop: &Arc<AtomicBool>) -> f64 {
     sim.run_episode(0, stop, |_| {}).unwrap();
+    let (mut answered, mut asked) = (0usize, 0usize);
     let start = Instant::now();
     for e in 1..=episodes {
-        sim.run_episode(e, stop, |_| {}).unwrap();
+        sim.run_episode(e, stop, |p| {
+            // The agents the simulator waited for (an agent run dry is inactive).
+            if p.batch.t() > 0 {
+                for (a, &acting) in p.frame.actions.iter().zip(p.acting) {
+                    asked += usize::from(acting);
+                    answered += usize::from(acting && a.is_some());
+                }
+            }
+        })
+        .unwrap();
     }
-    (episodes * 60) as f64 / start.elapsed().as_secs_f64()
+    let rate = (episodes * 60) as f64 / start.elapsed().as_secs_f64();
+    assert_eq!(answered, asked, "{} of {asked} actions missing", asked - answered);
+    rate
 }
 
 fn main() {
@@ -59,18 +73,24 @@ fn main() {
     let team = b.team();
     println!("team of {} (loose), loopback DDS", team.total());
 
-    // The team host: every slot its own node, on a thread of this process.
-    if part("host") {
+    // The team host: every slot its own node, on a thread of this process; first on the
+    // simulator's participant (one a process, as rcl makes one a context, and as `launch
+    // --agents in-process` runs), then on a participant of its own (as the team host process of
+    // `launch --agents host` has, here without the process boundary).
+    for (label, shared) in [("team host, one participant", true), ("team host, two participants", false)] {
+        if !part("host") {
+            break;
+        }
         let stop = Arc::new(AtomicBool::new(false));
         let host_domain = domain::lease();
-        let mut host = AgentHost::new(&ctx(host_domain.id()), &b, &[]).unwrap();
+        let sim_ctx = ctx(host_domain.id());
+        let host_ctx = if shared { sim_ctx.clone() } else { ctx(host_domain.id()) };
+        let mut host = AgentHost::new(&host_ctx, &b, &[]).unwrap();
         let s = stop.clone();
         let t = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));
-        let mut sim =
-            SimulatorNode::new(&ctx(host_domain.id()), &scenario, team, Lockstep::default())
-                .unwrap();
+        let mut sim = SimulatorNode::new(&sim_ctx, &scenario, team, Lockstep::default()).unwrap();
         let host_rate = steps_per_second(&mut sim, episodes, &stop);
-        println!("team host:          {host_rate:8.0} steps/s");
+        println!("{label:<30}{host_rate:8.0} steps/s");
         stop.store(true, Ordering::Relaxed);
         t.join().unwrap().unwrap();
         drop(sim);
@@ -105,7 +125,7 @@ fn main() {
             })
             .collect();
         let rate = steps_per_second(&mut sim, episodes, &stop);
-        println!("process per agent:  {rate:8.0} steps/s");
+        println!("{:<30}{rate:8.0} steps/s", "process per agent");
         for ch in &mut children {
             let _ = ch.kill();
             let _ = ch.wait();

@@ -202,10 +202,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
     println!(
         "\ndeployed over ROS 2 ({}): team fitness {:.1} on seed {UNSEEN_SEED}, the bag re-scored \
          to the same figure",
-        match args.agents {
-            AgentsMode::Process => "a process per agent",
-            AgentsMode::Host => "one team host",
-        },
+        args.agents.describe(),
         deployed.team_fitness.mean
     );
     println!(

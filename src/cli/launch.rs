@@ -1,25 +1,29 @@
 //! `mcaa launch`: a team over DDS on this machine, as a ROS 2 user runs one: the simulator node
-//! in this process, the agents as child processes (one per slot, or the team host), the
-//! episodes played in lockstep and scored as `simulate` scores them. Every process it started is
-//! stopped when it ends: on success, on error and on Ctrl-C.
+//! in this process, the agents as child processes (one per slot, or the team host) or as nodes
+//! of this process (`--agents in-process`), the episodes played in lockstep and scored as
+//! `simulate` scores them. Every process it started is stopped when it ends: on success, on
+//! error and on Ctrl-C.
 
 use super::simulate::{DumpLine, PolicyKind, Report};
 use super::stats::MeanStd;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use env_sim::episode_seed;
-use nodes::{DdsSettings, Lockstep, SimulatorNode};
+use nodes::{AgentHost, AgentSetup, AgentTimeouts, DdsSettings, Lockstep, SimulatorNode};
 use policies::TeamBundle;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
 pub struct LaunchArgs {
     #[command(flatten)]
     pub run: RunArgs,
-    /// One agent process per slot, or one process hosting every slot as its own node.
+    /// One agent process per slot, one process hosting every slot as its own node, or every
+    /// slot a node of this process, on the simulator's participant.
     #[arg(long, value_enum, default_value_t = AgentsMode::Process)]
     pub agents: AgentsMode,
     /// A slot served by an agent outside this command (an rclpy node, a robot): not started
@@ -139,8 +143,77 @@ fn write_next_episode(path: &std::path::Path, next: u32) -> Result<()> {
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 pub enum AgentsMode {
+    /// A child process per slot.
     Process,
+    /// One child process (the team host) serving every slot, each its own node.
     Host,
+    /// Every slot a node of this process, beside the simulator's: one DDS participant for the
+    /// process, as rcl makes one a context, so the samples between them go through the
+    /// participant's own cache, never a socket (a composed container, in ROS terms). Peers
+    /// elsewhere see the same nodes and topics.
+    InProcess,
+}
+
+impl AgentsMode {
+    pub fn describe(self) -> &'static str {
+        match self {
+            AgentsMode::Process => "a process per agent",
+            AgentsMode::Host => "team host",
+            AgentsMode::InProcess => "agents in this process",
+        }
+    }
+}
+
+/// The agent nodes served from this process ([`AgentsMode::InProcess`]), on a thread of their
+/// own; dropped, it stops them and waits for them.
+struct InProcessTeam {
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<Result<nodes::AgentExit, nodes::Error>>>,
+}
+
+impl InProcessTeam {
+    fn start(
+        ctx: &ros2_client::Context,
+        run: &RunArgs,
+        slots: &[String],
+        bundle: &TeamBundle,
+    ) -> Result<InProcessTeam> {
+        // Nothing of theirs ends on a timeout: they stop when the run does.
+        let forever = Duration::from_secs(365 * 24 * 3600);
+        let setup = AgentSetup {
+            ros: nodes::RosArgs::default(),
+            bundle_path: run.bundle.display().to_string(),
+            timeouts: AgentTimeouts {
+                start: forever,
+                idle: forever,
+            },
+            managed: false,
+        };
+        let mut host = AgentHost::with_ros(ctx, bundle, slots, &setup)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("mcaa-agents".into())
+            .spawn(move || host.run(&s, setup.timeouts))
+            .context("cannot start the agents' thread")?;
+        Ok(InProcessTeam {
+            stop,
+            thread: Some(thread),
+        })
+    }
+}
+
+impl Drop for InProcessTeam {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            match t.join() {
+                Ok(Ok(_)) => {}
+                Ok(Err(e)) => tracing::warn!("the agents in this process stopped: {e}"),
+                Err(_) => tracing::warn!("the agents' thread panicked"),
+            }
+        }
+    }
 }
 
 /// The child processes; dropped, it asks each to stop (SIGTERM), then kills what is left.
@@ -193,6 +266,7 @@ fn spawn_agents(run: &RunArgs, team: Team<'_>, bundle: &TeamBundle) -> Result<Ch
         AgentsMode::Host if ours.is_empty() => vec![],
         AgentsMode::Host => vec![ours],
         AgentsMode::Process => ours.into_iter().map(|s| vec![s]).collect(),
+        AgentsMode::InProcess => vec![],
     };
     let mut children = Children(Vec::new());
     for slots in groups {
@@ -230,10 +304,7 @@ pub fn run(args: LaunchArgs, ros: nodes::RosArgs) -> Result<()> {
         &format!(
             "bundle {} over DDS ({})",
             args.run.bundle.display(),
-            match args.agents {
-                AgentsMode::Process => "a process per agent",
-                AgentsMode::Host => "team host",
-            }
+            args.agents.describe()
         ),
     )
 }
@@ -335,6 +406,21 @@ fn play_with(
     let _children = match team {
         Some(t) => spawn_agents(args, t, &bundle)?,
         None => Children(Vec::new()),
+    };
+    let _in_process = match team {
+        Some(t) if t.mode == AgentsMode::InProcess => {
+            let ours: Vec<String> = bundle
+                .meta
+                .slots
+                .iter()
+                .map(|s| s.agent_id.clone())
+                .filter(|s| !t.external.contains(s))
+                .collect();
+            (!ours.is_empty())
+                .then(|| InProcessTeam::start(&ctx, args, &ours, &bundle))
+                .transpose()?
+        }
+        _ => None,
     };
     tracing::info!(
         domain = settings.domain_id,

@@ -148,7 +148,7 @@ fn launch_over_dds_equals_simulate_bit_for_bit() {
         String::from_utf8_lossy(&sim.stderr)
     );
     let sim: Value = serde_json::from_slice(&sim.stdout).unwrap();
-    for mode in ["host", "process"] {
+    for mode in ["host", "process", "in-process"] {
         let domain = crate::domain::lease();
         let got = dir.join(format!("{mode}.jsonl"));
         let out = launch(

@@ -10,6 +10,18 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 #[test]
 fn a_team_over_dds_plays_exactly_the_in_process_episode() {
+    play_over_dds_equal_to_in_process(false);
+}
+
+/// The team host's nodes on the simulator's own participant (`launch --agents in-process`): the
+/// samples go through the participant's local delivery, never a socket, and nothing changes.
+#[test]
+fn a_team_on_the_simulators_participant_plays_exactly_the_in_process_episode() {
+    play_over_dds_equal_to_in_process(true);
+}
+
+/// `shared`: the agents' nodes on the simulator's participant, else on one of their own.
+fn play_over_dds_equal_to_in_process(shared: bool) {
     let scenario = Scenario::load("loose").unwrap();
     let team = small_team();
     // Stations that read their slot: each agent node knows its slot only from the bundle.
@@ -33,11 +45,17 @@ fn a_team_over_dds_plays_exactly_the_in_process_episode() {
     let lease = crate::domain::lease();
     let domain = lease.id();
     let stop = Arc::new(AtomicBool::new(false));
-    let mut host = AgentHost::new(&context(domain), &bundle, &[]).unwrap();
+    let sim_ctx = context(domain);
+    let host_ctx = if shared {
+        sim_ctx.clone()
+    } else {
+        context(domain)
+    };
+    let mut host = AgentHost::new(&host_ctx, &bundle, &[]).unwrap();
     let host_stop = stop.clone();
     let agents = std::thread::spawn(move || host.run(&host_stop, AgentTimeouts::default()));
     // A minute per step: a loaded machine answers late, not never; a lost answer still fails.
-    let mut sim = SimulatorNode::new(&context(domain), &scenario, team, patient()).unwrap();
+    let mut sim = SimulatorNode::new(&sim_ctx, &scenario, team, patient()).unwrap();
     for (e, &seed) in seeds.iter().enumerate() {
         let mut got = Vec::new();
         let mut every = EveryActionArrived::default();

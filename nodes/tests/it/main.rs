@@ -7,5 +7,6 @@ mod common;
 mod domain;
 mod faults;
 mod lockstep;
+mod one_participant;
 mod ros;
 mod settings;

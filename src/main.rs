@@ -1,8 +1,7 @@
 //! `mcaa`: train, evaluate and run teams of asymmetric robots.
 
-mod cli;
-
 use clap::{Parser, Subcommand};
+use mcaa::cli;
 
 #[derive(Parser)]
 #[command(

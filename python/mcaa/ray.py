@@ -16,6 +16,10 @@ again by Ray (`max_retries`), with the same result, since nothing else feeds it.
     for _ in range(10):
         run.step(executor=ex)
 
+A whole `mcaa experiment` runs on the cluster too, a Ray task a shard of its runs
+(`mcaa.ray.experiment(["loose", "--seeds", "3", "--minutes", "15", "--out", "runs/exp"])`): the
+same summary, byte for byte, as the command run in one process.
+
 Network: `init_local` starts Ray on 127.0.0.1 with its usage reporting and dashboard off
 (docs/SCALE.md lists what a Ray node listens on and how a cluster user closes it).
 """
@@ -101,3 +105,127 @@ class RayExecutor:
         self.bytes_sent += sum(len(i) for i in items)
         self.bytes_received += sum(len(r) for r in results)
         return results
+
+
+# ---- whole experiments: one Ray task a shard ----------------------------------------------
+
+# `mcaa experiment --methods`'s default, in its order; merl-mu reads the mcaa runs' composition.
+_ALL_METHODS = ["mcaa", "paper", "merl", "merl-mu", "malthusian", "icm"]
+
+
+def _flag(args: list[str], name: str) -> str | None:
+    """The value of `name` in `args` (`--name V` or `--name=V`), the last one given."""
+    value = None
+    for k, a in enumerate(args):
+        if a == name and k + 1 < len(args):
+            value = args[k + 1]
+        elif a.startswith(name + "="):
+            value = a[len(name) + 1 :]
+    return value
+
+
+def _with_flag(args: list[str], name: str, value: str) -> list[str]:
+    """`args` with every `name` taken out and `name value` put at the end."""
+    kept, skip = [], False
+    for a in args:
+        if skip:
+            skip = False
+        elif a == name:
+            skip = True
+        elif not a.startswith(name + "="):
+            kept.append(a)
+    return kept + [name, value]
+
+
+def _read_tree(root: str) -> dict[str, bytes]:
+    files = {}
+    for d, _, names in os.walk(root):
+        for n in names:
+            p = os.path.join(d, n)
+            with open(p, "rb") as f:
+                files[os.path.relpath(p, root)] = f.read()
+    return files
+
+
+def _write_tree(root: str, files: dict[str, bytes]):
+    for rel, data in files.items():
+        p = os.path.join(root, rel)
+        os.makedirs(os.path.dirname(p), exist_ok=True)
+        # Written beside, then renamed: a reader of the tree never sees half a file.
+        tmp = p + ".part"
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, p)
+
+
+@ray.remote(max_retries=3)
+def _run_shard(version: str, args: list[str], shard: str, given: dict, config: bytes | None):
+    # A worker of another mcaa refuses the shard by name.
+    if version != _mcaa.work_version():
+        raise RuntimeError(
+            f"this worker runs mcaa work {_mcaa.work_version()}, the driver {version}: "
+            "install one mcaa version on every node"
+        )
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="mcaa-shard-") as scratch:
+        out = os.path.join(scratch, "out")
+        _write_tree(out, given)
+        args = _with_flag(args, "--out", out)
+        if config is not None:
+            path = os.path.join(scratch, "config.toml")
+            with open(path, "wb") as f:
+                f.write(config)
+            args = _with_flag(args, "--config", path)
+        _mcaa.experiment(args + ["--shard", shard])
+        # Only what this shard wrote or changed goes back.
+        return {k: v for k, v in _read_tree(out).items() if given.get(k) != v}
+
+
+def experiment(args: list[str], shards: int | None = None) -> str:
+    """Runs `mcaa experiment ARGS` on the Ray cluster and returns the summary's path.
+
+    The runs are dealt to `shards` Ray tasks (`--shard i/N`; by default as many as the cluster
+    has CPUs). Each task runs on a scratch directory of its worker's, seeded with what `--out`
+    already holds (so finished runs are kept and cut ones resumed, as the command does), and
+    sends back the files it wrote; the driver puts them in `--out`. merl-mu, which trains on the
+    composition the mcaa runs learnt, goes out once they are all back. Then `--merge` writes the
+    tables, curves and figures here: the same, byte for byte, as the experiment run in one
+    process (the runs are the same runs, each a pure function of its seed). A task whose worker
+    dies is run again by Ray from the same inputs. `--config` is read here and sent along, so no
+    node needs the driver's files.
+    """
+    args = [str(a) for a in args]
+    out = _flag(args, "--out")
+    if out is None:
+        raise ValueError("experiment: give --out DIR, where the runs and the summary go")
+    n = int(shards or ray.cluster_resources().get("CPU", 1))
+    if n < 1:
+        raise ValueError(f"experiment: shards must be at least 1, not {n}")
+    config_path = _flag(args, "--config")
+    config = None
+    if config_path is not None:
+        with open(config_path, "rb") as f:
+            config = f.read()
+    methods = (_flag(args, "--methods") or ",".join(_ALL_METHODS)).split(",")
+    if "merl-mu" in methods and "mcaa" not in methods:
+        raise ValueError("--methods: merl-mu runs with the composition mcaa learns; add mcaa")
+    # merl-mu's shards go out once every mcaa run is back (the mcaa runs, finished, are kept).
+    phases = [[m for m in methods if m != "merl-mu"]]
+    if "merl-mu" in methods:
+        phases.append(["mcaa", "merl-mu"])
+    version = _mcaa.work_version()
+    for phase in phases:
+        if not phase:
+            continue
+        given = _read_tree(out) if os.path.isdir(out) else {}
+        given_ref = ray.put(given)
+        phase_args = _with_flag(args, "--methods", ",".join(phase))
+        refs = [
+            _run_shard.remote(version, phase_args, f"{i}/{n}", given_ref, config)
+            for i in range(n)
+        ]
+        for files in ray.get(refs):
+            _write_tree(out, files)
+    _mcaa.experiment(args + ["--merge"])
+    return os.path.join(out, "summary.md")

@@ -238,6 +238,15 @@ pub fn work_version() -> &'static str {
     learner::WORK_VERSION
 }
 
+/// `mcaa experiment ARGS...` (the arguments after `experiment`), run in this process with the
+/// command's own code: the same checks, runs, files and summary. `mcaa.ray.experiment` runs its
+/// shards through it on the workers.
+#[pyfunction]
+pub fn experiment(py: Python<'_>, args: Vec<String>) -> PyResult<()> {
+    py.detach(|| mcaa::experiment(&args))
+        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(format!("{e:#}")))
+}
+
 /// A whole `mcaa train` run into `out`: its checkpoint, metrics, plots and bundle there, to
 /// `iterations` ecological steps in all, or resumed from `out`'s checkpoint (`resume`), as the
 /// command line does it. Returns every step's metrics of this call.

@@ -20,7 +20,7 @@ use pyo3::prelude::*;
 
 pub use batch::{Batch, Script};
 pub use bundle::{Controller, TeamBundle};
-pub use learn::{Mcaa, run_work, train, work_version};
+pub use learn::{Mcaa, experiment, run_work, train, work_version};
 
 /// An error of the Rust side as Python's `ValueError`, its causes joined after the message.
 pub(crate) fn value_error(e: impl std::error::Error) -> PyErr {
@@ -90,6 +90,7 @@ fn _mcaa(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Controller>()?;
     m.add_class::<Mcaa>()?;
     m.add_function(wrap_pyfunction!(train, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment, m)?)?;
     m.add_function(wrap_pyfunction!(run_work, m)?)?;
     m.add_function(wrap_pyfunction!(work_version, m)?)?;
     m.add_function(wrap_pyfunction!(presets, m)?)?;

@@ -208,3 +208,75 @@ fn the_learner_on_ray_equals_the_threaded_run_with_a_worker_killed_too() {
         );
     }
 }
+
+/// `mcaa.ray.experiment`: a whole experiment (mcaa and merl-mu, two seeds) dealt to three Ray
+/// tasks, each in a worker's own scratch directory, equals the command run in one process: the
+/// same summary byte for byte, the same scores run by run. A worker of another version refuses a
+/// shard and a work item by name.
+#[test]
+fn an_experiment_on_ray_equals_the_command_in_one_process() {
+    let dir = common::temp_dir("python-ray-experiment");
+    let config = tiny_config(&dir);
+    let args = [
+        "loose",
+        "--seeds",
+        "2",
+        "--iterations",
+        "1",
+        "--methods",
+        "mcaa,merl-mu",
+        "--episodes",
+        "4",
+        "--threads",
+        "1",
+    ];
+    let whole = dir.join("whole");
+    let o = common::mcaa(
+        &[
+            &["experiment"][..],
+            &args,
+            &["--config", config.to_str().unwrap(), "--out", whole.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let on_ray = dir.join("ray");
+    let py = venv("pyenv-mcaa-ray", "python3", RAY);
+    let out = Command::new(py)
+        .env("PYTHONPATH", package())
+        .env("RAY_USAGE_STATS_ENABLED", "0")
+        .env("RAYON_NUM_THREADS", "1")
+        .arg(script("mcaa_ray_experiment.py"))
+        .arg(&on_ray)
+        .arg(&config)
+        .arg("3")
+        .args(args)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = stdout.lines().last().unwrap_or_default();
+    let v: serde_json::Value = serde_json::from_str(line).unwrap();
+    let read = |p: PathBuf| std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert_eq!(read(on_ray.join("summary.md")), read(whole.join("summary.md")));
+    for run in ["mcaa-s0", "mcaa-s1", "merl-mu-s0", "merl-mu-s1"] {
+        let eval = |root: &Path| {
+            let mut e: serde_json::Value =
+                serde_json::from_str(&read(root.join("loose").join(run).join("eval.json"))).unwrap();
+            // The one field no seed fixes: the run's wall-clock time.
+            e.as_object_mut().unwrap().remove("seconds");
+            e
+        };
+        assert_eq!(eval(&on_ray), eval(&whole), "{run}");
+    }
+    let ours = v["version"].as_str().unwrap();
+    for refusal in v["refusals"].as_array().unwrap() {
+        let r = refusal.as_str().unwrap_or_else(|| panic!("another version's work was run: {line}"));
+        assert!(r.contains("0.0.1+work0") && r.contains(ours), "{r}");
+    }
+}

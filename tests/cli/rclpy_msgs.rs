@@ -695,8 +695,10 @@ fn rclpy_starts_stops_and_resets_episodes_through_the_simulators_services() {
     assert_eq!(seen["stop"]["success"], true);
     assert_eq!(seen["stop"]["episode"], 0);
     let stopped_at = seen["stop"]["steps"].as_u64().unwrap();
+    // The probe asked once it had seen states 0 to 19; on a busy machine the request can come
+    // while the simulator still waits for the answers to state 19, which then is the last.
     assert!(
-        (20..60).contains(&stopped_at),
+        (19..60).contains(&stopped_at),
         "stopped at state {stopped_at}"
     );
     assert_eq!(seen["stop_again"]["success"], false);

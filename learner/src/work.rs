@@ -46,7 +46,39 @@ impl WorkContext {
 
     /// The context as bytes (JSON, floats round-tripped exactly).
     pub fn to_bytes(&self) -> Vec<u8> {
-        serde_json::to_vec(self).expect("a context serialises")
+        self.wire(&self.pool)
+    }
+
+    /// The context without its pool, and the pool's policies each as bytes of its own: what an
+    /// executor that keeps policies by content (one copy of each, however many generations use
+    /// it) sends. [`run_pooled_bytes`] puts them together again.
+    pub fn to_split_bytes(&self) -> (Vec<u8>, Vec<Vec<u8>>) {
+        let pool = self
+            .pool
+            .iter()
+            .map(|p| serde_json::to_vec(p).expect("a policy serialises"))
+            .collect();
+        (self.wire(&[]), pool)
+    }
+
+    fn wire(&self, pool: &[Policy]) -> Vec<u8> {
+        /// The context's fields, borrowed: the pool can be left out without a copy.
+        #[derive(Serialize)]
+        struct Wire<'a> {
+            version: &'a str,
+            scenario: &'a Scenario,
+            cfg: &'a TrainConfig,
+            partners: &'a Option<Partners>,
+            pool: &'a [Policy],
+        }
+        serde_json::to_vec(&Wire {
+            version: &self.version,
+            scenario: &self.scenario,
+            cfg: &self.cfg,
+            partners: &self.partners,
+            pool,
+        })
+        .expect("a context serialises")
     }
 
     /// A context from bytes, refusing another version's.
@@ -142,19 +174,31 @@ impl WorkResult {
 /// A worker runs many items of one context in a row, so the last contexts it decoded are kept,
 /// by their bytes' hash, and decoded once.
 pub fn run_bytes(context: &[u8], item: &[u8]) -> Result<Vec<u8>, WorkError> {
-    let ctx = decoded(context)?;
+    run_pooled_bytes(context, &[], item)
+}
+
+/// [`run_bytes`] for a context sent without its pool ([`WorkContext::to_split_bytes`]): the
+/// pool's policies given apart, each as its bytes, in the pool's order.
+pub fn run_pooled_bytes(
+    context: &[u8],
+    pool: &[&[u8]],
+    item: &[u8],
+) -> Result<Vec<u8>, WorkError> {
+    let ctx = decoded(context, pool)?;
     Ok(WorkItem::from_bytes(item)?.run(&ctx).to_bytes())
 }
 
-/// The context of `bytes`, from the process's cache of the last few, or decoded.
-fn decoded(bytes: &[u8]) -> Result<std::sync::Arc<WorkContext>, WorkError> {
+/// The context of `bytes` (its pool `pool`'s policies when given apart), from the process's
+/// cache of the last few, or decoded.
+fn decoded(bytes: &[u8], pool: &[&[u8]]) -> Result<std::sync::Arc<WorkContext>, WorkError> {
     use std::hash::{Hash, Hasher};
     use std::sync::{Arc, Mutex};
     /// (hash, length, context), newest last: a step's islands context and a generation's.
     static CACHE: Mutex<Vec<(u64, usize, Arc<WorkContext>)>> = Mutex::new(Vec::new());
     let mut h = std::collections::hash_map::DefaultHasher::new();
     bytes.hash(&mut h);
-    let key = (h.finish(), bytes.len());
+    pool.hash(&mut h);
+    let key = (h.finish(), bytes.len() + pool.iter().map(|p| p.len()).sum::<usize>());
     if let Some((_, _, ctx)) = CACHE
         .lock()
         .unwrap_or_else(|e| e.into_inner())
@@ -163,7 +207,19 @@ fn decoded(bytes: &[u8]) -> Result<std::sync::Arc<WorkContext>, WorkError> {
     {
         return Ok(ctx.clone());
     }
-    let ctx = Arc::new(WorkContext::from_bytes(bytes)?);
+    let mut ctx = WorkContext::from_bytes(bytes)?;
+    if !pool.is_empty() {
+        if !ctx.pool.is_empty() {
+            return Err(WorkError::Executor(
+                "a context with a pool, and a pool given apart".into(),
+            ));
+        }
+        ctx.pool = pool
+            .iter()
+            .map(|p| serde_json::from_slice(p).map_err(WorkError::Decode))
+            .collect::<Result<_, _>>()?;
+    }
+    let ctx = Arc::new(ctx);
     let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
     if cache.len() >= 2 {
         cache.remove(0);
@@ -208,16 +264,18 @@ impl Executor for Threads {
 }
 
 /// Threads, but every context, item and result through its bytes, as a remote executor sends
-/// them: a run on it equals the run on [`Threads`] only if nothing is lost on the way.
+/// them (the pool's policies apart from the context, as one that keeps policies by content
+/// does): a run on it equals the run on [`Threads`] only if nothing is lost on the way.
 #[derive(Clone, Copy, Debug)]
 pub struct OverTheWire(pub usize);
 
 impl Executor for OverTheWire {
     fn run(&self, ctx: &WorkContext, items: Vec<WorkItem>) -> Result<Vec<WorkResult>, WorkError> {
-        let context = ctx.to_bytes();
+        let (context, pool) = ctx.to_split_bytes();
+        let pool: Vec<&[u8]> = pool.iter().map(Vec::as_slice).collect();
         let sent: Vec<Vec<u8>> = items.iter().map(WorkItem::to_bytes).collect();
         par_map(self.0, sent, |item| {
-            run_bytes(&context, &item).and_then(|r| WorkResult::from_bytes(&r))
+            run_pooled_bytes(&context, &pool, &item).and_then(|r| WorkResult::from_bytes(&r))
         })
         .into_iter()
         .collect()

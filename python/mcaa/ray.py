@@ -45,8 +45,29 @@ def init_local(num_cpus: int | None = None, **kwargs):
     )
 
 
+# This worker's copies of the policies it was sent, by content hash: a policy a later
+# generation's pool holds again is not fetched again.
+_POLICIES: dict[str, bytes] = {}
+
+
+def _pool(pool: list) -> list[bytes]:
+    """The pool's policies from (hash, object ref) pairs: those this worker lacks fetched from
+    the object store, the rest from its own copies."""
+    missing = [(h, r) for h, r in pool if h not in _POLICIES]
+    if missing:
+        for (h, _), data in zip(missing, ray.get([r for _, r in missing])):
+            _POLICIES[h] = data
+    policies = [_POLICIES[h] for h, _ in pool]
+    # Kept: this pool's, and not many more (a pool changes a little each generation).
+    if len(_POLICIES) > 2 * len(pool) + 64:
+        keep = {h for h, _ in pool}
+        for h in [h for h in _POLICIES if h not in keep]:
+            del _POLICIES[h]
+    return policies
+
+
 @ray.remote(max_retries=3)
-def _run_item(version: str, context: bytes, item: bytes) -> bytes:
+def _run_item(version: str, context: bytes, item: bytes, pool: list | None = None) -> bytes:
     # A worker of another mcaa refuses the work by name (as the Rust side refuses a context).
     if version != _mcaa.work_version():
         raise RuntimeError(
@@ -56,7 +77,7 @@ def _run_item(version: str, context: bytes, item: bytes) -> bytes:
     fault = os.environ.get("MCAA_RAY_FAULT")
     if fault:
         _fault(fault)
-    return _mcaa.run_work(context, item)
+    return _mcaa.run_work(context, item, None if pool is None else _pool(pool))
 
 
 def _fault(spec: str):
@@ -78,8 +99,13 @@ class RayExecutor:
     """Runs a step's work items as Ray tasks, results in item order.
 
     `parallelism` is how finely the mainland's evaluations are sliced (no result depends on
-    it); by default the cluster's CPUs.
+    it); by default the cluster's CPUs. The policies of a generation's pool go to the object
+    store each by itself, addressed by its content's hash, once for as long as some pool holds
+    it: most of a generation's pool is the last one's. `bytes_sent` counts what went in.
     """
+
+    # The learner sends contexts without their pool, and the pool's policies apart.
+    takes_pool = True
 
     def __init__(self, parallelism: int | None = None):
         if not ray.is_initialized():
@@ -87,19 +113,34 @@ class RayExecutor:
         self.parallelism = int(parallelism or ray.cluster_resources().get("CPU", 1))
         self._context_hash = None
         self._context_ref = None
+        self._policies = {}  # content hash -> object ref, the policies in the object store
         self.bytes_sent = 0
         self.bytes_received = 0
         self.items = 0
 
-    def run(self, context: bytes, items: list[bytes]) -> list[bytes]:
+    def run(self, context: bytes, items: list[bytes], pool: list[bytes] | None = None):
         digest = hashlib.sha256(context).hexdigest()
         if digest != self._context_hash:
             # Once per batch of work: every item reads the context from the object store.
             self._context_ref = ray.put(context)
             self._context_hash = digest
             self.bytes_sent += len(context)
+        pooled = None
+        if pool:
+            live = {}
+            pooled = []
+            for policy in pool:
+                h = hashlib.sha256(policy).hexdigest()
+                ref = live.get(h) or self._policies.get(h)
+                if ref is None:
+                    ref = ray.put(policy)
+                    self.bytes_sent += len(policy)
+                live[h] = ref
+                pooled.append((h, ref))
+            # A policy no pool holds any more leaves the store with its last reference.
+            self._policies = live
         version = _mcaa.work_version()
-        refs = [_run_item.remote(version, self._context_ref, item) for item in items]
+        refs = [_run_item.remote(version, self._context_ref, item, pooled) for item in items]
         results = ray.get(refs)
         self.items += len(items)
         self.bytes_sent += sum(len(i) for i in items)

@@ -178,7 +178,9 @@ impl Mcaa {
     }
 }
 
-/// A Python object that runs work items: `run(context: bytes, items: list[bytes]) -> list[bytes]`.
+/// A Python object that runs work items: `run(context: bytes, items: list[bytes]) -> list[bytes]`;
+/// with a true `takes_pool`, `run(context, items, pool: list[bytes])`, the context without its
+/// pool and the pool's policies each apart (so that the executor may keep them by content).
 struct PyExecutor {
     executor: Py<PyAny>,
     parallelism: usize,
@@ -190,15 +192,25 @@ impl learner::Executor for PyExecutor {
         ctx: &learner::WorkContext,
         items: Vec<learner::WorkItem>,
     ) -> Result<Vec<learner::WorkResult>, learner::WorkError> {
-        let context = ctx.to_bytes();
         let sent: Vec<Vec<u8>> = items.iter().map(learner::WorkItem::to_bytes).collect();
         let n = sent.len();
         let back: Vec<Vec<u8>> = Python::attach(|py| {
+            let ex = self.executor.bind(py);
             let items: Vec<Bound<'_, PyBytes>> = sent.iter().map(|b| PyBytes::new(py, b)).collect();
-            self.executor
-                .bind(py)
-                .call_method1("run", (PyBytes::new(py, &context), items))?
-                .extract::<Vec<Vec<u8>>>()
+            let takes_pool = ex
+                .getattr("takes_pool")
+                .and_then(|v| v.is_truthy())
+                .unwrap_or(false);
+            if takes_pool {
+                let (context, pool) = ctx.to_split_bytes();
+                let pool: Vec<Bound<'_, PyBytes>> =
+                    pool.iter().map(|b| PyBytes::new(py, b)).collect();
+                ex.call_method1("run", (PyBytes::new(py, &context), items, pool))?
+                    .extract::<Vec<Vec<u8>>>()
+            } else {
+                ex.call_method1("run", (PyBytes::new(py, &ctx.to_bytes()), items))?
+                    .extract::<Vec<Vec<u8>>>()
+            }
         })
         .map_err(|e| learner::WorkError::Executor(e.to_string()))?;
         if back.len() != n {
@@ -218,16 +230,22 @@ impl learner::Executor for PyExecutor {
 }
 
 /// Runs one work item (bytes) under its context (bytes), without the GIL: what a worker of a
-/// remote executor calls. Refuses a context of another mcaa version.
+/// remote executor calls; `pool`, the pool's policies when the context came without them.
+/// Refuses a context of another mcaa version.
 #[pyfunction]
+#[pyo3(signature = (context, item, pool = None))]
 pub fn run_work<'py>(
     py: Python<'py>,
     context: &[u8],
     item: &[u8],
+    pool: Option<Vec<Vec<u8>>>,
 ) -> PyResult<Bound<'py, PyBytes>> {
-    let (context, item) = (context.to_vec(), item.to_vec());
+    let (context, item, pool) = (context.to_vec(), item.to_vec(), pool.unwrap_or_default());
     let out = py
-        .detach(move || learner::work::run_bytes(&context, &item))
+        .detach(move || {
+            let pool: Vec<&[u8]> = pool.iter().map(Vec::as_slice).collect();
+            learner::work::run_pooled_bytes(&context, &pool, &item)
+        })
         .map_err(value_error)?;
     Ok(PyBytes::new(py, &out))
 }

@@ -326,7 +326,7 @@ impl Mcaa {
         let refine_seconds = t.elapsed().as_secs_f64();
 
         let candidates = std::mem::take(&mut out.candidates);
-        let validation = self.validation_phase(&scenario, stage, candidates, threads);
+        let validation = self.validation_phase(&scenario, stage, candidates, exec)?;
         self.choose_export();
         self.iteration += 1;
         let step_seconds = start.elapsed().as_secs_f64();
@@ -516,21 +516,19 @@ impl Mcaa {
         scenario: &Scenario,
         stage: usize,
         candidates: Vec<TeamSnapshot>,
-        threads: usize,
-    ) -> (f64, f64) {
+        exec: &dyn Executor,
+    ) -> Result<(f64, f64), WorkError> {
         // A new stage is a new problem: the exported team is the best of the current stage.
         if self.stage_changed(stage) {
             self.leaders.clear();
             self.best = None;
         }
-        let m = &self.cfg.mainland;
-        let validated: Vec<(TeamSnapshot, (f64, f64))> = candidates
-            .into_iter()
-            .map(|team| {
-                let v = team.evaluate(scenario, m.validation_episodes, VALIDATION_SEED, threads);
-                (team, v)
-            })
-            .collect();
+        let (cfg, m) = (&self.cfg, &self.cfg.mainland);
+        let mut validated: Vec<(TeamSnapshot, (f64, f64))> = Vec::new();
+        for team in candidates {
+            let v = team.evaluate_on(scenario, cfg, m.validation_episodes, VALIDATION_SEED, exec)?;
+            validated.push((team, v));
+        }
         let best = validated[0].1;
         self.partners = Some(validated[0].0.clone());
         for (team, (v, _)) in validated {
@@ -543,7 +541,7 @@ impl Mcaa {
                 continue;
             }
             let (export, export_visited) =
-                team.evaluate(scenario, m.export_episodes, EXPORT_SEED, threads);
+                team.evaluate_on(scenario, cfg, m.export_episodes, EXPORT_SEED, exec)?;
             self.leaders.push(BestTeam {
                 team,
                 validation: v,
@@ -554,7 +552,7 @@ impl Mcaa {
                 .sort_by(|a, b| b.validation.total_cmp(&a.validation));
             self.leaders.truncate(LEADERS);
         }
-        best
+        Ok(best)
     }
 
     /// The team to export: of the leaders, the best on the export episodes (on a tie, the

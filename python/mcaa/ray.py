@@ -101,7 +101,8 @@ class RayExecutor:
     `parallelism` is how finely the mainland's evaluations are sliced (no result depends on
     it); by default the cluster's CPUs. The policies of a generation's pool go to the object
     store each by itself, addressed by its content's hash, once for as long as some pool holds
-    it: most of a generation's pool is the last one's. `bytes_sent` counts what went in.
+    it: most of a generation's pool is the last one's, and a validated team's policies are in
+    it too. `bytes_sent` counts what went in.
     """
 
     # The learner sends contexts without their pool, and the pool's policies apart.
@@ -137,8 +138,14 @@ class RayExecutor:
                     self.bytes_sent += len(policy)
                 live[h] = ref
                 pooled.append((h, ref))
-            # A policy no pool holds any more leaves the store with its last reference.
-            self._policies = live
+            # The newest last; the oldest leave the store with their last reference once the
+            # store holds a few pools' worth (a validated team's policies are the last
+            # generation's, and the next step's generations keep most of them).
+            for h, ref in live.items():
+                self._policies.pop(h, None)
+                self._policies[h] = ref
+            while len(self._policies) > 4 * max(len(live), 64):
+                self._policies.pop(next(iter(self._policies)))
         version = _mcaa.work_version()
         refs = [_run_item.remote(version, self._context_ref, item, pooled) for item in items]
         results = ray.get(refs)

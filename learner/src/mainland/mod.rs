@@ -10,12 +10,11 @@ pub use breed::fixed_counts;
 pub use evaluate::{seed_difficulty, species_fitness};
 
 use crate::config::{Ranking, SpeciesFitness, TrainConfig};
-use crate::parallel::par_map;
-use crate::work::{Executor, WorkError};
+use crate::work::{Executor, WorkContext, WorkError, WorkItem, WorkResult};
 use breed::{Assembled, assemble, compact, next_generation, refine};
 use env_sim::{PerSpecies, Scenario, Species, TeamSpec};
 pub(crate) use evaluate::evaluate_slice as score_teams;
-use evaluate::{evaluate, evaluate_slice, mean_sd, rank};
+use evaluate::{evaluate, mean_sd, rank};
 use policies::{Noise, Policy};
 
 /// A team: pool indices of its slots, rovers first, then drones, then comms.
@@ -42,34 +41,51 @@ impl TeamSnapshot {
         seed: u64,
         threads: usize,
     ) -> (f64, f64) {
+        let cfg = crate::TrainConfig::default();
+        let exec = crate::work::Threads(threads.max(1));
+        self.evaluate_on(scenario, &cfg, episodes, seed, &exec)
+            .expect("threads run every item")
+    }
+
+    /// [`TeamSnapshot::evaluate`] with its episodes as work items on `exec`, an episode an
+    /// item (the team's policies the context's pool): the same figures on any executor.
+    pub fn evaluate_on(
+        &self,
+        scenario: &Scenario,
+        cfg: &crate::TrainConfig,
+        episodes: usize,
+        seed: u64,
+        exec: &dyn Executor,
+    ) -> Result<(f64, f64), WorkError> {
         let mut team: Team = Vec::new();
         for s in Species::ALL {
             team.extend(self.slots[s].iter().map(|&p| (s, p)));
         }
-        let seeds: Vec<u64> = (0..episodes as u64).map(|i| seed + i).collect();
-        let per = episodes.div_ceil(threads.max(1) * 2).max(1);
-        let chunks: Vec<&[u64]> = seeds.chunks(per).collect();
-        let parts = par_map(threads, chunks, |chunk| {
-            chunk
-                .iter()
-                .map(|&sd| {
-                    let ev = evaluate_slice(
-                        scenario,
-                        std::slice::from_ref(&team),
-                        &self.policies,
-                        1,
-                        sd,
-                    );
-                    (ev.fitness[0], ev.visited[0])
-                })
-                .collect::<Vec<_>>()
-        });
+        let items: Vec<WorkItem> = (0..episodes as u64)
+            .map(|i| WorkItem::Teams {
+                teams: vec![team.clone()],
+                episodes: 1,
+                seed: seed + i,
+            })
+            .collect();
+        let mut ctx = WorkContext::new(scenario, cfg);
+        ctx.pool = self.policies.clone();
         let (mut f, mut v) = (0.0, 0.0);
-        for (fe, ve) in parts.into_iter().flatten() {
-            f += fe;
-            v += ve;
+        for r in exec.run(&ctx, items)? {
+            match r {
+                WorkResult::Teams(s) if s.fitness.len() == 1 && s.visited.len() == 1 => {
+                    f += s.fitness[0];
+                    v += s.visited[0];
+                }
+                WorkResult::Failed(e) => return Err(WorkError::Item(e)),
+                _ => {
+                    return Err(WorkError::Executor(
+                        "an episode of a team came back as something else".into(),
+                    ));
+                }
+            }
         }
-        (f / episodes as f64, v / episodes as f64)
+        Ok((f / episodes as f64, v / episodes as f64))
     }
 
     pub fn team(&self) -> TeamSpec {

@@ -526,7 +526,8 @@ impl Mcaa {
         let (cfg, m) = (&self.cfg, &self.cfg.mainland);
         let mut validated: Vec<(TeamSnapshot, (f64, f64))> = Vec::new();
         for team in candidates {
-            let v = team.evaluate_on(scenario, cfg, m.validation_episodes, VALIDATION_SEED, exec)?;
+            let v =
+                team.evaluate_on(scenario, cfg, m.validation_episodes, VALIDATION_SEED, exec)?;
             validated.push((team, v));
         }
         let best = validated[0].1;

@@ -179,11 +179,7 @@ pub fn run_bytes(context: &[u8], item: &[u8]) -> Result<Vec<u8>, WorkError> {
 
 /// [`run_bytes`] for a context sent without its pool ([`WorkContext::to_split_bytes`]): the
 /// pool's policies given apart, each as its bytes, in the pool's order.
-pub fn run_pooled_bytes(
-    context: &[u8],
-    pool: &[&[u8]],
-    item: &[u8],
-) -> Result<Vec<u8>, WorkError> {
+pub fn run_pooled_bytes(context: &[u8], pool: &[&[u8]], item: &[u8]) -> Result<Vec<u8>, WorkError> {
     let ctx = decoded(context, pool)?;
     Ok(WorkItem::from_bytes(item)?.run(&ctx).to_bytes())
 }
@@ -198,7 +194,10 @@ fn decoded(bytes: &[u8], pool: &[&[u8]]) -> Result<std::sync::Arc<WorkContext>, 
     let mut h = std::collections::hash_map::DefaultHasher::new();
     bytes.hash(&mut h);
     pool.hash(&mut h);
-    let key = (h.finish(), bytes.len() + pool.iter().map(|p| p.len()).sum::<usize>());
+    let key = (
+        h.finish(),
+        bytes.len() + pool.iter().map(|p| p.len()).sum::<usize>(),
+    );
     if let Some((_, _, ctx)) = CACHE
         .lock()
         .unwrap_or_else(|e| e.into_inner())

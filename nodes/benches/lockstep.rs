@@ -51,7 +51,12 @@ fn steps_per_second(sim: &mut SimulatorNode, episodes: u64, stop: &Arc<AtomicBoo
         .unwrap();
     }
     let rate = (episodes * 60) as f64 / start.elapsed().as_secs_f64();
-    assert_eq!(answered, asked, "{} of {asked} actions missing", asked - answered);
+    assert_eq!(
+        answered,
+        asked,
+        "{} of {asked} actions missing",
+        asked - answered
+    );
     rate
 }
 
@@ -77,14 +82,21 @@ fn main() {
     // simulator's participant (one a process, as rcl makes one a context, and as `launch
     // --agents in-process` runs), then on a participant of its own (as the team host process of
     // `launch --agents host` has, here without the process boundary).
-    for (label, shared) in [("team host, one participant", true), ("team host, two participants", false)] {
+    for (label, shared) in [
+        ("team host, one participant", true),
+        ("team host, two participants", false),
+    ] {
         if !part("host") {
             break;
         }
         let stop = Arc::new(AtomicBool::new(false));
         let host_domain = domain::lease();
         let sim_ctx = ctx(host_domain.id());
-        let host_ctx = if shared { sim_ctx.clone() } else { ctx(host_domain.id()) };
+        let host_ctx = if shared {
+            sim_ctx.clone()
+        } else {
+            ctx(host_domain.id())
+        };
         let mut host = AgentHost::new(&host_ctx, &b, &[]).unwrap();
         let s = stop.clone();
         let t = std::thread::spawn(move || host.run(&s, AgentTimeouts::default()));

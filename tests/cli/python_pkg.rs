@@ -167,17 +167,16 @@ fn the_learner_and_a_bundle_from_python_equal_the_rust_paths() {
 /// Ray from PyPI, pinned, beside the package's dependencies.
 const RAY: &[&str] = &["numpy==2.4.6", "ray==2.61.0"];
 
-#[test]
-fn the_learner_on_ray_equals_the_threaded_run_with_a_worker_killed_too() {
-    let dir = common::temp_dir("python-ray");
+/// Runs `tests/python/SCRIPT ARGS...` in the Ray venv with the package, which must succeed: the
+/// JSON line it printed last, as text and parsed.
+fn on_ray(name: &str, args: &[&std::ffi::OsStr]) -> (String, serde_json::Value) {
     let py = venv("pyenv-mcaa-ray", "python3", RAY);
     let out = Command::new(py)
         .env("PYTHONPATH", package())
         .env("RAY_USAGE_STATS_ENABLED", "0")
         .env("RAYON_NUM_THREADS", "1")
-        .arg(script("mcaa_ray.py"))
-        .arg(&dir)
-        .arg(tiny_config(&dir))
+        .arg(script(name))
+        .args(args)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -186,8 +185,16 @@ fn the_learner_on_ray_equals_the_threaded_run_with_a_worker_killed_too() {
         "{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let line = stdout.lines().last().unwrap_or_default();
-    let v: serde_json::Value = serde_json::from_str(line).unwrap();
+    let line = stdout.lines().last().unwrap_or_default().to_string();
+    let v = serde_json::from_str(&line).unwrap_or_else(|e| panic!("{e}: {line}"));
+    (line, v)
+}
+
+#[test]
+fn the_learner_on_ray_equals_the_threaded_run_with_a_worker_killed_too() {
+    let dir = common::temp_dir("python-ray");
+    let config = tiny_config(&dir);
+    let (line, v) = on_ray("mcaa_ray.py", &[dir.as_os_str(), config.as_os_str()]);
     assert!(v["killed_worker_pid"].as_u64().unwrap() > 0, "{line}");
     // Work went through Ray: candidates and team slices, and their bytes.
     assert!(v["items_per_step"].as_f64().unwrap() >= 5.0, "{line}");
@@ -235,39 +242,37 @@ fn an_experiment_on_ray_equals_the_command_in_one_process() {
         &[
             &["experiment"][..],
             &args,
-            &["--config", config.to_str().unwrap(), "--out", whole.to_str().unwrap()],
+            &[
+                "--config",
+                config.to_str().unwrap(),
+                "--out",
+                whole.to_str().unwrap(),
+            ],
         ]
         .concat(),
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
-    let on_ray = dir.join("ray");
-    let py = venv("pyenv-mcaa-ray", "python3", RAY);
-    let out = Command::new(py)
-        .env("PYTHONPATH", package())
-        .env("RAY_USAGE_STATS_ENABLED", "0")
-        .env("RAYON_NUM_THREADS", "1")
-        .arg(script("mcaa_ray_experiment.py"))
-        .arg(&on_ray)
-        .arg(&config)
-        .arg("3")
-        .args(args)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+    let ray_dir = dir.join("ray");
+    let mut script_args = vec![
+        ray_dir.as_os_str(),
+        config.as_os_str(),
+        std::ffi::OsStr::new("3"),
+    ];
+    script_args.extend(args.iter().map(std::ffi::OsStr::new));
+    let (line, v) = on_ray("mcaa_ray_experiment.py", &script_args);
+    let on_ray = ray_dir;
+    let read =
+        |p: PathBuf| std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert_eq!(
+        read(on_ray.join("summary.md")),
+        read(whole.join("summary.md"))
     );
-    let line = stdout.lines().last().unwrap_or_default();
-    let v: serde_json::Value = serde_json::from_str(line).unwrap();
-    let read = |p: PathBuf| std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    assert_eq!(read(on_ray.join("summary.md")), read(whole.join("summary.md")));
     for run in ["mcaa-s0", "mcaa-s1", "merl-mu-s0", "merl-mu-s1"] {
         let eval = |root: &Path| {
             let mut e: serde_json::Value =
-                serde_json::from_str(&read(root.join("loose").join(run).join("eval.json"))).unwrap();
+                serde_json::from_str(&read(root.join("loose").join(run).join("eval.json")))
+                    .unwrap();
             // The one field no seed fixes: the run's wall-clock time.
             e.as_object_mut().unwrap().remove("seconds");
             e
@@ -276,7 +281,9 @@ fn an_experiment_on_ray_equals_the_command_in_one_process() {
     }
     let ours = v["version"].as_str().unwrap();
     for refusal in v["refusals"].as_array().unwrap() {
-        let r = refusal.as_str().unwrap_or_else(|| panic!("another version's work was run: {line}"));
+        let r = refusal
+            .as_str()
+            .unwrap_or_else(|| panic!("another version's work was run: {line}"));
         assert!(r.contains("0.0.1+work0") && r.contains(ours), "{r}");
     }
 }

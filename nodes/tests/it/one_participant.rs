@@ -45,7 +45,10 @@ fn nodes_of_one_participant_hear_each_other_and_a_peer_elsewhere_hears_them_too(
     {
         std::thread::sleep(Duration::from_millis(20));
     }
-    assert!(remote.publisher_count(topic) > 0, "the peer never discovered the writer");
+    assert!(
+        remote.publisher_count(topic) > 0,
+        "the peer never discovered the writer"
+    );
     std::thread::sleep(Duration::from_millis(500));
     let n = 50u32;
     for step in 0..n {
@@ -58,13 +61,15 @@ fn nodes_of_one_participant_hear_each_other_and_a_peer_elsewhere_hears_them_too(
         std::thread::sleep(Duration::from_millis(2));
     }
     let want: Vec<u32> = (0..n).collect();
-    fn take(
-        r: &ros2_client::Subscription<AgentObservation>,
-    ) -> impl FnMut() -> Option<u32> + '_ {
+    fn take(r: &ros2_client::Subscription<AgentObservation>) -> impl FnMut() -> Option<u32> + '_ {
         move || r.take().ok().flatten().map(|(m, _)| m.step)
     }
     let patience = Duration::from_secs(20);
-    assert_eq!(steps(take(&reliable), n as usize, patience), want, "reliable, same participant");
+    assert_eq!(
+        steps(take(&reliable), n as usize, patience),
+        want,
+        "reliable, same participant"
+    );
     assert_eq!(
         steps(take(&best_effort), n as usize, patience),
         want,

@@ -42,6 +42,9 @@ enum Command {
     /// Kinematic robots in wall time that publish odometry and take velocity commands (pose
     /// noise, latency, drops, robots that die): a fleet to drive without hardware.
     FleetSim(cli::fleet::FleetSimArgs),
+    /// Make an SROS2 keystore and its enclaves (a CA, certificates, signed governance and
+    /// permissions) for DDS security: ROS_SECURITY_ENABLE=true, ROS_SECURITY_KEYSTORE=DIR.
+    Keystore(cli::keystore::KeystoreArgs),
     /// Record topics from ROS 2 (DDS) to a bag, as `ros2 bag record` does.
     Record(cli::record::RecordArgs),
     /// Bags: info, eval (re-score the episodes), render (PNG / GIF), recover, replay.
@@ -87,6 +90,7 @@ fn main() {
         Command::Agent(args) => cli::agent::run(args, ros),
         Command::Fleet(args) => cli::fleet::run_fleet(args),
         Command::FleetSim(args) => cli::fleet::run_fleet_sim(args),
+        Command::Keystore(args) => cli::keystore::run(args),
         Command::Record(args) => cli::record::run(args),
         Command::Bag(args) => cli::bag::run(args),
     };

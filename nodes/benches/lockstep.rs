@@ -26,6 +26,7 @@ fn ctx(domain: u16) -> ros2_client::Context {
     DdsSettings {
         domain_id: domain,
         range: DiscoveryRange::Localhost,
+        security: None,
     }
     .context()
     .unwrap()

@@ -2,6 +2,7 @@
 //! ROS 2 Jazzy user sets with the same environment variables.
 
 use crate::Error;
+use crate::security::SecuritySettings;
 use std::net::{IpAddr, Ipv4Addr};
 
 /// Where discovery reaches, as `ROS_AUTOMATIC_DISCOVERY_RANGE` names it.
@@ -19,22 +20,41 @@ pub enum DiscoveryRange {
 }
 
 /// The domain and discovery range of this process, from `ROS_DOMAIN_ID` (default 0) and
-/// `ROS_AUTOMATIC_DISCOVERY_RANGE` (default LOCALHOST).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE` (default LOCALHOST), and its DDS security (`ROS_SECURITY_*`,
+/// [`SecuritySettings`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DdsSettings {
     pub domain_id: u16,
     pub range: DiscoveryRange,
+    /// `None`: unsecured.
+    pub security: Option<SecuritySettings>,
 }
 
 impl DdsSettings {
     pub fn from_env() -> Result<DdsSettings, Error> {
-        Self::from_values(
+        let settings = Self::from_values(
             std::env::var("ROS_DOMAIN_ID").ok().as_deref(),
             std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
                 .ok()
                 .as_deref(),
         )?
-        .with_static_peers(std::env::var("ROS_STATIC_PEERS").ok().as_deref())
+        .with_static_peers(std::env::var("ROS_STATIC_PEERS").ok().as_deref())?;
+        Ok(DdsSettings {
+            security: SecuritySettings::from_env()?,
+            ..settings
+        })
+    }
+
+    /// In the enclave a node's `--ros-args --enclave` names (no change when security is off,
+    /// or when `ROS_SECURITY_ENCLAVE_OVERRIDE` names one).
+    pub fn in_enclave(self, enclave: Option<&str>) -> Result<DdsSettings, Error> {
+        Ok(match (self.security, enclave) {
+            (Some(s), Some(e)) => DdsSettings {
+                security: Some(s.in_enclave(e)?),
+                ..self
+            },
+            (security, _) => DdsSettings { security, ..self },
+        })
     }
 
     /// `ROS_STATIC_PEERS` (addresses separated by `;`) as Jazzy defines it: peers contacted
@@ -84,7 +104,11 @@ impl DdsSettings {
             Some("OFF") => DiscoveryRange::Off,
             Some(_) => return Err(Error::Range(range.unwrap().to_string())),
         };
-        Ok(DdsSettings { domain_id, range })
+        Ok(DdsSettings {
+            domain_id,
+            range,
+            security: None,
+        })
     }
 
     /// A ros2-client context on a participant bound as these settings say: on localhost, to
@@ -102,6 +126,16 @@ impl DdsSettings {
                     .same_host_loopback(false);
             }
             DiscoveryRange::Subnet => {}
+        }
+        if let Some(security) = &self.security
+            && let Some(dir) = security.resolve()?
+        {
+            builder = crate::security::secure(builder, &dir)?;
+            tracing::info!(
+                "DDS security on: enclave {} ({})",
+                security.enclave,
+                dir.display()
+            );
         }
         let participant = builder.build().map_err(Error::Participant)?;
         ros2_client::Context::from_domain_participant(participant).map_err(Error::Context)

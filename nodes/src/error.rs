@@ -89,6 +89,8 @@ pub enum Error {
     ManagedWithoutSlots,
     #[error("interrupted")]
     Interrupted,
+    #[error("DDS security: {0}")]
+    Security(String),
 }
 
 impl Error {

@@ -4,9 +4,10 @@
 //! publisher ([`ProgressPublisher`]).
 //!
 //! Nodes live on a DDS participant ([`DdsSettings::context`]), on `ROS_DOMAIN_ID` and, unless
-//! `ROS_AUTOMATIC_DISCOVERY_RANGE` asks for more, on localhost only. RustDDS does not match a
-//! reader with a writer of the same participant: the simulator and agents that share a process
-//! each take a participant of their own.
+//! `ROS_AUTOMATIC_DISCOVERY_RANGE` asks for more, on localhost only; with `ROS_SECURITY_ENABLE`
+//! under DDS Security in an SROS2 enclave ([`security`]). Nodes of one process may share a
+//! participant (the vendored RustDDS delivers between its own readers and writers) or take one
+//! each.
 //!
 //! ```no_run
 //! use nodes::{AgentHost, AgentTimeouts, DdsSettings, Lockstep, SimulatorNode};
@@ -35,6 +36,7 @@ pub mod params;
 mod progress;
 mod ros_args;
 pub mod rosout;
+pub mod security;
 mod sim;
 pub mod topics;
 pub mod transport;

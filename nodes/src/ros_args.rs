@@ -8,6 +8,7 @@
 //!   `true` a bool, `[a, b]` an array, anything else a string);
 //! - `--params-file FILE`, YAML in the rcl layout (`/**:` or a node's name, then
 //!   `ros__parameters:`), nested names joined with dots;
+//! - `-e` / `--enclave NAME`, the SROS2 enclave (`crate::security`);
 //! - `--log-level LEVEL` (or `NAME:=LEVEL`), and the flags rcl accepts that change nothing here
 //!   (`--enable-rosout-logs`, `--disable-stdout-logs`, ...), accepted and ignored.
 //!
@@ -50,6 +51,8 @@ pub struct RosArgs {
     sources: Vec<ParamSource>,
     /// `--log-level`: the default level, then per logger.
     pub log_levels: Vec<(Option<String>, String)>,
+    /// `-e` / `--enclave`: the SROS2 enclave of the process's participant (the last one given).
+    pub enclave: Option<String>,
 }
 
 /// A parameter a node declares: its name, its default (which fixes its type) and what it means.
@@ -142,7 +145,10 @@ impl RosArgs {
                     }
                     ros.log_levels.push(level);
                 }
-                "-e" | "--enclave" | "--log-config-file" | "--log-file-name" => {
+                "-e" | "--enclave" => {
+                    ros.enclave = Some(value_of(&a)?);
+                }
+                "--log-config-file" | "--log-file-name" => {
                     value_of(&a)?;
                 }
                 "--enable-rosout-logs"

@@ -17,11 +17,20 @@ use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+/// `mcaa fleet`'s SROS2 enclave unless told otherwise (`mcaa keystore --fleet` makes it).
+pub const FLEET_ENCLAVE: &str = "/mcaa_fleet";
+/// `mcaa fleet-sim`'s.
+pub const FLEET_SIM_ENCLAVE: &str = "/mcaa_fleet_sim";
+
 #[derive(Args, Debug)]
 pub struct FleetArgs {
     /// The fleet file (YAML): robots and their slots, frame, limits, safety, POIs.
     #[arg(long)]
     pub fleet: PathBuf,
+    /// The SROS2 enclave under DDS security (`ROS_SECURITY_ENABLE=true`; the variable
+    /// ROS_SECURITY_ENCLAVE_OVERRIDE wins over it).
+    #[arg(long, default_value = FLEET_ENCLAVE)]
+    pub enclave: String,
     /// The team bundle to play.
     #[arg(long, conflicts_with = "policy")]
     pub bundle: Option<PathBuf>,
@@ -52,6 +61,10 @@ pub struct FleetSimArgs {
     /// The fleet file whose robots to simulate (names, bases).
     #[arg(long)]
     pub fleet: PathBuf,
+    /// The SROS2 enclave under DDS security (`ROS_SECURITY_ENABLE=true`; the variable
+    /// ROS_SECURITY_ENCLAVE_OVERRIDE wins over it).
+    #[arg(long, default_value = FLEET_SIM_ENCLAVE)]
+    pub enclave: String,
     /// Start where the simulator starts the agents of this episode seed (default: the file's
     /// `pois: { seed }`, else 0).
     #[arg(long)]
@@ -85,7 +98,8 @@ pub struct FleetSimArgs {
     /// Write the robots' true separation (not the noisy poses it publishes) into this file as
     /// JSON when it stops: the closest two robots ever came, and how often a pair that was
     /// `min_separation` apart came closer. Ground robots only against ground robots, drones
-    /// against drones.
+    /// against drones; and the commands that reached the robots and the path they covered
+    /// (map units).
     #[arg(long)]
     pub truth: Option<PathBuf>,
     /// Robots (by name) whose poses go out in the frame `odom` instead of the fleet's: a
@@ -190,7 +204,9 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
     let seed = team.seed();
     let mut runtime = FleetRuntime::new(&file, team);
 
-    let ctx = nodes::DdsSettings::from_env()?.context()?;
+    let ctx = nodes::DdsSettings::from_env()?
+        .in_enclave(Some(&args.enclave))?
+        .context()?;
     let mut node = topics::new_node(&ctx, "/", "mcaa_fleet")?;
     let mut poses = Vec::new();
     let mut cmds = Vec::new();
@@ -557,7 +573,9 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
             serde_json::json!({"name": name, "x": p.x, "y": p.y, "yaw": p.yaw, "frame_id": file.frame.frame_id})
         );
     }
-    let ctx = nodes::DdsSettings::from_env()?.context()?;
+    let ctx = nodes::DdsSettings::from_env()?
+        .in_enclave(Some(&args.enclave))?
+        .context()?;
     let mut node = topics::new_node(&ctx, "/", "mcaa_fleet_sim")?;
     let mut odom = Vec::new();
     let mut cmd_subs = Vec::new();
@@ -604,6 +622,8 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
         .collect();
     let mut apart = vec![false; n * n];
     let (mut closest, mut violations) = (f64::INFINITY, 0u64);
+    // What reached the robots: commands taken (after drops) and the path the robots covered.
+    let (mut commands, mut travelled) = (0u64, 0.0f64);
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -633,6 +653,7 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
                     linear: [t.linear.x, t.linear.y],
                     angular: t.angular.z,
                 };
+                commands += 1;
                 pending[k].push_back((now + args.latency, c, t.linear.z));
             }
         }
@@ -648,7 +669,9 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
                 climb[k] = 0.0;
                 continue;
             }
+            let before = r.pose;
             r.advance(dt);
+            travelled += (r.pose.x - before.x).hypot(r.pose.y - before.y);
             heights[k] = (heights[k] + climb[k] * dt).max(0.0);
         }
         // The truth, every tick: robots that stand (alive, simulated here), same level.
@@ -730,6 +753,8 @@ pub fn run_fleet_sim(args: FleetSimArgs) -> Result<()> {
             "separation_violations": violations,
             "min_separation": min_sep,
             "seconds": t0.elapsed().as_secs_f64(),
+            "commands": commands,
+            "travelled": travelled,
         });
         std::fs::write(p, json.to_string())
             .with_context(|| format!("cannot write {}", p.display()))?;

@@ -252,15 +252,22 @@ struct Team<'a> {
     external: &'a [String],
 }
 
+impl Team<'_> {
+    /// The bundle's slots this launch plays itself: every one not left to an outside node.
+    fn own_slots(&self, bundle: &TeamBundle) -> Vec<String> {
+        bundle
+            .meta
+            .slots
+            .iter()
+            .map(|s| s.agent_id.clone())
+            .filter(|s| !self.external.contains(s))
+            .collect()
+    }
+}
+
 fn spawn_agents(run: &RunArgs, team: Team<'_>, bundle: &TeamBundle) -> Result<Children> {
     let exe = std::env::current_exe().context("cannot find the mcaa binary")?;
-    let ours: Vec<String> = bundle
-        .meta
-        .slots
-        .iter()
-        .map(|s| s.agent_id.clone())
-        .filter(|s| !team.external.contains(s))
-        .collect();
+    let ours = team.own_slots(bundle);
     let groups: Vec<Vec<String>> = match team.mode {
         AgentsMode::Host if team.external.is_empty() => vec![vec![]],
         AgentsMode::Host if ours.is_empty() => vec![],
@@ -360,7 +367,7 @@ fn play_with(
     }
     let team_spec = bundle.team();
     let seed = args.seed.unwrap_or(scenario.seed);
-    let settings = DdsSettings::from_env()?;
+    let settings = DdsSettings::from_env()?.in_enclave(ros.enclave.as_deref())?;
     let stop = nodes::stop_on_signals();
     let ctx = settings.context()?;
     let lockstep = Lockstep {
@@ -409,13 +416,7 @@ fn play_with(
     };
     let _in_process = match team {
         Some(t) if t.mode == AgentsMode::InProcess => {
-            let ours: Vec<String> = bundle
-                .meta
-                .slots
-                .iter()
-                .map(|s| s.agent_id.clone())
-                .filter(|s| !t.external.contains(s))
-                .collect();
+            let ours = t.own_slots(&bundle);
             (!ours.is_empty())
                 .then(|| InProcessTeam::start(&ctx, args, &ours, &bundle))
                 .transpose()?

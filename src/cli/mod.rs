@@ -5,6 +5,7 @@ pub mod bag;
 pub mod demo;
 pub mod experiment;
 pub mod fleet;
+pub mod keystore;
 pub mod launch;
 pub mod plot;
 pub mod ppo;

@@ -34,12 +34,7 @@ fn fast_lab(dir: &std::path::Path) -> std::path::PathBuf {
 /// `mcaa fleet-sim` on `file` in `domain` (localhost discovery), with `args`; its stdout piped
 /// when `read_stdout`.
 fn fleet_sim(file: &Path, domain: &str, args: &[&str], read_stdout: bool) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args(["fleet-sim", "--fleet", file.to_str().unwrap()])
-        .args(args)
-        .env("ROS_DOMAIN_ID", domain)
-        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
-        .env_remove("ROS_STATIC_PEERS")
+    fleet_sim_command(file, domain, args)
         .stdout(if read_stdout {
             Stdio::piped()
         } else {
@@ -50,21 +45,40 @@ fn fleet_sim(file: &Path, domain: &str, args: &[&str], read_stdout: bool) -> Chi
         .unwrap()
 }
 
-/// `mcaa fleet --policy greedy` on `file` in `domain`, with `args`, to its end; then `sim` is
-/// stopped.
-fn greedy_fleet(file: &Path, domain: &str, args: &[&str], mut sim: Child) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))
-        .args([
-            "fleet",
-            "--fleet",
-            file.to_str().unwrap(),
-            "--policy",
-            "greedy",
-        ])
+fn fleet_sim_command(file: &Path, domain: &str, args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mcaa"));
+    c.args(["fleet-sim", "--fleet", file.to_str().unwrap()])
         .args(args)
         .env("ROS_DOMAIN_ID", domain)
-        .output()
-        .unwrap();
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .env_remove("ROS_STATIC_PEERS")
+        .env_remove("ROS_SECURITY_ENABLE");
+    c
+}
+
+/// `mcaa fleet --policy greedy` on `file` in `domain`, with `args`, to its end; then `sim` is
+/// stopped.
+fn greedy_fleet(file: &Path, domain: &str, args: &[&str], sim: Child) -> Output {
+    greedy_fleet_with(greedy_fleet_command(file, domain, args), sim)
+}
+
+fn greedy_fleet_command(file: &Path, domain: &str, args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mcaa"));
+    c.args([
+        "fleet",
+        "--fleet",
+        file.to_str().unwrap(),
+        "--policy",
+        "greedy",
+    ])
+    .args(args)
+    .env("ROS_DOMAIN_ID", domain)
+    .env_remove("ROS_SECURITY_ENABLE");
+    c
+}
+
+fn greedy_fleet_with(mut fleet: Command, mut sim: Child) -> Output {
+    let out = fleet.output().unwrap();
     let _ = sim.kill();
     let _ = sim.wait();
     out
@@ -406,4 +420,178 @@ fn on_localhost_every_socket_is_bound_to_loopback() {
             "a socket bound to {local}: {bound:?}"
         );
     }
+}
+
+/// The variables that put a process under DDS security in `keystore`, refusing to start
+/// without its enclave.
+fn secured<'a>(c: &'a mut Command, keystore: &Path) -> &'a mut Command {
+    c.env("ROS_SECURITY_ENABLE", "true")
+        .env("ROS_SECURITY_STRATEGY", "Enforce")
+        .env("ROS_SECURITY_KEYSTORE", keystore)
+        .env_remove("ROS_SECURITY_ENCLAVE_OVERRIDE")
+}
+
+/// What a participant without credentials got on `domain` in `seconds`: it reads rover0's
+/// odometry and commands and, when `drive`, sends every robot of `file` a full-speed command
+/// 20 times a second (then it reads its own commands too). Returns (odometry samples, command
+/// samples) read.
+fn intruder(
+    domain: &crate::domain::Domain,
+    file: &Path,
+    seconds: f64,
+    drive: bool,
+) -> (usize, usize) {
+    use msgs::geometry_msgs::Twist;
+    use msgs::nav_msgs::Odometry;
+    let names: Vec<String> = fleet::FleetFile::load(file)
+        .unwrap()
+        .robots
+        .iter()
+        .map(|r| r.name.clone())
+        .collect();
+    let ctx = domain.context();
+    let mut node = nodes::topics::new_node(&ctx, "/", "intruder").unwrap();
+    let odom = nodes::topics::subscription::<Odometry>(&mut node, "/rover0/odom").unwrap();
+    let cmds = nodes::topics::subscription::<Twist>(&mut node, "/rover0/cmd_vel").unwrap();
+    let pubs: Vec<_> = names
+        .iter()
+        .filter(|_| drive)
+        .map(|n| nodes::topics::publisher::<Twist>(&mut node, &format!("/{n}/cmd_vel")).unwrap())
+        .collect();
+    let (mut seen_odom, mut seen_cmds) = (0, 0);
+    let start = std::time::Instant::now();
+    while start.elapsed().as_secs_f64() < seconds {
+        let mut go = Twist::default();
+        go.linear.x = 3.0;
+        go.angular.z = 1.0;
+        for p in &pubs {
+            let _ = nodes::topics::publish(p, go.clone(), std::time::Duration::from_millis(1));
+        }
+        while let Ok(Some(_)) = odom.take() {
+            seen_odom += 1;
+        }
+        while let Ok(Some(_)) = cmds.take() {
+            seen_cmds += 1;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    (seen_odom, seen_cmds)
+}
+
+/// The robots' truth file of a fleet-sim run: (commands that reached them, path covered).
+fn truth_of(path: &Path) -> (u64, f64) {
+    let t: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    (
+        t["commands"].as_u64().unwrap(),
+        t["travelled"].as_f64().unwrap(),
+    )
+}
+
+/// Under SROS2 security (a keystore from `mcaa keystore --fleet`, strategy Enforce), the
+/// secured fleet plays its episode; a participant without credentials on the same domain
+/// reads none of the poses or commands, and its commands move no robot. The same intruder
+/// against the unsecured fleet-sim reads its odometry and drives its robots: what the test
+/// measures is the security, not a deaf intruder.
+#[test]
+fn under_dds_security_the_fleet_plays_and_a_participant_without_credentials_reads_and_moves_nothing()
+ {
+    let dir = common::temp_dir("fleet-secure");
+    let file = fast_lab(&dir);
+    let keys = dir.join("keys");
+    let made = common::mcaa(&[
+        "keystore",
+        keys.to_str().unwrap(),
+        "--fleet",
+        file.to_str().unwrap(),
+    ]);
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    for enclave in ["mcaa_fleet", "mcaa_fleet_sim", "rover0"] {
+        for f in nodes::security::ENCLAVE_FILES {
+            assert!(
+                keys.join("enclaves").join(enclave).join(f).is_file(),
+                "{enclave}/{f}"
+            );
+        }
+    }
+
+    // The intruder against robots without security: it reads and drives them.
+    let open = crate::domain::lease();
+    let truth = dir.join("open.json");
+    let mut sim = fleet_sim(
+        &file,
+        &open.env(),
+        &["--duration", "6", "--truth", truth.to_str().unwrap()],
+        false,
+    );
+    let (odom, _) = intruder(&open, &file, 4.0, true);
+    sim.wait().unwrap();
+    let (commands, travelled) = truth_of(&truth);
+    assert!(
+        odom > 0 && commands > 0 && travelled > 1.0,
+        "open: {odom} {commands} {travelled}"
+    );
+
+    // The same against secured robots: nothing read, nothing moved.
+    let shut = crate::domain::lease();
+    let truth = dir.join("secured.json");
+    let mut sim = secured(
+        &mut fleet_sim_command(
+            &file,
+            &shut.env(),
+            &["--duration", "6", "--truth", truth.to_str().unwrap()],
+        ),
+        &keys,
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let (odom, _) = intruder(&shut, &file, 4.0, true);
+    let status = sim.wait().unwrap();
+    assert!(status.success());
+    let (commands, travelled) = truth_of(&truth);
+    assert_eq!((odom, commands, travelled), (0, 0, 0.0), "secured");
+
+    // The secured fleet drives the secured robots through an episode, the intruder beside it
+    // reading nothing.
+    let domain = crate::domain::lease();
+    let domain_env = domain.env();
+    let sim = secured(
+        &mut fleet_sim_command(&file, &domain_env, &["--seed", "31", "--duration", "60"]),
+        &keys,
+    )
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .spawn()
+    .unwrap();
+    let watcher = {
+        let file = file.clone();
+        std::thread::spawn(move || {
+            let (odom, cmds) = intruder(&domain, &file, 12.0, false);
+            (odom, cmds)
+        })
+    };
+    let mut fleet = greedy_fleet_command(&file, &domain_env, &["--seed", "31", "--json"]);
+    secured(&mut fleet, &keys);
+    let out = greedy_fleet_with(fleet, sim);
+    let (odom, cmds) = watcher.join().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["steps"], 60, "{summary}");
+    assert!(
+        summary["team_fitness"].as_f64().unwrap() > 120.0,
+        "{summary}"
+    );
+    assert_eq!(
+        (odom, cmds),
+        (0, 0),
+        "the intruder beside the secured fleet"
+    );
 }

@@ -36,6 +36,7 @@ impl Domain {
         nodes::DdsSettings {
             domain_id: self.id,
             range: nodes::DiscoveryRange::Localhost,
+            security: None,
         }
         .context()
         .unwrap()

@@ -48,6 +48,7 @@ pub fn context(domain: u16) -> ros2_client::Context {
     nodes::DdsSettings {
         domain_id: domain,
         range: nodes::DiscoveryRange::Localhost,
+        security: None,
     }
     .context()
     .unwrap()

@@ -22,16 +22,20 @@ fn domain_and_discovery_range_follow_the_ros_variables() {
     assert_eq!(off.range, DiscoveryRange::Off);
     // Static peers on this machine: under OFF, discovery reaches this machine only.
     for peers in ["127.0.0.1", "localhost; ::1", " 127.0.0.1 ;"] {
-        let s = off.with_static_peers(Some(peers)).unwrap();
+        let s = off.clone().with_static_peers(Some(peers)).unwrap();
         assert_eq!(s.range, DiscoveryRange::Localhost, "{peers}");
     }
     assert_eq!(
-        off.with_static_peers(Some("")).unwrap().range,
+        off.clone().with_static_peers(Some("")).unwrap().range,
         DiscoveryRange::Off
     );
     let local = DdsSettings::from_values(None, None).unwrap();
     assert_eq!(
-        local.with_static_peers(Some("127.0.0.1")).unwrap().range,
+        local
+            .clone()
+            .with_static_peers(Some("127.0.0.1"))
+            .unwrap()
+            .range,
         DiscoveryRange::Localhost
     );
     // One on another host cannot be reached: refused, by name.
@@ -50,6 +54,7 @@ fn discovery_off_finds_nobody() {
     let on = |range| DdsSettings {
         domain_id: lease.id(),
         range,
+        security: None,
     };
     let found = |range| {
         let a = on(range).context().unwrap();
@@ -181,4 +186,83 @@ fn leased_test_domains_are_never_shared() {
         assert!((FIRST..=LAST).contains(&l.id()));
         assert!(try_lock(l.id()).is_none(), "domain {} taken twice", l.id());
     }
+}
+
+/// `ROS_SECURITY_*` as rcl reads them: on only for exactly `true`, Permissive unless `Enforce`,
+/// the override's enclave over a node's `--enclave`, and the enclave's folder in the keystore.
+#[test]
+fn security_follows_the_sros2_variables() {
+    use nodes::security::{SecuritySettings, Strategy};
+    use std::path::PathBuf;
+    let read = SecuritySettings::from_values;
+    for off in [None, Some("True"), Some("1"), Some("")] {
+        assert_eq!(
+            read(off, Some("Enforce"), Some("/k"), None).unwrap(),
+            None,
+            "{off:?}"
+        );
+    }
+    let on = read(Some("true"), None, Some("/k"), None).unwrap().unwrap();
+    assert_eq!(
+        (on.strategy, on.enclave.as_str()),
+        (Strategy::Permissive, "/")
+    );
+    assert_eq!(on.enclave_dir(), PathBuf::from("/k/enclaves"));
+    let rover = on.clone().in_enclave("/robots/rover0").unwrap();
+    assert_eq!(
+        rover.enclave_dir(),
+        PathBuf::from("/k/enclaves/robots/rover0")
+    );
+    let pinned = read(Some("true"), Some("Enforce"), Some("/k"), Some("/a"))
+        .unwrap()
+        .unwrap()
+        .in_enclave("/b")
+        .unwrap();
+    assert_eq!(
+        (pinned.strategy, pinned.enclave.as_str()),
+        (Strategy::Enforce, "/a")
+    );
+    let e = read(Some("true"), None, None, None).unwrap_err();
+    assert!(e.to_string().contains("ROS_SECURITY_KEYSTORE"), "{e}");
+    for bad in ["fleet", "/fleet/", "/a//b", "/a-b", "/a b"] {
+        let e = on.clone().in_enclave(bad).unwrap_err();
+        assert!(e.to_string().contains(bad), "{bad}: {e}");
+        assert!(
+            read(Some("true"), None, Some("/k"), Some(bad)).is_err(),
+            "{bad}"
+        );
+    }
+}
+
+/// An enclave short of a file: Enforce refuses and names it, Permissive runs unsecured; a
+/// keystore made here gives an enclave all six files, and refuses an enclave before its CA.
+#[test]
+fn a_missing_enclave_file_is_refused_under_enforce_and_a_new_keystore_has_them_all() {
+    use nodes::security::{ENCLAVE_FILES, SecuritySettings, create_enclave, create_keystore};
+    let keys = std::env::temp_dir().join(format!("mcaa-keys-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&keys);
+    let e = create_enclave(&keys, "/fleet").unwrap_err();
+    assert!(e.to_string().contains("ca.cert.pem"), "{e}");
+    assert!(create_keystore(&keys).unwrap());
+    assert!(
+        !create_keystore(&keys).unwrap(),
+        "an existing keystore is kept"
+    );
+    let dir = create_enclave(&keys, "/fleet").unwrap();
+    assert_eq!(dir, keys.join("enclaves").join("fleet"));
+    assert!(create_enclave(&keys, "/").is_err());
+    let settings = |strategy| {
+        SecuritySettings::from_values(Some("true"), Some(strategy), keys.to_str(), Some("/fleet"))
+            .unwrap()
+            .unwrap()
+    };
+    assert_eq!(settings("Enforce").resolve().unwrap(), Some(dir.clone()));
+    for f in ENCLAVE_FILES {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    std::fs::remove_file(dir.join("permissions.p7s")).unwrap();
+    let e = settings("Enforce").resolve().unwrap_err().to_string();
+    assert!(e.contains("lacks permissions.p7s ("), "{e}");
+    assert_eq!(settings("Permissive").resolve().unwrap(), None);
+    let _ = std::fs::remove_dir_all(&keys);
 }

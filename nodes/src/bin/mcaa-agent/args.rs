@@ -39,7 +39,7 @@ pub fn run(args: AgentArgs, ros: RosArgs) -> Result<()> {
         start: Duration::from_secs_f64(args.start_timeout),
         idle: Duration::from_secs_f64(args.idle_timeout),
     };
-    let settings = DdsSettings::from_env()?;
+    let settings = DdsSettings::from_env()?.in_enclave(ros.enclave.as_deref())?;
     let mut host = if args.managed {
         // The bundle is the parameter's, loaded on configure: none may be given yet.
         let setup = AgentSetup {

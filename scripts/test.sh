@@ -19,6 +19,11 @@ if ! command -v ss >/dev/null; then
   fi
 fi
 
+# OpenSSL's headers for DDS security (the `security` feature of `nodes`, on by default).
+if ! [ -f /usr/include/openssl/ssl.h ] && command -v apt-get >/dev/null; then
+  (apt-get update -qq && apt-get install -y -qq libssl-dev pkg-config) >/dev/null
+fi
+
 # candle's thread pool on one thread, as the binary runs it for small batches: the tests then
 # exercise the configuration users run (and two test binaries never fight over the cores).
 export RAYON_NUM_THREADS=1

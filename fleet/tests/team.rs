@@ -184,6 +184,17 @@ struct VirtualFleet {
     /// their way.
     lag: usize,
     on_the_way: std::collections::VecDeque<Vec<Twist2>>,
+    /// Standard deviation of the noise on each pose's x and y, metres, and its generator.
+    noise: f64,
+    /// The fraction of commands lost on their way (the robot keeps the one before).
+    drop: f64,
+    rng: u64,
+    /// The truth, on the robots' real positions (as `mcaa fleet-sim --truth` keeps it): drones
+    /// against drones, ground robots against ground ones.
+    drone: Vec<bool>,
+    separation: f64,
+    apart: Vec<bool>,
+    true_violations: u64,
 }
 
 impl VirtualFleet {
@@ -206,27 +217,82 @@ impl VirtualFleet {
             commands: Vec::new(),
             lag: 0,
             on_the_way: Default::default(),
+            noise: 0.0,
+            drop: 0.0,
+            rng: 0x9E37_79B9_7F4A_7C15,
+            drone: file
+                .robots
+                .iter()
+                .map(|r| r.species == Species::Drone)
+                .collect(),
+            separation: file.safety.min_separation,
+            apart: vec![false; file.robots.len().pow(2)],
+            true_violations: 0,
+        }
+    }
+
+    /// A uniform draw in (0, 1) (xorshift).
+    fn uniform(&mut self) -> f64 {
+        self.rng ^= self.rng << 13;
+        self.rng ^= self.rng >> 7;
+        self.rng ^= self.rng << 17;
+        ((self.rng >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    /// A standard normal draw (Box-Muller).
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+
+    fn watch_truth(&mut self) {
+        let n = self.robots.len();
+        for i in 0..n {
+            for j in i + 1..n {
+                if self.drone[i] != self.drone[j] {
+                    continue;
+                }
+                let (p, q) = (self.robots[i].pose, self.robots[j].pose);
+                let d = (p.x - q.x).hypot(p.y - q.y);
+                if d >= self.separation {
+                    self.apart[i * n + j] = true;
+                } else if self.apart[i * n + j] {
+                    self.true_violations += 1;
+                    self.apart[i * n + j] = false;
+                }
+            }
         }
     }
 
     /// One control period: poses of the robots `seen` in, commands out, the robots moved.
     fn period(&mut self, seen: impl Fn(usize) -> bool) {
-        for (k, r) in self.robots.iter().enumerate() {
+        for k in 0..self.robots.len() {
             if seen(k) {
-                self.runtime.pose(k, r.pose, self.now).unwrap();
+                let mut pose = self.robots[k].pose;
+                if self.noise > 0.0 {
+                    pose.x += self.noise * self.normal();
+                    pose.y += self.noise * self.normal();
+                    // Noise beyond what the file states may read as a jump: refused, logged.
+                    let _ = self.runtime.pose(k, pose, self.now);
+                } else {
+                    self.runtime.pose(k, pose, self.now).unwrap();
+                }
             }
         }
         self.runtime.tick(self.now, &mut self.commands).unwrap();
         self.on_the_way.push_back(self.commands.clone());
         if self.on_the_way.len() > self.lag {
             let arrived = self.on_the_way.pop_front().unwrap();
-            for (r, c) in self.robots.iter_mut().zip(&arrived) {
-                r.command = *c;
+            for (k, c) in arrived.iter().enumerate() {
+                if self.drop == 0.0 || self.uniform() >= self.drop {
+                    self.robots[k].command = *c;
+                }
             }
         }
         for r in self.robots.iter_mut() {
             r.advance(self.dt);
         }
+        self.watch_truth();
         self.now += self.dt;
     }
 }
@@ -502,4 +568,73 @@ fn a_drones_height_setpoint_is_tracked_by_its_climb_rate() {
         }
     }
     assert_eq!(checked, 6, "loose's six drones");
+}
+
+/// greedy at 0.3 m apart with every pose off by Gaussian noise of `noise` metres a coordinate,
+/// the fleet file saying `pose_uncertainty`: (fleet's summed fitness, simulate's, true
+/// violations) over seeds 11 to 20.
+fn noisy_runs(noise: f64, uncertainty: f64, drop: f64) -> (f64, f64, u64) {
+    let frame = "{ origin: [0.0, 0.0], metres_per_unit: 0.5 }";
+    let lab = LAB.replace(
+        "min_separation: 0.1, pose_timeout: 0.3 }",
+        &format!("min_separation: 0.3, pose_timeout: 0.3, pose_uncertainty: {uncertainty} }}"),
+    );
+    let (mut fleet_sum, mut sim_sum, mut violations) = (0.0, 0.0, 0);
+    for seed in 11u64..=20 {
+        let file = FleetFile::from_yaml(&fleet_text(frame, seed, &lab), "lab.yaml").unwrap();
+        let scenario = file.scenario.clone();
+        let team = FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None)
+            .unwrap();
+        let mut fleet = VirtualFleet::new(&file, team);
+        fleet.noise = noise;
+        fleet.drop = drop;
+        fleet.rng ^= seed;
+        while !fleet.runtime.is_done() && fleet.now < 70.0 {
+            fleet.period(|_| true);
+        }
+        fleet_sum += fleet.runtime.team().state(0).team_fitness;
+        let mut batch = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
+        let mut out = batch.new_output();
+        let mut actions = batch.new_actions();
+        batch.reset(&[seed], &mut out).unwrap();
+        let mut greedy = GreedyTeam::new(&scenario);
+        greedy.reset(&batch);
+        while !batch.is_done() {
+            greedy.act(&batch, &out, &mut actions);
+            batch.step(&actions, &mut out);
+        }
+        sim_sum += batch.snapshot(0, 0).team_fitness;
+        eprintln!(
+            "noise {noise} seed {seed}: true violations {}",
+            fleet.true_violations
+        );
+        violations += fleet.true_violations;
+    }
+    (fleet_sum, sim_sum, violations)
+}
+
+#[test]
+fn noisy_poses_and_lost_commands_keep_the_separation_when_the_file_states_the_uncertainty() {
+    // Every pose 0.25 m off a coordinate (0.5 units, fleet-sim's `--pose-noise 0.5` on the
+    // field), 0.3 m kept. The file stating three standard deviations (0.75 m), the filter's
+    // margins hold on the true positions; not told, the same robots touch.
+    let (fleet, sim, violations) = noisy_runs(0.25, 0.75, 0.0);
+    eprintln!("noise 0.25 m, told: {fleet:.0} of {sim:.0}, {violations} true violations");
+    assert_eq!(violations, 0);
+    assert!(fleet > 0.3 * sim, "fleet {fleet}, simulate {sim}");
+    let (_, _, blind) = noisy_runs(0.25, 0.0, 0.0);
+    assert!(
+        blind > 0,
+        "noise the file does not state breaks the separation"
+    );
+    // 10 % and 30 % of commands lost (the robot keeps the one before): no violation.
+    for drop in [0.1, 0.3] {
+        let (fleet, sim, violations) = noisy_runs(0.0, 0.0, drop);
+        eprintln!("drop {drop}: {fleet:.0} of {sim:.0}, {violations} true violations");
+        assert_eq!(violations, 0, "drop {drop}");
+        assert!(
+            fleet > 0.65 * sim,
+            "drop {drop}: fleet {fleet}, simulate {sim}"
+        );
+    }
 }

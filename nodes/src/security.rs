@@ -130,11 +130,18 @@ impl SecuritySettings {
             dir.display(),
             missing.join(", ")
         );
-        match self.strategy {
-            Strategy::Enforce => Err(Error::Security(format!(
-                "{what} (ROS_SECURITY_STRATEGY=Enforce; make the enclave with `mcaa keystore {} --enclave {}`)",
+        let hint = if self.enclave == "/" {
+            "name this process's enclave with ROS_SECURITY_ENCLAVE_OVERRIDE (or --enclave)".into()
+        } else {
+            format!(
+                "make the enclave with `mcaa keystore {} --enclave {}`",
                 self.keystore.display(),
                 self.enclave
+            )
+        };
+        match self.strategy {
+            Strategy::Enforce => Err(Error::Security(format!(
+                "{what} (ROS_SECURITY_STRATEGY=Enforce; {hint})"
             ))),
             Strategy::Permissive => {
                 tracing::warn!(

@@ -54,6 +54,8 @@ pub use error::{Error, Result};
 pub use file::{Base, Command, FleetFile, FleetPoi, Limits, PoiSource, PoseSource, Robot, Safety};
 pub use frames::{MapFrame, wrap_angle};
 pub use kinematic::KinematicRobot;
-pub use runtime::{FleetRuntime, JUMP_SLACK, PoseRefusal, SafetyLog};
+pub use runtime::{
+    DRIFT, FleetRuntime, JUMP_SLACK, PoseRefusal, RECKONING_ERROR, SETTLE, SafetyLog,
+};
 pub use safety::{BARRIER_GAIN, Body, SEPARATION_MARGIN, SafetyFilter};
 pub use team::{FleetTeam, Goal, Reading};

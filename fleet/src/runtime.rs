@@ -59,10 +59,30 @@ pub struct SafetyLog {
     pub poses_refused: u64,
 }
 
+/// The motion dead reckoning may get wrong, as a fraction of what it predicts (slip, the
+/// acceleration limits, a lost command): the pose filter's process noise.
+pub const RECKONING_ERROR: f64 = 0.1;
+
+/// Metres per square root of a second a robot may drift unexplained (standing robots too):
+/// the process noise's floor, so the filter keeps following the measurements.
+pub const DRIFT: f64 = 0.05;
+
+/// Measurements a robot's pose filter takes before the team starts, when poses are noisy: a
+/// standing robot's estimate is then off by about a quarter of one measurement's noise.
+pub const SETTLE: u32 = 16;
+
 struct RobotState {
     controller: WaypointController,
-    /// The last pose taken and when it came (the runtime's clock, seconds).
+    /// The pose estimate and the time of the last measurement in it (the runtime's clock,
+    /// seconds): the measurement itself when poses are exact, else filtered (see
+    /// [`FleetRuntime::pose`]).
     pose: Option<(Pose2, f64)>,
+    /// The estimate's variance per coordinate, m^2 (0 for exact poses).
+    variance: f64,
+    /// The last measurement, for the jump check.
+    measured: Option<(Pose2, f64)>,
+    /// Measurements in the estimate since the filter last started.
+    samples: u32,
     battery: Option<f32>,
     linear_limit: f64,
     turn_limit: f64,
@@ -144,6 +164,9 @@ impl FleetRuntime {
                 RobotState {
                     controller: WaypointController::new(r.base, limits, file.step_period),
                     pose: None,
+                    variance: 0.0,
+                    measured: None,
+                    samples: 0,
                     battery: None,
                     linear_limit: limits.linear,
                     turn_limit: limits.angular,
@@ -198,13 +221,23 @@ impl FleetRuntime {
     }
 
     /// Robot `k`'s pose, measured `now`. Refused, and not taken, when it is not finite or jumps.
+    ///
+    /// When the fleet file states a `pose_uncertainty` (three standard deviations of the
+    /// measurement's noise), the positions are filtered: a Kalman filter per coordinate whose
+    /// prediction is dead reckoning through the commands sent since the last measurement, with
+    /// process noise [`RECKONING_ERROR`] of the predicted motion and [`DRIFT`]. Two robots a
+    /// noise apart otherwise read each other's direction at random, and the separation filter
+    /// moves them "apart" into each other. A measurement further than four standard deviations
+    /// from the prediction restarts the filter from it. The heading is taken as measured.
     pub fn pose(&mut self, k: usize, pose: Pose2, now: f64) -> Result<(), PoseRefusal> {
+        let sigma = self.pose_uncertainty / 3.0;
+        let (timeout, latency) = (self.pose_timeout, self.command_latency);
         let r = &mut self.robots[k];
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.yaw.is_finite()) {
             self.log.poses_refused += 1;
             return Err(PoseRefusal::NotFinite);
         }
-        if let Some((last, at)) = r.pose {
+        if let Some((last, at)) = r.measured {
             let seconds = (now - at).max(0.0);
             let metres = (pose.x - last.x).hypot(pose.y - last.y);
             if metres > 2.0 * r.linear_limit * seconds + JUMP_SLACK + 2.0 * self.pose_uncertainty {
@@ -212,7 +245,39 @@ impl FleetRuntime {
                 return Err(PoseRefusal::Jump { metres, seconds });
             }
         }
-        r.pose = Some((pose, now));
+        r.measured = Some((pose, now));
+        let noise = sigma * sigma;
+        let estimate = match r.pose {
+            Some((estimate, at)) if noise > 0.0 && now - at <= timeout => {
+                let predicted = r.reckon(estimate, at, now, latency);
+                let moved = (predicted.x - estimate.x).hypot(predicted.y - estimate.y);
+                let process =
+                    (RECKONING_ERROR * moved).powi(2) + DRIFT * DRIFT * (now - at).max(0.0);
+                let prior = r.variance + process;
+                let (dx, dy) = (pose.x - predicted.x, pose.y - predicted.y);
+                let spread = (prior + noise).sqrt();
+                if dx.abs() > 4.0 * spread || dy.abs() > 4.0 * spread {
+                    r.variance = noise;
+                    r.samples = 1;
+                    pose
+                } else {
+                    let gain = prior / (prior + noise);
+                    r.variance = (1.0 - gain) * prior;
+                    r.samples += 1;
+                    Pose2 {
+                        x: predicted.x + gain * dx,
+                        y: predicted.y + gain * dy,
+                        yaw: pose.yaw,
+                    }
+                }
+            }
+            _ => {
+                r.variance = noise;
+                r.samples = 1;
+                pose
+            }
+        };
+        r.pose = Some((estimate, now));
         Ok(())
     }
 
@@ -275,7 +340,10 @@ impl FleetRuntime {
         let mut stepped = false;
         match self.next_step {
             None => {
-                if (0..n).all(|k| self.fresh(k, now)) {
+                // Every robot seen, and its pose filter settled: robots a noise apart would
+                // otherwise start by reading each other's direction at random.
+                let settled = |r: &RobotState| self.pose_uncertainty == 0.0 || r.samples >= SETTLE;
+                if (0..n).all(|k| self.fresh(k, now)) && self.robots.iter().all(settled) {
                     self.goals = self.team.start(&self.readings(now))?;
                     self.next_step = Some(now + self.step_period);
                     self.last_step = now;
@@ -332,6 +400,9 @@ impl FleetRuntime {
                 driven: drive.is_some(),
                 airborne: r.flying,
                 turn_limit: r.turn_limit,
+                // Three standard deviations of the estimate: the file's pose_uncertainty on a
+                // first pose, less as the filter settles.
+                uncertainty: 3.0 * r.variance.sqrt(),
             });
         }
         self.filter.filter(&bodies, commands);

@@ -45,6 +45,9 @@ pub struct Body {
     pub airborne: bool,
     /// rad/s: the turn rate the filter may ask of a unicycle to steer it round a margin.
     pub turn_limit: f64,
+    /// Metres its pose may be off: the filter keeps that much more from every other robot and
+    /// every wall.
+    pub uncertainty: f64,
 }
 
 /// The geofence and the separation, as barrier constraints on the commands.
@@ -64,15 +67,12 @@ struct Constraint {
 }
 
 impl SafetyFilter {
+    /// The fence and separation of `safety`; each robot's pose uncertainty comes with its
+    /// [`Body`].
     pub fn new(safety: &Safety) -> SafetyFilter {
-        // A pose off by up to u: two robots may each be u nearer than measured, a robot u
-        // nearer a wall.
-        let u = safety.pose_uncertainty;
         SafetyFilter {
-            geofence: safety
-                .geofence
-                .map(|[lo, hi]| [[lo[0] + u, lo[1] + u], [hi[0] - u, hi[1] - u]]),
-            separation: safety.min_separation * SEPARATION_MARGIN + 2.0 * u,
+            geofence: safety.geofence,
+            separation: safety.min_separation * SEPARATION_MARGIN,
         }
     }
 
@@ -127,7 +127,13 @@ impl SafetyFilter {
     fn constraints_of(&self, i: usize, bodies: &[Body], out: &mut Vec<Constraint>) {
         let p = bodies[i].pose.position();
         let g = BARRIER_GAIN;
-        if let Some([lo, hi]) = self.geofence {
+        // A pose off by up to u: a robot may be u nearer a wall than measured, and two robots
+        // each their own u nearer each other.
+        let u = bodies[i].uncertainty;
+        if let Some([lo, hi]) = self
+            .geofence
+            .map(|[lo, hi]| [[lo[0] + u, lo[1] + u], [hi[0] - u, hi[1] - u]])
+        {
             // h = x - x_min: dh/dt = v_x >= -g h; and so on for each wall.
             out.push(Constraint {
                 a: [1.0, 0.0],
@@ -150,12 +156,13 @@ impl SafetyFilter {
                 pair: false,
             });
         }
-        let d2_min = self.separation * self.separation;
         for (j, other) in bodies.iter().enumerate() {
             // A drone in flight passes over robots on the ground.
             if j == i || other.airborne != bodies[i].airborne {
                 continue;
             }
+            let kept = self.separation + u + other.uncertainty;
+            let d2_min = kept * kept;
             let q = other.pose.position();
             let n = [p[0] - q[0], p[1] - q[1]];
             let h = n[0] * n[0] + n[1] * n[1] - d2_min;
@@ -271,6 +278,7 @@ mod tests {
             driven: true,
             airborne: false,
             turn_limit: 2.0,
+            uncertainty: 0.0,
         }
     }
 
@@ -336,9 +344,13 @@ mod tests {
             command_latency: 0.0,
             pose_uncertainty: 0.1,
         });
+        let uncertain = |b: Body| Body {
+            uncertainty: 0.1,
+            ..b
+        };
         let bodies = [
-            body(1.0, 1.0, 0.0, Base::Holonomic),
-            body(2.0, 1.0, std::f64::consts::PI, Base::Holonomic),
+            uncertain(body(1.0, 1.0, 0.0, Base::Holonomic)),
+            uncertain(body(2.0, 1.0, std::f64::consts::PI, Base::Holonomic)),
         ];
         let ahead = Twist2 {
             linear: [1.0, 0.0],
@@ -349,7 +361,7 @@ mod tests {
         let h = 1.0 - 0.7 * 0.7;
         assert!((cmd[0].linear[0] - h / 2.0).abs() < 1e-12, "{cmd:?}");
         // 0.05 m from the wall, inside the 0.1 m: no closer.
-        let near = [body(4.95, 2.0, 0.0, Base::Holonomic)];
+        let near = [uncertain(body(4.95, 2.0, 0.0, Base::Holonomic))];
         let mut cmd = [ahead];
         f.filter(&near, &mut cmd);
         assert!(cmd[0].linear[0] <= 0.0, "{cmd:?}");

@@ -201,7 +201,8 @@ impl VirtualFleet {
     fn new(file: &FleetFile, team: FleetTeam) -> VirtualFleet {
         // The robots stand where the simulator starts the episode.
         let scenario = team.scenario().clone();
-        let mut batch = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
+        let spec = team.played().0.team(0);
+        let mut batch = EnvBatch::new(&scenario, vec![spec]).unwrap();
         let mut out = batch.new_output();
         batch.reset(&[team.seed()], &mut out).unwrap();
         let robots = readings(file, &batch)
@@ -635,6 +636,64 @@ fn noisy_poses_and_lost_commands_keep_the_separation_when_the_file_states_the_un
         assert!(
             fleet > 0.65 * sim,
             "drop {drop}: fleet {fleet}, simulate {sim}"
+        );
+    }
+}
+
+/// With `pose_uncertainty: 0.3` (a measurement's standard deviation 0.1 m), a robot's position
+/// is filtered: hand-computed Kalman updates of a standing robot, a measurement far off the
+/// prediction restarting the filter from it, and the team starting only once every robot's
+/// filter has taken [`fleet::SETTLE`] measurements.
+#[test]
+fn noisy_poses_are_filtered_by_hand_computed_kalman_updates_and_the_team_waits_for_them() {
+    let lab = LAB.replace(
+        "min_separation: 0.1, pose_timeout: 0.3 }",
+        "min_separation: 0.1, pose_timeout: 0.3, pose_uncertainty: 0.3 }",
+    );
+    let file = FleetFile::from_yaml(
+        &fleet_text("{ metres_per_unit: 0.25 }", 5, &lab),
+        "lab.yaml",
+    )
+    .unwrap();
+    let scenario = file.scenario.clone();
+    let team =
+        FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None).unwrap();
+    let mut rt = FleetRuntime::new(&file, team);
+    let at = |x: f64| Pose2 {
+        x,
+        y: 1.0,
+        yaw: 0.0,
+    };
+    rt.pose(0, at(1.0), 0.0).unwrap();
+    assert_eq!(
+        rt.last_pose(0).unwrap().x,
+        1.0,
+        "the first measurement as it is"
+    );
+    // Nothing sent yet: the prediction is the estimate. Prior 0.01 + 0.05^2 x 0.05 = 0.010125,
+    // gain 0.010125 / 0.020125.
+    rt.pose(0, at(1.2), 0.05).unwrap();
+    let gain = 0.010125 / 0.020125;
+    let x = rt.last_pose(0).unwrap().x;
+    assert!((x - (1.0 + gain * 0.2)).abs() < 1e-12, "{x}");
+    // Variance (1 - gain) x 0.010125 = 0.0050311; at 0.25 s the prior is 0.0055311 and 1.9 m
+    // off is 15 standard deviations of (prior + noise): the filter starts again from it.
+    rt.pose(0, at(3.1), 0.25).unwrap();
+    assert_eq!(rt.last_pose(0).unwrap().x, 3.1);
+    // The team waits for every robot's filter to settle.
+    let n = file.robots.len();
+    let mut commands = Vec::new();
+    for m in 0..fleet::SETTLE {
+        let t = 1.0 + 0.05 * f64::from(m);
+        for k in 0..n {
+            rt.pose(k, at(k as f64), t).unwrap();
+        }
+        rt.tick(t, &mut commands).unwrap();
+        assert_eq!(
+            rt.started(),
+            m + 1 == fleet::SETTLE,
+            "after {} measurements",
+            m + 1
         );
     }
 }

@@ -307,6 +307,21 @@ limits:
 safety: { min_separation: 0.1, pose_timeout: 0.3 }
 ";
 
+/// The team fitness of greedy's episode `seed` in the simulator.
+fn greedy_in_simulate(scenario: &Scenario, seed: u64) -> f64 {
+    let mut batch = EnvBatch::new(scenario, vec![scenario.team]).unwrap();
+    let mut out = batch.new_output();
+    let mut actions = batch.new_actions();
+    batch.reset(&[seed], &mut out).unwrap();
+    let mut greedy = GreedyTeam::new(scenario);
+    greedy.reset(&batch);
+    while !batch.is_done() {
+        greedy.act(&batch, &out, &mut actions);
+        batch.step(&actions, &mut out);
+    }
+    batch.snapshot(0, 0).team_fitness
+}
+
 /// greedy on loose at 0.5 m a unit (a 25 m field, a 5 m start square), rovers and stations on
 /// unicycle bases, drones holonomic, `separation` metres apart, commands acting `lag` control
 /// periods after they are sent and the fleet file saying `command_latency`: the fleet's and the
@@ -337,17 +352,7 @@ fn virtual_runs(lag: usize, command_latency: f64, separation: f64) -> (f64, f64,
             );
         }
         let got = fleet.runtime.team().state(0).team_fitness;
-        let mut batch = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
-        let mut out = batch.new_output();
-        let mut actions = batch.new_actions();
-        batch.reset(&[seed], &mut out).unwrap();
-        let mut greedy = GreedyTeam::new(&scenario);
-        greedy.reset(&batch);
-        while !batch.is_done() {
-            greedy.act(&batch, &out, &mut actions);
-            batch.step(&actions, &mut out);
-        }
-        let want = batch.snapshot(0, 0).team_fitness;
+        let want = greedy_in_simulate(&scenario, seed);
         let log = &fleet.runtime.log;
         eprintln!("lag {lag}, seed {seed}: fleet {got:.1}, simulate {want:.1}, {log:?}");
         assert_eq!(log.watchdog_halts, 0);
@@ -594,17 +599,7 @@ fn noisy_runs(noise: f64, uncertainty: f64, drop: f64) -> (f64, f64, u64) {
             fleet.period(|_| true);
         }
         fleet_sum += fleet.runtime.team().state(0).team_fitness;
-        let mut batch = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
-        let mut out = batch.new_output();
-        let mut actions = batch.new_actions();
-        batch.reset(&[seed], &mut out).unwrap();
-        let mut greedy = GreedyTeam::new(&scenario);
-        greedy.reset(&batch);
-        while !batch.is_done() {
-            greedy.act(&batch, &out, &mut actions);
-            batch.step(&actions, &mut out);
-        }
-        sim_sum += batch.snapshot(0, 0).team_fitness;
+        sim_sum += greedy_in_simulate(&scenario, seed);
         eprintln!(
             "noise {noise} seed {seed}: true violations {}",
             fleet.true_violations

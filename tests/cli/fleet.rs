@@ -56,6 +56,18 @@ fn fleet_sim_command(file: &Path, domain: &str, args: &[&str]) -> Command {
     c
 }
 
+/// The JSON summary of a `mcaa fleet --json` run that played its 60 steps.
+fn played_whole_episode(out: &Output) -> Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["steps"], 60, "{summary}");
+    summary
+}
+
 /// `mcaa fleet --policy greedy` on `file` in `domain`, with `args`, to its end; then `sim` is
 /// stopped.
 fn greedy_fleet(file: &Path, domain: &str, args: &[&str], sim: Child) -> Output {
@@ -110,13 +122,7 @@ fn greedy_drives_the_wall_time_fleet_through_a_recorded_episode_and_a_dead_robot
         &["--seed", "31", "--json", "--record", bag.to_str().unwrap()],
         sim,
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(summary["steps"], 60, "{summary}");
+    let summary = played_whole_episode(&out);
     // Separation in wall time is logged, not yet promised: at 3 m/s a pose 20 ms old is 6 cm
     // behind, more than this arena's 2 cm (see docs/FLEET.md).
     eprintln!("separation: {summary}");
@@ -286,13 +292,7 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
     // Stop the robot as Ctrl-C would: it prints what it received and where it ended.
     unsafe { libc::kill(robot.id() as i32, libc::SIGINT) };
     let robot = robot.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(summary["steps"], 60, "{summary}");
+    let summary = played_whole_episode(&out);
     let command = |v: &Value| -> (u64, u64, u64) {
         let l = v["linear"].as_array().unwrap();
         (
@@ -578,13 +578,7 @@ fn under_dds_security_the_fleet_plays_and_a_participant_without_credentials_read
     secured(&mut fleet, &keys);
     let out = greedy_fleet_with(fleet, sim);
     let (odom, cmds) = watcher.join().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(summary["steps"], 60, "{summary}");
+    let summary = played_whole_episode(&out);
     assert!(
         summary["team_fitness"].as_f64().unwrap() > 120.0,
         "{summary}"

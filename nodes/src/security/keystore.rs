@@ -26,6 +26,9 @@ use openssl::x509::extension::{BasicConstraints, KeyUsage, SubjectKeyIdentifier}
 use openssl::x509::{X509, X509Name, X509NameBuilder};
 use std::path::{Path, PathBuf};
 
+/// The DDS domains the governance and every grant cover: all that ROS uses.
+const DOMAINS: &str = "<domains><id_range><min>0</min><max>232</max></id_range></domains>\n";
+
 /// Years a certificate and a permissions grant hold.
 const VALID_YEARS: u32 = 10;
 
@@ -148,17 +151,12 @@ fn sign(document: &[u8], ca: &X509, ca_key: &PKey<Private>) -> Result<Vec<u8>, E
 /// and every topic's data encrypted, reads and writes under access control; on every domain
 /// ROS uses (0 to 232).
 pub fn governance_xml() -> String {
-    r#"<?xml version="1.0" encoding="UTF-8"?>
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
 <dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_governance.xsd">
   <domain_access_rules>
     <domain_rule>
-      <domains>
-        <id_range>
-          <min>0</min>
-          <max>232</max>
-        </id_range>
-      </domains>
-      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>
+      {DOMAINS}      <allow_unauthenticated_participants>false</allow_unauthenticated_participants>
       <enable_join_access_control>true</enable_join_access_control>
       <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
       <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
@@ -178,7 +176,7 @@ pub fn governance_xml() -> String {
   </domain_access_rules>
 </dds>
 "#
-    .to_string()
+    )
 }
 
 /// An enclave's permissions: its subject may publish and subscribe every topic on domains 0 to
@@ -195,13 +193,7 @@ pub fn permissions_xml(enclave: &str, not_before: &str, not_after: &str) -> Stri
         <not_after>{not_after}</not_after>
       </validity>
       <allow_rule>
-        <domains>
-          <id_range>
-            <min>0</min>
-            <max>232</max>
-          </id_range>
-        </domains>
-        <publish>
+        {DOMAINS}        <publish>
           <topics>
             <topic>*</topic>
           </topics>

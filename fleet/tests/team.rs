@@ -692,3 +692,43 @@ fn noisy_poses_are_filtered_by_hand_computed_kalman_updates_and_the_team_waits_f
         );
     }
 }
+
+/// A measurement, not a test (docs/FLEET.md, the virtual-time table of the pose filter): a
+/// bundle on a fleet file with noisy poses in virtual time, the truth on the real positions.
+/// `MCAA_BUNDLE=team.safetensors MCAA_FLEET=fleet.yaml [MCAA_NOISE=0.25] [MCAA_U=0.75] cargo test
+/// --release -p fleet --test team bundle_on_noisy_poses -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn bundle_on_noisy_poses() {
+    let var = |k: &str| std::env::var(k).unwrap_or_else(|_| panic!("set {k}"));
+    let bundle = TeamBundle::load(var("MCAA_BUNDLE").as_ref()).unwrap();
+    let text = std::fs::read_to_string(var("MCAA_FLEET")).unwrap();
+    let noise: f64 = std::env::var("MCAA_NOISE").map_or(0.25, |v| v.parse().unwrap());
+    let u: f64 = std::env::var("MCAA_U").map_or(0.75, |v| v.parse().unwrap());
+    let text = text.replace(
+        "pose_timeout: 0.3 }",
+        &format!("pose_timeout: 0.3, command_latency: 0.005, pose_uncertainty: {u} }}"),
+    );
+    let (mut violations, mut fitness) = (0, 0.0);
+    for seed in 7_000_000u64..7_000_010 {
+        let file = FleetFile::from_yaml(&text, "fleet.yaml").unwrap();
+        let team = FleetTeam::new(&file, &bundle, "bundle", Some(seed)).unwrap();
+        let mut fleet = VirtualFleet::new(&file, team);
+        fleet.noise = noise;
+        fleet.rng ^= seed;
+        while !fleet.runtime.is_done() && fleet.now < 70.0 {
+            fleet.period(|_| true);
+        }
+        let f = fleet.runtime.team().state(0).team_fitness;
+        eprintln!(
+            "seed {seed}: {} true violations, fitness {f:.1}",
+            fleet.true_violations
+        );
+        violations += fleet.true_violations;
+        fitness += f;
+    }
+    eprintln!(
+        "noise {noise} m, stated {u} m: {violations} true violations, fitness {:.1}",
+        fitness / 10.0
+    );
+}

@@ -38,8 +38,10 @@ pub struct Lockstep {
     pub resend: Duration,
     /// Missed steps in a row after which an agent counts as lost (inactive).
     pub max_missed: u32,
-    /// Live pacing: a state goes out no sooner than this after the one before (`--rate HZ` is
-    /// 1 / HZ), across episodes too; `None`: as soon as the team has answered.
+    /// Live pacing: a state goes out when due, this long after the one before was due
+    /// (`--rate HZ` is 1 / HZ), across episodes too, so the rate holds on average; a state more
+    /// than a period late starts the schedule again from it. `None`: as soon as the team has
+    /// answered.
     pub period: Option<Duration>,
     /// Watchers (RViz, Foxglove, `ros2 topic echo`, a recorder) the first state waits for, up
     /// to `start_timeout`: a short run is otherwise over before they match. A watcher is a

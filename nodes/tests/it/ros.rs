@@ -200,11 +200,9 @@ fn a_paced_run_publishes_a_state_every_period() {
         (mean - period).abs() < 0.05 * period,
         "mean period {mean:.4} s against {period:.4} s"
     );
-    let shortest = gaps.iter().cloned().fold(f64::INFINITY, f64::min);
-    assert!(
-        shortest > 0.5 * period,
-        "a state {shortest:.4} s after the one before"
-    );
+    // No bound on a single gap: each state goes out when it is due (a period after the last
+    // was due), so one the team answered late is followed by one sooner than a period (10.5
+    // ms at 40 Hz was seen with the suite's other tests beside it).
     assert!(patient().with_rate(0.0).is_err());
     assert!(patient().with_rate(f64::NAN).is_err());
 }

@@ -117,6 +117,26 @@ impl WaypointController {
         self.limit(want, dt)
     }
 
+    /// The velocity (the fixed frame) a point robot at `pose` would take towards `goal` under
+    /// the same speed rule as [`command`](Self::command): what the robot means to do, which
+    /// the safety filter slides along its margins. A unicycle's command is only its heading's
+    /// share of it, so a margin met head on would otherwise hide where the robot wants to go.
+    pub fn intent(&self, pose: Pose2, goal: [f64; 2]) -> [f64; 2] {
+        let (dx, dy) = (goal[0] - pose.x, goal[1] - pose.y);
+        let d = dx.hypot(dy);
+        if d < self.tolerance || !d.is_finite() {
+            return [0.0, 0.0];
+        }
+        let speed = (self.gain * d).min(self.limits.linear);
+        [speed * dx / d, speed * dy / d]
+    }
+
+    /// The goal that [`command`](Self::command) drives towards at planar velocity `v` (the
+    /// fixed frame) from `pose`: `v` over the gain ahead, as long as `v` is within the limit.
+    pub fn goal_at_velocity(&self, pose: Pose2, v: [f64; 2]) -> [f64; 2] {
+        [pose.x + v[0] / self.gain, pose.y + v[1] / self.gain]
+    }
+
     pub fn base(&self) -> Base {
         self.base
     }

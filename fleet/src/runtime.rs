@@ -364,6 +364,7 @@ impl FleetRuntime {
         let overdue = started && !done && now - self.last_step > 2.0 * self.step_period;
         commands.clear();
         let mut bodies = Vec::with_capacity(n);
+        let mut drives = Vec::with_capacity(n);
         for k in 0..n {
             let fresh = self.fresh(k, now);
             let goal = self.goals.get(k).filter(|g| g.active);
@@ -381,11 +382,6 @@ impl FleetRuntime {
             if started && !done && (!fresh || overdue) {
                 self.log.watchdog_halts += 1;
             }
-            // The controller steers from there too, so latency does not make it overshoot.
-            commands.push(match drive {
-                Some(goal) => r.controller.command(ahead, goal, dt),
-                None => r.controller.halt(),
-            });
             // A drone flies once the team has given it a height, and climbs or sinks to it.
             r.flying = r.drone && goal.is_some_and(|g| g.height > 0.0);
             r.vertical = match (drive, goal, r.height) {
@@ -400,9 +396,33 @@ impl FleetRuntime {
                 driven: drive.is_some(),
                 airborne: r.flying,
                 turn_limit: r.turn_limit,
+                speed_limit: r.linear_limit,
                 // Three standard deviations of the estimate: the file's pose_uncertainty on a
                 // first pose, less as the filter settles.
                 uncertainty: 3.0 * r.variance.sqrt(),
+            });
+            drives.push(drive);
+        }
+        // A unicycle blocked head on heads along its margin instead of at its goal.
+        let intents: Vec<[f64; 2]> = (0..n)
+            .map(|k| match drives[k] {
+                Some(goal) => self.robots[k].controller.intent(bodies[k].pose, goal),
+                None => [0.0, 0.0],
+            })
+            .collect();
+        let detours = self.filter.detours(&bodies, &intents);
+        for k in 0..n {
+            let r = &mut self.robots[k];
+            let ahead = bodies[k].pose;
+            // The controller steers from where the robot will be, so latency does not make it
+            // overshoot.
+            commands.push(match (drives[k], detours[k]) {
+                (Some(_), Some(v)) => {
+                    let detour = r.controller.goal_at_velocity(ahead, v);
+                    r.controller.command(ahead, detour, dt)
+                }
+                (Some(goal), None) => r.controller.command(ahead, goal, dt),
+                (None, _) => r.controller.halt(),
             });
         }
         self.filter.filter(&bodies, commands);

@@ -14,7 +14,13 @@
 //! unicycle, which cannot move sideways, keeps as much of its speed along its heading as the
 //! margins allow and steers towards where they would slide a point robot. A robot held back by
 //! another keeps right first ([`KEEP_RIGHT`]): two robots head on both swerve and pass, where
-//! exact projection would leave them facing each other for good. The separation kept is
+//! exact projection would leave them facing each other for good. A unicycle that meets a
+//! margin on the way to its goal is sent along the margin instead ([`SafetyFilter::detours`]):
+//! what it means to do, a point robot's velocity to its goal, is slid along the margins, and its
+//! controller drives that slide; otherwise the controller turns it back to its goal as fast as
+//! the filter turns it away, and two robots whose goals lie across each other stand at the margin
+//! for good (on `loose` at 0.3 m apart, a quarter of the rovers' policy steps ended there). The
+//! separation kept is
 //! `min_separation` times [`SEPARATION_MARGIN`], so that the sampled control does not eat into
 //! the distance promised. (Filtering a point ahead of a unicycle, as the Robotarium does, was
 //! tried and measured worse here: it locked crowded start squares more often.)
@@ -27,7 +33,12 @@ use crate::frames::wrap_angle;
 pub const SEPARATION_MARGIN: f64 = 1.25;
 
 /// The barrier's rate, 1/s: how fast a robot may close on a margin, per unit of margin left.
-pub const BARRIER_GAIN: f64 = 2.0;
+/// A control period at 10 to 20 Hz closes at most a half to a quarter of what is left, so the
+/// sampled control keeps the margin; a slower rate slows robots that merely pass near each
+/// other: at 2, two robots a metre apart 0.3 m kept may close at 0.43 m/s each. `greedy` on
+/// `loose`'s 20 robots 0.3 m apart, in virtual time, made 0.86 of the simulator's team fitness
+/// at 2, 0.95 at 4, 0.96 at 5, 0.97 at 6 and 8 (ten seeds each, no violation).
+pub const BARRIER_GAIN: f64 = 5.0;
 
 /// rad/s per radian: how hard a unicycle steers towards the direction a margin slides it.
 const STEER_GAIN: f64 = 4.0;
@@ -45,6 +56,9 @@ pub struct Body {
     pub airborne: bool,
     /// rad/s: the turn rate the filter may ask of a unicycle to steer it round a margin.
     pub turn_limit: f64,
+    /// m/s: the fastest the filter may send it (a margin can ask a holonomic base to back away
+    /// faster than it can go: it goes as fast as it can).
+    pub speed_limit: f64,
     /// Metres its pose may be off: the filter keeps that much more from every other robot and
     /// every wall.
     pub uncertainty: f64,
@@ -92,6 +106,13 @@ impl SafetyFilter {
                 Base::Holonomic => {
                     let v = me.pose.to_fixed(commands[i].linear);
                     let v = project(keep_right(v, &constraints), &constraints);
+                    let speed = v[0].hypot(v[1]);
+                    let v = if speed > me.speed_limit {
+                        let k = me.speed_limit / speed;
+                        [k * v[0], k * v[1]]
+                    } else {
+                        v
+                    };
                     Twist2 {
                         linear: me.pose.to_body(v),
                         angular: commands[i].angular,
@@ -122,6 +143,33 @@ impl SafetyFilter {
                 }
             };
         }
+    }
+
+    /// Where each driven unicycle that meets a margin head on should head instead: the
+    /// velocity it means to take (`intents`, the fixed frame, one per robot) slid along the
+    /// margins as a holonomic base's is, for a robot that [`filter`](Self::filter) would
+    /// otherwise hold still; `None` for every other robot. A unicycle's command is only its
+    /// heading's share of where it means to go: facing another robot across its goal, the
+    /// controller turns it back at the margin as fast as the filter turns it away, and the two
+    /// stand facing each other for good. Steered along the slide instead, it goes round.
+    pub fn detours(&self, bodies: &[Body], intents: &[[f64; 2]]) -> Vec<Option<[f64; 2]>> {
+        assert_eq!(bodies.len(), intents.len());
+        let mut constraints = Vec::new();
+        (0..bodies.len())
+            .map(|i| {
+                let me = &bodies[i];
+                if !me.driven || me.base != Base::Unicycle {
+                    return None;
+                }
+                constraints.clear();
+                self.constraints_of(i, bodies, &mut constraints);
+                let w = intents[i];
+                let blocked = constraints
+                    .iter()
+                    .any(|c| c.pair && c.a[0] * w[0] + c.a[1] * w[1] < c.b);
+                blocked.then(|| project(keep_right(w, &constraints), &constraints))
+            })
+            .collect()
     }
 
     fn constraints_of(&self, i: usize, bodies: &[Body], out: &mut Vec<Constraint>) {
@@ -278,6 +326,7 @@ mod tests {
             driven: true,
             airborne: false,
             turn_limit: 2.0,
+            speed_limit: 1.0,
             uncertainty: 0.0,
         }
     }
@@ -285,7 +334,7 @@ mod tests {
     #[test]
     fn two_robots_head_on_slow_by_hand_computed_amounts() {
         // Kept separation 0.5 (0.4 x 1.25). At distance 1: h = 1 - 0.25 = 0.75, each may close
-        // at 2 n . v >= -2 * 0.75 / 2 with |n| = 1, so at 0.375 m/s.
+        // at 2 n . v >= -5 * 0.75 / 2 with |n| = 1, so at 0.9375 m/s.
         let f = filter(None);
         let bodies = [
             body(0.0, 0.0, 0.0, Base::Unicycle),
@@ -302,10 +351,15 @@ mod tests {
             },
         ];
         f.filter(&bodies, &mut cmd);
-        assert!((cmd[0].linear[0] - 0.375).abs() < 1e-12, "{cmd:?}");
-        // Held back, it keeps right: the point-robot slide is (1, -0.5) projected, (0.375,
-        // -0.5), 53 degrees to its right, and it steers that way at its turn limit.
-        assert_eq!(cmd[0].angular, -2.0, "it turns right");
+        assert_eq!(BARRIER_GAIN, 5.0);
+        assert!((cmd[0].linear[0] - 0.9375).abs() < 1e-12, "{cmd:?}");
+        // Held back, it keeps right: the point-robot slide is (1, -0.5) projected, (0.9375,
+        // -0.5), 28 degrees to its right, and it steers that way on top of the turn asked:
+        // 0.3 + 4 atan2(-0.5, 0.9375) = -1.6598 rad/s.
+        assert!(
+            (cmd[0].angular - (0.3 + 4.0 * (-0.5f64).atan2(0.9375))).abs() < 1e-12,
+            "it turns right: {cmd:?}"
+        );
         assert!(
             (cmd[1].linear[0] - 0.2).abs() < 1e-12,
             "slow enough already"
@@ -358,8 +412,8 @@ mod tests {
         };
         let mut cmd = [ahead, Twist2::ZERO];
         f.filter(&bodies, &mut cmd);
-        let h = 1.0 - 0.7 * 0.7;
-        assert!((cmd[0].linear[0] - h / 2.0).abs() < 1e-12, "{cmd:?}");
+        // h = 1 - 0.49 = 0.51, a share of 2 v >= -5 h / 2: v <= 0.6375.
+        assert!((cmd[0].linear[0] - 0.6375).abs() < 1e-12, "{cmd:?}");
         // 0.05 m from the wall, inside the 0.1 m: no closer.
         let near = [uncertain(body(4.95, 2.0, 0.0, Base::Holonomic))];
         let mut cmd = [ahead];
@@ -370,12 +424,12 @@ mod tests {
     #[test]
     fn a_holonomic_robot_slides_along_a_stopped_one() {
         let f = filter(None);
-        let mut stopped = body(1.0, 0.0, 0.0, Base::Holonomic);
+        let mut stopped = body(0.6, 0.0, 0.0, Base::Holonomic);
         stopped.driven = false;
         let bodies = [body(0.0, 0.0, 0.0, Base::Holonomic), stopped];
-        // Asked (1, 1): the x part closes at 1 > the allowed 0.75 (whole share). Held back, it
-        // keeps right, (1, 1) + 0.5 (1, -1), and is projected onto 2 v_x <= 1.5: it slides on
-        // along y.
+        // h = 0.36 - 0.25 = 0.11, the whole share: 1.2 v_x <= 5 * 0.11, v_x <= 0.4583. Asked
+        // (1, 1), held back, it keeps right, (1, 1) + 0.5 (1, -1) = (1.5, 0.5), and is projected
+        // onto v_x = 0.4583: it slides on along y.
         let mut cmd = [
             Twist2 {
                 linear: [1.0, 1.0],
@@ -388,7 +442,7 @@ mod tests {
         ];
         f.filter(&bodies, &mut cmd);
         assert!(
-            (cmd[0].linear[0] - 0.75).abs() < 1e-12 && (cmd[0].linear[1] - 0.5).abs() < 1e-12,
+            (cmd[0].linear[0] - 0.55 / 1.2).abs() < 1e-12 && (cmd[0].linear[1] - 0.5).abs() < 1e-12,
             "{cmd:?}"
         );
         assert_eq!(cmd[1], Twist2::ZERO, "a robot not driven is stopped");
@@ -410,14 +464,14 @@ mod tests {
         }];
         f.filter(&at_wall, &mut back);
         assert_eq!(back[0].linear[0], -0.5);
-        // 0.1 m from the wall: at most 2 * 0.1 = 0.2 m/s towards it.
+        // 0.1 m from the wall: at most 5 * 0.1 = 0.5 m/s towards it.
         let near = [body(4.9, 2.0, 0.0, Base::Unicycle)];
         let mut cmd = [Twist2 {
-            linear: [0.5, 0.0],
+            linear: [1.0, 0.0],
             angular: 0.0,
         }];
         f.filter(&near, &mut cmd);
-        assert!((cmd[0].linear[0] - 0.2).abs() < 1e-9, "{cmd:?}");
+        assert!((cmd[0].linear[0] - 0.5).abs() < 1e-9, "{cmd:?}");
     }
 
     #[test]
@@ -465,6 +519,18 @@ mod tests {
         goals: &[[f64; 2]],
         stopped: &[bool],
     ) -> (f64, Vec<f64>) {
+        drive_unicycles_for(starts, goals, stopped, true, 800)
+    }
+
+    /// The same, `ticks` control periods, steering blocked robots along their
+    /// [`SafetyFilter::detours`] as the fleet runtime does, or (`detour` false) at their goals.
+    fn drive_unicycles_for(
+        starts: &[(f64, f64, f64)],
+        goals: &[[f64; 2]],
+        stopped: &[bool],
+        detour: bool,
+        ticks: usize,
+    ) -> (f64, Vec<f64>) {
         use crate::control::WaypointController;
         use crate::file::Limits;
         let f = filter(None);
@@ -487,12 +553,30 @@ mod tests {
             .map(|_| WaypointController::new(Base::Unicycle, limits, 1.0))
             .collect();
         let mut closest = f64::MAX;
-        for _ in 0..800 {
+        for _ in 0..ticks {
+            let intents: Vec<[f64; 2]> = bodies
+                .iter()
+                .zip(goals)
+                .zip(&ctl)
+                .map(|((b, g), c)| c.intent(b.pose, *g))
+                .collect();
+            let detours = if detour {
+                f.detours(&bodies, &intents)
+            } else {
+                vec![None; bodies.len()]
+            };
             let mut cmd: Vec<Twist2> = bodies
                 .iter()
                 .zip(goals)
                 .zip(ctl.iter_mut())
-                .map(|((b, g), c)| c.command(b.pose, *g, 0.05))
+                .zip(&detours)
+                .map(|(((b, g), c), d)| match d {
+                    Some(v) => {
+                        let goal = c.goal_at_velocity(b.pose, *v);
+                        c.command(b.pose, goal, 0.05)
+                    }
+                    None => c.command(b.pose, *g, 0.05),
+                })
                 .collect();
             f.filter(&bodies, &mut cmd);
             for ((b, c), k) in bodies.iter_mut().zip(&cmd).zip(ctl.iter_mut()) {
@@ -511,6 +595,51 @@ mod tests {
             .map(|(b, g)| (b.pose.x - g[0]).hypot(b.pose.y - g[1]))
             .collect();
         (closest, left)
+    }
+
+    #[test]
+    fn crowded_unicycles_crossing_to_random_goals_all_arrive() {
+        // Three unicycles at random within a metre, each sent 1.5 to 2.5 m off in a random
+        // direction, 200 such crowds: steered along their margins they all arrive within 40 s.
+        let mut rng = 0x2545_F491_4F6C_DD1Du64;
+        let mut uniform = move || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut locked, mut locked_blind, mut closest) = (0, 0, f64::MAX);
+        for _ in 0..200 {
+            let mut starts: Vec<(f64, f64, f64)> = Vec::new();
+            while starts.len() < 3 {
+                let p = (uniform(), uniform(), std::f64::consts::TAU * uniform());
+                if starts.iter().all(|q| (p.0 - q.0).hypot(p.1 - q.1) >= 0.5) {
+                    starts.push(p);
+                }
+            }
+            let goals: Vec<[f64; 2]> = starts
+                .iter()
+                .map(|p| {
+                    let (a, r) = (std::f64::consts::TAU * uniform(), 1.5 + uniform());
+                    [p.0 + r * a.cos(), p.1 + r * a.sin()]
+                })
+                .collect();
+            // Goals closer than the separation cannot all be reached; draw again.
+            if (0..3).any(|i| {
+                (i + 1..3)
+                    .any(|j| (goals[i][0] - goals[j][0]).hypot(goals[i][1] - goals[j][1]) < 0.6)
+            }) {
+                continue;
+            }
+            let (c, left) = drive_unicycles_for(&starts, &goals, &[false; 3], true, 800);
+            closest = closest.min(c);
+            locked += left.iter().any(|&d| d > 0.05) as usize;
+            let (_, left) = drive_unicycles_for(&starts, &goals, &[false; 3], false, 800);
+            locked_blind += left.iter().any(|&d| d > 0.05) as usize;
+        }
+        eprintln!("locked {locked}, without detours {locked_blind}, closest {closest}");
+        assert_eq!(locked, 0);
+        assert!(closest >= 0.4, "closest {closest}");
     }
 
     #[test]

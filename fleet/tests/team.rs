@@ -378,14 +378,19 @@ fn kinematic_robots_in_virtual_time_score_close_to_the_simulator() {
         "fleet {fleet}, simulate {sim}"
     );
     assert_eq!(violations, 0);
-    // 0.3 m (0.6 units; the simulator lets agents share a point): still safe; the price is
-    // measured (docs/FLEET.md), with a floor that catches robots locking each other in place.
+    // 0.3 m (0.6 units; the simulator lets agents share a point): still safe and within 10 %,
+    // robots blocked head on steered round each other (they locked in place, 0.75 of the
+    // simulator, when the filter turned them from their goals only as fast as the controller
+    // turned them back).
     let (fleet, sim, violations) = virtual_runs(0, 0.0, 0.3);
     eprintln!(
         "separation 0.3 m: fleet {fleet:.0}, simulate {sim:.0}, {:.3}",
         fleet / sim
     );
-    assert!(fleet > 0.65 * sim, "fleet {fleet}, simulate {sim}");
+    assert!(
+        (fleet - sim).abs() <= 0.1 * sim,
+        "fleet {fleet}, simulate {sim}"
+    );
     assert_eq!(violations, 0);
 }
 
@@ -731,4 +736,61 @@ fn bundle_on_noisy_poses() {
         "noise {noise} m, stated {u} m: {violations} true violations, fitness {:.1}",
         fitness / 10.0
     );
+}
+
+/// Each species' policy steps ending more than half a unit from where the step sent the robot,
+/// over greedy's episodes on seeds 11 to 20 at `separation` metres apart, and the fleet's team
+/// fitness over the simulator's.
+fn missed_goals(separation: f64) -> ([f64; 3], f64) {
+    let frame = "{ origin: [0.0, 0.0], metres_per_unit: 0.5 }";
+    let lab = LAB.replace(
+        "min_separation: 0.1, pose_timeout: 0.3 }",
+        &format!("min_separation: {separation}, pose_timeout: 0.3 }}"),
+    );
+    let (mut missed, mut steps) = ([0usize; 3], [0usize; 3]);
+    let (mut fleet_sum, mut sim_sum) = (0.0, 0.0);
+    for seed in 11u64..=20 {
+        let file = FleetFile::from_yaml(&fleet_text(frame, seed, &lab), "lab.yaml").unwrap();
+        let scenario = file.scenario.clone();
+        let team = FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None)
+            .unwrap();
+        let mut fleet = VirtualFleet::new(&file, team);
+        let mut t = fleet.runtime.team().t();
+        let mut goals = fleet.runtime.goals().to_vec();
+        while !fleet.runtime.is_done() {
+            fleet.period(|_| true);
+            if fleet.runtime.team().t() != t {
+                for (k, g) in goals.iter().enumerate().filter(|(_, g)| g.active) {
+                    let p = fleet.robots[k].pose;
+                    let units = (p.x - g.position[0]).hypot(p.y - g.position[1]) / 0.5;
+                    let s = file.robots[k].species.index();
+                    steps[s] += 1;
+                    missed[s] += (units > 0.5) as usize;
+                }
+                t = fleet.runtime.team().t();
+            }
+            goals = fleet.runtime.goals().to_vec();
+        }
+        fleet_sum += fleet.runtime.team().state(0).team_fitness;
+        sim_sum += greedy_in_simulate(&scenario, seed);
+    }
+    (
+        std::array::from_fn(|s| missed[s] as f64 / steps[s].max(1) as f64),
+        fleet_sum / sim_sum,
+    )
+}
+
+#[test]
+fn robots_kept_apart_still_end_their_moves_where_the_policy_sent_them() {
+    // 0.3 m apart, greedy's rovers head for the same places: blocked head on, each is steered
+    // along the margin and round the other. When the filter only turned them from their goals
+    // as fast as their controllers turned them back, 23 % of the rovers' steps ended more than
+    // half a unit short, most with the pair facing each other at the margin.
+    let (missed, ratio) = missed_goals(0.3);
+    eprintln!(
+        "missed: rovers {:.3}, drones {:.3}, comms {:.3}; fleet / simulate {ratio:.3}",
+        missed[0], missed[1], missed[2]
+    );
+    assert!(missed[0] < 0.15, "rovers {missed:?}");
+    assert!(missed[1] < 0.05 && missed[2] < 0.05, "{missed:?}");
 }

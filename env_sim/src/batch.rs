@@ -677,6 +677,30 @@ impl EnvBatch {
         self.poi_d2 = d2;
     }
 
+    /// Sets POI `k`'s (its index within an episode) value on every state to what its kind's rule
+    /// gives from `base_value` (its group's value until now; batch-wide, as a group's value
+    /// is), and its position in episode `e` to `position` (world units, clamped into the world):
+    /// a POI that a fleet's detector reports while the episode runs, in a slot held back until
+    /// then. `base_value` 0 holds a slot back: worth nothing, no agent senses or captures it.
+    /// The position is also where the next reset puts POI `k` of every episode, so a POI placed
+    /// before [`EnvBatch::reset`] is there from the first state on; mid-episode, the
+    /// observations already written are those of the world before it, and the next step senses
+    /// and scores it.
+    pub fn place_poi(&mut self, e: usize, k: usize, position: [f32; 2], base_value: f32) {
+        assert!(k < self.n_pois, "POI {k} of {}", self.n_pois);
+        let [x, y] = [
+            position[0].clamp(0.0, self.p.width),
+            position[1].clamp(0.0, self.p.height),
+        ];
+        self.pois.spec[k].base_value = base_value.max(0.0);
+        self.pois.spec[k].fixed = Some([x, y]);
+        let g = e * self.n_pois + k;
+        self.pois.x[g] = x;
+        self.pois.y[g] = y;
+        self.update_values();
+        self.update_ground_values();
+    }
+
     /// Marks agent `i` (batch-wide index) of species `s` inactive for the rest of its episode,
     /// as if its energy had run out: a robot lost to the simulator (a node that stopped
     /// answering) counts for nothing from the next step on.

@@ -18,6 +18,8 @@
 //! safety: { geofence: [[0.0, 0.0], [5.0, 5.0]], min_separation: 0.3, pose_timeout: 0.5 }
 //! pois:                           # in map metres; or `pois: { seed: 5000000 }`
 //!   - { position: [1.0, 2.5], value: 10.0, kind: vanilla, coupling: 1 }
+//! detections:                     # optional: POIs a detector adds while the team plays
+//!   { capacity: 8, value: 10.0, kind: vanilla, coupling: 1, merge_within: 0.3 }
 //! ```
 
 use crate::error::{Error, Result};
@@ -118,6 +120,23 @@ pub enum PoiSource {
     Seed(u64),
 }
 
+/// POIs a detector reports live (`geometry_msgs/PointStamped` on `/fleet/poi_detections`, in
+/// the fleet's frame), each one of this kind, value and coupling, up to `capacity` of them: the
+/// team's episode holds that many slots back from the start, worth nothing until a report
+/// places one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Detections {
+    pub capacity: usize,
+    pub value: f32,
+    pub kind: PoiKind,
+    pub coupling: u32,
+    /// Metres: a report this close to a POI already known is that POI, seen again.
+    pub merge_within: f64,
+}
+
+/// The most POIs a fleet file may hold back for detections.
+pub const MAX_DETECTIONS: usize = 64;
+
 /// A checked fleet file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FleetFile {
@@ -131,6 +150,7 @@ pub struct FleetFile {
     pub holonomic: Limits,
     pub safety: Safety,
     pub pois: PoiSource,
+    pub detections: Option<Detections>,
 }
 
 impl FleetFile {
@@ -167,6 +187,7 @@ impl FleetFile {
             "limits",
             "safety",
             "pois",
+            "detections",
         ])?;
         let scenario_name = root.req("scenario")?.string()?;
         let scenario = Scenario::load(&scenario_name).map_err(|source| Error::Scenario {
@@ -258,6 +279,7 @@ impl FleetFile {
             }
         };
         let pois = pois(&root.req("pois")?)?;
+        let detections = root.opt("detections").map(|d| detections(&d)).transpose()?;
         Ok(FleetFile {
             scenario,
             frame,
@@ -269,6 +291,7 @@ impl FleetFile {
             holonomic,
             safety,
             pois,
+            detections,
         })
     }
 
@@ -417,6 +440,44 @@ fn limits(field: Option<Field<'_>>) -> Result<(Limits, Limits)> {
     Ok((unicycle, holonomic))
 }
 
+/// A POI kind by its name (`low-power` or `low_power`).
+fn kind(field: &Field<'_>) -> Result<PoiKind> {
+    let name = field.string()?;
+    PoiKind::from_name(&name.replace('-', "_"))
+        .ok_or_else(|| field.refuse(&format!("{name:?}: want vanilla, timed or low_power")))
+}
+
+/// A coupling: 1 when absent.
+fn coupling(field: Option<Field<'_>>) -> Result<u32> {
+    match field {
+        None => Ok(1),
+        Some(c) => match c.y {
+            Yaml::Integer(i) if *i >= 1 && *i <= u32::MAX as i64 => Ok(*i as u32),
+            _ => Err(c.refuse("want an integer of at least 1")),
+        },
+    }
+}
+
+fn detections(field: &Field<'_>) -> Result<Detections> {
+    field.keys(&["capacity", "value", "kind", "coupling", "merge_within"])?;
+    let cap = field.req("capacity")?;
+    let capacity = match cap.y {
+        Yaml::Integer(i) if *i >= 1 && *i <= MAX_DETECTIONS as i64 => *i as usize,
+        _ => {
+            return Err(cap.refuse(&format!("want an integer from 1 to {MAX_DETECTIONS}")));
+        }
+    };
+    Ok(Detections {
+        capacity,
+        value: field.req("value")?.positive()? as f32,
+        kind: kind(&field.req("kind")?)?,
+        coupling: coupling(field.opt("coupling"))?,
+        merge_within: field
+            .opt("merge_within")
+            .map_or(Ok(0.3), |v| v.non_negative())?,
+    })
+}
+
 fn pois(field: &Field<'_>) -> Result<PoiSource> {
     if let Yaml::Hash(_) = field.y {
         field.keys(&["seed"])?;
@@ -429,18 +490,8 @@ fn pois(field: &Field<'_>) -> Result<PoiSource> {
     let mut out = Vec::new();
     for p in field.list()? {
         p.keys(&["position", "value", "kind", "coupling"])?;
-        let kind_field = p.req("kind")?;
-        let kind_name = kind_field.string()?;
-        let kind = PoiKind::from_name(&kind_name.replace('-', "_")).ok_or_else(|| {
-            kind_field.refuse(&format!("{kind_name:?}: want vanilla, timed or low_power"))
-        })?;
-        let coupling = match p.opt("coupling") {
-            None => 1,
-            Some(c) => match c.y {
-                Yaml::Integer(i) if *i >= 1 => *i as u32,
-                _ => return Err(c.refuse("want an integer of at least 1")),
-            },
-        };
+        let kind = kind(&p.req("kind")?)?;
+        let coupling = coupling(p.opt("coupling"))?;
         out.push(FleetPoi {
             position: p.req("position")?.point()?,
             value: p.req("value")?.positive()? as f32,

@@ -51,11 +51,14 @@ mod team;
 
 pub use control::{Pose2, Twist2, WaypointController};
 pub use error::{Error, Result};
-pub use file::{Base, Command, FleetFile, FleetPoi, Limits, PoiSource, PoseSource, Robot, Safety};
+pub use file::{
+    Base, Command, Detections, FleetFile, FleetPoi, Limits, MAX_DETECTIONS, PoiSource, PoseSource,
+    Robot, Safety,
+};
 pub use frames::{MapFrame, wrap_angle};
 pub use kinematic::KinematicRobot;
 pub use runtime::{
     DRIFT, FleetRuntime, JUMP_SLACK, PoseRefusal, RECKONING_ERROR, SETTLE, SafetyLog,
 };
 pub use safety::{BARRIER_GAIN, Body, SEPARATION_MARGIN, SafetyFilter};
-pub use team::{FleetTeam, Goal, Reading};
+pub use team::{Detection, DetectionRefusal, FleetTeam, Goal, Reading};

@@ -16,7 +16,7 @@
 use crate::control::{Pose2, Twist2, WaypointController};
 use crate::file::FleetFile;
 use crate::safety::{Body, SafetyFilter};
-use crate::team::{FleetTeam, Goal, Reading};
+use crate::team::{Detection, DetectionRefusal, FleetTeam, Goal, Reading};
 
 /// Metres a pose may move beyond what the robot's speed allows before it is refused as a jump.
 pub const JUMP_SLACK: f64 = 0.25;
@@ -203,6 +203,12 @@ impl FleetRuntime {
 
     pub fn team(&self) -> &FleetTeam {
         &self.team
+    }
+
+    /// A detector's report of a POI at `position` (the fleet's frame, metres): see
+    /// [`FleetTeam::detect`].
+    pub fn detect(&mut self, position: [f64; 2]) -> Result<Detection, DetectionRefusal> {
+        self.team.detect(position)
     }
 
     /// The goals of the last policy step (empty before the first).

@@ -10,7 +10,7 @@
 
 use crate::control::Pose2;
 use crate::error::{Error, Result};
-use crate::file::{FleetFile, PoiSource};
+use crate::file::{Detections, FleetFile, PoiSource};
 use crate::frames::MapFrame;
 use env_sim::scripted::TeamPolicy;
 use env_sim::{
@@ -41,6 +41,65 @@ pub struct Goal {
     pub active: bool,
 }
 
+/// What a detector's report did ([`FleetTeam::detect`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Detection {
+    /// A new POI, in this slot of the episode's POIs; it counts from the next policy step (or
+    /// from the first state, reported before the team starts).
+    Placed { poi: usize },
+    /// A POI already known (the fleet file's, or one placed), within `merge_within` of the
+    /// report: nothing changes.
+    Known { poi: usize },
+}
+
+/// Why a detector's report was not taken.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DetectionRefusal {
+    /// The fleet file has no `detections`.
+    NotExpected,
+    /// Every slot held back for detections has been placed.
+    Full {
+        capacity: usize,
+    },
+    NotFinite,
+    /// It lies outside the scenario's world, seen through the fleet's frame.
+    Outside {
+        position: [f64; 2],
+    },
+    /// The episode has had its last step.
+    Over,
+}
+
+impl std::fmt::Display for DetectionRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DetectionRefusal::NotExpected => {
+                write!(f, "a detection, and the fleet file has no `detections`")
+            }
+            DetectionRefusal::Full { capacity } => write!(
+                f,
+                "a new POI, and all {capacity} of `detections.capacity` are placed"
+            ),
+            DetectionRefusal::NotFinite => write!(f, "a detection that is not finite"),
+            DetectionRefusal::Outside { position } => {
+                write!(f, "a detection at {position:?} m, outside the world")
+            }
+            DetectionRefusal::Over => write!(f, "a detection after the episode's last step"),
+        }
+    }
+}
+
+/// The POI slots a fleet file holds back for detections, and how many are placed.
+#[derive(Clone, Debug)]
+struct Reserve {
+    spec: Detections,
+    /// The first held-back slot among the episode's POIs; they run to the end.
+    first: usize,
+    placed: usize,
+    /// Reports taken before the team started (world units), placed at its start.
+    pending: Vec<[f32; 2]>,
+}
+
 /// One episode of a bundle on a fleet.
 pub struct FleetTeam {
     scenario: Scenario,
@@ -57,6 +116,7 @@ pub struct FleetTeam {
     /// Robots this team made inactive for a lost pose, and may make active again.
     lost: Vec<bool>,
     started: bool,
+    reserve: Option<Reserve>,
 }
 
 impl FleetTeam {
@@ -139,7 +199,33 @@ impl FleetTeam {
                 seed.unwrap_or(0)
             }
         };
-        let batch = EnvBatch::new(&scenario, vec![team]).map_err(|source| Error::Env { source })?;
+        // Detections get slots of their own after the scenario's POIs, at fixed places (so that
+        // the episode seed draws the scenario's POIs as `simulate` does), worth nothing until
+        // placed.
+        let first = scenario.pois.iter().map(|g| g.count).sum::<usize>();
+        if let Some(d) = &file.detections {
+            scenario.pois.push(PoiGroup {
+                count: d.capacity,
+                value: d.value,
+                coupling: d.coupling,
+                timed: d.kind == env_sim::PoiKind::Timed,
+                low_power: d.kind == env_sim::PoiKind::LowPower,
+                positions: Some(vec![[0.0, 0.0]; d.capacity]),
+            });
+        }
+        let mut batch =
+            EnvBatch::new(&scenario, vec![team]).map_err(|source| Error::Env { source })?;
+        let reserve = file.detections.clone().map(|spec| {
+            for k in first..first + spec.capacity {
+                batch.place_poi(0, k, [0.0, 0.0], 0.0);
+            }
+            Reserve {
+                spec,
+                first,
+                placed: 0,
+                pending: Vec::new(),
+            }
+        });
         let policy = policy(&batch)?;
         let rows = file
             .robots
@@ -164,7 +250,61 @@ impl FleetTeam {
             batch,
             policy,
             started: false,
+            reserve,
         })
+    }
+
+    /// A detector's report of a POI at `position` (the fleet's frame, metres): a new POI in
+    /// the next slot held back for detections, or one already known within `merge_within`.
+    pub fn detect(
+        &mut self,
+        position: [f64; 2],
+    ) -> std::result::Result<Detection, DetectionRefusal> {
+        let Some(reserve) = self.reserve.as_mut() else {
+            return Err(DetectionRefusal::NotExpected);
+        };
+        if !(position[0].is_finite() && position[1].is_finite()) {
+            return Err(DetectionRefusal::NotFinite);
+        }
+        if self.started && self.batch.is_done() {
+            return Err(DetectionRefusal::Over);
+        }
+        let [x, y] = self.frame.to_world(position);
+        let (w, h) = (self.scenario.world.width, self.scenario.world.height);
+        if !((0.0..=w).contains(&x) && (0.0..=h).contains(&y)) {
+            return Err(DetectionRefusal::Outside { position });
+        }
+        let within = self.frame.length_to_world(reserve.spec.merge_within);
+        let near = |p: [f32; 2]| (p[0] - x).hypot(p[1] - y) <= within;
+        // What is known: before the start, the reports waiting (the scenario's own POIs are not
+        // placed yet); after it, every POI but the slots still held back.
+        let known = if self.started {
+            let pois = self.batch.pois();
+            (0..reserve.first + reserve.placed).find(|&k| near([pois.x[k], pois.y[k]]))
+        } else {
+            reserve
+                .pending
+                .iter()
+                .position(|&p| near(p))
+                .map(|i| reserve.first + i)
+        };
+        if let Some(poi) = known {
+            return Ok(Detection::Known { poi });
+        }
+        let taken = reserve.placed + reserve.pending.len();
+        if taken == reserve.spec.capacity {
+            return Err(DetectionRefusal::Full {
+                capacity: reserve.spec.capacity,
+            });
+        }
+        let poi = reserve.first + taken;
+        if self.started {
+            self.batch.place_poi(0, poi, [x, y], reserve.spec.value);
+            reserve.placed += 1;
+        } else {
+            reserve.pending.push([x, y]);
+        }
+        Ok(Detection::Placed { poi })
     }
 
     /// The scenario played: the file's, with its POIs when it lists them.
@@ -219,6 +359,14 @@ impl FleetTeam {
             });
         }
         let positions = self.positions(readings);
+        // Reports taken before the start are POIs from the first state on: their slots get
+        // their places and values before the reset (which keeps fixed places as they are).
+        if let Some(r) = self.reserve.as_mut() {
+            for (i, p) in std::mem::take(&mut r.pending).into_iter().enumerate() {
+                self.batch.place_poi(0, r.first + i, p, r.spec.value);
+                r.placed += 1;
+            }
+        }
         self.batch
             .reset_to(&[self.seed], &positions, &mut self.out)
             .map_err(|source| Error::Env { source })?;

@@ -23,6 +23,7 @@ pois:
   - { position: [1.0, 2.5], value: 10.0, kind: vanilla }
   - { position: [3, 1], value: 30, kind: timed, coupling: 2 }
   - { position: [4.5, 3.5], value: 10, kind: low-power }
+detections: { capacity: 4, value: 5.0, kind: timed, coupling: 2, merge_within: 0.15 }
 ";
 
 #[test]
@@ -107,6 +108,21 @@ fn a_full_file_reads_back_field_by_field() {
             ([3.0, 1.0], 30.0, PoiKind::Timed, 2),
             ([4.5, 3.5], 10.0, PoiKind::LowPower, 1),
         ]
+    );
+    let d = f.detections.as_ref().unwrap();
+    assert_eq!(
+        (d.capacity, d.value, d.kind, d.coupling, d.merge_within),
+        (4, 5.0, PoiKind::Timed, 2, 0.15)
+    );
+    // Without the section, no detections are expected.
+    let without = FULL.replace(
+        "detections: { capacity: 4, value: 5.0, kind: timed, coupling: 2, merge_within: 0.15 }\n",
+        "",
+    );
+    assert_ne!(without, FULL);
+    assert_eq!(
+        FleetFile::from_yaml(&without, "f.yaml").unwrap().detections,
+        None
     );
 }
 
@@ -266,6 +282,43 @@ fn each_bad_field_is_refused_by_its_path() {
         "positive",
     );
     refused("position: [3, 1], ", "", "pois[1].position", "missing");
+    refused(
+        "capacity: 4",
+        "capacity: 0",
+        "detections.capacity",
+        "from 1 to 64",
+    );
+    refused(
+        "capacity: 4",
+        "capacity: 65",
+        "detections.capacity",
+        "from 1 to 64",
+    );
+    refused("capacity: 4, ", "", "detections.capacity", "missing");
+    refused(
+        "value: 5.0, kind: timed",
+        "value: 0, kind: timed",
+        "detections.value",
+        "positive",
+    );
+    refused(
+        "5.0, kind: timed",
+        "5.0, kind: bright",
+        "detections.kind",
+        "want vanilla",
+    );
+    refused(
+        "merge_within: 0.15",
+        "merge_within: -1",
+        "detections.merge_within",
+        "",
+    );
+    refused(
+        "merge_within: 0.15",
+        "merge: 0.15",
+        "detections.merge",
+        "unknown field",
+    );
 }
 
 #[test]

@@ -794,3 +794,178 @@ fn robots_kept_apart_still_end_their_moves_where_the_policy_sent_them() {
     assert!(missed[0] < 0.15, "rovers {missed:?}");
     assert!(missed[1] < 0.05 && missed[2] < 0.05, "{missed:?}");
 }
+
+/// greedy's episode on the fleet's team, beside the simulator's batch of the same scenario
+/// (the file's, with its slots held back for detections) fed the same POIs by
+/// [`EnvBatch::place_poi`]: `reports` (state, map metres) go to the team before it acts on that
+/// state (state 0: before it starts). Every state must be equal; returns what each report did
+/// and the team's states.
+fn detections_replay(
+    file: &FleetFile,
+    reports: &[(u32, [f64; 2])],
+) -> (
+    Vec<Result<fleet::Detection, fleet::DetectionRefusal>>,
+    Vec<env_sim::EnvState>,
+) {
+    let mut team = FleetTeam::scripted(
+        file,
+        Box::new(GreedyTeam::new(&file.scenario)),
+        "greedy",
+        None,
+    )
+    .unwrap();
+    let scenario = team.scenario().clone();
+    let d = file.detections.as_ref().unwrap();
+    let first = scenario.pois.iter().map(|g| g.count).sum::<usize>() - d.capacity;
+    let mut batch = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
+    for k in first..first + d.capacity {
+        batch.place_poi(0, k, [0.0, 0.0], 0.0);
+    }
+    let mut out = batch.new_output();
+    let mut actions = batch.new_actions();
+    let mut policy = GreedyTeam::new(&file.scenario);
+    let (mut outcomes, mut states) = (Vec::new(), Vec::new());
+    let mut report = |team: &mut FleetTeam, batch: &mut EnvBatch, t: u32| {
+        for &(_, p) in reports.iter().filter(|(at, _)| *at == t) {
+            let got = team.detect(p);
+            if let Ok(fleet::Detection::Placed { poi }) = got {
+                batch.place_poi(0, poi, file.frame.to_world(p), d.value);
+            }
+            outcomes.push(got);
+        }
+    };
+    // Where the robots stand: the simulator's start (a reset before the placements, to read it).
+    batch.reset(&[team.seed()], &mut out).unwrap();
+    let start = readings(file, &batch);
+    report(&mut team, &mut batch, 0);
+    batch.reset(&[team.seed()], &mut out).unwrap();
+    policy.reset(&batch);
+    team.start(&start).unwrap();
+    let json = |s: &env_sim::EnvState| serde_json::to_string(s).unwrap();
+    assert_eq!(json(&team.state(0)), json(&batch.snapshot(0, 0)));
+    states.push(team.state(0));
+    while !batch.is_done() {
+        let t = batch.t();
+        if t > 0 {
+            report(&mut team, &mut batch, t);
+        }
+        policy.act(&batch, &out, &mut actions);
+        batch.step(&actions, &mut out);
+        team.step(&readings(file, &batch));
+        assert_eq!(
+            json(&team.state(0)),
+            json(&batch.snapshot(0, 0)),
+            "state {}",
+            batch.t()
+        );
+        states.push(team.state(0));
+    }
+    (outcomes, states)
+}
+
+#[test]
+fn a_detectors_pois_join_the_episode_as_the_simulators_own_and_the_rest_is_refused() {
+    use fleet::{Detection, DetectionRefusal};
+    // Loose on a 25 m field, three slots held back for vanilla POIs worth 10, reports within
+    // 0.2 m of a known POI merged into it.
+    let frame = "{ origin: [0.0, 0.0], metres_per_unit: 0.5 }";
+    let extra =
+        "detections: { capacity: 3, value: 10.0, kind: vanilla, coupling: 1, merge_within: 0.2 }\n";
+    let file = FleetFile::from_yaml(&fleet_text(frame, 4242, extra), "t.yaml").unwrap();
+    let plain = FleetFile::from_yaml(&fleet_text(frame, 4242, ""), "t.yaml").unwrap();
+    // Held back and never reported, the slots change nothing: greedy plays the episode of the
+    // file without them, its 24 POIs and every agent equal on every state.
+    let (_, held) = detections_replay(&file, &[]);
+    let mut team = FleetTeam::scripted(
+        &plain,
+        Box::new(GreedyTeam::new(&plain.scenario)),
+        "greedy",
+        None,
+    )
+    .unwrap();
+    let mut batch = EnvBatch::new(&plain.scenario, vec![plain.scenario.team]).unwrap();
+    let mut out = batch.new_output();
+    batch.reset(&[team.seed()], &mut out).unwrap();
+    team.start(&readings(&plain, &batch)).unwrap();
+    let mut policy = GreedyTeam::new(&plain.scenario);
+    policy.reset(&batch);
+    let mut actions = batch.new_actions();
+    for state in &held {
+        let mine = team.state(0);
+        assert_eq!(state.pois.len(), 27);
+        assert_eq!(&state.pois[..24], &mine.pois[..], "state {}", state.step);
+        assert_eq!(state.agents, mine.agents, "state {}", state.step);
+        assert!(
+            state.pois[24..]
+                .iter()
+                .all(|p| p.value == 0.0 && p.best_score == 0.0)
+        );
+        if batch.is_done() {
+            break;
+        }
+        policy.act(&batch, &out, &mut actions);
+        batch.step(&actions, &mut out);
+        team.step(&readings(&plain, &batch));
+    }
+    // Reported: one before the start, at 5 m, 5 m (world (10, 10)), seen again 0.1 m off;
+    // two on state 10, a fourth refused (full), one outside, one not a number, and one at a
+    // POI of the scenario's own (merged into it).
+    let own = file.frame.to_map([held[0].pois[3].x, held[0].pois[3].y]);
+    let reports = [
+        (0, [5.0, 5.0]),
+        (0, [5.1, 5.0]),
+        (10, [12.0, 7.5]),
+        (10, [20.0, 20.0]),
+        (10, [3.0, 3.0]),
+        (10, [30.0, 5.0]),
+        (10, [f64::NAN, 5.0]),
+        (10, [own[0] + 0.05, own[1]]),
+    ];
+    let (outcomes, states) = detections_replay(&file, &reports);
+    assert_eq!(
+        outcomes,
+        vec![
+            Ok(Detection::Placed { poi: 24 }),
+            Ok(Detection::Known { poi: 24 }),
+            Ok(Detection::Placed { poi: 25 }),
+            Ok(Detection::Placed { poi: 26 }),
+            Err(DetectionRefusal::Full { capacity: 3 }),
+            Err(DetectionRefusal::Outside {
+                position: [30.0, 5.0]
+            }),
+            Err(DetectionRefusal::NotFinite),
+            Ok(Detection::Known { poi: 3 }),
+        ]
+    );
+    // The first is a POI from state 0 on, at world (10, 10); the next two from state 11, the
+    // step after their reports, at (24, 15) and (40, 40), worth 10.
+    let p = &states[0].pois[24];
+    assert_eq!(
+        (p.x, p.y, p.value, p.timed, p.low_power),
+        (10.0, 10.0, 10.0, false, false)
+    );
+    for (k, at) in [(25, [24.0, 15.0]), (26, [40.0, 40.0])] {
+        assert_eq!(
+            states[10].pois[k].value, 0.0,
+            "POI {k} before its report's step"
+        );
+        let p = &states[11].pois[k];
+        assert_eq!(([p.x, p.y], p.value), (at, 10.0), "POI {k}");
+    }
+    // The team fitness counts them as any POI.
+    let last = states.last().unwrap();
+    let sum: f64 = last.pois.iter().map(|p| p.best_score as f64).sum();
+    assert_eq!(last.team_fitness, sum);
+    // greedy's rovers sense each one and take it whole.
+    let best: Vec<f32> = last.pois[24..].iter().map(|p| p.best_score).collect();
+    assert_eq!(best, [10.0; 3]);
+    // A fleet file without detections refuses every report.
+    let mut none = FleetTeam::scripted(
+        &plain,
+        Box::new(GreedyTeam::new(&plain.scenario)),
+        "greedy",
+        None,
+    )
+    .unwrap();
+    assert_eq!(none.detect([5.0, 5.0]), Err(DetectionRefusal::NotExpected));
+}

@@ -133,6 +133,14 @@ pub mod geometry_msgs {
     }
 
     message! {
+        /// A point in a frame: what a fleet's detector reports a POI with.
+        "geometry_msgs", PointStamped, constants [] {
+            header: Header,
+            point: Point,
+        }
+    }
+
+    message! {
         "geometry_msgs", PoseStamped, constants [] {
             header: Header,
             pose: Pose,

@@ -30,6 +30,7 @@ pub fn type_hashes() -> &'static [(&'static str, String)] {
             gm::Vector3,
             gm::Twist,
             gm::TwistStamped,
+            gm::PointStamped,
             gm::PoseStamped,
             gm::PoseWithCovariance,
             gm::TwistWithCovariance,

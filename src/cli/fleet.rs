@@ -21,6 +21,9 @@ use std::time::{Duration, Instant};
 pub const FLEET_ENCLAVE: &str = "/mcaa_fleet";
 /// `mcaa fleet-sim`'s.
 pub const FLEET_SIM_ENCLAVE: &str = "/mcaa_fleet_sim";
+/// Where a detector reports POIs (`geometry_msgs/PointStamped`, the fleet's frame), for a fleet
+/// file with `detections`.
+pub const POI_DETECTIONS: &str = "/fleet/poi_detections";
 
 #[derive(Args, Debug)]
 pub struct FleetArgs {
@@ -118,6 +121,9 @@ struct Summary {
     separation_violations: u64,
     watchdog_halts: u64,
     poses_refused: u64,
+    /// POIs a detector added (`/fleet/poi_detections`), and its reports refused.
+    pois_detected: u32,
+    detections_refused: u32,
     wall_seconds: f64,
     step_period_measured: f64,
 }
@@ -238,6 +244,9 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
             ));
         }
     }
+    let detections =
+        topics::subscription::<msgs::geometry_msgs::PointStamped>(&mut node, POI_DETECTIONS)?;
+    let (mut placed, mut detections_refused) = (0u32, 0u32);
     let estop_sub = topics::subscription::<Bool>(&mut node, "/fleet/emergency_stop")?;
     let estop_srv = topics::server::<msgs::std_srvs::SetBool>(&mut node, "/fleet/emergency_stop")?;
     let state_pub = topics::publisher::<msgs::mcaa_msgs::EnvState>(&mut node, topics::ENV_STATE)?;
@@ -316,6 +325,30 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
                         m.percentage
                     );
                     refused_logged[*k] += 1;
+                }
+            }
+        }
+        while let Ok(Some((m, _))) = detections.take() {
+            let at = [m.point.x, m.point.y];
+            let taken = if m.header.frame_id != frame_id {
+                Err(format!(
+                    "a detection in frame `{}`: the fleet's frame is `{frame_id}`",
+                    m.header.frame_id
+                ))
+            } else {
+                runtime.detect(at).map_err(|why| why.to_string())
+            };
+            match taken {
+                Ok(fleet::Detection::Placed { poi }) => {
+                    placed += 1;
+                    tracing::info!("detection at {at:?} m: POI {poi} placed");
+                }
+                Ok(fleet::Detection::Known { .. }) => {}
+                Err(why) => {
+                    if detections_refused < 3 {
+                        tracing::warn!("refused {why}");
+                    }
+                    detections_refused += 1;
                 }
             }
         }
@@ -451,6 +484,8 @@ pub fn run_fleet(args: FleetArgs) -> Result<()> {
         separation_violations: log.separation_violations,
         watchdog_halts: log.watchdog_halts,
         poses_refused: log.poses_refused,
+        pois_detected: placed,
+        detections_refused,
         wall_seconds: clock(t0),
         step_period_measured: measured,
     };

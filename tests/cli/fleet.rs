@@ -292,7 +292,7 @@ fn an_rclpy_robot_on_fast_dds_is_driven_by_the_fleet_with_the_commands_the_fleet
     // Stop the robot as Ctrl-C would: it prints what it received and where it ended.
     unsafe { libc::kill(robot.id() as i32, libc::SIGINT) };
     let robot = robot.wait_with_output().unwrap();
-    let summary = played_whole_episode(&out);
+    played_whole_episode(&out);
     let command = |v: &Value| -> (u64, u64, u64) {
         let l = v["linear"].as_array().unwrap();
         (
@@ -424,6 +424,89 @@ fn on_localhost_every_socket_is_bound_to_loopback() {
 
 /// The variables that put a process under DDS security in `keystore`, refusing to start
 /// without its enclave.
+#[test]
+fn a_detector_adds_pois_over_dds_and_the_bag_scores_them() {
+    use msgs::geometry_msgs::{Point, PointStamped};
+    let dir = common::temp_dir("fleet-detections");
+    let file = fast_lab(&dir);
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(
+        &file,
+        format!(
+            "{text}detections: {{ capacity: 2, value: 10.0, kind: vanilla, merge_within: 0.1 }}\n"
+        ),
+    )
+    .unwrap();
+    let domain = crate::domain::lease();
+    // A detector on its own participant reports, every 0.2 s while the fleet runs, two POIs of
+    // the 5 m arena in its frame (`map`) and one in another frame.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let detector = {
+        let (ctx, stop) = (domain.context(), stop.clone());
+        std::thread::spawn(move || {
+            let mut node = nodes::topics::new_node(&ctx, "/", "detector").unwrap();
+            let publisher =
+                nodes::topics::publisher::<PointStamped>(&mut node, "/fleet/poi_detections")
+                    .unwrap();
+            let report = |frame: &str, x: f64, y: f64| {
+                let mut m = PointStamped {
+                    point: Point { x, y, z: 0.0 },
+                    ..Default::default()
+                };
+                m.header.frame_id = frame.into();
+                m
+            };
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                for m in [
+                    report("map", 1.0, 1.0),
+                    report("map", 4.0, 2.5),
+                    report("odom", 2.0, 2.0),
+                ] {
+                    let _ =
+                        nodes::topics::publish(&publisher, m, std::time::Duration::from_millis(5));
+                }
+                std::thread::sleep(std::time::Duration::from_millis(200));
+            }
+        })
+    };
+    let sim = fleet_sim(
+        &file,
+        &domain.env(),
+        &["--seed", "31", "--duration", "60"],
+        false,
+    );
+    let bag = dir.join("run.bag");
+    let out = greedy_fleet(
+        &file,
+        &domain.env(),
+        &["--seed", "31", "--json", "--record", bag.to_str().unwrap()],
+        sim,
+    );
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    detector.join().unwrap();
+    let summary = played_whole_episode(&out);
+    // Both POIs placed once (every report after the first is the same POI, merged), and every
+    // report in the other frame refused.
+    assert_eq!(summary["pois_detected"], 2, "{summary}");
+    assert!(
+        summary["detections_refused"].as_u64().unwrap() > 10,
+        "{summary}"
+    );
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        log.contains("a detection in frame `odom`: the fleet's frame is `map`"),
+        "{log}"
+    );
+    // The bag holds the scenario's 24 POIs and the 2 slots, and scores as it ran.
+    let eval = common::mcaa(&["bag", "eval", bag.to_str().unwrap(), "--json"]);
+    let eval: Value = serde_json::from_slice(&eval.stdout).unwrap();
+    assert_eq!(eval["ok"], true, "{eval}");
+    let ep = &eval["episodes"][0];
+    assert_eq!(ep["pois"], 26, "{eval}");
+    let fitness = ep["recomputed"].as_f64().unwrap();
+    assert!((fitness - summary["team_fitness"].as_f64().unwrap()).abs() < 1e-6);
+}
+
 fn secured<'a>(c: &'a mut Command, keystore: &Path) -> &'a mut Command {
     c.env("ROS_SECURITY_ENABLE", "true")
         .env("ROS_SECURITY_STRATEGY", "Enforce")

@@ -307,6 +307,17 @@ limits:
 safety: { min_separation: 0.1, pose_timeout: 0.3 }
 ";
 
+/// greedy (the scenario's team) on the fleet of `file`.
+fn greedy_team(file: &FleetFile) -> FleetTeam {
+    FleetTeam::scripted(
+        file,
+        Box::new(GreedyTeam::new(&file.scenario)),
+        "greedy",
+        None,
+    )
+    .unwrap()
+}
+
 /// The team fitness of greedy's episode `seed` in the simulator.
 fn greedy_in_simulate(scenario: &Scenario, seed: u64) -> f64 {
     let mut batch = EnvBatch::new(scenario, vec![scenario.team]).unwrap();
@@ -340,8 +351,7 @@ fn virtual_runs(lag: usize, command_latency: f64, separation: f64) -> (f64, f64,
         assert_eq!(file.safety.command_latency, command_latency);
         assert_eq!(file.safety.min_separation, separation);
         let scenario = file.scenario.clone();
-        let team = FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None)
-            .unwrap();
+        let team = greedy_team(&file);
         let mut fleet = VirtualFleet::new(&file, team);
         fleet.lag = lag;
         while !fleet.runtime.is_done() {
@@ -420,9 +430,7 @@ fn greedy_lab(seed: u64) -> VirtualFleet {
         "lab.yaml",
     )
     .unwrap();
-    let scenario = file.scenario.clone();
-    let team =
-        FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None).unwrap();
+    let team = greedy_team(&file);
     VirtualFleet::new(&file, team)
 }
 
@@ -517,8 +525,7 @@ fn a_robots_battery_is_the_energy_its_policy_reads() {
     let file =
         FleetFile::from_yaml(&fleet_text("{ metres_per_unit: 0.1 }", 8, ""), "t.yaml").unwrap();
     let scenario = file.scenario.clone();
-    let mut team =
-        FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None).unwrap();
+    let mut team = greedy_team(&file);
     let batch = {
         let mut b = EnvBatch::new(&scenario, vec![scenario.team]).unwrap();
         let mut out = b.new_output();
@@ -594,8 +601,7 @@ fn noisy_runs(noise: f64, uncertainty: f64, drop: f64) -> (f64, f64, u64) {
     for seed in 11u64..=20 {
         let file = FleetFile::from_yaml(&fleet_text(frame, seed, &lab), "lab.yaml").unwrap();
         let scenario = file.scenario.clone();
-        let team = FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None)
-            .unwrap();
+        let team = greedy_team(&file);
         let mut fleet = VirtualFleet::new(&file, team);
         fleet.noise = noise;
         fleet.drop = drop;
@@ -655,9 +661,7 @@ fn noisy_poses_are_filtered_by_hand_computed_kalman_updates_and_the_team_waits_f
         "lab.yaml",
     )
     .unwrap();
-    let scenario = file.scenario.clone();
-    let team =
-        FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None).unwrap();
+    let team = greedy_team(&file);
     let mut rt = FleetRuntime::new(&file, team);
     let at = |x: f64| Pose2 {
         x,
@@ -752,8 +756,7 @@ fn missed_goals(separation: f64) -> ([f64; 3], f64) {
     for seed in 11u64..=20 {
         let file = FleetFile::from_yaml(&fleet_text(frame, seed, &lab), "lab.yaml").unwrap();
         let scenario = file.scenario.clone();
-        let team = FleetTeam::scripted(&file, Box::new(GreedyTeam::new(&scenario)), "greedy", None)
-            .unwrap();
+        let team = greedy_team(&file);
         let mut fleet = VirtualFleet::new(&file, team);
         let mut t = fleet.runtime.team().t();
         let mut goals = fleet.runtime.goals().to_vec();
@@ -807,13 +810,7 @@ fn detections_replay(
     Vec<Result<fleet::Detection, fleet::DetectionRefusal>>,
     Vec<env_sim::EnvState>,
 ) {
-    let mut team = FleetTeam::scripted(
-        file,
-        Box::new(GreedyTeam::new(&file.scenario)),
-        "greedy",
-        None,
-    )
-    .unwrap();
+    let mut team = greedy_team(file);
     let scenario = team.scenario().clone();
     let d = file.detections.as_ref().unwrap();
     let first = scenario.pois.iter().map(|g| g.count).sum::<usize>() - d.capacity;
@@ -876,13 +873,7 @@ fn a_detectors_pois_join_the_episode_as_the_simulators_own_and_the_rest_is_refus
     // Held back and never reported, the slots change nothing: greedy plays the episode of the
     // file without them, its 24 POIs and every agent equal on every state.
     let (_, held) = detections_replay(&file, &[]);
-    let mut team = FleetTeam::scripted(
-        &plain,
-        Box::new(GreedyTeam::new(&plain.scenario)),
-        "greedy",
-        None,
-    )
-    .unwrap();
+    let mut team = greedy_team(&plain);
     let mut batch = EnvBatch::new(&plain.scenario, vec![plain.scenario.team]).unwrap();
     let mut out = batch.new_output();
     batch.reset(&[team.seed()], &mut out).unwrap();
@@ -960,12 +951,6 @@ fn a_detectors_pois_join_the_episode_as_the_simulators_own_and_the_rest_is_refus
     let best: Vec<f32> = last.pois[24..].iter().map(|p| p.best_score).collect();
     assert_eq!(best, [10.0; 3]);
     // A fleet file without detections refuses every report.
-    let mut none = FleetTeam::scripted(
-        &plain,
-        Box::new(GreedyTeam::new(&plain.scenario)),
-        "greedy",
-        None,
-    )
-    .unwrap();
+    let mut none = greedy_team(&plain);
     assert_eq!(none.detect([5.0, 5.0]), Err(DetectionRefusal::NotExpected));
 }

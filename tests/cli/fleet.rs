@@ -96,6 +96,45 @@ fn greedy_fleet_with(mut fleet: Command, mut sim: Child) -> Output {
     out
 }
 
+/// greedy on `file` (episode seed 31) driving `fleet-sim` (with `sim_args` besides the seed and a
+/// 60 s run), recorded to `dir/run.bag`: the run's JSON summary, its standard error, and the
+/// bag's episode as `bag eval` scores it, which must be whole and the run's own figure.
+fn recorded_greedy_run(
+    dir: &Path,
+    file: &Path,
+    domain: &crate::domain::Domain,
+    sim_args: &[&str],
+) -> (Value, String, Value) {
+    let mut args = vec!["--seed", "31", "--duration", "60"];
+    args.extend_from_slice(sim_args);
+    let sim = fleet_sim(file, &domain.env(), &args, false);
+    let bag = dir.join("run.bag");
+    let out = greedy_fleet(
+        file,
+        &domain.env(),
+        &["--seed", "31", "--json", "--record", bag.to_str().unwrap()],
+        sim,
+    );
+    let summary = played_whole_episode(&out);
+    let eval = common::mcaa(&["bag", "eval", bag.to_str().unwrap(), "--json"]);
+    assert!(
+        eval.status.success(),
+        "{}",
+        String::from_utf8_lossy(&eval.stderr)
+    );
+    let eval: Value = serde_json::from_slice(&eval.stdout).unwrap();
+    assert_eq!(eval["ok"], true, "{eval}");
+    let ep = eval["episodes"][0].clone();
+    assert_eq!(ep["states"], 61);
+    let fitness = ep["recomputed"].as_f64().unwrap();
+    assert!((fitness - summary["team_fitness"].as_f64().unwrap()).abs() < 1e-6);
+    (
+        summary,
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        ep,
+    )
+}
+
 #[test]
 fn greedy_drives_the_wall_time_fleet_through_a_recorded_episode_and_a_dead_robot_stops() {
     let dir = common::temp_dir("fleet-greedy");
@@ -109,20 +148,8 @@ fn greedy_drives_the_wall_time_fleet_through_a_recorded_episode_and_a_dead_robot
     )
     .unwrap();
     let domain = crate::domain::lease();
-    let sim = fleet_sim(
-        &file,
-        &domain.env(),
-        &["--seed", "31", "--duration", "60", "--kill", "rover3@5"],
-        false,
-    );
-    let bag = dir.join("run.bag");
-    let out = greedy_fleet(
-        &file,
-        &domain.env(),
-        &["--seed", "31", "--json", "--record", bag.to_str().unwrap()],
-        sim,
-    );
-    let summary = played_whole_episode(&out);
+    // The recording scores as it ran, state by state.
+    let (summary, _, ep) = recorded_greedy_run(&dir, &file, &domain, &["--kill", "rover3@5"]);
     // Separation in wall time is logged, not yet promised: at 3 m/s a pose 20 ms old is 6 cm
     // behind, more than this arena's 2 cm (see docs/FLEET.md).
     eprintln!("separation: {summary}");
@@ -131,19 +158,7 @@ fn greedy_drives_the_wall_time_fleet_through_a_recorded_episode_and_a_dead_robot
     assert!((period - 0.25).abs() < 0.0125, "{summary}");
     // rover3 died at 5 s: the watchdog halted it, and the team counts it inactive.
     assert!(summary["watchdog_halts"].as_u64().unwrap() > 0, "{summary}");
-    // The recording scores as it ran, state by state.
-    let eval = common::mcaa(&["bag", "eval", bag.to_str().unwrap(), "--json"]);
-    assert!(
-        eval.status.success(),
-        "{}",
-        String::from_utf8_lossy(&eval.stderr)
-    );
-    let eval: Value = serde_json::from_slice(&eval.stdout).unwrap();
-    assert_eq!(eval["ok"], true, "{eval}");
-    let ep = &eval["episodes"][0];
-    assert_eq!(ep["states"], 61);
     let fitness = ep["recomputed"].as_f64().unwrap();
-    assert!((fitness - summary["team_fitness"].as_f64().unwrap()).abs() < 1e-6);
     // A team that plays: well above the random team's 57 on loose, with one rover lost.
     assert!(fitness > 120.0, "{fitness}");
 }
@@ -469,22 +484,9 @@ fn a_detector_adds_pois_over_dds_and_the_bag_scores_them() {
             }
         })
     };
-    let sim = fleet_sim(
-        &file,
-        &domain.env(),
-        &["--seed", "31", "--duration", "60"],
-        false,
-    );
-    let bag = dir.join("run.bag");
-    let out = greedy_fleet(
-        &file,
-        &domain.env(),
-        &["--seed", "31", "--json", "--record", bag.to_str().unwrap()],
-        sim,
-    );
+    let (summary, log, ep) = recorded_greedy_run(&dir, &file, &domain, &[]);
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     detector.join().unwrap();
-    let summary = played_whole_episode(&out);
     // Both POIs placed once (every report after the first is the same POI, merged), and every
     // report in the other frame refused.
     assert_eq!(summary["pois_detected"], 2, "{summary}");
@@ -492,19 +494,12 @@ fn a_detector_adds_pois_over_dds_and_the_bag_scores_them() {
         summary["detections_refused"].as_u64().unwrap() > 10,
         "{summary}"
     );
-    let log = String::from_utf8_lossy(&out.stderr);
     assert!(
         log.contains("a detection in frame `odom`: the fleet's frame is `map`"),
         "{log}"
     );
     // The bag holds the scenario's 24 POIs and the 2 slots, and scores as it ran.
-    let eval = common::mcaa(&["bag", "eval", bag.to_str().unwrap(), "--json"]);
-    let eval: Value = serde_json::from_slice(&eval.stdout).unwrap();
-    assert_eq!(eval["ok"], true, "{eval}");
-    let ep = &eval["episodes"][0];
-    assert_eq!(ep["pois"], 26, "{eval}");
-    let fitness = ep["recomputed"].as_f64().unwrap();
-    assert!((fitness - summary["team_fitness"].as_f64().unwrap()).abs() < 1e-6);
+    assert_eq!(ep["pois"], 26, "{ep}");
 }
 
 fn secured<'a>(c: &'a mut Command, keystore: &Path) -> &'a mut Command {

@@ -652,7 +652,7 @@ impl EnvBatch {
             );
         }
         let mut d2 = std::mem::take(&mut self.poi_d2);
-        let increment = self.reward_kind == RewardKind::Increment;
+        let increment = self.reward_kind.is_increment();
         for e in 0..self.episodes() {
             self.fill_poi_d2(e, &mut d2);
             self.observe_episode(e, &d2, out);

@@ -30,6 +30,23 @@ pub enum RewardKind {
     ///   POIs it covers, each shared among the stations that cover it, on every state, since
     ///   where stations stand when rovers arrive is what counts.
     Increment,
+    /// The increment reward with the stations paid their difference reward (beyond the paper):
+    /// a POI's gain goes to a station only when it is the one active station covering the POI
+    /// on that state, since with two or more covering it, no one of them made the capture
+    /// possible (removing it changes nothing). Under `increment` the closest covering station
+    /// is paid, so a station that crowds beside another, where the rovers capture, is paid as
+    /// if it alone enabled it; here only cover that no other station gives pays, which is what
+    /// spreading the stations out buys the team. The comms-alone world shares a covered POI's
+    /// value the same way: only a sole cover pays. Rovers and drones are paid as under
+    /// `increment`.
+    Difference,
+}
+
+impl RewardKind {
+    /// Whether the reward is the credited increments (`increment` or `difference`).
+    pub fn is_increment(self) -> bool {
+        matches!(self, RewardKind::Increment | RewardKind::Difference)
+    }
 }
 
 impl EnvBatch {
@@ -77,6 +94,13 @@ impl EnvBatch {
         let r0 = self.range(Species::Rover, e).start;
         let d0 = self.range(Species::Drone, e).start;
         let c0 = self.range(Species::Comms, e).start;
+        let comms = self.agents(Species::Comms);
+        let cr = self.range(Species::Comms, e);
+        let covers = |i: usize, kl: usize| {
+            let r = comms.radius[i];
+            comms.active[i] && d2[Species::Comms][(i - cr.start) * n + kl] <= r * r
+        };
+        let sole = self.reward_kind() == RewardKind::Difference;
         for (kl, k) in pr.clone().enumerate() {
             let gain = pois.best[k] - prev_best[kl];
             let d = pois.detected_by_drone[k];
@@ -87,7 +111,7 @@ impl EnvBatch {
                     }
                 }
                 let c = pois.credit_comms[k];
-                if c != NO_AGENT {
+                if c != NO_AGENT && (!sole || cr.clone().filter(|&i| covers(i, kl)).count() == 1) {
                     out.reward[Species::Comms][c0 + c as usize] += gain;
                 }
                 if d != NO_AGENT {
@@ -101,19 +125,13 @@ impl EnvBatch {
         if !self.range(Species::Rover, e).is_empty() {
             return;
         }
-        let comms = self.agents(Species::Comms);
-        let cr = self.range(Species::Comms, e);
-        let covers = |i: usize, kl: usize| {
-            let r = comms.radius[i];
-            comms.active[i] && d2[Species::Comms][(i - cr.start) * n + kl] <= r * r
-        };
         for (kl, k) in pr.enumerate() {
             let v = pois.ground_value[k];
             if v <= 0.0 {
                 continue;
             }
             let sharing = cr.clone().filter(|&i| covers(i, kl)).count();
-            if sharing == 0 {
+            if sharing == 0 || (sole && sharing > 1) {
                 continue;
             }
             let share = v / sharing as f32;

@@ -34,8 +34,9 @@ fn reward_kind(name: &str) -> PyResult<RewardKind> {
     match name {
         "dense" => Ok(RewardKind::Dense),
         "increment" => Ok(RewardKind::Increment),
+        "difference" => Ok(RewardKind::Difference),
         _ => Err(PyValueError::new_err(format!(
-            "`{name}` is no reward (dense, increment)"
+            "`{name}` is no reward (dense, increment, difference)"
         ))),
     }
 }

@@ -183,3 +183,58 @@ fn gains_go_to_every_credited_agent() {
         "drone: detection and credited gain",
     );
 }
+
+/// Under `difference` a station is paid a gain only as the one station covering the POI: two
+/// stations over a rover's capture earn nothing, and once one of them moves off, the other,
+/// alone, is paid the next gain. Rovers and drones are paid as under `increment`. Without
+/// rovers, a covered POI's value pays only a sole cover.
+#[test]
+fn difference_pays_a_station_only_for_cover_no_other_gives() {
+    let s = scenario(
+        r#"
+        name = "difference"
+        team = { rovers = 1, drones = 0, comms = 2 }
+        rover = { initial_radius = 5.0 }
+        start = { rovers = [[20.0, 18.0]], comms = [[19.0, 20.0], [21.0, 20.0]] }
+        [[pois]]
+        count = 1
+        value = 10.0
+        positions = [[20.0, 22.0]]
+        "#,
+    );
+    let mut batch = EnvBatch::uniform(&s, s.team, 1).unwrap();
+    batch.set_reward(RewardKind::Difference);
+    assert!(RewardKind::Difference.is_increment());
+    let mut out = batch.new_output();
+    let mut act = batch.new_actions();
+    batch.reset(&[0], &mut out).unwrap();
+    // Rover at d = 4: score 2.5. Both stations (d = 2.24, radius 5) cover the POI.
+    assert_close(out.reward[ROVER][0], 2.5, "the rover, as under increment");
+    assert_eq!(out.reward[COMMS][0], 0.0, "station 0 shares the cover");
+    assert_eq!(out.reward[COMMS][1], 0.0, "station 1 shares the cover");
+    // Station 0 moves 2 west, 2 south to (17, 18): d = sqrt(9 + 16) = 5, still covering; 2 more
+    // west to (15, 18): d = 6.4, off. The rover stands at radius 3 (d = 4: out of its range).
+    act[COMMS][..3].copy_from_slice(&[-2.0, -2.0, 0.0]);
+    batch.step(&act, &mut out);
+    act[COMMS][..3].copy_from_slice(&[-2.0, 0.0, 0.0]);
+    batch.step(&act, &mut out);
+    assert_eq!(out.reward[COMMS][1], 0.0, "no gain, no pay");
+    // The rover steps 2 north: d = 2, score 5, gain 2.5, station 1 alone covers it.
+    act[COMMS][..3].copy_from_slice(&[0.0, 0.0, 0.0]);
+    act[ROVER][..3].copy_from_slice(&[0.0, 2.0, 5.0]);
+    batch.step(&act, &mut out);
+    assert_close(out.reward[ROVER][0], 2.5, "rover's gain");
+    assert_close(out.reward[COMMS][1], 2.5, "the sole cover is paid");
+    assert_eq!(out.reward[COMMS][0], 0.0, "the station that left");
+
+    // No rovers: the comms-alone share pays only a sole cover. POI (20, 22): both stations
+    // cover it on state 0, neither is paid; under increment each would get 5.
+    let mut alone = EnvBatch::new(&s, vec![TeamSpec::new(0, 0, 2)]).unwrap();
+    for (kind, each) in [(RewardKind::Increment, 5.0), (RewardKind::Difference, 0.0)] {
+        alone.set_reward(kind);
+        let mut out = alone.new_output();
+        alone.reset(&[0], &mut out).unwrap();
+        assert_close(out.reward[COMMS][0], each, "station 0 alone");
+        assert_close(out.reward[COMMS][1], each, "station 1 alone");
+    }
+}

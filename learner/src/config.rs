@@ -75,6 +75,15 @@ pub struct IslandConfig {
     /// policy then replaces the population's member of lowest agent reward, as MERL's policy
     /// gradient learner migrates into its evolutionary population).
     pub search: Search,
+    /// The species whose candidates train as one member of the mainland's last best team (its
+    /// partners, `partners` on): each candidate plays one slot of its species there, slot by
+    /// slot in turn, beside that team's own policies in every other slot, its own species'
+    /// included, and is scored there; then the mainland also tries that team with the slot
+    /// taken by the candidate. A species whose members must differ (stations must cover
+    /// different places) otherwise trains as if every member of the team were the policy
+    /// being trained. Empty (the default) is each island's own world. Not in the paper.
+    #[serde(default)]
+    pub respond: Vec<env_sim::Species>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -253,6 +262,7 @@ impl Default for IslandConfig {
             partners: true,
             eval_seeds: EvalSeeds::Fresh,
             search: Search::Qd,
+            respond: Vec::new(),
         }
     }
 }
@@ -328,6 +338,7 @@ impl TrainConfig {
         cfg.islands.comms_qd = false;
         cfg.islands.settle_bias = 0.0;
         cfg.islands.partners = false;
+        cfg.islands.respond.clear();
         cfg.islands.sustainable_start = false;
         cfg.mainland.keep_elites = false;
         cfg.mainland.ranking = Ranking::Mean;
@@ -341,6 +352,7 @@ impl TrainConfig {
         cfg.ppo.scale_rewards = false;
         cfg.ppo.reward = env_sim::RewardKind::Dense;
         cfg.ppo.critic_time = false;
+        cfg.ppo.max_log_std = None;
         cfg
     }
 

@@ -36,6 +36,7 @@ pub fn island_rollout(
 ) -> IslandEval {
     let (reward, comms) = (cfg.ppo.reward, cfg.islands.comms_descriptor);
     let s = policy.spec.species;
+    let partners_given = partners;
     let (mut batch, mut partners) = policies::island_batch(
         scenario,
         s,
@@ -54,6 +55,11 @@ pub fn island_rollout(
     let diag = (scenario.world.width.powi(2) + scenario.world.height.powi(2)).sqrt();
     let vmax = 2.0 * std::f32::consts::SQRT_2;
     let rows = batch.agent_count(s);
+    // A respond island scores the trained slot alone; the species' other slots are partners.
+    let trained: Vec<bool> = (0..rows)
+        .map(|r| policies::trained_row(&batch, s, r, partners_given))
+        .collect();
+    let trained_rows = trained.iter().filter(|&&t| t).count().max(1);
     let mut scratch = Scratch::default();
     let mut reward = 0.0f64;
     let mut prev_x = batch.agents(s).x.clone();
@@ -70,13 +76,16 @@ pub fn island_rollout(
             p.act(&batch, &out, &mut actions);
         }
         batch.step(&actions, &mut out);
-        reward += out.reward[s].iter().map(|&x| x as f64).sum::<f64>();
+        reward += (0..rows)
+            .filter(|&r| trained[r])
+            .map(|r| out.reward[s][r] as f64)
+            .sum::<f64>();
         let a = batch.agents(s);
         let pois = batch.pois();
         let f = &mut desc[t * FEATURES..(t + 1) * FEATURES];
         for e in 0..episodes {
             let range = batch.range(s, e);
-            for i in range.clone() {
+            for i in range.clone().filter(|&i| trained[i]) {
                 let v = ((a.x[i] - prev_x[i]).powi(2) + (a.y[i] - prev_y[i]).powi(2)).sqrt() / vmax;
                 let mate = range
                     .clone()
@@ -89,7 +98,7 @@ pub fn island_rollout(
                     .map(|k| ((pois.x[k] - a.x[i]).powi(2) + (pois.y[k] - a.y[i]).powi(2)).sqrt())
                     .fold(diag, f32::min)
                     / diag;
-                let w = 1.0 / rows as f32;
+                let w = 1.0 / trained_rows as f32;
                 let values = match s {
                     Species::Rover => [a.radius[i] / 10.0, v, mate, poi],
                     Species::Drone => [v, mate, poi, a.z[i] / 3.0],
@@ -112,7 +121,7 @@ pub fn island_rollout(
         prev_y.copy_from_slice(&a.y);
     }
     IslandEval {
-        reward: reward / (rows * steps) as f64,
+        reward: reward / (trained_rows * steps) as f64,
         descriptor: desc,
     }
 }

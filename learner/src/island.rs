@@ -46,6 +46,7 @@ impl Emitter<'_> {
             noise: noise.fork(),
             eval_seed,
             updates,
+            respond: None,
         }
     }
 }
@@ -59,6 +60,10 @@ pub struct Candidate {
     pub noise: Noise,
     pub eval_seed: u64,
     pub updates: usize,
+    /// The slot of its species it plays in the partners' team (`islands.respond`), the rest of
+    /// that team playing beside it; `None`: the island's own world.
+    #[serde(default)]
+    pub respond: Option<usize>,
 }
 
 /// A trained, evaluated candidate and the critic its training left.
@@ -76,6 +81,13 @@ impl Candidate {
         cfg: &TrainConfig,
         partners: Option<&Partners>,
     ) -> Result<Trained, policies::PpoError> {
+        let responding = partners.and_then(|p| {
+            self.respond.map(|k| Partners {
+                respond: Some(k),
+                ..p.clone()
+            })
+        });
+        let partners = responding.as_ref().or(partners);
         let (policy, critic) = if self.updates == 0 {
             // Mutation alone: no trainer (the critic passes through, or a fresh one).
             let mut noise = self.noise;
@@ -264,6 +276,7 @@ impl Island {
                 noise: self.noise.fork(),
                 eval_seed: seed,
                 updates: i.qd_iterations * i.ppo_updates,
+                respond: None,
             }];
         }
         if self.single(cfg) {
@@ -274,6 +287,7 @@ impl Island {
                 noise: self.noise.fork(),
                 eval_seed: seed,
                 updates: i.qd_iterations * i.ppo_updates,
+                respond: None,
             }];
         }
         let emitter = Emitter { cfg: i };

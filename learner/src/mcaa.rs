@@ -79,6 +79,9 @@ pub enum Phase {
 struct IslandSummary {
     archive: Vec<(usize, usize)>,
     reward: Vec<f64>,
+    /// The partners' team with one slot taken by a respond candidate (`islands.respond`), for
+    /// the mainland to try.
+    responses: Vec<KeptTeam>,
 }
 
 /// Where a step's wall time went, seconds.
@@ -307,7 +310,7 @@ impl Mcaa {
         let threads = self.threads.max(1);
         let partners = self.island_partners();
         let partners = partners.as_ref();
-        let islands = self.islands_phase(&scenario, partners, exec, &mut progress)?;
+        let mut islands = self.islands_phase(&scenario, partners, exec, &mut progress)?;
         let island_seconds = start.elapsed().as_secs_f64();
 
         progress(Phase::Mainland);
@@ -315,6 +318,9 @@ impl Mcaa {
         if self.stage_changed(stage) {
             self.forget_kept_scores();
         }
+        // The respond candidates' teams join the kept elites, unscored: ranked on their own
+        // episodes as a child is, and, not drawn from mu, not in mu's gradient.
+        self.kept.append(&mut islands.responses);
         let mut out = self.mainland_phase(&scenario, exec)?;
         self.rebalance(&out);
         let mainland_seconds = t.elapsed().as_secs_f64();
@@ -351,6 +357,7 @@ impl Mcaa {
             .map(|t| Partners {
                 policies: t.policies.clone(),
                 slots: t.slots.clone(),
+                respond: None,
             })
     }
 
@@ -365,10 +372,21 @@ impl Mcaa {
     ) -> Result<IslandSummary, TrainError> {
         let mut owner = Vec::new();
         let mut items = Vec::new();
+        let mut responding = Vec::new();
         for (i, island) in self.islands.iter_mut().enumerate() {
             progress(Phase::Island(island.species));
-            for c in island.ask(&self.cfg) {
+            let s = island.species;
+            // Respond candidates take the partners' slots of their species in turn, step
+            // after step.
+            let slots = partners
+                .filter(|_| self.cfg.islands.respond.contains(&s))
+                .map_or(0, |p| p.slots[s].len());
+            for (j, mut c) in island.ask(&self.cfg).into_iter().enumerate() {
+                if slots > 0 {
+                    c.respond = Some((self.iteration * self.cfg.islands.qd_iterations + j) % slots);
+                }
                 owner.push(i);
+                responding.push(c.respond);
                 items.push(WorkItem::Candidate(Box::new(c)));
             }
         }
@@ -376,9 +394,16 @@ impl Mcaa {
         ctx.partners = partners.cloned();
         let trained = exec.run(&ctx, items)?;
         let mut per_island: Vec<Vec<_>> = (0..self.islands.len()).map(|_| Vec::new()).collect();
-        for (i, t) in owner.into_iter().zip(trained) {
+        let mut responses = Vec::new();
+        for ((i, t), respond) in owner.into_iter().zip(trained).zip(responding) {
             match t {
-                WorkResult::Trained(t) => per_island[i].push(*t),
+                WorkResult::Trained(t) => {
+                    if let (Some(k), Some(p)) = (respond, partners) {
+                        let s = self.islands[i].species;
+                        responses.push(responded_team(p, s, k, &t.entry.policy));
+                    }
+                    per_island[i].push(*t)
+                }
                 WorkResult::Failed(e) => return Err(WorkError::Item(e).into()),
                 WorkResult::Teams(_) => {
                     return Err(
@@ -409,7 +434,11 @@ impl Mcaa {
                     .fold(0.0, f64::max)
             })
             .collect();
-        Ok(IslandSummary { archive, reward })
+        Ok(IslandSummary {
+            archive,
+            reward,
+            responses,
+        })
     }
 
     /// Whether `stage` (0-based) is not the stage of the last step: a new problem.
@@ -710,5 +739,68 @@ impl Mcaa {
             });
         }
         Ok(run)
+    }
+}
+
+/// The partners' team with slot `k` of species `s` taken by `policy`, as an unscored kept team
+/// (slots in team order).
+fn responded_team(partners: &Partners, s: Species, k: usize, policy: &Policy) -> KeptTeam {
+    let mut members = Vec::new();
+    for x in Species::ALL {
+        for (j, &q) in partners.slots[x].iter().enumerate() {
+            let p = if x == s && j == k {
+                policy.clone()
+            } else {
+                partners.policies[q].clone()
+            };
+            members.push((x, p));
+        }
+    }
+    KeptTeam {
+        members,
+        score: Default::default(),
+    }
+}
+
+#[cfg(test)]
+mod respond_tests {
+    use super::*;
+
+    /// The responded team is the partners' team, slot by slot in team order, with the one
+    /// slot of the responding species taken by the candidate, unscored.
+    #[test]
+    fn a_responded_team_is_the_partners_with_one_slot_taken() {
+        let scenario = Scenario::load("loose").unwrap();
+        let mut noise = Noise::new(3);
+        let mut policy = |s| {
+            Policy::new(
+                policies::PolicySpec::for_scenario(&scenario, s, &policies::DEFAULT_HIDDEN),
+                &mut noise,
+            )
+        };
+        let (r, c0, c1, x) = (
+            policy(Species::Rover),
+            policy(Species::Comms),
+            policy(Species::Comms),
+            policy(Species::Comms),
+        );
+        let partners = Partners {
+            policies: vec![r.clone(), c0.clone(), c1.clone()],
+            slots: PerSpecies([vec![0, 0], vec![], vec![1, 2, 1]]),
+            respond: None,
+        };
+        let team = responded_team(&partners, Species::Comms, 1, &x);
+        let want = vec![
+            (Species::Rover, r.clone()),
+            (Species::Rover, r),
+            (Species::Comms, c0.clone()),
+            (Species::Comms, x),
+            (Species::Comms, c0),
+        ];
+        assert!(
+            team.members == want,
+            "members in team order, slot 1 of comms taken"
+        );
+        assert_eq!(team.score.episodes, 0, "unscored");
     }
 }

@@ -335,6 +335,14 @@ impl Policy {
         }
     }
 
+    /// Lowers every log std above `max` to it (`PpoConfig::max_log_std`); `None` changes
+    /// nothing.
+    pub fn cap_log_std(&mut self, max: Option<f32>) {
+        if let Some(m) = max {
+            self.log_std.iter_mut().for_each(|l| *l = l.min(m));
+        }
+    }
+
     /// log N(u; mean, exp(log_std)) summed over the action components.
     pub fn log_prob(&self, mean: &[f32], u: &[f32]) -> f32 {
         let mut lp = 0.0;

@@ -24,7 +24,9 @@ mod rollout;
 mod update;
 
 pub use config::{Backend, PpoConfig};
-pub use island::{Partners, evaluate_dense, evaluate_reward, island_batch, island_team};
+pub use island::{
+    Partners, evaluate_dense, evaluate_reward, island_batch, island_team, trained_row,
+};
 pub use update::Gradients;
 
 use crate::Error;
@@ -68,6 +70,9 @@ pub struct PpoTrainer {
     batch: EnvBatch,
     /// The island's fixed teammates, if any.
     partners: Option<TeamController>,
+    /// The rows of the trained species the policy plays (all but the partners' own in a
+    /// respond island); only theirs are samples.
+    trained: Vec<bool>,
     episode_seed: u64,
     updates: usize,
     scratch: Scratch,
@@ -132,7 +137,9 @@ impl PpoTrainer {
                 .tensors()
                 .map(<[f32]>::len),
         );
-        let (batch, partners) = island_batch(
+        let mut policy = policy;
+        policy.cap_log_std(cfg.max_log_std);
+        let (batch, controller) = island_batch(
             scenario,
             s,
             policy.spec.slot_input,
@@ -140,6 +147,10 @@ impl PpoTrainer {
             cfg.envs,
             partners,
         )?;
+        let trained = (0..batch.agent_count(s))
+            .map(|r| island::trained_row(&batch, s, r, partners))
+            .collect();
+        let partners = controller;
         let episode_seed = (noise.uniform() * 1e9) as u64;
         Ok(PpoTrainer {
             cfg,
@@ -150,6 +161,7 @@ impl PpoTrainer {
             noise,
             batch,
             partners,
+            trained,
             episode_seed,
             updates: 0,
             scratch: Scratch::default(),

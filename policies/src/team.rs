@@ -24,11 +24,15 @@ pub struct TeamController {
 }
 
 impl TeamController {
-    /// `assignment[s][row]` names the policy of that row; every policy must be of the species it
-    /// drives.
+    /// An assignment that leaves its row to someone else: the controller neither acts for it
+    /// nor touches its action (a respond island's trained slot).
+    pub const NOT_DRIVEN: usize = usize::MAX;
+
+    /// `assignment[s][row]` names the policy of that row (or [`Self::NOT_DRIVEN`]); every
+    /// policy must be of the species it drives.
     pub fn new(policies: Vec<Policy>, assignment: PerSpecies<Vec<usize>>) -> TeamController {
         for (s, rows) in assignment.iter() {
-            for &p in rows {
+            for &p in rows.iter().filter(|&&p| p != Self::NOT_DRIVEN) {
                 assert_eq!(policies[p].spec.species, s, "policy {p} drives a {s} row");
             }
         }
@@ -58,6 +62,9 @@ impl TeamController {
             let memory = &mut self.memory[s];
             memory.resize_with(self.assignment[s].len(), AgentMemory::default);
             for (row, &p) in self.assignment[s].iter().enumerate() {
+                if p == Self::NOT_DRIVEN {
+                    continue;
+                }
                 if batch.agents(s).active[row] {
                     groups[p].push(row);
                 } else {

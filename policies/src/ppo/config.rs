@@ -57,6 +57,14 @@ pub struct PpoConfig {
     /// gradient clip and Adam step.
     pub backend: Backend,
     pub hidden: Vec<usize>,
+    /// The largest log standard deviation of the exploration noise (pre-squash), enforced on
+    /// the policy PPO starts from and after every Adam step; none (the default) leaves it free.
+    /// Teams are scored on the deterministic action (the mean), so what PPO improves is the
+    /// noisy policy of its rollouts: with the noise free to grow (learned log-stds reach +0.5,
+    /// a pre-squash std of 1.6 and a rover's move nearly uniform on [-2, 2]), the rollouts
+    /// credit behaviour that the mean, which is what a team plays, does not have. Not in the
+    /// paper.
+    pub max_log_std: Option<f32>,
 }
 
 /// The source of PPO's gradients ([`PpoConfig::backend`]).
@@ -91,6 +99,7 @@ impl Default for PpoConfig {
             critic_time: false,
             backend: Backend::Fused,
             hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
+            max_log_std: None,
         }
     }
 }
@@ -152,6 +161,11 @@ impl PpoConfig {
                 "curiosity".into(),
                 format!("{} must be a non-negative number", self.curiosity),
             ));
+        }
+        if let Some(m) = self.max_log_std
+            && !(m.is_finite() && (-5.0..=1.0).contains(&m))
+        {
+            return Err(("max_log_std".into(), format!("{m} is not in [-5, 1]")));
         }
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return Err((

@@ -23,8 +23,32 @@ pub fn island_team(scenario: &Scenario, s: Species) -> TeamSpec {
 pub struct Partners {
     pub policies: Vec<Policy>,
     /// For each species, the policy index of each slot, in agent order. The trained species'
-    /// own slots are not used.
+    /// own slots are not used, unless `respond` names one.
     pub slots: PerSpecies<Vec<usize>>,
+    /// Slot k of the trained species, the one the trained policy plays (`islands.respond`): the
+    /// island is then the partners' whole team, the trained species' other slots played by
+    /// their own policies too, so that a policy learns one member's job beside the rest of its
+    /// species in that team (a best response) rather than the job of every member at once.
+    /// `None`: the trained species' agents are all the trained policy's.
+    #[serde(default)]
+    pub respond: Option<usize>,
+}
+
+impl Partners {
+    /// The slot the trained policy of species `s` plays in a respond island, if this is one
+    /// (the partners' team has that slot).
+    pub fn responding(&self, s: Species) -> Option<usize> {
+        self.respond.filter(|&k| k < self.slots[s].len())
+    }
+}
+
+/// Whether row `r` of species `s` of an island batch is the trained policy's: every row but the
+/// partners' own in a respond island.
+pub fn trained_row(batch: &EnvBatch, s: Species, r: usize, partners: Option<&Partners>) -> bool {
+    match partners.and_then(|p| p.responding(s)) {
+        Some(k) => crate::policy::SlotIndex::of_row(batch, s, r).index == k,
+        None => true,
+    }
 }
 
 /// `episodes` copies of species `s`'s island world (the scenario's first stage) writing
@@ -43,8 +67,9 @@ pub fn island_batch(
     partners: Option<&Partners>,
 ) -> Result<(EnvBatch, Option<TeamController>), Error> {
     let mut world = scenario.stage(0).map_err(Error::IslandStage)?;
+    let respond = partners.and_then(|p| p.responding(s));
     let own = match partners {
-        Some(p) if slot_input && !p.slots[s].is_empty() => p.slots[s].len(),
+        Some(p) if (slot_input || respond.is_some()) && !p.slots[s].is_empty() => p.slots[s].len(),
         _ => island_team(&world, s).count(s),
     };
     let count = |x: Species| match partners {
@@ -57,7 +82,7 @@ pub fn island_batch(
         count(Species::Drone),
         count(Species::Comms),
     );
-    if reward == RewardKind::Increment && team.comms == 0 {
+    if reward.is_increment() && team.comms == 0 {
         world.require_comms = false;
     }
     let mut batch = EnvBatch::uniform(&world, team, episodes)?;
@@ -65,7 +90,22 @@ pub fn island_batch(
     let controller = partners.map(|p| {
         let assignment = PerSpecies::from_fn(|x| {
             if x == s {
-                Vec::new()
+                // In a respond island the partners play the species' other slots; the trained
+                // slot is left to the trained policy.
+                match respond {
+                    Some(k) => (0..episodes)
+                        .flat_map(|_| {
+                            p.slots[x].iter().enumerate().map(move |(j, &q)| {
+                                if j == k {
+                                    TeamController::NOT_DRIVEN
+                                } else {
+                                    q
+                                }
+                            })
+                        })
+                        .collect(),
+                    None => Vec::new(),
+                }
             } else {
                 (0..episodes)
                     .flat_map(|_| p.slots[x].iter().copied())

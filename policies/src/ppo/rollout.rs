@@ -57,6 +57,10 @@ impl PpoTrainer {
             live.clear();
             live_obs.clear();
             for r in 0..rows {
+                if !self.trained[r] {
+                    // A partner's row in a respond island: its policy acts below.
+                    continue;
+                }
                 if self.batch.agents(s).active[r] {
                     live.push(r);
                     self.policy.spec.push_input(
@@ -121,7 +125,7 @@ impl PpoTrainer {
                 p.act(&self.batch, &out, &mut actions);
             }
             self.batch.step(&actions, &mut out);
-            for r in 0..rows {
+            for r in (0..rows).filter(|&r| self.trained[r]) {
                 let k = t * rows + r;
                 reward[k] = out.reward[s][r];
                 reward_sum += reward[k] as f64;
@@ -187,7 +191,8 @@ impl PpoTrainer {
             adv: Vec::with_capacity(idx.len()),
             returns: Vec::with_capacity(idx.len()),
             dim,
-            mean_reward_per_step: reward_sum / (steps * rows) as f64,
+            mean_reward_per_step: reward_sum
+                / (steps * self.trained.iter().filter(|&&t| t).count().max(1)) as f64,
         };
         for &k in &idx {
             roll.obs.extend_from_slice(&obs_buf[k * dim..(k + 1) * dim]);

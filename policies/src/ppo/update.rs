@@ -56,6 +56,7 @@ impl PpoTrainer {
                     params_mut(&mut self.policy, &mut self.critic),
                     grads.tensors(),
                 );
+                self.policy.cap_log_std(self.cfg.max_log_std);
                 pl_sum += pl;
                 vl_sum += vl;
                 count += 1;

@@ -82,6 +82,13 @@ fn bad_config_is_refused_with_its_field() {
             },
             "hidden",
         ),
+        (
+            PpoConfig {
+                max_log_std: Some(2.0),
+                ..PpoConfig::default()
+            },
+            "max_log_std",
+        ),
     ] {
         let e = PpoTrainer::new(&scenario, Species::Rover, cfg, 1)
             .err()
@@ -139,4 +146,44 @@ fn a_time_reading_critic_learns_that_less_return_is_left_late() {
         PpoTrainer::with_policy(&scenario, policy, Some(old), cfg, noise.fork()).unwrap();
     assert!(retrained.critic().time_input);
     assert_eq!(retrained.critic().net.input_dim(), spec.input_dim() + 1);
+}
+
+/// `max_log_std`: a policy whose noise has grown above the cap starts PPO at the cap, and no
+/// update lifts it; components below it are left alone. Without the cap the same policy keeps
+/// its log std.
+#[test]
+fn the_noise_cap_holds_the_log_std_through_every_update() {
+    use policies::{Noise, Policy};
+    let scenario = Scenario::load("loose").unwrap();
+    let mut noise = Noise::new(21);
+    let spec = PpoConfig::default()
+        .new_spec(&scenario, Species::Rover)
+        .unwrap();
+    let mut policy = Policy::new(spec, &mut noise);
+    policy.log_std = vec![0.4, -0.2, -1.5];
+    let train = |max_log_std: Option<f32>| {
+        let cfg = PpoConfig {
+            envs: 2,
+            max_log_std,
+            ..PpoConfig::default()
+        };
+        let mut ppo =
+            PpoTrainer::with_policy(&scenario, policy.clone(), None, cfg, Noise::new(22)).unwrap();
+        let start = ppo.policy().log_std.clone();
+        let mut seen = start.clone();
+        for _ in 0..4 {
+            ppo.update().unwrap();
+            seen.iter_mut()
+                .zip(&ppo.policy().log_std)
+                .for_each(|(m, &l)| *m = m.max(l));
+        }
+        (start, seen, ppo.policy().log_std.clone())
+    };
+    let (start, highest, _) = train(Some(-1.0));
+    assert_eq!(start, vec![-1.0, -1.0, -1.5], "capped from the start");
+    assert!(highest[..2].iter().all(|&l| l == -1.0), "{highest:?}");
+    assert!(highest[2] <= -1.0, "{highest:?}");
+    let (start, _, end) = train(None);
+    assert_eq!(start, vec![0.4, -0.2, -1.5], "no cap, no change");
+    assert_ne!(end, start, "the updates move the log std");
 }

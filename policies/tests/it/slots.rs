@@ -150,6 +150,7 @@ fn a_slot_reading_island_plays_the_partner_teams_count() {
     let partners = Partners {
         policies: vec![rover, comms],
         slots: PerSpecies([vec![0; 3], vec![], vec![1; 7]]),
+        respond: None,
     };
     let count = |slot_input| {
         let (batch, _) = policies::island_batch(
@@ -167,5 +168,96 @@ fn a_slot_reading_island_plays_the_partner_teams_count() {
     assert_eq!(
         count(false),
         (scenario.team.count(Species::Comms).max(4), 3)
+    );
+}
+
+/// A respond island (`Partners::respond`): the partners' whole team, the trained species'
+/// other slots played by their own policies and the responding slot left to the trained
+/// policy, in every episode; its rows are the only samples. A slot the team lacks is the
+/// island's own world.
+#[test]
+fn a_respond_island_plays_the_partner_team_and_leaves_one_slot_to_the_trained_policy() {
+    let scenario = Scenario::load("loose").unwrap();
+    let rover = plain(&scenario, Species::Rover, 4);
+    let (c0, c1) = (
+        plain(&scenario, Species::Comms, 5),
+        plain(&scenario, Species::Comms, 6),
+    );
+    let partners = Partners {
+        policies: vec![rover, c0, c1],
+        slots: PerSpecies([vec![0; 3], vec![], vec![1, 2, 2, 1, 2]]),
+        respond: Some(3),
+    };
+    let (mut batch, controller) = policies::island_batch(
+        &scenario,
+        Species::Comms,
+        false,
+        env_sim::RewardKind::Increment,
+        2,
+        Some(&partners),
+    )
+    .unwrap();
+    let mut controller = controller.expect("partners drive");
+    assert_eq!((batch.team(1).rovers, batch.team(1).comms), (3, 5));
+    let rows: Vec<bool> = (0..10)
+        .map(|r| policies::trained_row(&batch, Species::Comms, r, Some(&partners)))
+        .collect();
+    let want: Vec<bool> = (0..10).map(|r| r % 5 == 3).collect();
+    assert_eq!(rows, want, "slot 3 of each episode");
+
+    let mut out = batch.new_output();
+    batch.reset(&[40, 41], &mut out).unwrap();
+    let mut actions = batch.new_actions();
+    actions[Species::Comms].fill(f32::NAN);
+    controller.act(&batch, &out, &mut actions);
+    let dim = batch.obs_dim(Species::Comms);
+    let a = env_sim::ACTION_DIM;
+    for r in 0..10 {
+        let got = &actions[Species::Comms][r * a..(r + 1) * a];
+        if r % 5 == 3 {
+            assert!(
+                got.iter().all(|x| x.is_nan()),
+                "row {r} is the trained policy's"
+            );
+            continue;
+        }
+        let p = &partners.policies[partners.slots[Species::Comms][r % 5]];
+        let want = p
+            .act(
+                &out.obs[Species::Comms][r * dim..(r + 1) * dim],
+                SlotIndex::of_row(&batch, Species::Comms, r),
+                0,
+                &mut Default::default(),
+                &mut Scratch::default(),
+            )
+            .unwrap();
+        assert_eq!(got, want.as_slice(), "row {r}: its partner policy's action");
+    }
+
+    let beyond = Partners {
+        respond: Some(5),
+        ..partners.clone()
+    };
+    let (batch, _) = policies::island_batch(
+        &scenario,
+        Species::Comms,
+        false,
+        env_sim::RewardKind::Increment,
+        2,
+        Some(&beyond),
+    )
+    .unwrap();
+    assert_eq!(
+        batch.team(0).comms,
+        scenario.team.count(Species::Comms).max(4),
+        "no slot 5: the island's own count"
+    );
+    assert!(
+        (0..batch.agent_count(Species::Comms)).all(|r| policies::trained_row(
+            &batch,
+            Species::Comms,
+            r,
+            Some(&beyond)
+        ))
     );
 }

@@ -8,8 +8,8 @@ clamped into its range as the simulator clamps it.
 
 An agent out of energy is terminated, and leaves ``agents``; the episode ends after the
 scenario's ``steps`` states, which truncates whoever is left. Rewards are the simulator's:
-``"dense"`` (eq. 10) or ``"increment"`` (the team fitness each state adds, to the agents it is
-credited to). ``infos[agent]`` is empty until the last state, where it holds the episode's
+``"dense"`` (eq. 10), ``"increment"`` (the team fitness each state adds, to the agents it is
+credited to) or ``"difference"`` (the same, a station paid only for cover no other gives). ``infos[agent]`` is empty until the last state, where it holds the episode's
 ``team_fitness`` and ``pois_visited``.
 """
 

@@ -353,6 +353,7 @@ impl TrainConfig {
         cfg.ppo.reward = env_sim::RewardKind::Dense;
         cfg.ppo.critic_time = false;
         cfg.ppo.max_log_std = None;
+        cfg.ppo.mean_penalty = 0.0;
         cfg
     }
 

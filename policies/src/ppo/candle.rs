@@ -84,7 +84,11 @@ impl CandleLoss {
         }
         .squeeze(1)?;
         let value_loss = v.sub(&rt)?.sqr()?.mean_all()?;
-        let loss = (&policy_loss + (&value_loss * cfg.value_coef as f64)?)?;
+        let mut loss = (&policy_loss + (&value_loss * cfg.value_coef as f64)?)?;
+        if cfg.mean_penalty > 0.0 {
+            let penalty = mean.sqr()?.sum(D::Minus1)?.mean_all()?;
+            loss = (&loss + (&penalty * cfg.mean_penalty as f64)?)?;
+        }
         let store = loss.backward()?;
         let read = |var: &Var, out: &mut Vec<f32>| -> Result<(), Error> {
             *out = match store.get(var) {

@@ -65,6 +65,15 @@ pub struct PpoConfig {
     /// credit behaviour that the mean, which is what a team plays, does not have. Not in the
     /// paper.
     pub max_log_std: Option<f32>,
+    /// Weight of a penalty on the actor's pre-squash means: the loss gains this times the
+    /// minibatch mean of the sum of their squares (SAC's original code holds the same term).
+    /// A mean deep in the squash's flat tails (a rover's move at its bound) gives every sample
+    /// of the noise about the same action, so PPO's advantages cannot tell a shorter step from
+    /// a longer one there and the mean never comes back: learned rovers took a step shorter than
+    /// 1 on 6 % of their moves, where the `greedy` script's, which stop on the POIs they reach,
+    /// take 25 %. The penalty pulls only where the advantages do not push. 0 (the default) is
+    /// no penalty. Not in the paper.
+    pub mean_penalty: f32,
 }
 
 /// The source of PPO's gradients ([`PpoConfig::backend`]).
@@ -100,6 +109,7 @@ impl Default for PpoConfig {
             backend: Backend::Fused,
             hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
             max_log_std: None,
+            mean_penalty: 0.0,
         }
     }
 }
@@ -166,6 +176,12 @@ impl PpoConfig {
             && !(m.is_finite() && (-5.0..=1.0).contains(&m))
         {
             return Err(("max_log_std".into(), format!("{m} is not in [-5, 1]")));
+        }
+        if !(self.mean_penalty.is_finite() && self.mean_penalty >= 0.0) {
+            return Err((
+                "mean_penalty".into(),
+                format!("{} must be a non-negative number", self.mean_penalty),
+            ));
         }
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return Err((

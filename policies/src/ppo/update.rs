@@ -228,8 +228,9 @@ fn fused_gradients(
         } else {
             0.0
         };
+        let k = 2.0 * cfg.mean_penalty * inv;
         for c in 0..a {
-            w.d_mean[r * a + c] = g_lp * z[c] * inv_std[c];
+            w.d_mean[r * a + c] = g_lp * z[c] * inv_std[c] + k * mean[r * a + c];
             grads.log_std[c] += g_lp * (z[c] * z[c] - 1.0);
         }
     }
@@ -326,6 +327,8 @@ mod tests {
                 envs: 1,
                 critic_time,
                 lr: 3e-3,
+                // The comms case also carries the mean penalty, in both passes.
+                mean_penalty: if critic_time { 0.5 } else { 0.0 },
                 ..PpoConfig::default()
             };
             let mut ppo = PpoTrainer::new(&scenario, species, cfg.clone(), 11).unwrap();

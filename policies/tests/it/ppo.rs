@@ -89,6 +89,13 @@ fn bad_config_is_refused_with_its_field() {
             },
             "max_log_std",
         ),
+        (
+            PpoConfig {
+                mean_penalty: -1.0,
+                ..PpoConfig::default()
+            },
+            "mean_penalty",
+        ),
     ] {
         let e = PpoTrainer::new(&scenario, Species::Rover, cfg, 1)
             .err()

@@ -278,7 +278,8 @@ fn kept_elites_cross_a_stage_switch_without_their_old_episodes() {
 /// Two ecological steps on 1, 2 and 3 threads: the same metrics, bundle and checkpoint; and
 /// on 1 and 2 with every option beyond the defaults that the trials use (paired ranking, the
 /// comms descriptor of place, common island seeds, slot-reading comms, responding comms, the
-/// noise cap, the stations' difference reward), whose exported comms read their slots.
+/// noise cap, the mean penalty, the stations' difference reward), whose exported comms read
+/// their slots.
 #[test]
 fn a_run_is_the_same_on_any_number_of_threads() {
     use learner::config::{CommsDescriptor, EvalSeeds, Ranking};
@@ -311,6 +312,7 @@ fn a_run_is_the_same_on_any_number_of_threads() {
     options.ppo.backend = policies::Backend::Candle;
     options.islands.respond = vec![env_sim::Species::Comms];
     options.ppo.max_log_std = Some(-1.0);
+    options.ppo.mean_penalty = 0.1;
     options.ppo.reward = env_sim::RewardKind::Difference;
     let (a, b) = (run_with(options.clone(), 1), run_with(options, 2));
     assert_eq!(a.0, b.0, "metrics with the options");

@@ -39,6 +39,18 @@
 //!   the move's outputs; `locate`'s offset over 10 needs weights twenty times larger for the
 //!   last unit of a capture, where closeness is won. Beyond the reach it says the direction
 //!   alone, which is all a full-speed move needs. Rovers and comms only; needs the own position.
+//! - `served`: the POIs the rover has stood on are taken out of what it senses, as the `greedy`
+//!   script ignores the POIs it has served. A kind's strongest quadrant density of at least that
+//!   kind's value on the state (v / max(d, 1) >= v) says a POI of the kind lies within 1 of the
+//!   rover, where its score is the whole value: the rover remembers it there, and from its next
+//!   state on reads that kind's density as 0 in the quadrant the POI lies in (and in the one
+//!   across an axis within 1 of it, where the remembered spot may err) whenever the spot is
+//!   within its radius (its last radius action) and 1.5. A captured POI stays in the
+//!   observation at full value, so without it a rover that homes on what it senses parks on a
+//!   POI it has already scored; with it, homing is what the script does. No inputs are added:
+//!   the observation's POI channels are read as masked, by the network and by `locate` and
+//!   `reach`. Rovers only (stations and drones read their observation unchanged); needs the
+//!   own position.
 
 use crate::mlp::{Features, log1p};
 use crate::policy::PolicySpec;
@@ -55,16 +67,18 @@ pub enum MemoryFeature {
     Trail,
     Locate,
     Reach,
+    Served,
 }
 
 impl MemoryFeature {
-    pub const ALL: [MemoryFeature; 6] = [
+    pub const ALL: [MemoryFeature; 7] = [
         MemoryFeature::Clock,
         MemoryFeature::LastAction,
         MemoryFeature::PreviousSensors,
         MemoryFeature::Trail,
         MemoryFeature::Locate,
         MemoryFeature::Reach,
+        MemoryFeature::Served,
     ];
 
     /// Its name in configs and bundles.
@@ -76,6 +90,7 @@ impl MemoryFeature {
             MemoryFeature::Trail => "trail",
             MemoryFeature::Locate => "locate",
             MemoryFeature::Reach => "reach",
+            MemoryFeature::Served => "served",
         }
     }
 
@@ -95,6 +110,11 @@ pub const TRAIL_NEAR: f32 = 10.0;
 pub const TRAIL_DIM: usize = 5;
 /// Locate inputs: found, x and y, for each POI kind.
 pub const LOCATE_DIM: usize = 3 * PoiKind::COUNT;
+/// How far beyond its radius a served spot still hides its quadrant: the spot may be a unit off
+/// the POI, and a POI just outside the radius comes into it on the next move.
+pub const SERVED_MARGIN: f32 = 1.5;
+/// Within this of an axis a served spot also hides the quadrant across it.
+pub const SERVED_AXIS: f32 = 1.0;
 
 /// What a policy remembers: the feature groups it reads and the scenario's constants they
 /// need. Part of a policy's interface, so a bundle records it; empty (the default, and every
@@ -163,6 +183,7 @@ impl Memory {
             MemoryFeature::Trail,
             MemoryFeature::Locate,
             MemoryFeature::Reach,
+            MemoryFeature::Served,
         ] {
             if features.contains(&f) && !scenario.observe_position {
                 return Some(format!(
@@ -199,6 +220,8 @@ impl PolicySpec {
                     Species::Drone => 0,
                     _ => LOCATE_DIM,
                 },
+                // It masks the observation and adds nothing.
+                MemoryFeature::Served => 0,
             })
             .sum()
     }
@@ -225,6 +248,14 @@ pub struct AgentMemory {
     /// The previous observation as `locate` reads it: where the agent stood, and per POI kind
     /// the quadrant of its strongest density and that density (0: none sensed).
     sighted: Option<Sighting>,
+    /// `served`: the spots where the agent stood within 1 of a POI, with the POI's kind index.
+    served: Vec<([f32; 2], usize)>,
+    /// `served`: the radius its last action chose, the one its next observation is read at.
+    radius: f32,
+    /// The state of the observation last read ([`AgentMemory::see`]).
+    step: u32,
+    /// Scratch for the masked observation.
+    pub(crate) seen: Vec<f32>,
 }
 
 /// Where an agent stood, and per POI kind the quadrant of its strongest density and that
@@ -239,6 +270,54 @@ impl AgentMemory {
         self.previous.clear();
         self.trail.clear();
         self.sighted = None;
+        self.served.clear();
+        self.radius = 0.0;
+        self.step = 0;
+    }
+
+    /// Whether `spec` reads its observation through the `served` mask (rovers that remember
+    /// what they served).
+    pub fn masks(spec: &PolicySpec) -> bool {
+        spec.species == Species::Rover && spec.memory.reads(MemoryFeature::Served)
+    }
+
+    /// Writes into `seen` the observation `obs` of state `step` as `spec` reads it: `obs` itself,
+    /// or under `served` with the POIs the agent has served hidden. A step-0 observation
+    /// forgets the last episode first.
+    pub fn see(&mut self, spec: &PolicySpec, step: u32, obs: &[f32], seen: &mut Vec<f32>) {
+        if !spec.memory.is_empty() && step == 0 {
+            self.reset();
+        }
+        self.step = step;
+        seen.clear();
+        seen.extend_from_slice(obs);
+        if Self::masks(spec) {
+            self.hide_served(spec, seen);
+        }
+    }
+
+    /// Zeroes, in the observation `obs`, each served POI's kind in the quadrant it lies in
+    /// (and across an axis within [`SERVED_AXIS`] of it), when it lies within the radius and
+    /// [`SERVED_MARGIN`].
+    fn hide_served(&self, spec: &PolicySpec, obs: &mut [f32]) {
+        if self.served.is_empty() || obs.len() < spec.input_map().sensors + 3 {
+            return;
+        }
+        let here = position(spec, obs);
+        let reach = self.radius + SERVED_MARGIN;
+        for &(p, k) in &self.served {
+            let (dx, dy) = (p[0] - here[0], p[1] - here[1]);
+            if dx * dx + dy * dy > reach * reach {
+                continue;
+            }
+            let ch = PoiKind::ALL[k].channel();
+            let across = |a: f32| if a.abs() < SERVED_AXIS { -a } else { a };
+            for sx in [dx, across(dx)] {
+                for sy in [dy, across(dy)] {
+                    obs[quadrant(sx, sy) * env_sim::DENSITY_CHANNELS + ch] = 0.0;
+                }
+            }
+        }
     }
 
     /// Appends the memory inputs of `spec` for the observation `obs` of state `step` to `out`
@@ -252,6 +331,7 @@ impl AgentMemory {
         if step == 0 {
             self.reset();
         }
+        self.step = step;
         for f in &m.features {
             match f {
                 MemoryFeature::Clock => out.push(step as f32 / m.steps.max(1) as f32),
@@ -289,6 +369,7 @@ impl AgentMemory {
                     }
                     out.extend(counts.iter().map(|&n| 1.0 - 0.8f32.powi(n as i32)));
                 }
+                MemoryFeature::Served => {}
                 MemoryFeature::Locate | MemoryFeature::Reach => {
                     if spec.species == Species::Drone {
                         continue;
@@ -350,6 +431,45 @@ impl AgentMemory {
         if m.is_empty() {
             return;
         }
+        if Self::masks(spec) {
+            // Remember what the observation, read as masked, says the rover stands on; then
+            // record that masked reading, as it was read.
+            let mut seen = std::mem::take(&mut self.seen);
+            seen.clear();
+            seen.extend_from_slice(obs);
+            self.hide_served(spec, &mut seen);
+            self.record_seen(spec, &seen, action);
+            self.serve(spec, &seen);
+            self.radius = action[2].clamp(spec.low[2], spec.high[2]);
+            self.seen = seen;
+        } else {
+            self.record_seen(spec, obs, action);
+        }
+    }
+
+    /// `served`: the kinds whose strongest density in `obs` (as read) says a POI of them lies
+    /// within 1 of the agent, remembered at the agent's spot.
+    fn serve(&mut self, spec: &PolicySpec, obs: &[f32]) {
+        if obs.len() < spec.input_map().sensors + 3 || obs.iter().all(|&x| x == 0.0) {
+            return;
+        }
+        let here = position(spec, obs);
+        for (k, (_, rho)) in strongest(obs).into_iter().enumerate() {
+            let v = spec.memory.value(k, self.step);
+            // v / max(d, 1) >= v: d <= 1 (the slack absorbs the simulator's rounding).
+            if v > 0.0 && rho >= v * (1.0 - 1e-5) {
+                let known = self.served.iter().any(|&(p, j)| {
+                    j == k && (p[0] - here[0]).powi(2) + (p[1] - here[1]).powi(2) <= 1.0
+                });
+                if !known {
+                    self.served.push((here, k));
+                }
+            }
+        }
+    }
+
+    fn record_seen(&mut self, spec: &PolicySpec, obs: &[f32], action: &[f32]) {
+        let m = &spec.memory;
         self.started = true;
         if m.reads(MemoryFeature::LastAction) {
             self.last_action.copy_from_slice(&action[..ACTION_DIM]);

@@ -116,6 +116,19 @@ impl PolicySpec {
         memory: &mut AgentMemory,
         out: &mut Vec<f32>,
     ) {
+        if AgentMemory::masks(self) {
+            // The observation as the rover reads it, served POIs hidden: the network and the
+            // memory features that locate read the same.
+            let mut seen = std::mem::take(&mut memory.seen);
+            memory.see(self, step, obs, &mut seen);
+            out.extend_from_slice(&seen);
+            if self.slot_input {
+                out.push(slot.code());
+            }
+            memory.push_inputs(self, step, &seen, out);
+            memory.seen = seen;
+            return;
+        }
         out.extend_from_slice(obs);
         if self.slot_input {
             out.push(slot.code());

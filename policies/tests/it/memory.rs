@@ -290,7 +290,7 @@ fn a_bundle_records_what_its_policies_remember_and_old_bundles_read_none() {
     let json = serde_json::to_string(&again.meta).unwrap();
     assert!(
         json.contains(
-            r#""features":["clock","last-action","previous-sensors","trail","locate","reach"]"#
+            r#""features":["clock","last-action","previous-sensors","trail","locate","reach","served"]"#
         ),
         "{json}"
     );
@@ -341,4 +341,101 @@ fn reach_reads_the_located_poi_as_the_move_onto_it() {
     assert!(close(&v[9..12], &[1.0, 0.625, 0.875]), "{v:?}");
     // The other kinds: none sensed, as in locate.
     assert_eq!(&v[12..18], &[0.0, 0.5, 0.5, 0.0, 0.5, 0.5]);
+}
+
+/// `served` on hand-computed readings: a rover that stood within 1 of a POI (a kind's density at
+/// least its value on the state) reads that kind as 0 in the quadrants the spot may lie in while
+/// the spot is within its radius and 1.5, and nothing else changes. `loose`: vanilla POIs worth
+/// 10, timed ones 30 less one a state; channels rovers, drones, comms, vanilla, timed, low-power.
+#[test]
+fn served_hides_what_the_rover_stood_on_and_nothing_else() {
+    let scenario = Scenario::load("loose").unwrap();
+    let spec = rover_spec(&scenario, &[MemoryFeature::Served]);
+    // No inputs added; the rows are built, not read in place.
+    assert_eq!(spec.input_dim(), 27);
+    assert!(spec.reads_beyond_observation());
+    let (rovers, vanilla, timed, low) = (0, 3, 4, 5);
+    let (ne, nw, sw, se) = (0, 1, 2, 3);
+    let cell = |q: usize, ch: usize| q * 6 + ch;
+    let slot = SlotIndex { index: 0, count: 10 };
+    let row = |m: &mut AgentMemory, step: u32, o: &[f32]| {
+        let mut v = Vec::new();
+        spec.push_input(o, slot, step, m, &mut v);
+        v
+    };
+    // Every POI cell sensed, and a rover in every quadrant.
+    let reading = |x: f32, y: f32| {
+        let mut o = obs(0.0, x, y);
+        for q in 0..4 {
+            o[cell(q, rovers)] = 0.25;
+            o[cell(q, vanilla)] = 1.0 + q as f32;
+            o[cell(q, timed)] = 2.0;
+            o[cell(q, low)] = 0.5;
+        }
+        o
+    };
+    let mut m = AgentMemory::default();
+    // State 3 at (20, 20): a vanilla POI within 1 to the north-east (density 10, its value) and
+    // the timed one within 1 to the south-east (27, its value on state 3); nothing is hidden on
+    // the state that finds them.
+    let mut on = reading(20.0, 20.0);
+    on[cell(ne, vanilla)] = 10.0;
+    on[cell(se, timed)] = 27.0;
+    let o = reading(20.0, 20.0);
+    assert_eq!(row(&mut m, 0, &o), o);
+    m.record(&spec, &o, &[1.0, 1.0, 5.0]);
+    assert_eq!(row(&mut m, 3, &on), on);
+    // Radius 5 chosen: the next readings are taken at 5.
+    m.record(&spec, &on, &[2.0, -0.5, 5.0]);
+
+    // State 4 at (22, 19.5): the spot (20, 20) is offset (-2, 0.5), north-west and within 1 of
+    // the x axis, so the south-west too; vanilla and timed are hidden there, nothing else.
+    let o = reading(22.0, 19.5);
+    let v = row(&mut m, 4, &o);
+    let mut want = o.clone();
+    for q in [nw, sw] {
+        want[cell(q, vanilla)] = 0.0;
+        want[cell(q, timed)] = 0.0;
+    }
+    assert_eq!(v, want);
+    m.record(&spec, &o, &[2.0, 2.0, 5.0]);
+    // Offset (-3.84, -5.12), 6.4 away (within 5 + 1.5): the south-west alone.
+    let o = reading(23.84, 25.12);
+    let mut want = o.clone();
+    want[cell(sw, vanilla)] = 0.0;
+    want[cell(sw, timed)] = 0.0;
+    assert_eq!(row(&mut m, 5, &o), want);
+    // 6.6 away: nothing hidden.
+    m.record(&spec, &o, &[0.0, 0.0, 5.0]);
+    assert_eq!(row(&mut m, 6, &reading(26.6, 20.0)), reading(26.6, 20.0));
+    // A radius of 10 chosen: hidden again from (26.6, 20), now within 10 + 1.5. The spot is on
+    // the -x axis, offset (-6.6, 0): quadrant SW (an axis point belongs to the quadrant
+    // counter-clockwise of it), and across the axis the same.
+    m.record(&spec, &reading(26.6, 20.0), &[0.0, 0.0, 10.0]);
+    let o = reading(26.6, 20.0);
+    let mut want = o.clone();
+    want[cell(sw, vanilla)] = 0.0;
+    want[cell(sw, timed)] = 0.0;
+    assert_eq!(row(&mut m, 7, &o), want);
+
+    // A density below the value (two vanilla POIs 2.5 away read 8) serves nothing; a step-0
+    // observation forgets what was served.
+    let mut m2 = AgentMemory::default();
+    let mut near = reading(20.0, 20.0);
+    near[cell(ne, vanilla)] = 8.0;
+    row(&mut m2, 0, &near);
+    m2.record(&spec, &near, &[0.0, 0.0, 5.0]);
+    assert_eq!(row(&mut m2, 1, &reading(21.0, 21.0)), reading(21.0, 21.0));
+    assert_eq!(row(&mut m, 0, &o), o);
+
+    // Stations read their observation unchanged.
+    let comms = PolicySpec::for_scenario(&scenario, Species::Comms, &DEFAULT_HIDDEN)
+        .with_memory(Memory::new(&[MemoryFeature::Served], &scenario));
+    let mut m3 = AgentMemory::default();
+    let mut v = Vec::new();
+    comms.push_input(&on, slot, 3, &mut m3, &mut v);
+    m3.record(&comms, &on, &[0.0, 0.0, 0.0]);
+    v.clear();
+    comms.push_input(&reading(22.0, 19.5), slot, 4, &mut m3, &mut v);
+    assert_eq!(v, reading(22.0, 19.5));
 }

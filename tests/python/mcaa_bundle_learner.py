@@ -25,7 +25,7 @@ os.makedirs(work, exist_ok=True)
 # The suite's tiny training config (tests/cli/train.rs), its last table [ppo], and every
 # memory feature on top.
 config = open(config_path).read() + (
-    '\nmemory = ["clock", "last-action", "previous-sensors", "trail", "locate", "reach"]\n'
+    '\nmemory = ["clock", "last-action", "previous-sensors", "trail", "locate", "reach", "served"]\n'
 )
 
 # Threads change nothing; a checkpoint resumed goes on as the run would have.
@@ -44,7 +44,7 @@ assert one.checkpoint_bytes(wall_clock=False) == resumed.checkpoint_bytes(wall_c
 assert len(one.history) == 2
 
 bundle = one.best_bundle()
-assert bundle.memory("rover") == ["clock", "last-action", "previous-sensors", "trail", "locate", "reach"]
+assert bundle.memory("rover") == ["clock", "last-action", "previous-sensors", "trail", "locate", "reach", "served"]
 bundle_path = os.path.join(work, "team.safetensors")
 bundle.save(bundle_path)
 seed = 5000003

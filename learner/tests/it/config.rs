@@ -96,8 +96,8 @@ fn bad_configs_are_refused_with_the_field_and_the_reason() {
     let ok = TrainConfig::from_toml("[ppo]\nslot_input = [\"comms\"]\n", "ok.toml").unwrap();
     assert_eq!(ok.ppo.slot_input, [env_sim::Species::Comms]);
     assert!(ok.with_paper_options().ppo.slot_input.is_empty());
-    let e = refused("[ppo]\nmemory = [\"clock\", \"served\"]\n");
-    assert!(e.contains("ppo.memory") && e.contains("served"), "{e}");
+    let e = refused("[ppo]\nmemory = [\"clock\", \"poi-map\"]\n");
+    assert!(e.contains("ppo.memory") && e.contains("poi-map"), "{e}");
     let ok = TrainConfig::from_toml("[ppo]\nmemory = [\"trail\", \"clock\"]\n", "ok.toml").unwrap();
     use policies::MemoryFeature::{Clock, Trail};
     assert_eq!(ok.ppo.memory, [Trail, Clock]);

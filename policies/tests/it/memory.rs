@@ -357,7 +357,10 @@ fn served_hides_what_the_rover_stood_on_and_nothing_else() {
     let (rovers, vanilla, timed, low) = (0, 3, 4, 5);
     let (ne, nw, sw, se) = (0, 1, 2, 3);
     let cell = |q: usize, ch: usize| q * 6 + ch;
-    let slot = SlotIndex { index: 0, count: 10 };
+    let slot = SlotIndex {
+        index: 0,
+        count: 10,
+    };
     let row = |m: &mut AgentMemory, step: u32, o: &[f32]| {
         let mut v = Vec::new();
         spec.push_input(o, slot, step, m, &mut v);

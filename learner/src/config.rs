@@ -348,6 +348,7 @@ impl TrainConfig {
         cfg.balance.species_fitness = SpeciesFitness::Credit;
         cfg.ppo.features = policies::Features::Log1p;
         cfg.ppo.slot_input.clear();
+        cfg.ppo.slot_encoding = policies::SlotEncoding::Code;
         cfg.ppo.memory.clear();
         cfg.ppo.scale_rewards = false;
         cfg.ppo.reward = env_sim::RewardKind::Dense;

@@ -27,6 +27,12 @@ pub struct PolicySpec {
     /// before it, which had none).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub slot_input: bool,
+    /// With `slot_input`, the slot read as its cell rather than its code: the world's width
+    /// and height, and the network reads the centre of the slot's cell of a near-square grid
+    /// over the world, one cell a member of its species in the team, as (x / W, y / H), two
+    /// inputs ([`SlotIndex::cell`]). Absent (the code) in bundles and checkpoints before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slot_cell: Option<[f32; 2]>,
     /// What the network reads of the agent's own history after the observation and the slot
     /// code ([`Memory`]; absent in bundles and checkpoints before it, which read none).
     #[serde(default, skip_serializing_if = "Memory::is_empty")]
@@ -48,6 +54,18 @@ impl SlotIndex {
     /// (stations that start together and see the same thing otherwise act the same).
     pub fn code(self) -> f32 {
         (self.index as f32 + 0.5) / self.count.max(1) as f32
+    }
+
+    /// The input a cell-reading network sees: the centre of this slot's cell of a near-square
+    /// grid of `count` cells over a world of `world` (width, height), as (x / W, y / H), the
+    /// cover point the team plan of the `greedy` script gives station `index` of `count`. A
+    /// policy can go there from its own position (which it reads on the same scale) by a map
+    /// about linear, where the code needs a curve it learns.
+    pub fn cell(self, world: [f32; 2]) -> [f32; 2] {
+        let [w, h] = world;
+        let cells = env_sim::scripted::cover_cells(self.count.max(1), w, h);
+        let c = cells[self.index.min(cells.len() - 1)];
+        [c[0] / w, c[1] / h]
     }
 
     /// The slot of agent row `row` of species `s` in `batch`: its place among its episode's
@@ -80,6 +98,7 @@ impl PolicySpec {
             high: s.action_high().to_vec(),
             features: Features::default(),
             slot_input: false,
+            slot_cell: None,
             memory: Memory::default(),
         }
     }
@@ -94,6 +113,31 @@ impl PolicySpec {
         self
     }
 
+    /// Reads the slot (when it reads it) as its cell of a grid over a `world` of width and
+    /// height, or as its code (`None`).
+    pub fn with_slot_cell(mut self, world: Option<[f32; 2]>) -> PolicySpec {
+        self.slot_cell = world;
+        self
+    }
+
+    /// How many inputs the slot takes: none, its code, or its cell's x and y.
+    pub fn slot_dim(&self) -> usize {
+        match (self.slot_input, self.slot_cell) {
+            (false, _) => 0,
+            (true, None) => 1,
+            (true, Some(_)) => 2,
+        }
+    }
+
+    fn push_slot(&self, slot: SlotIndex, out: &mut Vec<f32>) {
+        if self.slot_input {
+            match self.slot_cell {
+                None => out.push(slot.code()),
+                Some(world) => out.extend(slot.cell(world)),
+            }
+        }
+    }
+
     pub fn with_memory(mut self, memory: Memory) -> PolicySpec {
         self.memory = memory;
         self
@@ -102,7 +146,7 @@ impl PolicySpec {
     /// The width of a network input row: the observation, the slot code if read, then the
     /// memory inputs.
     pub fn input_dim(&self) -> usize {
-        self.obs_dim + self.slot_input as usize + self.memory_dim()
+        self.obs_dim + self.slot_dim() + self.memory_dim()
     }
 
     /// Appends the network input row of the observation `obs` of state `step` of an agent in
@@ -122,17 +166,13 @@ impl PolicySpec {
             let mut seen = std::mem::take(&mut memory.seen);
             memory.see(self, step, obs, &mut seen);
             out.extend_from_slice(&seen);
-            if self.slot_input {
-                out.push(slot.code());
-            }
+            self.push_slot(slot, out);
             memory.push_inputs(self, step, &seen, out);
             memory.seen = seen;
             return;
         }
         out.extend_from_slice(obs);
-        if self.slot_input {
-            out.push(slot.code());
-        }
+        self.push_slot(slot, out);
         memory.push_inputs(self, step, obs, out);
     }
 

@@ -23,7 +23,7 @@ mod island;
 mod rollout;
 mod update;
 
-pub use config::{Backend, PpoConfig};
+pub use config::{Backend, PpoConfig, SlotEncoding};
 pub use island::{
     Partners, evaluate_dense, evaluate_reward, island_batch, island_team, trained_row,
 };
@@ -119,6 +119,7 @@ impl PpoTrainer {
         let want = PolicySpec::for_scenario(scenario, s, &policy.spec.hidden)
             .with_features(policy.spec.features)
             .with_slot_input(policy.spec.slot_input)
+            .with_slot_cell(policy.spec.slot_cell)
             .with_memory(crate::Memory::new(&policy.spec.memory.features, scenario));
         if want != policy.spec {
             return Err(Error::IslandSpec {

@@ -145,20 +145,7 @@ impl GreedyTeam {
     /// One cover point per station: the centres of a grid of near-square cells over the world,
     /// the last row holding what is left.
     fn cover_points(&self, n: usize) -> Vec<[f32; 2]> {
-        if n == 0 {
-            return Vec::new();
-        }
-        let rows = ((n as f32 * self.height / self.width).sqrt().round() as usize).clamp(1, n);
-        let cols = n.div_ceil(rows);
-        let mut points = Vec::with_capacity(n);
-        for r in 0..rows {
-            let in_row = cols.min(n - points.len());
-            let y = (r as f32 + 0.5) * self.height / rows as f32;
-            for c in 0..in_row {
-                points.push([(c as f32 + 0.5) * self.width / in_row as f32, y]);
-            }
-        }
-        points
+        cover_cells(n, self.width, self.height)
     }
 
     /// Whether a POI at `p` is (`Some(true)`), will be (`Some(false)`), or will never be
@@ -471,6 +458,26 @@ impl GreedyTeam {
         act.copy_from_slice(&[dx, dy, dz]);
         mem.pos = self.walls().moved(mem.pos, dx, dy);
     }
+}
+
+/// The centres of a near-square grid of `n` cells over a `width` x `height` world, row by row
+/// from low y, each row from low x (the last row holds what is left, spread over its width):
+/// the cover points of `n` stations, one a station, that the team plan gives slot k of n.
+pub fn cover_cells(n: usize, width: f32, height: f32) -> Vec<[f32; 2]> {
+    if n == 0 {
+        return Vec::new();
+    }
+    let rows = ((n as f32 * height / width).sqrt().round() as usize).clamp(1, n);
+    let cols = n.div_ceil(rows);
+    let mut points = Vec::with_capacity(n);
+    for r in 0..rows {
+        let in_row = cols.min(n - points.len());
+        let y = (r as f32 + 0.5) * height / rows as f32;
+        for c in 0..in_row {
+            points.push([(c as f32 + 0.5) * width / in_row as f32, y]);
+        }
+    }
+    points
 }
 
 fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {

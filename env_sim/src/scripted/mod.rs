@@ -16,7 +16,7 @@ mod mixed;
 mod oracle;
 mod random;
 
-pub use greedy::GreedyTeam;
+pub use greedy::{GreedyTeam, cover_cells};
 pub use greedy_basic::GreedyBasicTeam;
 pub use mixed::MixedTeam;
 pub use oracle::OracleTeam;

@@ -9,7 +9,7 @@ pub fn random_bundle(scenario: &Scenario, team: TeamSpec, seed: u64) -> TeamBund
 }
 
 /// As [`random_bundle`], with policies that read more than their observation: stations their
-/// slot code (`ppo.slot_input`), every species every memory feature (`ppo.memory`), their action
+/// slot code and rovers their slot's cell (`ppo.slot_input`, `ppo.slot_encoding`), every species every memory feature (`ppo.memory`), their action
 /// heads scaled up so that slot and memory move what they do. Such an agent node must still
 /// equal the in-process team, keeping each agent's memory across steps and starting it again
 /// each episode.
@@ -24,7 +24,12 @@ pub fn slot_reading_bundle(scenario: &Scenario, team: TeamSpec, seed: u64) -> Te
             let spec = p
                 .spec
                 .clone()
-                .with_slot_input(p.spec.species == env_sim::Species::Comms)
+                .with_slot_input(p.spec.species != env_sim::Species::Drone)
+                // Rovers read their slot as its cell (`ppo.slot_encoding = "cell"`).
+                .with_slot_cell(
+                    (p.spec.species == env_sim::Species::Rover)
+                        .then_some([scenario.world.width, scenario.world.height]),
+                )
                 .with_memory(memory.clone());
             let mut p = policies::Policy::new(spec, &mut noise);
             for w in p.actor.layers.last_mut().unwrap().w.iter_mut() {

@@ -24,6 +24,12 @@ pub struct PpoConfig {
     /// each of n stations that start together to a place of its own. Empty, the default, is the
     /// paper's networks, which see the observation alone. Not in the paper.
     pub slot_input: Vec<Species>,
+    /// How a slot-reading network reads its slot: `code`, (k + 1/2) / n, one input; or `cell`,
+    /// the centre of slot k's cell of a near-square grid of n cells over the world, as
+    /// (x / W, y / H), two inputs on the own position's scale (the cover point the `greedy`
+    /// script's team plan gives station k of n), so that going there from the own position is
+    /// about a linear map. Not in the paper.
+    pub slot_encoding: SlotEncoding,
     /// What new policies remember of their own history and read after the observation (and
     /// the slot code): any of `clock`, `last-action`, `previous-sensors`, `trail` (see
     /// [`MemoryFeature`](crate::MemoryFeature)). Each agent computes them from its own
@@ -77,6 +83,15 @@ pub struct PpoConfig {
 }
 
 /// The source of PPO's gradients ([`PpoConfig::backend`]).
+/// How a slot-reading network reads its slot ([`PpoConfig::slot_encoding`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SlotEncoding {
+    #[default]
+    Code,
+    Cell,
+}
+
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
@@ -98,6 +113,7 @@ impl Default for PpoConfig {
             value_coef: 0.5,
             features: crate::mlp::Features::Log1pSensors,
             slot_input: Vec::new(),
+            slot_encoding: SlotEncoding::Code,
             memory: Vec::new(),
             scale_rewards: true,
             reward: RewardKind::Increment,
@@ -132,6 +148,10 @@ impl PpoConfig {
         Ok(crate::PolicySpec::for_scenario(scenario, s, &self.hidden)
             .with_features(self.features)
             .with_slot_input(self.slot_input.contains(&s))
+            .with_slot_cell(match self.slot_encoding {
+                SlotEncoding::Code => None,
+                SlotEncoding::Cell => Some([scenario.world.width, scenario.world.height]),
+            })
             .with_memory(crate::Memory::new(&self.memory, scenario)))
     }
 

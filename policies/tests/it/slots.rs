@@ -35,6 +35,57 @@ fn the_slot_code_by_hand() {
     assert_eq!(code(2, 5), 0.5);
 }
 
+/// The cell of slot k of n (`ppo.slot_encoding = "cell"`): a near-square grid over the world, round(sqrt(n
+/// H / W)) rows from low y, each row's cells spread over the width, the last row holding what is
+/// left; read as (x / W, y / H).
+#[test]
+fn the_slot_cell_by_hand() {
+    let square = [50.0, 50.0];
+    let cell = |index, count, world| SlotIndex { index, count }.cell(world);
+    let near = |a: [f32; 2], b: [f32; 2]| (a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6;
+    // 6 on 50 x 50: 2 rows (sqrt 6 = 2.45) of 3, at y = 12.5 and 37.5, x = 50 (c + 1/2) / 3.
+    assert!(near(cell(0, 6, square), [1.0 / 6.0, 0.25]));
+    assert!(near(cell(4, 6, square), [0.5, 0.75]));
+    // 7: 3 rows (sqrt 7 = 2.65) of 3, 3 and the last alone, in the middle.
+    assert!(near(cell(6, 7, square), [0.5, 2.5 / 3.0]));
+    assert_eq!(cell(3, 7, square)[1], 0.5);
+    // One alone: the centre; 4 on a world twice as wide as high: 1 row (sqrt 2 = 1.41) of 4.
+    assert!(near(cell(0, 1, square), [0.5, 0.5]));
+    assert!(near(cell(3, 4, [100.0, 50.0]), [0.875, 0.5]));
+
+    // A cell-reading spec takes two inputs after the observation, from the config's
+    // `slot_encoding`; the code one; without `slot_input` none.
+    let scenario = Scenario::load("loose").unwrap();
+    let mut cfg = policies::PpoConfig {
+        slot_input: vec![Species::Comms],
+        slot_encoding: policies::SlotEncoding::Cell,
+        ..Default::default()
+    };
+    let spec = cfg.new_spec(&scenario, Species::Comms).unwrap();
+    assert_eq!(spec.input_dim(), 27 + 2);
+    let mut row = Vec::new();
+    let obs = vec![0.25f32; 27];
+    let mut memory = policies::AgentMemory::default();
+    spec.push_input(
+        &obs,
+        SlotIndex { index: 4, count: 6 },
+        0,
+        &mut memory,
+        &mut row,
+    );
+    assert_eq!(&row[..27], &obs[..]);
+    assert_eq!(&row[27..], &[0.5, 0.75]);
+    assert_eq!(
+        cfg.new_spec(&scenario, Species::Rover).unwrap().input_dim(),
+        27
+    );
+    cfg.slot_encoding = policies::SlotEncoding::Code;
+    assert_eq!(
+        cfg.new_spec(&scenario, Species::Comms).unwrap().input_dim(),
+        28
+    );
+}
+
 /// Episode 0 holds 3 stations, episode 1 two: rows 0, 1, 2 are slots 0..3 of 3, rows 3 and 4
 /// slots 0 and 1 of 2.
 #[test]

@@ -15,6 +15,7 @@ fn entry(bc: [f32; 2], reward: f64) -> Entry {
         high: vec![1.0; 2],
         features: Default::default(),
         slot_input: false,
+        slot_cell: None,
         memory: Default::default(),
     };
     Entry {

@@ -307,6 +307,7 @@ fn a_run_is_the_same_on_any_number_of_threads() {
     options.islands.comms_descriptor = CommsDescriptor::Place;
     options.islands.eval_seeds = EvalSeeds::Common;
     options.ppo.slot_input = vec![env_sim::Species::Comms];
+    options.ppo.slot_encoding = policies::SlotEncoding::Cell;
     options.ppo.memory = policies::MemoryFeature::ALL.to_vec();
     options.ppo.critic_time = !options.ppo.critic_time;
     options.ppo.backend = policies::Backend::Candle;
@@ -324,6 +325,7 @@ fn a_run_is_the_same_on_any_number_of_threads() {
     let bundle = TeamBundle::from_bytes(&a.1).unwrap();
     for p in &bundle.policies {
         assert_eq!(p.spec.slot_input, p.spec.species == env_sim::Species::Comms);
+        assert_eq!(p.spec.slot_cell, Some([50.0, 50.0]));
         assert_eq!(p.spec.memory.features, policies::MemoryFeature::ALL);
     }
 }

@@ -194,3 +194,39 @@ fn the_noise_cap_holds_the_log_std_through_every_update() {
     assert_eq!(start, vec![0.4, -0.2, -1.5], "no cap, no change");
     assert_ne!(end, start, "the updates move the log std");
 }
+
+/// A policy carried into the next stage of `adapt` (vanilla POIs, then low-power ones) retrains
+/// there, reading its memory under the new stage's POI values; one whose observation the stage
+/// does not give is still refused.
+#[test]
+fn a_policy_carried_into_a_new_stage_reads_its_memory_under_that_stage() {
+    use policies::{MemoryFeature, Noise, Policy};
+    let adapt = Scenario::load("adapt").unwrap();
+    let (vanilla, low_power) = (adapt.stage(0).unwrap(), adapt.stage(1).unwrap());
+    let cfg = PpoConfig::default();
+    let spec = cfg.new_spec(&vanilla, Species::Rover).unwrap();
+    let (v, lp) = (
+        env_sim::PoiKind::Vanilla.index(),
+        env_sim::PoiKind::LowPower.index(),
+    );
+    assert_eq!((spec.memory.values[v], spec.memory.values[lp]), (10.0, 0.0));
+    let mut noise = Noise::new(3);
+    let policy = Policy::new(spec.clone(), &mut noise);
+    let ppo = PpoTrainer::with_policy(&low_power, policy.clone(), None, cfg.clone(), noise.fork())
+        .unwrap();
+    let carried = &ppo.policy().spec;
+    assert_eq!(carried.memory.features, [MemoryFeature::Served]);
+    assert_eq!(
+        (carried.memory.values[v], carried.memory.values[lp]),
+        (0.0, 10.0)
+    );
+    assert_eq!(ppo.policy().actor, policy.actor, "the network is unchanged");
+    // A stage without the own position gives 25 values, not the policy's 27: refused.
+    let mut blind = low_power.clone();
+    blind.observe_position = false;
+    let e = PpoTrainer::with_policy(&blind, policy, None, cfg, noise.fork())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("does not fit the island"), "{e}");
+}

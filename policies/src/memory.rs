@@ -94,6 +94,17 @@ impl MemoryFeature {
         }
     }
 
+    /// Whether it reads the own position from the observation (`observe_position`).
+    pub fn needs_position(self) -> bool {
+        matches!(
+            self,
+            MemoryFeature::Trail
+                | MemoryFeature::Locate
+                | MemoryFeature::Reach
+                | MemoryFeature::Served
+        )
+    }
+
     /// Whether it reads what two sightings locate (`locate`, `reach`).
     fn locates(self) -> bool {
         matches!(self, MemoryFeature::Locate | MemoryFeature::Reach)
@@ -179,17 +190,18 @@ impl Memory {
 
     /// Why `features` cannot be read by species `s` of `scenario`, if they cannot.
     pub fn refusal(features: &[MemoryFeature], scenario: &Scenario) -> Option<String> {
-        for f in [
-            MemoryFeature::Trail,
-            MemoryFeature::Locate,
-            MemoryFeature::Reach,
-            MemoryFeature::Served,
-        ] {
-            if features.contains(&f) && !scenario.observe_position {
+        for &f in features {
+            if f.needs_position() && !scenario.observe_position {
                 return Some(format!(
-                    "`{}` needs the own position, and scenario `{}` does not observe it (observe_position = false)",
+                    "`{}` needs the own position, and scenario `{}` does not observe it (observe_position = false): list the memory without it (`[ppo] memory = [{}]`)",
                     f.name(),
-                    scenario.name
+                    scenario.name,
+                    features
+                        .iter()
+                        .filter(|g| !g.needs_position())
+                        .map(|g| format!("\"{}\"", g.name()))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ));
             }
         }

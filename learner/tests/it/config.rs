@@ -37,6 +37,19 @@ fn defaults_are_the_specs() {
         (4, 256, 0.5)
     );
     assert_eq!(c.ppo.hidden, vec![64, 64]);
+    // Beyond the paper, measured the better at the headline budget (docs/RESULTS.md): stations
+    // read their slot's cell, rovers pass on from what they served, means off the tails; the
+    // paper's options take each back.
+    assert_eq!(c.ppo.slot_input, [env_sim::Species::Comms]);
+    assert_eq!(c.ppo.slot_encoding, policies::SlotEncoding::Cell);
+    assert_eq!(c.ppo.memory, [policies::MemoryFeature::Served]);
+    assert_eq!(c.ppo.mean_penalty, 0.1);
+    let paper = c.clone().with_paper_options();
+    assert!(paper.ppo.slot_input.is_empty() && paper.ppo.memory.is_empty());
+    assert_eq!(
+        (paper.ppo.slot_encoding, paper.ppo.mean_penalty),
+        (policies::SlotEncoding::Code, 0.0)
+    );
     c.validate().unwrap();
 }
 
@@ -113,6 +126,14 @@ fn bad_configs_are_refused_with_the_field_and_the_reason() {
         e.contains("ppo.memory") && e.contains("observe_position"),
         "{e}"
     );
+    // It names what the scenario can give: the same list without what needs the position.
+    assert!(e.contains(r#"memory = ["clock"]"#), "{e}");
+    // The default's `served` needs the position too: such a scenario says to list none.
+    let e = learner::Mcaa::new(&blind, TrainConfig::default(), 1, 1)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("`served`") && e.contains("memory = []"), "{e}");
     let timed = TrainConfig::from_toml("[ppo]\ncritic_time = true\n", "ok.toml").unwrap();
     assert!(timed.ppo.critic_time);
     assert!(!timed.with_paper_options().ppo.critic_time);

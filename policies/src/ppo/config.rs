@@ -21,20 +21,21 @@ pub struct PpoConfig {
     pub features: crate::mlp::Features,
     /// The species whose new policies also read their [`SlotIndex`](crate::SlotIndex) code
     /// (agent k of the n of its species in the team, as (k + 1/2) / n): one policy can then send
-    /// each of n stations that start together to a place of its own. Empty, the default, is the
-    /// paper's networks, which see the observation alone. Not in the paper.
+    /// each of n stations that start together to a place of its own. The default is `[comms]`
+    /// (read as a cell, [`SlotEncoding::Cell`]); empty is the paper's networks, which see the
+    /// observation alone. Not in the paper.
     pub slot_input: Vec<Species>,
     /// How a slot-reading network reads its slot: `code`, (k + 1/2) / n, one input; or `cell`,
     /// the centre of slot k's cell of a near-square grid of n cells over the world, as
     /// (x / W, y / H), two inputs on the own position's scale (the cover point the `greedy`
     /// script's team plan gives station k of n), so that going there from the own position is
-    /// about a linear map. Not in the paper.
+    /// about a linear map. `cell` is the default. Not in the paper.
     pub slot_encoding: SlotEncoding,
     /// What new policies remember of their own history and read after the observation (and
-    /// the slot code): any of `clock`, `last-action`, `previous-sensors`, `trail` (see
-    /// [`MemoryFeature`](crate::MemoryFeature)). Each agent computes them from its own
-    /// observations and actions alone, reset each episode, in every path that runs the policy.
-    /// Empty is the paper's networks, which see the observation alone. Not in the paper.
+    /// the slot code): any of [`MemoryFeature`](crate::MemoryFeature)'s. Each agent computes
+    /// them from its own observations and actions alone, reset each episode, in every path that
+    /// runs the policy. The default is `[served]`; empty is the paper's networks, which see the
+    /// observation alone. Not in the paper.
     pub memory: Vec<crate::MemoryFeature>,
     /// Rewards divided by a running estimate of the standard deviation of the discounted
     /// return before GAE, so that the value loss and the learning rate mean the same on every
@@ -77,8 +78,8 @@ pub struct PpoConfig {
     /// of the noise about the same action, so PPO's advantages cannot tell a shorter step from
     /// a longer one there and the mean never comes back: learned rovers took a step shorter than
     /// 1 on 6 % of their moves, where the `greedy` script's, which stop on the POIs they reach,
-    /// take 25 %. The penalty pulls only where the advantages do not push. 0 (the default) is
-    /// no penalty. Not in the paper.
+    /// take 25 %. The penalty pulls only where the advantages do not push. The default is
+    /// 0.1; 0 is no penalty. Not in the paper.
     pub mean_penalty: f32,
 }
 
@@ -112,9 +113,12 @@ impl Default for PpoConfig {
             max_grad_norm: 0.5,
             value_coef: 0.5,
             features: crate::mlp::Features::Log1pSensors,
-            slot_input: Vec::new(),
-            slot_encoding: SlotEncoding::Code,
-            memory: Vec::new(),
+            // Stations read their slot as its cell, rovers pass on from what they served, and the
+            // means stay off the squash's tails: 14.4 above the three off on `loose`, 15 minutes,
+            // three seeds (docs/RESULTS.md).
+            slot_input: vec![Species::Comms],
+            slot_encoding: SlotEncoding::Cell,
+            memory: vec![crate::MemoryFeature::Served],
             scale_rewards: true,
             reward: RewardKind::Increment,
             // docs/LEARNER.md's islands: 4 copies per update. One default for every reader: a
@@ -125,7 +129,7 @@ impl Default for PpoConfig {
             backend: Backend::Fused,
             hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
             max_log_std: None,
-            mean_penalty: 0.0,
+            mean_penalty: 0.1,
         }
     }
 }

@@ -62,6 +62,11 @@ pub struct Scenario {
     /// Ecological steps per stage of a staged scenario.
     #[serde(default = "default_stage_length")]
     pub stage_length: u32,
+    /// On a stage of a staged scenario ([`Scenario::stage`]): the POIs of every stage, which
+    /// are constants of the scenario its agents may know ([`Scenario::poi_values`]). Empty
+    /// otherwise; never written.
+    #[serde(skip)]
+    pub every_stage_pois: Vec<PoiGroup>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -332,11 +337,25 @@ impl Scenario {
         })?;
         let mut s = self.clone();
         s.pois = stage.pois.clone();
+        s.every_stage_pois = self.stages.iter().flat_map(|st| st.pois.clone()).collect();
         s.stages.clear();
         if !stage.name.is_empty() {
             s.name = format!("{}/{}", self.name, stage.name);
         }
         Ok(s)
+    }
+
+    /// Each POI kind's base value (by [`PoiKind::index`]), its largest over every stage of the
+    /// scenario; 0 for a kind it never holds. A constant its agents may know: the same on every
+    /// stage, so that a policy's inputs mean the same whichever stage it was made on.
+    pub fn poi_values(&self) -> [f32; PoiKind::COUNT] {
+        let mut values = [0.0f32; PoiKind::COUNT];
+        let staged = self.stages.iter().flat_map(|st| &st.pois);
+        for g in self.pois.iter().chain(staged).chain(&self.every_stage_pois) {
+            let k = g.kind().index();
+            values[k] = values[k].max(g.value);
+        }
+        values
     }
 
     pub fn poi_count(&self) -> usize {

@@ -230,12 +230,6 @@ impl Mcaa {
             .map_err(|(field, reason)| TrainError::Config { field, reason })?;
         let mut noise = Noise::new(seed);
         let stage0 = scenario.stage(0)?;
-        if let Some(reason) = policies::Memory::refusal(&cfg.ppo.memory, &stage0) {
-            return Err(TrainError::Config {
-                field: "ppo.memory".into(),
-                reason,
-            });
-        }
         let forks: Vec<(Species, Noise)> =
             Species::ALL.iter().map(|&s| (s, noise.fork())).collect();
         let islands = par_map(threads, forks, |(s, n)| Island::new(&stage0, s, &cfg, n, 1));

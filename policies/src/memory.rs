@@ -22,8 +22,7 @@
 //! - `trail`: where the agent has been, seen from where it is: of its earlier positions, how
 //!   many lie within [`TRAIL_HERE`] of it, and how many in each quadrant out to [`TRAIL_NEAR`],
 //!   each count n read as 1 - 0.8^n (five inputs). A rover that has stood on a spot has served
-//!   what is there; this is the memory that lets it pass on. Needs the own position in the
-//!   observation (`observe_position`).
+//!   what is there; this is the memory that lets it pass on.
 //! - `locate`: where the strongest POI of each sensed kind lies, from two readings, as the
 //!   `greedy` script finds it. A quadrant's density of one kind is v / d, and v, that kind's
 //!   value on this state, is a constant of the scenario, so one reading gives the distance d;
@@ -31,14 +30,14 @@
 //!   the quadrants pick one of their two meeting points. Per kind: whether it was found, then
 //!   its offset from the agent over [`TRAIL_NEAR`], each of x and y mapped from [-1, 1] onto
 //!   [0, 1] (three inputs a kind, nine in all). Two POIs of a kind in one quadrant, or an agent
-//!   that did not move, find nothing. Rovers and comms only; needs the own position.
+//!   that did not move, find nothing. Rovers and comms only.
 //! - `reach`: what `locate` finds, written as the move that lands on it: per kind, whether it
 //!   was found, then its offset over the move's reach on each axis (the action's bound, 2),
 //!   clamped to [-1, 1] and mapped onto [0, 1]. The squash maps a network output u onto the
 //!   move 2 tanh(u), so driving onto a located POI is about an identity from these inputs to
 //!   the move's outputs; `locate`'s offset over 10 needs weights twenty times larger for the
 //!   last unit of a capture, where closeness is won. Beyond the reach it says the direction
-//!   alone, which is all a full-speed move needs. Rovers and comms only; needs the own position.
+//!   alone, which is all a full-speed move needs. Rovers and comms only.
 //! - `served`: the POIs the rover has stood on are taken out of what it senses, as the `greedy`
 //!   script ignores the POIs it has served. A kind's strongest quadrant density of at least that
 //!   kind's value on the state (v / max(d, 1) >= v) says a POI of the kind lies within 1 of the
@@ -49,8 +48,14 @@
 //!   observation at full value, so without it a rover that homes on what it senses parks on a
 //!   POI it has already scored; with it, homing is what the script does. No inputs are added:
 //!   the observation's POI channels are read as masked, by the network and by `locate` and
-//!   `reach`. Rovers only (stations and drones read their observation unchanged); needs the
-//!   own position.
+//!   `reach`. Rovers only (stations and drones read their observation unchanged).
+//!
+//! `trail`, `locate`, `reach` and `served` place things by the agent's own position. Where the
+//! observation does not end with it (`observe_position = false`), the agent dead-reckons it from
+//! its own moves, as the `greedy` script does: from the world's centre, where every agent starts
+//! within half the start square, each move clamped as the rules clamp it. Only differences of
+//! positions are read, so the start's offset cancels; a wall that stops a move makes the one
+//! error.
 
 use crate::mlp::{Features, log1p};
 use crate::policy::PolicySpec;
@@ -94,17 +99,6 @@ impl MemoryFeature {
         }
     }
 
-    /// Whether it reads the own position from the observation (`observe_position`).
-    pub fn needs_position(self) -> bool {
-        matches!(
-            self,
-            MemoryFeature::Trail
-                | MemoryFeature::Locate
-                | MemoryFeature::Reach
-                | MemoryFeature::Served
-        )
-    }
-
     /// Whether it reads what two sightings locate (`locate`, `reach`).
     fn locates(self) -> bool {
         matches!(self, MemoryFeature::Locate | MemoryFeature::Reach)
@@ -141,7 +135,8 @@ pub struct Memory {
     /// distances for the trail.
     #[serde(default)]
     pub world: [f32; 2],
-    /// Each POI kind's value at t = 0 (by [`PoiKind::index`]; 0 where the scenario has none),
+    /// Each POI kind's value at t = 0 (by [`PoiKind::index`]; 0 where the scenario has none; the
+    /// largest over every stage of a staged one),
     /// from which `locate` reads a density as a distance. Timed POIs lose one a state.
     #[serde(default)]
     pub values: [f32; PoiKind::COUNT],
@@ -158,16 +153,12 @@ impl Memory {
         let mut features = features.to_vec();
         features.sort();
         features.dedup();
-        let mut values = [0.0f32; PoiKind::COUNT];
-        for g in &scenario.pois {
-            let k = g.kind().index();
-            values[k] = values[k].max(g.value);
-        }
         Memory {
             features,
             steps: scenario.steps,
             world: [scenario.world.width, scenario.world.height],
-            values,
+            // Over every stage of a staged scenario: one spec on every stage.
+            values: scenario.poi_values(),
         }
     }
 
@@ -186,26 +177,6 @@ impl Memory {
 
     pub fn reads(&self, f: MemoryFeature) -> bool {
         self.features.contains(&f)
-    }
-
-    /// Why `features` cannot be read by species `s` of `scenario`, if they cannot.
-    pub fn refusal(features: &[MemoryFeature], scenario: &Scenario) -> Option<String> {
-        for &f in features {
-            if f.needs_position() && !scenario.observe_position {
-                return Some(format!(
-                    "`{}` needs the own position, and scenario `{}` does not observe it (observe_position = false): list the memory without it (`[ppo] memory = [{}]`)",
-                    f.name(),
-                    scenario.name,
-                    features
-                        .iter()
-                        .filter(|g| !g.needs_position())
-                        .map(|g| format!("\"{}\"", g.name()))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ));
-            }
-        }
-        None
     }
 }
 
@@ -266,6 +237,11 @@ pub struct AgentMemory {
     radius: f32,
     /// The state of the observation last read ([`AgentMemory::see`]).
     step: u32,
+    /// Without the own position in the observation: where the agent's own moves put it, from
+    /// the world's centre (where the agents start, within half the start square) on.
+    reckoned: [f32; 2],
+    /// A station that has settled never moves again: its reckoning stops.
+    settled: bool,
     /// Scratch for the masked observation.
     pub(crate) seen: Vec<f32>,
 }
@@ -285,6 +261,8 @@ impl AgentMemory {
         self.served.clear();
         self.radius = 0.0;
         self.step = 0;
+        self.reckoned = [0.0; 2];
+        self.settled = false;
     }
 
     /// Whether `spec` reads its observation through the `served` mask (rovers that remember
@@ -312,10 +290,10 @@ impl AgentMemory {
     /// (and across an axis within [`SERVED_AXIS`] of it), when it lies within the radius and
     /// [`SERVED_MARGIN`].
     fn hide_served(&self, spec: &PolicySpec, obs: &mut [f32]) {
-        if self.served.is_empty() || obs.len() < spec.input_map().sensors + 3 {
+        if self.served.is_empty() || obs.len() < spec.input_map().sensors + 1 {
             return;
         }
-        let here = position(spec, obs);
+        let here = self.here(spec, obs);
         let reach = self.radius + SERVED_MARGIN;
         for &(p, k) in &self.served {
             let (dx, dy) = (p[0] - here[0], p[1] - here[1]);
@@ -368,7 +346,7 @@ impl AgentMemory {
                     }
                 }
                 MemoryFeature::Trail => {
-                    let here = position(spec, obs);
+                    let here = self.here(spec, obs);
                     let mut counts = [0u32; TRAIL_DIM];
                     for p in &self.trail {
                         let (dx, dy) = (p[0] - here[0], p[1] - here[1]);
@@ -392,7 +370,7 @@ impl AgentMemory {
                     } else {
                         spec.high[0]
                     };
-                    let here = position(spec, obs);
+                    let here = self.here(spec, obs);
                     for found in self.located(spec, step, obs, here) {
                         match found {
                             Some(p) => {
@@ -443,6 +421,7 @@ impl AgentMemory {
         if m.is_empty() {
             return;
         }
+        let here = self.here(spec, obs);
         if Self::masks(spec) {
             // Remember what the observation, read as masked, says the rover stands on; then
             // record that masked reading, as it was read.
@@ -450,22 +429,57 @@ impl AgentMemory {
             seen.clear();
             seen.extend_from_slice(obs);
             self.hide_served(spec, &mut seen);
-            self.record_seen(spec, &seen, action);
-            self.serve(spec, &seen);
+            self.record_seen(spec, &seen, here, action);
+            self.serve(spec, &seen, here);
             self.radius = action[2].clamp(spec.low[2], spec.high[2]);
             self.seen = seen;
         } else {
-            self.record_seen(spec, obs, action);
+            self.record_seen(spec, obs, here, action);
         }
+        if !observes_position(spec, obs) {
+            self.reckon(spec, here, action);
+        }
+    }
+
+    /// The own position in world units: read from an observation that ends with it, else
+    /// dead-reckoned ([`AgentMemory::reckon`]; the world's centre before the first move).
+    fn here(&self, spec: &PolicySpec, obs: &[f32]) -> [f32; 2] {
+        if observes_position(spec, obs) {
+            let n = obs.len();
+            let [w, h] = spec.memory.world;
+            [obs[n - 2] * w, obs[n - 1] * h]
+        } else if self.started {
+            self.reckoned
+        } else {
+            let [w, h] = spec.memory.world;
+            [0.5 * w, 0.5 * h]
+        }
+    }
+
+    /// Without the own position (`observe_position = false`), where the move of `action`
+    /// takes the agent from `here`, as the rules move it: the move clamped into its range,
+    /// then into the world; a station that settles does not move on that step or ever after.
+    /// The script dead-reckons the same way. The estimate is off by the start's offset from
+    /// the centre, which differences of positions (what the memory reads) cancel, until a
+    /// wall stops a move the estimate lets through, or the reverse.
+    fn reckon(&mut self, spec: &PolicySpec, here: [f32; 2], action: &[f32]) {
+        if spec.species == Species::Comms && (self.settled || action[2] >= 0.5) {
+            self.settled = true;
+            self.reckoned = here;
+            return;
+        }
+        let [w, h] = spec.memory.world;
+        let dx = action[0].clamp(spec.low[0], spec.high[0]);
+        let dy = action[1].clamp(spec.low[1], spec.high[1]);
+        self.reckoned = [(here[0] + dx).clamp(0.0, w), (here[1] + dy).clamp(0.0, h)];
     }
 
     /// `served`: the kinds whose strongest density in `obs` (as read) says a POI of them lies
     /// within 1 of the agent, remembered at the agent's spot.
-    fn serve(&mut self, spec: &PolicySpec, obs: &[f32]) {
-        if obs.len() < spec.input_map().sensors + 3 || obs.iter().all(|&x| x == 0.0) {
+    fn serve(&mut self, spec: &PolicySpec, obs: &[f32], here: [f32; 2]) {
+        if obs.len() < spec.input_map().sensors + 1 || obs.iter().all(|&x| x == 0.0) {
             return;
         }
-        let here = position(spec, obs);
         for (k, (_, rho)) in strongest(obs).into_iter().enumerate() {
             let v = spec.memory.value(k, self.step);
             // v / max(d, 1) >= v: d <= 1 (the slack absorbs the simulator's rounding).
@@ -480,7 +494,7 @@ impl AgentMemory {
         }
     }
 
-    fn record_seen(&mut self, spec: &PolicySpec, obs: &[f32], action: &[f32]) {
+    fn record_seen(&mut self, spec: &PolicySpec, obs: &[f32], here: [f32; 2], action: &[f32]) {
         let m = &spec.memory;
         self.started = true;
         if m.reads(MemoryFeature::LastAction) {
@@ -495,10 +509,10 @@ impl AgentMemory {
                 .extend(obs[..n].iter().map(|&v| remembered(spec.features, v)));
         }
         if m.reads(MemoryFeature::Trail) {
-            self.trail.push(position(spec, obs));
+            self.trail.push(here);
         }
         if m.features.iter().any(|f| f.locates()) && spec.species != Species::Drone {
-            self.sighted = Some((position(spec, obs), strongest(obs)));
+            self.sighted = Some((here, strongest(obs)));
         }
     }
 }
@@ -525,13 +539,8 @@ fn remembered(features: Features, v: f32) -> f32 {
     }
 }
 
-/// The own position in world units, from an observation ending with (x / W, y / H).
-fn position(spec: &PolicySpec, obs: &[f32]) -> [f32; 2] {
-    let n = obs.len();
-    let [w, h] = spec.memory.world;
-    // Sensors, the energy fraction, then the position: an observation without it has none.
-    if n < spec.input_map().sensors + 3 {
-        return [0.0, 0.0];
-    }
-    [obs[n - 2] * w, obs[n - 1] * h]
+/// Whether `obs` ends with the own position (x / W, y / H): sensors, the energy fraction, then
+/// the position.
+fn observes_position(spec: &PolicySpec, obs: &[f32]) -> bool {
+    obs.len() >= spec.input_map().sensors + 3
 }

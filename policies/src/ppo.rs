@@ -121,11 +121,6 @@ impl PpoTrainer {
             .with_slot_input(policy.spec.slot_input)
             .with_slot_cell(policy.spec.slot_cell)
             .with_memory(crate::Memory::new(&policy.spec.memory.features, scenario));
-        // A policy carried into a new stage of a staged scenario (`adapt`) reads its memory
-        // under that stage's constants (its POI kinds' values): its own features, in the world
-        // it now acts in. Its network is unchanged.
-        let mut policy = policy;
-        policy.spec.memory = want.memory.clone();
         if want != policy.spec {
             return Err(Error::IslandSpec {
                 policy: Box::new(policy.spec),
@@ -143,6 +138,7 @@ impl PpoTrainer {
                 .tensors()
                 .map(<[f32]>::len),
         );
+        let mut policy = policy;
         policy.cap_log_std(cfg.max_log_std);
         let (batch, controller) = island_batch(
             scenario,

@@ -115,25 +115,11 @@ fn bad_configs_are_refused_with_the_field_and_the_reason() {
     use policies::MemoryFeature::{Clock, Trail};
     assert_eq!(ok.ppo.memory, [Trail, Clock]);
     assert!(ok.clone().with_paper_options().ppo.memory.is_empty());
-    // The trail needs the own position: a scenario without it refuses the run, naming why.
+    // Without the own position the agents dead-reckon it: the trail, and the default's
+    // `served`, train there too.
     let mut blind = env_sim::Scenario::load("loose").unwrap();
     blind.observe_position = false;
-    let e = learner::Mcaa::new(&blind, ok.clone(), 1, 1)
-        .err()
-        .unwrap()
-        .to_string();
-    assert!(
-        e.contains("ppo.memory") && e.contains("observe_position"),
-        "{e}"
-    );
-    // It names what the scenario can give: the same list without what needs the position.
-    assert!(e.contains(r#"memory = ["clock"]"#), "{e}");
-    // The default's `served` needs the position too: such a scenario says to list none.
-    let e = learner::Mcaa::new(&blind, TrainConfig::default(), 1, 1)
-        .err()
-        .unwrap()
-        .to_string();
-    assert!(e.contains("`served`") && e.contains("memory = []"), "{e}");
+    assert!(learner::Mcaa::new(&blind, ok.clone(), 1, 1).is_ok());
     let timed = TrainConfig::from_toml("[ppo]\ncritic_time = true\n", "ok.toml").unwrap();
     assert!(timed.ppo.critic_time);
     assert!(!timed.with_paper_options().ppo.critic_time);

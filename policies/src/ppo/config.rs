@@ -136,19 +136,13 @@ impl Default for PpoConfig {
 
 impl PpoConfig {
     /// The spec of a new policy of species `s` of `scenario` under this config: its feature map,
-    /// slot code and memory. Refuses a memory the scenario cannot give (`trail` without the own
-    /// position).
+    /// slot code and memory. Every memory feature reads on every scenario (without the own
+    /// position the agent dead-reckons it), so this refuses nothing today.
     pub fn new_spec(
         &self,
         scenario: &env_sim::Scenario,
         s: Species,
     ) -> Result<crate::PolicySpec, crate::Error> {
-        if let Some(reason) = crate::Memory::refusal(&self.memory, scenario) {
-            return Err(crate::Error::Config {
-                field: "memory".into(),
-                reason,
-            });
-        }
         Ok(crate::PolicySpec::for_scenario(scenario, s, &self.hidden)
             .with_features(self.features)
             .with_slot_input(self.slot_input.contains(&s))

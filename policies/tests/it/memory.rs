@@ -181,11 +181,68 @@ fn drones_remember_no_camera_and_features_come_in_one_order() {
     assert_eq!((a.steps, a.world), (60, [50.0, 50.0]));
     // No memory is the default whatever the scenario, so memoryless specs compare equal.
     assert_eq!(Memory::new(&[], &scenario), Memory::default());
-    let mut blind = scenario.clone();
+}
+
+/// Without the own position (`observe_position = false`) an agent dead-reckons it from its own
+/// moves, from the world's centre: a rover's trail by hand, a wall that stops the estimate, and
+/// a station whose reckoning stops when it settles.
+#[test]
+fn without_the_position_the_agent_reckons_it_from_its_moves() {
+    let mut blind = Scenario::load("loose").unwrap();
     blind.observe_position = false;
-    let why = Memory::refusal(&[MemoryFeature::Trail], &blind).unwrap();
-    assert!(why.contains("observe_position"), "{why}");
-    assert_eq!(Memory::refusal(&[MemoryFeature::Clock], &blind), None);
+    let rover = rover_spec(&blind, &[MemoryFeature::Trail]);
+    assert_eq!(rover.obs_dim, 25);
+    let mut o = vec![0.0f32; 25];
+    o[24] = 1.0;
+    let mut m = AgentMemory::default();
+    let trail = |m: &mut AgentMemory, step: u32| {
+        let mut v = Vec::new();
+        m.push_inputs(&rover, step, &o, &mut v);
+        v
+    };
+    let close = |v: &[f32], want: [f32; 5]| {
+        assert!(
+            v.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6),
+            "{v:?}, {want:?}"
+        );
+    };
+    // Trail inputs: here (within 2), then NE, NW, SW, SE out to 10; a count n reads 1 - 0.8^n.
+    close(&trail(&mut m, 0), [0.0; 5]);
+    // East at full speed (beyond the bound, clamped to 2): (25, 25) -> (27, 25) -> (29, 25).
+    m.record(&rover, &o, &[3.0, 0.0, 3.0]);
+    close(&trail(&mut m, 1), [0.2, 0.0, 0.0, 0.0, 0.0]);
+    m.record(&rover, &o, &[2.0, 0.0, 3.0]);
+    // (27, 25) is 2 west: here; (25, 25), 4 west on the axis, lies in SW.
+    close(&trail(&mut m, 2), [0.2, 0.0, 0.0, 0.2, 0.0]);
+    // Twelve more steps east from (29, 25): the estimate stops at the wall, x = 50, so the
+    // earlier 49 and 50 lie within 2 of it (unclamped it would stand at 53, by 51 alone), and
+    // 41 to 47 in SW.
+    for _ in 0..12 {
+        m.record(&rover, &o, &[2.0, 0.0, 3.0]);
+    }
+    close(
+        &trail(&mut m, 14),
+        [0.36, 0.0, 0.0, 1.0 - 0.8f32.powi(4), 0.0],
+    );
+    // A new episode starts again from the centre.
+    close(&trail(&mut m, 0), [0.0; 5]);
+
+    // A station that settles on its first step stays where it was: both earlier positions lie
+    // here, whatever it asks to move after.
+    let comms = PolicySpec::for_scenario(&blind, Species::Comms, &DEFAULT_HIDDEN)
+        .with_memory(Memory::new(&[MemoryFeature::Trail], &blind));
+    let mut m = AgentMemory::default();
+    let mut v = Vec::new();
+    m.push_inputs(&comms, 0, &o, &mut v);
+    m.record(&comms, &o, &[2.0, 0.0, 0.7]);
+    m.push_inputs(&comms, 1, &o, &mut v);
+    m.record(&comms, &o, &[2.0, 2.0, 0.0]);
+    v.clear();
+    m.push_inputs(&comms, 2, &o, &mut v);
+    assert!(
+        (v[0] - 0.36).abs() < 1e-6 && v[1..].iter().all(|&x| x == 0.0),
+        "{v:?}"
+    );
 }
 
 /// Random policies of every species reading every memory feature (stations their slot too),

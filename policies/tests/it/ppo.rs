@@ -109,7 +109,7 @@ fn bad_config_is_refused_with_its_field() {
 /// episode. A critic of the other kind handed to a trainer is replaced by one of its kind.
 #[test]
 fn a_time_reading_critic_learns_that_less_return_is_left_late() {
-    use policies::{Critic, Noise, Policy, PolicySpec, Scratch};
+    use policies::{Critic, Noise, Policy, Scratch};
     let scenario = Scenario::load("loose").unwrap();
     let cfg = PpoConfig {
         critic_time: true,
@@ -120,8 +120,11 @@ fn a_time_reading_critic_learns_that_less_return_is_left_late() {
         ppo.update().unwrap();
     }
     let spec = ppo.policy().spec.clone();
-    let plain = PolicySpec::for_scenario(&scenario, Species::Rover, &cfg.hidden)
-        .with_features(cfg.features);
+    let without = PpoConfig {
+        critic_time: false,
+        ..cfg.clone()
+    };
+    let plain = without.new_spec(&scenario, Species::Rover).unwrap();
     assert_eq!(spec, plain, "the actor's inputs do not change");
     assert_eq!(ppo.policy().actor.input_dim(), spec.input_dim());
     let critic = ppo.critic();
@@ -196,31 +199,26 @@ fn the_noise_cap_holds_the_log_std_through_every_update() {
 }
 
 /// A policy carried into the next stage of `adapt` (vanilla POIs, then low-power ones) retrains
-/// there, reading its memory under the new stage's POI values; one whose observation the stage
+/// there: its memory reads the scenario's POI values over every stage, so one spec serves every
+/// stage (and crossover and the islands compare equal specs); one whose observation the stage
 /// does not give is still refused.
 #[test]
-fn a_policy_carried_into_a_new_stage_reads_its_memory_under_that_stage() {
+fn a_policy_carried_into_a_new_stage_retrains_there() {
     use policies::{MemoryFeature, Noise, Policy};
     let adapt = Scenario::load("adapt").unwrap();
     let (vanilla, low_power) = (adapt.stage(0).unwrap(), adapt.stage(1).unwrap());
     let cfg = PpoConfig::default();
     let spec = cfg.new_spec(&vanilla, Species::Rover).unwrap();
-    let (v, lp) = (
-        env_sim::PoiKind::Vanilla.index(),
-        env_sim::PoiKind::LowPower.index(),
-    );
-    assert_eq!((spec.memory.values[v], spec.memory.values[lp]), (10.0, 0.0));
+    assert_eq!(spec.memory.features, [MemoryFeature::Served]);
+    // Vanilla 10 (stages 1 and 3), timed 30 (stage 3), low-power 10 (stages 2 and 3).
+    assert_eq!(spec.memory.values, [10.0, 30.0, 10.0]);
+    assert_eq!(cfg.new_spec(&low_power, Species::Rover).unwrap(), spec);
+    assert_eq!(adapt.poi_values(), [10.0, 30.0, 10.0]);
     let mut noise = Noise::new(3);
     let policy = Policy::new(spec.clone(), &mut noise);
     let ppo = PpoTrainer::with_policy(&low_power, policy.clone(), None, cfg.clone(), noise.fork())
         .unwrap();
-    let carried = &ppo.policy().spec;
-    assert_eq!(carried.memory.features, [MemoryFeature::Served]);
-    assert_eq!(
-        (carried.memory.values[v], carried.memory.values[lp]),
-        (0.0, 10.0)
-    );
-    assert_eq!(ppo.policy().actor, policy.actor, "the network is unchanged");
+    assert_eq!(ppo.policy().spec, spec);
     // A stage without the own position gives 25 values, not the policy's 27: refused.
     let mut blind = low_power.clone();
     blind.observe_position = false;

@@ -358,6 +358,21 @@ impl Scenario {
         values
     }
 
+    /// The largest coupling of any POI over every stage of the scenario (1 without POIs): the
+    /// size of the packs a team's rovers travel in, the same on every stage for the reason
+    /// [`Scenario::poi_values`] gives.
+    pub fn max_coupling(&self) -> u32 {
+        let staged = self.stages.iter().flat_map(|st| &st.pois);
+        self.pois
+            .iter()
+            .chain(staged)
+            .chain(&self.every_stage_pois)
+            .map(|g| g.coupling)
+            .max()
+            .unwrap_or(1)
+            .max(1)
+    }
+
     pub fn poi_count(&self) -> usize {
         self.pois.iter().map(|g| g.count).sum()
     }

@@ -59,6 +59,12 @@ pub struct IslandConfig {
     /// full speed (`Species::sustainable_setting`: loose rovers 3.3, drones 2.0) instead of the
     /// middle of the range (the paper's networks: rovers 6.5, which runs a rover dry by step 34).
     pub sustainable_start: bool,
+    /// PPO's mean penalty (`ppo.mean_penalty`) pulls each pre-squash mean toward where a new
+    /// policy of the island starts (a rover's sustainable radius, a station's settle bias, a
+    /// move of 0) rather than toward 0, the middle of each range: with the penalty drawing to
+    /// the middle, a rover's radius drifts to 6.5 where the advantages do not hold it down, and
+    /// a station's settle to the 0.5 threshold. No effect without the penalty.
+    pub anchor_means: bool,
     /// Islands train beside partners: the other species of the mainland's last best team,
     /// frozen, so that rovers learn to capture where that team's stations cover and stations
     /// to cover where its rovers capture (cooperative coevolution's "best collaborator"). The
@@ -259,6 +265,7 @@ impl Default for IslandConfig {
             comms_descriptor: CommsDescriptor::Motion,
             settle_bias: -0.75,
             sustainable_start: true,
+            anchor_means: false,
             partners: true,
             eval_seeds: EvalSeeds::Fresh,
             search: Search::Qd,
@@ -340,6 +347,7 @@ impl TrainConfig {
         cfg.islands.partners = false;
         cfg.islands.respond.clear();
         cfg.islands.sustainable_start = false;
+        cfg.islands.anchor_means = false;
         cfg.mainland.keep_elites = false;
         cfg.mainland.ranking = Ranking::Mean;
         cfg.mainland.island_migration = 0.0;

@@ -7,7 +7,7 @@ use crate::config::{EvalSeeds, IslandConfig, Search, TrainConfig};
 use crate::descriptor::island_rollout;
 use crate::parallel::par_map;
 use crate::pca::Pca;
-use env_sim::{Scenario, Species};
+use env_sim::{ACTION_DIM, Scenario, Species};
 use policies::operators::mutate;
 use policies::{Critic, Noise, Partners, Policy, PpoTrainer};
 use serde::{Deserialize, Serialize};
@@ -104,6 +104,11 @@ impl Candidate {
                 cfg.ppo.clone(),
                 self.noise,
             )?;
+            if cfg.islands.anchor_means {
+                let s = trainer.policy().spec.species;
+                let anchor = start_means(scenario, s, cfg).map(|b| b.unwrap_or(0.0));
+                trainer = trainer.anchor_means(anchor);
+            }
             for _ in 0..self.updates {
                 trainer.update()?;
             }
@@ -121,6 +126,31 @@ impl Candidate {
             critic,
         })
     }
+}
+
+/// The pre-squash means a new policy of species `s` is set to start from (its output layer's
+/// biases), where a config sets one: a station's settle (`islands.settle_bias`) and, under
+/// `islands.sustainable_start`, the radius or height that lasts the episode. The others (`None`)
+/// keep the initialisation's small bias about 0, each range's middle. Under
+/// `islands.anchor_means` also where PPO's mean penalty pulls (0 for the others).
+pub(crate) fn start_means(
+    scenario: &Scenario,
+    s: Species,
+    cfg: &TrainConfig,
+) -> [Option<f32>; ACTION_DIM] {
+    let mut b = [None; ACTION_DIM];
+    if s == Species::Comms {
+        b[2] = Some(cfg.islands.settle_bias);
+    }
+    if cfg.islands.sustainable_start
+        && let Some(x) = s.sustainable_setting(scenario.start_energy(s), scenario.steps)
+    {
+        // The pre-squash value u whose squashed action is x: x = lo + (hi - lo) (tanh(u) + 1) / 2.
+        let (lo, hi) = (s.action_low()[2], s.action_high()[2]);
+        let t = (2.0 * (x - lo) / (hi - lo) - 1.0).clamp(-0.999, 0.999);
+        b[2] = Some(t.atanh());
+    }
+    b
 }
 
 /// What one ecological step's QD iterations did on an island.
@@ -167,17 +197,8 @@ impl Island {
             .map(|_| {
                 let mut p = Policy::new(spec.clone(), &mut noise);
                 let head = p.actor.layers.last_mut().expect("an output layer");
-                if s == Species::Comms {
-                    head.b[2] = cfg.islands.settle_bias;
-                }
-                if cfg.islands.sustainable_start
-                    && let Some(x) = s.sustainable_setting(scenario.start_energy(s), scenario.steps)
-                {
-                    // The pre-squash value u whose squashed action is x: x = lo + (hi - lo)
-                    // (tanh(u) + 1) / 2.
-                    let (lo, hi) = (spec.low[2], spec.high[2]);
-                    let t = (2.0 * (x - lo) / (hi - lo) - 1.0).clamp(-0.999, 0.999);
-                    head.b[2] = t.atanh();
+                for (b, start) in head.b.iter_mut().zip(start_means(scenario, s, cfg)) {
+                    *b = start.unwrap_or(*b);
                 }
                 p
             })

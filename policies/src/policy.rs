@@ -33,6 +33,12 @@ pub struct PolicySpec {
     /// inputs ([`SlotIndex::cell`]). Absent (the code) in bundles and checkpoints before it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slot_cell: Option<[f32; 2]>,
+    /// With `slot_cell`, the agents travel in packs of this many (a rover team's packs of the
+    /// scenario's coupling, as the `greedy` script's rovers travel): the cell read is the
+    /// pack's, one cell a pack ([`SlotIndex::pack_cell`]). Absent (packs of one, a cell each)
+    /// in bundles and checkpoints before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slot_pack: Option<u32>,
     /// What the network reads of the agent's own history after the observation and the slot
     /// code ([`Memory`]; absent in bundles and checkpoints before it, which read none).
     #[serde(default, skip_serializing_if = "Memory::is_empty")]
@@ -68,6 +74,20 @@ impl SlotIndex {
         [c[0] / w, c[1] / h]
     }
 
+    /// The cell of this slot's pack when its species travels in packs of `pack`: of `count`
+    /// agents, max(1, count / pack) packs, slot k in pack k % packs (the `greedy` script's
+    /// rover packs), the pack's cell of a grid of one cell a pack. Every agent of a pack reads
+    /// the same cell, so one policy sends them together where the coupling needs them together;
+    /// with packs of one it is [`SlotIndex::cell`].
+    pub fn pack_cell(self, world: [f32; 2], pack: u32) -> [f32; 2] {
+        let packs = (self.count / pack.max(1) as usize).max(1);
+        SlotIndex {
+            index: self.index % packs,
+            count: packs,
+        }
+        .cell(world)
+    }
+
     /// The slot of agent row `row` of species `s` in `batch`: its place among its episode's
     /// agents of that species.
     pub fn of_row(batch: &EnvBatch, s: Species, row: usize) -> SlotIndex {
@@ -99,6 +119,7 @@ impl PolicySpec {
             features: Features::default(),
             slot_input: false,
             slot_cell: None,
+            slot_pack: None,
             memory: Memory::default(),
         }
     }
@@ -120,6 +141,13 @@ impl PolicySpec {
         self
     }
 
+    /// Reads the slot's cell (with a `slot_cell`) as the cell of its pack of `pack` agents
+    /// (`None` or 1: a cell each).
+    pub fn with_slot_pack(mut self, pack: Option<u32>) -> PolicySpec {
+        self.slot_pack = pack.filter(|&p| p > 1);
+        self
+    }
+
     /// How many inputs the slot takes: none, its code, or its cell's x and y.
     pub fn slot_dim(&self) -> usize {
         match (self.slot_input, self.slot_cell) {
@@ -133,7 +161,7 @@ impl PolicySpec {
         if self.slot_input {
             match self.slot_cell {
                 None => out.push(slot.code()),
-                Some(world) => out.extend(slot.cell(world)),
+                Some(world) => out.extend(slot.pack_cell(world, self.slot_pack.unwrap_or(1))),
             }
         }
     }

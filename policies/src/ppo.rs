@@ -35,7 +35,7 @@ use crate::mlp::Scratch;
 use crate::noise::Noise;
 use crate::policy::{Critic, Policy, PolicySpec};
 use crate::team::TeamController;
-use env_sim::{EnvBatch, Scenario, Species};
+use env_sim::{ACTION_DIM, EnvBatch, Scenario, Species};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -76,6 +76,9 @@ pub struct PpoTrainer {
     episode_seed: u64,
     updates: usize,
     scratch: Scratch,
+    /// Where the mean penalty ([`PpoConfig::mean_penalty`]) pulls each pre-squash mean: 0
+    /// unless [`PpoTrainer::anchor_means`] sets it.
+    mean_anchor: [f32; ACTION_DIM],
 }
 
 impl PpoTrainer {
@@ -120,6 +123,7 @@ impl PpoTrainer {
             .with_features(policy.spec.features)
             .with_slot_input(policy.spec.slot_input)
             .with_slot_cell(policy.spec.slot_cell)
+            .with_slot_pack(policy.spec.slot_pack)
             .with_memory(crate::Memory::new(&policy.spec.memory.features, scenario));
         if want != policy.spec {
             return Err(Error::IslandSpec {
@@ -166,7 +170,17 @@ impl PpoTrainer {
             episode_seed,
             updates: 0,
             scratch: Scratch::default(),
+            mean_anchor: [0.0; ACTION_DIM],
         })
+    }
+
+    /// Points the mean penalty at `anchor` (pre-squash, one value per action component)
+    /// instead of 0, the squash's middle: an island whose new policies start off the middle
+    /// (a rover's sustainable radius, a station's settle bias) keeps that start where the
+    /// advantages do not push, rather than being drawn back to the middle of the range.
+    pub fn anchor_means(mut self, anchor: [f32; ACTION_DIM]) -> PpoTrainer {
+        self.mean_anchor = anchor;
+        self
     }
 
     pub fn policy(&self) -> &Policy {

@@ -46,6 +46,7 @@ impl CandleLoss {
         critic: &Critic,
         mb: &[u32],
         cfg: &PpoConfig,
+        anchor: [f32; ACTION_DIM],
         grads: &mut Gradients,
     ) -> Result<(f64, f64), Error> {
         let dev = &Device::Cpu;
@@ -86,7 +87,12 @@ impl CandleLoss {
         let value_loss = v.sub(&rt)?.sqr()?.mean_all()?;
         let mut loss = (&policy_loss + (&value_loss * cfg.value_coef as f64)?)?;
         if cfg.mean_penalty > 0.0 {
-            let penalty = mean.sqr()?.sum(D::Minus1)?.mean_all()?;
+            let anchor = Tensor::from_slice(&anchor, (1, ACTION_DIM), dev)?;
+            let penalty = mean
+                .broadcast_sub(&anchor)?
+                .sqr()?
+                .sum(D::Minus1)?
+                .mean_all()?;
             loss = (&loss + (&penalty * cfg.mean_penalty as f64)?)?;
         }
         let store = loss.backward()?;

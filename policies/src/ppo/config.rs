@@ -150,6 +150,11 @@ impl PpoConfig {
                 SlotEncoding::Code => None,
                 SlotEncoding::Cell => Some([scenario.world.width, scenario.world.height]),
             })
+            // Rovers read their pack's cell: a POI of coupling c needs c of them at once.
+            .with_slot_pack(
+                (s == Species::Rover && self.slot_encoding == SlotEncoding::Cell)
+                    .then(|| scenario.max_coupling()),
+            )
             .with_memory(crate::Memory::new(&self.memory, scenario)))
     }
 

@@ -38,13 +38,19 @@ impl PpoTrainer {
                             &self.critic,
                             &minibatch,
                             &self.cfg,
+                            self.mean_anchor,
                             &mut passes,
                             &mut grads,
                         )
                     }
-                    Some(c) => {
-                        c.gradients(&self.policy, &self.critic, mb, &self.cfg, &mut grads)?
-                    }
+                    Some(c) => c.gradients(
+                        &self.policy,
+                        &self.critic,
+                        mb,
+                        &self.cfg,
+                        self.mean_anchor,
+                        &mut grads,
+                    )?,
                 };
                 // Global gradient-norm clip.
                 let norm = grads.square_norm().sqrt();
@@ -193,6 +199,7 @@ fn fused_gradients(
     critic: &Critic,
     mb: &Minibatch,
     cfg: &PpoConfig,
+    anchor: [f32; ACTION_DIM],
     w: &mut Passes,
     grads: &mut Gradients,
 ) -> (f64, f64) {
@@ -230,7 +237,7 @@ fn fused_gradients(
         };
         let k = 2.0 * cfg.mean_penalty * inv;
         for c in 0..a {
-            w.d_mean[r * a + c] = g_lp * z[c] * inv_std[c] + k * mean[r * a + c];
+            w.d_mean[r * a + c] = g_lp * z[c] * inv_std[c] + k * (mean[r * a + c] - anchor[c]);
             grads.log_std[c] += g_lp * (z[c] * z[c] - 1.0);
         }
     }
@@ -327,7 +334,7 @@ mod tests {
                 envs: 1,
                 critic_time,
                 lr: 3e-3,
-                // The comms case also carries the mean penalty, in both passes.
+                // The comms case also carries the mean penalty, anchored off 0, in both passes.
                 mean_penalty: if critic_time { 0.5 } else { 0.0 },
                 ..PpoConfig::default()
             };
@@ -339,17 +346,20 @@ mod tests {
             let mut candle = fused.clone();
             let mut minibatch = Minibatch::default();
             minibatch.gather(&roll, &mb);
+            // The penalty's anchor off 0 on every component, so both passes must subtract it.
+            let anchor = [0.3, -0.2, -0.75];
             let (pl, vl) = fused_gradients(
                 &ppo.policy,
                 &ppo.critic,
                 &minibatch,
                 &cfg,
+                anchor,
                 &mut Passes::default(),
                 &mut fused,
             );
             let (cpl, cvl) = CandleLoss::new(&roll)
                 .unwrap()
-                .gradients(&ppo.policy, &ppo.critic, &mb, &cfg, &mut candle)
+                .gradients(&ppo.policy, &ppo.critic, &mb, &cfg, anchor, &mut candle)
                 .unwrap();
             assert!(
                 (pl - cpl).abs() < 1e-5 * (1.0 + cpl.abs()),
@@ -400,6 +410,53 @@ mod tests {
         let want = [1.14575, 2.0, 0.635, 0.0, 1.7, 0.0];
         for (a, w) in adv.iter().zip(want) {
             assert!((a - w).abs() < 1e-6, "{adv:?}");
+        }
+    }
+
+    /// With every advantage 0 the policy term has no gradient, so the actor's output biases
+    /// carry the mean penalty's alone: 2 w (mean over rows of mean - anchor) on each component,
+    /// by hand from the forward pass's means. It vanishes with the anchor at the rows' mean.
+    #[test]
+    fn the_mean_penalty_pulls_to_its_anchor() {
+        let scenario = Scenario::load("loose").unwrap();
+        let cfg = PpoConfig {
+            envs: 1,
+            mean_penalty: 0.5,
+            ..PpoConfig::default()
+        };
+        let mut ppo = PpoTrainer::new(&scenario, Species::Rover, cfg.clone(), 5).unwrap();
+        let roll = ppo.rollout().unwrap();
+        let mb: Vec<u32> = (0..64).collect();
+        let mut minibatch = Minibatch::default();
+        minibatch.gather(&roll, &mb);
+        minibatch.adv.fill(0.0);
+        let mut passes = Passes::default();
+        let mut means = [0.0f32; ACTION_DIM];
+        {
+            let mut tape = Tape::default();
+            backprop::forward(&ppo.policy.actor, &minibatch.obs, 64, &mut tape);
+            for row in tape.output().chunks_exact(ACTION_DIM) {
+                for c in 0..ACTION_DIM {
+                    means[c] += row[c] / 64.0;
+                }
+            }
+        }
+        for anchor in [[0.0; ACTION_DIM], [1.0, -0.5, -1.55], means] {
+            let mut grads = Gradients::zeros(&ppo.policy, &ppo.critic);
+            fused_gradients(
+                &ppo.policy,
+                &ppo.critic,
+                &minibatch,
+                &cfg,
+                anchor,
+                &mut passes,
+                &mut grads,
+            );
+            let bias = grads.actor.b.last().unwrap();
+            for c in 0..ACTION_DIM {
+                let want = 2.0 * 0.5 * (means[c] - anchor[c]);
+                assert!((bias[c] - want).abs() < 1e-5, "{c}: {} {want}", bias[c]);
+            }
         }
     }
 }

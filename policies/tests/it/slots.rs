@@ -86,6 +86,54 @@ fn the_slot_cell_by_hand() {
     );
 }
 
+/// Rovers read their pack's cell (`slot_encoding = "cell"` with rovers in `slot_input`): of
+/// 12 rovers at coupling 3, 12 / 3 = 4 packs, slot k in pack k % 4, each pack the cell of a
+/// grid of 4 (2 rows of 2, centres 12.5 and 37.5 on 50 x 50). Slots 1, 5 and 9 share pack 1's
+/// cell (37.5, 12.5); 13 rovers still make 4 packs; packs of 1 are the plain cell. The pack is
+/// the scenario's largest coupling over every stage, and only rovers travel in packs.
+#[test]
+fn rovers_read_their_packs_cell() {
+    let square = [50.0, 50.0];
+    let pack = |index, count, p| SlotIndex { index, count }.pack_cell(square, p);
+    for k in [1, 5, 9] {
+        assert_eq!(pack(k, 12, 3), [0.75, 0.25], "slot {k}");
+    }
+    assert_eq!(pack(2, 12, 3), [0.25, 0.75]);
+    assert_eq!(pack(12, 13, 3), [0.25, 0.25]);
+    // Fewer rovers than the coupling: one pack, the centre.
+    assert_eq!(pack(1, 2, 3), [0.5, 0.5]);
+    for k in 0..7 {
+        assert_eq!(pack(k, 7, 1), SlotIndex { index: k, count: 7 }.cell(square));
+    }
+
+    let cfg = policies::PpoConfig {
+        slot_input: vec![Species::Comms, Species::Rover],
+        slot_encoding: policies::SlotEncoding::Cell,
+        ..Default::default()
+    };
+    let spec = |name: &str, s| cfg.new_spec(&Scenario::load(name).unwrap(), s).unwrap();
+    assert_eq!(spec("tight-3", Species::Rover).slot_pack, Some(3));
+    assert_eq!(spec("tight-3", Species::Comms).slot_pack, None);
+    assert_eq!(spec("loose", Species::Rover).slot_pack, None);
+    // adapt couples 1, then 3, then 1: its rovers pack in threes on every stage.
+    let adapt = Scenario::load("adapt").unwrap();
+    for stage in 0..3 {
+        let staged = adapt.stage(stage).unwrap();
+        assert_eq!(staged.max_coupling(), 3, "stage {stage}");
+    }
+    let mut row = Vec::new();
+    let s = spec("tight-3", Species::Rover);
+    let d = s.obs_dim;
+    s.push_input(
+        &vec![0.0; d],
+        SlotIndex { index: 5, count: 12 },
+        0,
+        &mut policies::AgentMemory::default(),
+        &mut row,
+    );
+    assert_eq!(&row[d..d + 2], &[0.75, 0.25]);
+}
+
 /// Episode 0 holds 3 stations, episode 1 two: rows 0, 1, 2 are slots 0..3 of 3, rows 3 and 4
 /// slots 0 and 1 of 2.
 #[test]

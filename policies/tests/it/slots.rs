@@ -126,7 +126,10 @@ fn rovers_read_their_packs_cell() {
     let d = s.obs_dim;
     s.push_input(
         &vec![0.0; d],
-        SlotIndex { index: 5, count: 12 },
+        SlotIndex {
+            index: 5,
+            count: 12,
+        },
         0,
         &mut policies::AgentMemory::default(),
         &mut row,

@@ -399,3 +399,46 @@ impl Island {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// By hand on `loose` (60 steps): a rover's sustainable radius is (150 / 60 - 0.3 x 2
+    /// sqrt 2) / 0.5 = 3.30294, whose pre-squash value on [3, 10] is atanh(2 x 0.30294 / 7 - 1)
+    /// = -1.54794; a drone's height (100 / 60 - 0.84853) / 0.4 = 2.04535 on [1, 3], atanh
+    /// 0.04535 = 0.04538; a station's settle is `settle_bias`. The moves are left to the
+    /// initialisation; without `sustainable_start` so are the radius and height. Fresh island
+    /// policies carry these biases, and the anchor `anchor_means` hands PPO reads 0 where none.
+    #[test]
+    fn the_start_means_by_hand() {
+        let scenario = Scenario::load("loose").unwrap();
+        let cfg = TrainConfig::default();
+        let near = |a: Option<f32>, b: f32| (a.unwrap() - b).abs() < 1e-4;
+        let rover = start_means(&scenario, Species::Rover, &cfg);
+        assert!(rover[0].is_none() && rover[1].is_none());
+        assert!(near(rover[2], -1.54794), "{rover:?}");
+        assert!(near(
+            start_means(&scenario, Species::Drone, &cfg)[2],
+            0.04538
+        ));
+        assert_eq!(
+            start_means(&scenario, Species::Comms, &cfg),
+            [None, None, Some(-0.75)]
+        );
+        let mut plain = cfg.clone();
+        plain.islands.sustainable_start = false;
+        assert_eq!(
+            start_means(&scenario, Species::Rover, &plain),
+            [None; ACTION_DIM]
+        );
+
+        let island = Island::new(&scenario, Species::Rover, &cfg, Noise::new(2), 1);
+        assert!(!island.archive.is_empty());
+        for e in &island.archive.entries {
+            let head = e.policy.actor.layers.last().unwrap();
+            assert!(near(Some(head.b[2]), -1.54794));
+            assert!(head.b[0] != 0.0 && head.b[0].abs() < 1.0);
+        }
+    }
+}

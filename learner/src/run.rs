@@ -29,7 +29,7 @@ pub const METRICS_JSONL: &str = "metrics.jsonl";
 /// How to run: what `mcaa train`'s options say.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunOptions {
-    /// A preset or a scenario TOML file.
+    /// A preset or a scenario TOML file; with `resume`, empty takes the checkpoint's.
     pub scenario: String,
     /// A training config TOML file; the defaults when absent.
     pub config: Option<PathBuf>,
@@ -204,12 +204,15 @@ fn resume(opts: &RunOptions, checkpoint: &Path) -> Result<Mcaa> {
     let run = Mcaa::load_checkpoint(checkpoint).map_err(|e| Error::NoCheckpoint {
         source: Box::new(e),
     })?;
-    let asked = Scenario::load(&opts.scenario)?;
-    if asked.name != run.scenario.name {
-        return Err(Error::ResumeScenario {
-            checkpoint: run.scenario.name.clone(),
-            asked: asked.name,
-        });
+    // No scenario asked (empty): the checkpoint's.
+    if !opts.scenario.is_empty() {
+        let asked = Scenario::load(&opts.scenario)?;
+        if asked.name != run.scenario.name {
+            return Err(Error::ResumeScenario {
+                checkpoint: run.scenario.name.clone(),
+                asked: asked.name,
+            });
+        }
     }
     if let Some(seed) = opts.seed
         && seed != run.seed

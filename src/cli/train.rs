@@ -10,9 +10,10 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct TrainArgs {
-    /// A preset or a scenario TOML file.
-    #[arg(long)]
-    pub scenario: String,
+    /// A preset or a scenario TOML file (with `--resume`, the checkpoint's unless given, and
+    /// then checked against it).
+    #[arg(long, required_unless_present = "resume")]
+    pub scenario: Option<String>,
     /// A training config TOML file (docs/LEARNER.md's hyperparameters); defaults where absent.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -59,7 +60,7 @@ impl TrainArgs {
     /// The library's options of the run these arguments ask for.
     pub fn options(&self) -> RunOptions {
         RunOptions {
-            scenario: self.scenario.clone(),
+            scenario: self.scenario.clone().unwrap_or_default(),
             config: self.config.clone(),
             out: self.out.clone(),
             iterations: self.iterations,

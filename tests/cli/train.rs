@@ -71,12 +71,11 @@ fn train(cfg: &Path, out: &Path, iterations: usize) -> Command {
     c
 }
 
-/// `mcaa train --resume` of the run in `out` to TARGET steps.
+/// `mcaa train --resume` of the run in `out` to TARGET steps, the scenario taken from the
+/// checkpoint (no `--scenario`).
 fn resume(out: &Path) {
     let o = mcaa(&[
         "train",
-        "--scenario",
-        "loose",
         "--out",
         out.to_str().unwrap(),
         "--iterations",

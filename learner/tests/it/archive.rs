@@ -16,6 +16,7 @@ fn entry(bc: [f32; 2], reward: f64) -> Entry {
         features: Default::default(),
         slot_input: false,
         slot_cell: None,
+        slot_pack: None,
         memory: Default::default(),
     };
     Entry {

@@ -325,6 +325,16 @@ fn pair_tile_sum(
 mod tests {
     use super::*;
 
+    /// `n` normal draws, about a third of them 0 (the zero inputs the kernels skip).
+    fn inputs_with_zeros(noise: &mut crate::Noise, n: usize) -> Vec<f32> {
+        (0..n)
+            .map(|_| {
+                let v = noise.normal();
+                if noise.uniform() < 0.33 { 0.0 } else { v }
+            })
+            .collect()
+    }
+
     /// The weight gradient's kernels give the bits of the plainest loop: for each input and
     /// output, the rows' products added in row order, zero inputs skipped. On widths that
     /// cover the paired full tiles (64 outputs), a part tile (70) and an odd input left over
@@ -333,12 +343,7 @@ mod tests {
     fn outer_products_equal_the_plain_loop_bit_for_bit() {
         let mut noise = crate::Noise::new(9);
         for (rows, inputs, outputs) in [(37, 33, 64), (16, 8, 70), (5, 300, 32), (3, 1, 40)] {
-            let x: Vec<f32> = (0..rows * inputs)
-                .map(|_| {
-                    let v = noise.normal();
-                    if noise.uniform() < 0.33 { 0.0 } else { v }
-                })
-                .collect();
+            let x = inputs_with_zeros(&mut noise, rows * inputs);
             let d: Vec<f32> = (0..rows * outputs).map(|_| noise.normal()).collect();
             let start: Vec<f32> = (0..inputs * outputs).map(|_| noise.normal()).collect();
             let mut want = start.clone();
@@ -375,12 +380,7 @@ mod tests {
     fn affine_maps_equal_the_plain_loop_bit_for_bit() {
         let mut noise = crate::Noise::new(4);
         for (rows, inputs, outputs) in [(7, 27, 64), (6, 64, 40), (3, 300, 32), (1, 5, 64)] {
-            let x: Vec<f32> = (0..rows * inputs)
-                .map(|_| {
-                    let v = noise.normal();
-                    if noise.uniform() < 0.33 { 0.0 } else { v }
-                })
-                .collect();
+            let x = inputs_with_zeros(&mut noise, rows * inputs);
             let w: Vec<f32> = (0..inputs * outputs).map(|_| noise.normal()).collect();
             let b: Vec<f32> = (0..outputs).map(|_| noise.normal()).collect();
             for bias in [b.clone(), vec![0.0; outputs]] {

@@ -731,7 +731,10 @@ fn rclpy_starts_stops_and_resets_episodes_through_the_simulators_services() {
         stopped_at + 1,
         "states 0 to {stopped_at}"
     );
-    assert!(second.len() >= 21 && second.len() < 61, "{}", second.len());
+    // The probe stops once it has seen 20 states of the episode (0 to 19), and the stop can
+    // land before the next state, as the first episode's may (stopped on state 19): 20 at
+    // least, as for the first.
+    assert!(second.len() >= 20 && second.len() < 61, "{}", second.len());
     for (seed, played) in [(7, &first), (9, &second)] {
         let want = dir.join(format!("simulate-{seed}.jsonl"));
         let out = Command::new(env!("CARGO_BIN_EXE_mcaa"))

@@ -76,6 +76,9 @@ impl Default for Lockstep {
     }
 }
 
+/// Every how many states the simulator asks discovery which agents' action writers it knows.
+const GRAPH_CHECK_STEPS: u32 = 8;
+
 /// How long the first state waits once the watchers asked for have matched (their side of the
 /// match may still be settling).
 const WATCHER_SETTLE: Duration = Duration::from_secs(1);
@@ -150,8 +153,9 @@ struct AgentLink {
     /// Lost (silent `max_missed` steps in a row, or its action writer gone): it starts every
     /// later episode inactive, and nothing waits for it, until it answers again.
     lost: bool,
-    /// Whether a writer of its action topic was ever matched (so that its going away means
-    /// the agent left).
+    /// Whether discovery ever showed a writer of its action topic (so that its going away
+    /// means the agent left). Never for an agent in the simulator's own participant, whose
+    /// writers discovery does not list: such an agent cannot leave on its own.
     matched: bool,
 }
 
@@ -477,6 +481,18 @@ impl SimulatorNode {
         batch.reset(&[seed], &mut out)?;
         for a in &mut self.agents {
             a.missed = 0;
+            // An agent that left between episodes, or while nothing waited for it (out of
+            // energy, say), is lost now: else the new episode would wait for it, active.
+            if !a.lost {
+                let writers = self._node.publisher_count(&a.act_topic);
+                if writers > 0 {
+                    a.matched = true;
+                } else if a.matched {
+                    tracing::warn!(agent = %a.agent_id, "its action writer is gone: lost");
+                    a.matched = false;
+                    a.lost = true;
+                }
+            }
             if a.lost {
                 // Lost in an earlier episode: inactive from the start, nobody waits for it;
                 // its observations still go out, and an answer brings it back next episode.
@@ -522,6 +538,9 @@ impl SimulatorNode {
             };
             let heard;
             (received, heard) = self.collect_actions(&batch, &out, episode, t, timeout, stop)?;
+            if t % GRAPH_CHECK_STEPS == 0 {
+                self.note_matched_writers(&heard);
+            }
             if self.asked.is_some() {
                 break;
             }
@@ -577,6 +596,18 @@ impl SimulatorNode {
             .collect();
         self.episodes_played += 1;
         Ok(batch.episode_score(0))
+    }
+
+    /// Marks matched the agents heard on this state whose action writer discovery now lists,
+    /// so that a later departure is seen even where nothing waits for them (an agent out of
+    /// energy is not waited for). A graph query copies every discovered writer: a few a
+    /// episode, not one a state.
+    fn note_matched_writers(&mut self, heard: &[bool]) {
+        for (a, &heard) in self.agents.iter_mut().zip(heard) {
+            if heard && !a.matched && self._node.publisher_count(&a.act_topic) > 0 {
+                a.matched = true;
+            }
+        }
     }
 
     /// Waits until the world topics have the watchers asked for, or the start timeout (then
@@ -844,7 +875,7 @@ impl SimulatorNode {
         heard: &mut [bool],
         refused: &mut [bool],
     ) {
-        let a = &self.agents[k];
+        let a = &mut self.agents[k];
         loop {
             let msg = match a.act.take() {
                 Ok(Some((msg, _))) => msg,
@@ -857,7 +888,7 @@ impl SimulatorNode {
             heard[k] = true;
             if a.lost {
                 tracing::info!(agent = %a.agent_id, step = t, "answers again: active from the next episode");
-                self.agents[k].lost = false;
+                a.lost = false;
                 return;
             }
             if got[k].is_some() || refused[k] {

@@ -234,7 +234,8 @@ fn rclpy_watches_a_paced_run_from_its_first_state_at_the_rate() {
 /// while a team plays: a configure whose bundle is missing fails and leaves it unconfigured
 /// (the reason on `/rosout`); configure, activate; the simulator applies the policy's actions,
 /// then after deactivate the rest action, then after shutdown nothing (the process has exited
-/// cleanly). Every transition's two events arrive.
+/// cleanly). Every transition's two events arrive. The peer deactivates at simulation time 40
+/// (episode 0, state 40) and shuts down at 100 (episode 1, state 39: each episode is 61 s).
 #[test]
 fn rclpy_drives_a_managed_agent_through_configure_activate_deactivate_and_shutdown() {
     use std::io::BufRead;

@@ -1,7 +1,8 @@
 """A real ROS 2 Jazzy client (rclpy on Fast DDS) drives a managed mcaa agent through its
 lifecycle, as `ros2 lifecycle set` does: a configure that fails (its bundle parameter names a
-missing file), one that succeeds, activate; then, while a team plays, deactivate after
-DEACTIVATE_AT /clock messages and shutdown after SHUTDOWN_AT. Prints one JSON line
+missing file), one that succeeds, activate; then, while a team plays, deactivate once /clock
+reads DEACTIVATE_AT seconds and shutdown once it reads SHUTDOWN_AT (simulation time, not a
+count of messages: the first few can go out before this reader matched). Prints one JSON line
 {"active": true} once the node is active, and one JSON object with what it saw at the end.
 
     python rclpy_lifecycle.py /rover_0/mcaa_agent BUNDLE DEACTIVATE_AT SHUTDOWN_AT
@@ -32,7 +33,7 @@ def main():
     node.create_subscription(
         Log, "/rosout", lambda m: logs.append({"name": m.name, "msg": m.msg, "level": m.level}),
         rosout_qos)
-    node.create_subscription(Clock, "/clock", lambda m: clocks.append(1), QOS)
+    node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec), QOS)
     get_state = node.create_client(GetState, f"{target}/get_state")
     change = node.create_client(ChangeState, f"{target}/change_state")
     available = node.create_client(GetAvailableTransitions,
@@ -78,14 +79,17 @@ def main():
     print(json.dumps({"active": True}), flush=True)
 
     deadline = time.monotonic() + 120.0
-    while len(clocks) < deactivate_at and time.monotonic() < deadline:
+    def now():
+        return clocks[-1] if clocks else -1
+
+    while now() < deactivate_at and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.01)
-    seen["clocks_at_deactivate"] = len(clocks)
+    seen["clock_at_deactivate"] = now()
     seen["deactivate"] = transition("deactivate")
     seen["after_deactivate"] = state()
-    while len(clocks) < shutdown_at and time.monotonic() < deadline:
+    while now() < shutdown_at and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.01)
-    seen["clocks_at_shutdown"] = len(clocks)
+    seen["clock_at_shutdown"] = now()
     seen["shutdown"] = transition("shutdown")
     # The events of the last transition may still be on their way.
     end = time.monotonic() + 1.0

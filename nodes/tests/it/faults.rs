@@ -162,6 +162,33 @@ fn a_lost_agent_stays_lost_in_later_episodes_until_it_answers() {
     );
 }
 
+/// rover_0 acts at the largest radius, runs dry in episode 0 (by state 28: 150 energy at 5.4 a
+/// step), answers on while nothing waits for it, and dies at state 40. Its departure is seen
+/// though it was not waited for: it starts episode 1 inactive (lost), where before it started
+/// active and was waited for until the miss count caught it.
+#[test]
+fn an_agent_that_leaves_while_out_of_energy_starts_the_next_episode_lost() {
+    let lockstep = quick();
+    let traces = play_episodes_with_scripted_rover0(12, lockstep, 2, |o| {
+        if episode_of(o) > 0 || o.step > 40 {
+            return Err(()); // killed: its node goes away
+        }
+        let mut a = moving(o, o.header.stamp);
+        a.data[2] = 10.0;
+        Ok(Some(a))
+    });
+    let dry = traces[0]
+        .iter()
+        .position(|s| !s.0)
+        .expect("rover_0 runs dry in episode 0");
+    assert!((20..=28).contains(&dry), "dry from state {dry}");
+    assert!(
+        traces[1].iter().all(|s| !s.0),
+        "episode 1: inactive from state 0, {:?}",
+        traces[1].iter().map(|s| s.0).collect::<Vec<_>>()
+    );
+}
+
 /// rover_0 answers states 0..=9 (state 9 once only, so no late repeat of it can arrive) and
 /// dies. The episode plays to its end, rover_0 inactive from the state after the one DDS says
 /// its writer is gone, or by the miss count (the silent rover of

@@ -39,6 +39,13 @@ pub struct PolicySpec {
     /// in bundles and checkpoints before it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slot_pack: Option<u32>,
+    /// With `slot_cell`, the cell read as the move toward it from the own position (the
+    /// observation's last two values): its offset (dx, dy) in world units over max(2, |dx|,
+    /// |dy|), the move's bound, so that within reach it is the move that lands on the cell
+    /// over 2 and from afar the heading to it ([`SlotIndex::offset`]). Absent (the cell
+    /// itself) in bundles and checkpoints before it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub slot_offset: bool,
     /// What the network reads of the agent's own history after the observation and the slot
     /// code ([`Memory`]; absent in bundles and checkpoints before it, which read none).
     #[serde(default, skip_serializing_if = "Memory::is_empty")]
@@ -88,6 +95,18 @@ impl SlotIndex {
         .cell(world)
     }
 
+    /// The input an offset-reading network sees: the cell `cell` (as [`SlotIndex::cell`] or
+    /// [`SlotIndex::pack_cell`] give it) seen from the own position `pos` (x / W, y / H), as
+    /// the offset (dx, dy) in world units over max(2, |dx|, |dy|). Each component lies in
+    /// [-1, 1]; within reach (|dx|, |dy| <= 2, the move's bound) it is the move that lands on
+    /// the cell over 2, so going there and stopping is about an identity map, and settling
+    /// there a threshold on its size.
+    pub fn offset(cell: [f32; 2], pos: [f32; 2], world: [f32; 2]) -> [f32; 2] {
+        let d = [(cell[0] - pos[0]) * world[0], (cell[1] - pos[1]) * world[1]];
+        let scale = d[0].abs().max(d[1].abs()).max(MOVE_BOUND);
+        [d[0] / scale, d[1] / scale]
+    }
+
     /// The slot of agent row `row` of species `s` in `batch`: its place among its episode's
     /// agents of that species.
     pub fn of_row(batch: &EnvBatch, s: Species, row: usize) -> SlotIndex {
@@ -99,6 +118,9 @@ impl SlotIndex {
         }
     }
 }
+
+/// The largest move on each axis a step, the same for every species ([`Species::action_high`]).
+const MOVE_BOUND: f32 = 2.0;
 
 /// docs/LEARNER.md: two hidden layers of 64.
 pub const DEFAULT_HIDDEN: [usize; 2] = [64, 64];
@@ -120,6 +142,7 @@ impl PolicySpec {
             slot_input: false,
             slot_cell: None,
             slot_pack: None,
+            slot_offset: false,
             memory: Memory::default(),
         }
     }
@@ -148,6 +171,12 @@ impl PolicySpec {
         self
     }
 
+    /// Reads the slot's cell (with a `slot_cell`) as the move toward it from the own position.
+    pub fn with_slot_offset(mut self, offset: bool) -> PolicySpec {
+        self.slot_offset = offset;
+        self
+    }
+
     /// How many inputs the slot takes: none, its code, or its cell's x and y.
     pub fn slot_dim(&self) -> usize {
         match (self.slot_input, self.slot_cell) {
@@ -157,11 +186,21 @@ impl PolicySpec {
         }
     }
 
-    fn push_slot(&self, slot: SlotIndex, out: &mut Vec<f32>) {
+    /// Appends the slot's inputs; `obs` is the observation read, whose last two values are the
+    /// own position when the slot is read as an offset.
+    fn push_slot(&self, slot: SlotIndex, obs: &[f32], out: &mut Vec<f32>) {
         if self.slot_input {
             match self.slot_cell {
                 None => out.push(slot.code()),
-                Some(world) => out.extend(slot.pack_cell(world, self.slot_pack.unwrap_or(1))),
+                Some(world) => {
+                    let cell = slot.pack_cell(world, self.slot_pack.unwrap_or(1));
+                    if self.slot_offset {
+                        let pos = [obs[obs.len() - 2], obs[obs.len() - 1]];
+                        out.extend(SlotIndex::offset(cell, pos, world));
+                    } else {
+                        out.extend(cell);
+                    }
+                }
             }
         }
     }
@@ -194,13 +233,13 @@ impl PolicySpec {
             let mut seen = std::mem::take(&mut memory.seen);
             memory.see(self, step, obs, &mut seen);
             out.extend_from_slice(&seen);
-            self.push_slot(slot, out);
+            self.push_slot(slot, &seen, out);
             memory.push_inputs(self, step, &seen, out);
             memory.seen = seen;
             return;
         }
         out.extend_from_slice(obs);
-        self.push_slot(slot, out);
+        self.push_slot(slot, obs, out);
         memory.push_inputs(self, step, obs, out);
     }
 

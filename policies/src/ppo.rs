@@ -124,6 +124,7 @@ impl PpoTrainer {
             .with_slot_input(policy.spec.slot_input)
             .with_slot_cell(policy.spec.slot_cell)
             .with_slot_pack(policy.spec.slot_pack)
+            .with_slot_offset(policy.spec.slot_offset)
             .with_memory(crate::Memory::new(&policy.spec.memory.features, scenario));
         if want != policy.spec {
             return Err(Error::IslandSpec {

@@ -29,7 +29,9 @@ pub struct PpoConfig {
     /// the centre of slot k's cell of a near-square grid of n cells over the world, as
     /// (x / W, y / H), two inputs on the own position's scale (the cover point the `greedy`
     /// script's team plan gives station k of n), so that going there from the own position is
-    /// about a linear map. `cell` is the default. Not in the paper.
+    /// about a linear map; or `offset`, that cell read as the move toward it from the own
+    /// position ([`SlotIndex::offset`](crate::SlotIndex::offset)), so that going there and
+    /// stopping is about an identity map. `cell` is the default. Not in the paper.
     pub slot_encoding: SlotEncoding,
     /// What new policies remember of their own history and read after the observation (and
     /// the slot code): any of [`MemoryFeature`](crate::MemoryFeature)'s. Each agent computes
@@ -83,16 +85,28 @@ pub struct PpoConfig {
     pub mean_penalty: f32,
 }
 
-/// The source of PPO's gradients ([`PpoConfig::backend`]).
 /// How a slot-reading network reads its slot ([`PpoConfig::slot_encoding`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SlotEncoding {
+    /// (k + 1/2) / n, one input ([`crate::SlotIndex::code`]).
     #[default]
     Code,
+    /// The slot's cell (a rover's, its pack's) as (x / W, y / H), two inputs.
     Cell,
+    /// The same cell read as the move toward it from the own position, two inputs
+    /// ([`crate::SlotIndex::offset`]); needs the own position in the observation.
+    Offset,
 }
 
+impl SlotEncoding {
+    /// Whether the slot is read as a cell of the world (as itself or as the move to it).
+    pub fn is_cell(self) -> bool {
+        matches!(self, SlotEncoding::Cell | SlotEncoding::Offset)
+    }
+}
+
+/// The source of PPO's gradients ([`PpoConfig::backend`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
@@ -137,24 +151,39 @@ impl Default for PpoConfig {
 impl PpoConfig {
     /// The spec of a new policy of species `s` of `scenario` under this config: its feature map,
     /// slot code and memory. Every memory feature reads on every scenario (without the own
-    /// position the agent dead-reckons it), so this refuses nothing today.
+    /// position the agent dead-reckons it); the `"offset"` slot encoding is refused where the
+    /// observation holds no own position.
     pub fn new_spec(
         &self,
         scenario: &env_sim::Scenario,
         s: Species,
     ) -> Result<crate::PolicySpec, crate::Error> {
+        let slot_input = self.slot_input.contains(&s);
+        let offset = self.slot_encoding == SlotEncoding::Offset;
+        if slot_input && offset && !scenario.observe_position {
+            return Err(crate::Error::Config {
+                field: "ppo.slot_encoding".into(),
+                reason: format!(
+                    "\"offset\" reads the own position, which scenario `{}` does not observe \
+                     (observe_position = false): use \"cell\" there",
+                    scenario.name
+                ),
+            });
+        }
         Ok(crate::PolicySpec::for_scenario(scenario, s, &self.hidden)
             .with_features(self.features)
-            .with_slot_input(self.slot_input.contains(&s))
-            .with_slot_cell(match self.slot_encoding {
-                SlotEncoding::Code => None,
-                SlotEncoding::Cell => Some([scenario.world.width, scenario.world.height]),
-            })
+            .with_slot_input(slot_input)
+            .with_slot_cell(
+                self.slot_encoding
+                    .is_cell()
+                    .then_some([scenario.world.width, scenario.world.height]),
+            )
             // Rovers read their pack's cell: a POI of coupling c needs c of them at once.
             .with_slot_pack(
-                (s == Species::Rover && self.slot_encoding == SlotEncoding::Cell)
+                (s == Species::Rover && self.slot_encoding.is_cell())
                     .then(|| scenario.max_coupling()),
             )
+            .with_slot_offset(slot_input && offset)
             .with_memory(crate::Memory::new(&self.memory, scenario)))
     }
 

@@ -86,6 +86,77 @@ fn the_slot_cell_by_hand() {
     );
 }
 
+/// The cell read as the move toward it (`slot_encoding = "offset"`): the offset in world units
+/// over max(2, |dx|, |dy|). On 50 x 50: 2 away on x is (1, 0); 1 away on y, within reach, is
+/// (0, 0.5), the move that lands on it over 2; from afar the heading, its larger axis at 1; on
+/// the cell nothing. A spec reads it from the observation's last two values (the own position),
+/// a rover its pack's cell; a scenario without the own position is refused.
+#[test]
+fn the_slot_offset_by_hand() {
+    let w = [50.0, 50.0];
+    let is = |got: [f32; 2], want: [f32; 2]| {
+        assert!(
+            (got[0] - want[0]).abs() < 1e-5 && (got[1] - want[1]).abs() < 1e-5,
+            "{got:?} against {want:?}"
+        )
+    };
+    is(SlotIndex::offset([0.5, 0.75], [0.46, 0.75], w), [1.0, 0.0]);
+    is(SlotIndex::offset([0.5, 0.75], [0.5, 0.73], w), [0.0, 0.5]);
+    is(
+        SlotIndex::offset([1.0 / 6.0, 0.25], [0.5, 0.5], w),
+        [-1.0, -0.75],
+    );
+    assert_eq!(SlotIndex::offset([0.5, 0.5], [0.5, 0.5], w), [0.0, 0.0]);
+
+    let mut scenario = Scenario::load("loose").unwrap();
+    let cfg = policies::PpoConfig {
+        slot_input: vec![Species::Comms, Species::Rover],
+        slot_encoding: policies::SlotEncoding::Offset,
+        ..Default::default()
+    };
+    let spec = cfg.new_spec(&scenario, Species::Comms).unwrap();
+    assert!(spec.slot_offset);
+    assert_eq!(spec.input_dim(), 27 + 2);
+    // Station 4 of 6 (cell (0.5, 0.75)) at (0.25, 0.25): 12.5 and 25 away, over 25.
+    let mut row = Vec::new();
+    spec.push_input(
+        &[0.25f32; 27],
+        SlotIndex { index: 4, count: 6 },
+        0,
+        &mut policies::AgentMemory::default(),
+        &mut row,
+    );
+    assert_eq!(&row[27..], &[0.5, 1.0]);
+    // A rover of tight-3 in pack 1 of 4 (cell (0.75, 0.25)), at the centre: (12.5, -12.5).
+    let rover = cfg
+        .new_spec(&Scenario::load("tight-3").unwrap(), Species::Rover)
+        .unwrap();
+    assert_eq!((rover.slot_pack, rover.slot_offset), (Some(3), true));
+    let mut obs = vec![0.0; rover.obs_dim];
+    let d = obs.len();
+    obs[d - 2..].copy_from_slice(&[0.5, 0.5]);
+    let mut row = Vec::new();
+    rover.push_input(
+        &obs,
+        SlotIndex {
+            index: 5,
+            count: 12,
+        },
+        0,
+        &mut policies::AgentMemory::default(),
+        &mut row,
+    );
+    assert_eq!(&row[d..d + 2], &[1.0, -1.0]);
+    // Drones read no slot: nothing to refuse for them; a blind station is refused.
+    scenario.observe_position = false;
+    assert!(cfg.new_spec(&scenario, Species::Drone).is_ok());
+    let e = cfg
+        .new_spec(&scenario, Species::Comms)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("observe_position = false"), "{e}");
+}
+
 /// Rovers read their pack's cell (`slot_encoding = "cell"` with rovers in `slot_input`): of
 /// 12 rovers at coupling 3, 12 / 3 = 4 packs, slot k in pack k % 4, each pack the cell of a
 /// grid of 4 (2 rows of 2, centres 12.5 and 37.5 on 50 x 50). Slots 1, 5 and 9 share pack 1's

@@ -95,7 +95,8 @@ pub enum SlotEncoding {
     /// The slot's cell (a rover's, its pack's) as (x / W, y / H), two inputs.
     Cell,
     /// The same cell read as the move toward it from the own position, two inputs
-    /// ([`crate::SlotIndex::offset`]); needs the own position in the observation.
+    /// ([`crate::SlotIndex::offset`]); the cell itself where the observation holds no own
+    /// position.
     Offset,
 }
 
@@ -151,25 +152,17 @@ impl Default for PpoConfig {
 impl PpoConfig {
     /// The spec of a new policy of species `s` of `scenario` under this config: its feature map,
     /// slot code and memory. Every memory feature reads on every scenario (without the own
-    /// position the agent dead-reckons it); the `"offset"` slot encoding is refused where the
-    /// observation holds no own position.
+    /// position the agent dead-reckons it); under the `"offset"` slot encoding a scenario
+    /// whose observation holds no own position reads the cell, as `"cell"` does.
     pub fn new_spec(
         &self,
         scenario: &env_sim::Scenario,
         s: Species,
     ) -> Result<crate::PolicySpec, crate::Error> {
         let slot_input = self.slot_input.contains(&s);
-        let offset = self.slot_encoding == SlotEncoding::Offset;
-        if slot_input && offset && !scenario.observe_position {
-            return Err(crate::Error::Config {
-                field: "ppo.slot_encoding".into(),
-                reason: format!(
-                    "\"offset\" reads the own position, which scenario `{}` does not observe \
-                     (observe_position = false): use \"cell\" there",
-                    scenario.name
-                ),
-            });
-        }
+        // The offset is taken from the observed own position; where the scenario observes
+        // none, the network reads the cell itself (the spec records which).
+        let offset = self.slot_encoding == SlotEncoding::Offset && scenario.observe_position;
         Ok(crate::PolicySpec::for_scenario(scenario, s, &self.hidden)
             .with_features(self.features)
             .with_slot_input(slot_input)

@@ -90,7 +90,7 @@ fn the_slot_cell_by_hand() {
 /// over max(2, |dx|, |dy|). On 50 x 50: 2 away on x is (1, 0); 1 away on y, within reach, is
 /// (0, 0.5), the move that lands on it over 2; from afar the heading, its larger axis at 1; on
 /// the cell nothing. A spec reads it from the observation's last two values (the own position),
-/// a rover its pack's cell; a scenario without the own position is refused.
+/// a rover its pack's cell; a scenario without the own position reads the cell itself.
 #[test]
 fn the_slot_offset_by_hand() {
     let w = [50.0, 50.0];
@@ -147,14 +147,19 @@ fn the_slot_offset_by_hand() {
         &mut row,
     );
     assert_eq!(&row[d..d + 2], &[1.0, -1.0]);
-    // Drones read no slot: nothing to refuse for them; a blind station is refused.
+    // Without the own position in the observation a station reads its cell itself.
     scenario.observe_position = false;
-    assert!(cfg.new_spec(&scenario, Species::Drone).is_ok());
-    let e = cfg
-        .new_spec(&scenario, Species::Comms)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("observe_position = false"), "{e}");
+    let blind = cfg.new_spec(&scenario, Species::Comms).unwrap();
+    assert!(!blind.slot_offset && blind.slot_cell.is_some());
+    let mut row = Vec::new();
+    blind.push_input(
+        &[0.25f32; 25],
+        SlotIndex { index: 4, count: 6 },
+        0,
+        &mut policies::AgentMemory::default(),
+        &mut row,
+    );
+    assert_eq!(&row[25..], &[0.5, 0.75]);
 }
 
 /// Rovers read their pack's cell (`slot_encoding = "cell"` with rovers in `slot_input`): of

@@ -17,6 +17,7 @@ fn entry(bc: [f32; 2], reward: f64) -> Entry {
         slot_input: false,
         slot_cell: None,
         slot_pack: None,
+        slot_offset: false,
         memory: Default::default(),
     };
     Entry {

@@ -41,7 +41,7 @@ fn defaults_are_the_specs() {
     // read their slot's cell, rovers pass on from what they served, means off the tails; the
     // paper's options take each back.
     assert_eq!(c.ppo.slot_input, [env_sim::Species::Comms]);
-    assert_eq!(c.ppo.slot_encoding, policies::SlotEncoding::Cell);
+    assert_eq!(c.ppo.slot_encoding, policies::SlotEncoding::Offset);
     assert_eq!(c.ppo.memory, [policies::MemoryFeature::Served]);
     assert_eq!(c.ppo.mean_penalty, 0.1);
     let paper = c.clone().with_paper_options();

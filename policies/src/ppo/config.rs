@@ -31,7 +31,7 @@ pub struct PpoConfig {
     /// script's team plan gives station k of n), so that going there from the own position is
     /// about a linear map; or `offset`, that cell read as the move toward it from the own
     /// position ([`SlotIndex::offset`](crate::SlotIndex::offset)), so that going there and
-    /// stopping is about an identity map. `cell` is the default. Not in the paper.
+    /// stopping is about an identity map. `offset` is the default. Not in the paper.
     pub slot_encoding: SlotEncoding,
     /// What new policies remember of their own history and read after the observation (and
     /// the slot code): any of [`MemoryFeature`](crate::MemoryFeature)'s. Each agent computes
@@ -128,11 +128,10 @@ impl Default for PpoConfig {
             max_grad_norm: 0.5,
             value_coef: 0.5,
             features: crate::mlp::Features::Log1pSensors,
-            // Stations read their slot as its cell, rovers pass on from what they served, and the
-            // means stay off the squash's tails: 14.4 above the three off on `loose`, 15 minutes,
-            // three seeds (docs/RESULTS.md).
+            // Stations read their slot's cell as the move toward it, rovers pass on from what
+            // they served, and the means stay off the squash's tails (docs/RESULTS.md).
             slot_input: vec![Species::Comms],
-            slot_encoding: SlotEncoding::Cell,
+            slot_encoding: SlotEncoding::Offset,
             memory: vec![crate::MemoryFeature::Served],
             scale_rewards: true,
             reward: RewardKind::Increment,

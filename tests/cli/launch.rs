@@ -10,7 +10,8 @@ use std::process::Command;
 
 /// An untrained bundle of 4 rovers, 2 drones and 2 comms, saved in `dir`. Its policies read
 /// every memory feature (`ppo.memory`), so each agent process keeps its own memory across steps
-/// and starts it again each episode, as `simulate` does in one batch.
+/// and starts it again each episode, as `simulate` does in one batch; its stations and rovers
+/// read their slot's cell as the move toward it (`ppo.slot_encoding = "offset"`).
 pub fn bundle_file(dir: &std::path::Path) -> std::path::PathBuf {
     let scenario = Scenario::load("loose").unwrap();
     let plain = TeamBundle::untrained(&scenario, env_sim::TeamSpec::new(4, 2, 2), 21);
@@ -20,8 +21,17 @@ pub fn bundle_file(dir: &std::path::Path) -> std::path::PathBuf {
         .policies
         .iter()
         .map(|p| {
-            let mut p =
-                policies::Policy::new(p.spec.clone().with_memory(memory.clone()), &mut noise);
+            // Stations and rovers read their slot's cell as the move toward it (the default
+            // encoding): an input from the slot and the own position, the same in every path.
+            let reads_slot = p.spec.species != env_sim::Species::Drone;
+            let spec = p
+                .spec
+                .clone()
+                .with_slot_input(reads_slot)
+                .with_slot_cell(reads_slot.then_some([scenario.world.width, scenario.world.height]))
+                .with_slot_offset(reads_slot)
+                .with_memory(memory.clone());
+            let mut p = policies::Policy::new(spec, &mut noise);
             // Scaled up so that what an agent remembers moves what it does.
             for w in p.actor.layers.last_mut().unwrap().w.iter_mut() {
                 *w *= 30.0;

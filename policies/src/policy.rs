@@ -97,13 +97,13 @@ impl SlotIndex {
 
     /// The input an offset-reading network sees: the cell `cell` (as [`SlotIndex::cell`] or
     /// [`SlotIndex::pack_cell`] give it) seen from the own position `pos` (x / W, y / H), as
-    /// the offset (dx, dy) in world units over max(2, |dx|, |dy|). Each component lies in
-    /// [-1, 1]; within reach (|dx|, |dy| <= 2, the move's bound) it is the move that lands on
-    /// the cell over 2, so going there and stopping is about an identity map, and settling
-    /// there a threshold on its size.
-    pub fn offset(cell: [f32; 2], pos: [f32; 2], world: [f32; 2]) -> [f32; 2] {
+    /// the offset (dx, dy) in world units over max(`bound`, |dx|, |dy|), `bound` the move's
+    /// largest step on an axis (2 for every species). Each component lies in [-1, 1]; within
+    /// reach it is the move that lands on the cell over `bound`, so going there and stopping is
+    /// about an identity map, and settling there a threshold on its size.
+    pub fn offset(cell: [f32; 2], pos: [f32; 2], world: [f32; 2], bound: f32) -> [f32; 2] {
         let d = [(cell[0] - pos[0]) * world[0], (cell[1] - pos[1]) * world[1]];
-        let scale = d[0].abs().max(d[1].abs()).max(MOVE_BOUND);
+        let scale = d[0].abs().max(d[1].abs()).max(bound);
         [d[0] / scale, d[1] / scale]
     }
 
@@ -118,9 +118,6 @@ impl SlotIndex {
         }
     }
 }
-
-/// The largest move on each axis a step, the same for every species ([`Species::action_high`]).
-const MOVE_BOUND: f32 = 2.0;
 
 /// docs/LEARNER.md: two hidden layers of 64.
 pub const DEFAULT_HIDDEN: [usize; 2] = [64, 64];
@@ -196,7 +193,8 @@ impl PolicySpec {
                     let cell = slot.pack_cell(world, self.slot_pack.unwrap_or(1));
                     if self.slot_offset {
                         let pos = [obs[obs.len() - 2], obs[obs.len() - 1]];
-                        out.extend(SlotIndex::offset(cell, pos, world));
+                        // Over the move's bound, as the `reach` memory feature scales.
+                        out.extend(SlotIndex::offset(cell, pos, world, self.high[0]));
                     } else {
                         out.extend(cell);
                     }

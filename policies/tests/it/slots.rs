@@ -100,13 +100,22 @@ fn the_slot_offset_by_hand() {
             "{got:?} against {want:?}"
         )
     };
-    is(SlotIndex::offset([0.5, 0.75], [0.46, 0.75], w), [1.0, 0.0]);
-    is(SlotIndex::offset([0.5, 0.75], [0.5, 0.73], w), [0.0, 0.5]);
     is(
-        SlotIndex::offset([1.0 / 6.0, 0.25], [0.5, 0.5], w),
+        SlotIndex::offset([0.5, 0.75], [0.46, 0.75], w, 2.0),
+        [1.0, 0.0],
+    );
+    is(
+        SlotIndex::offset([0.5, 0.75], [0.5, 0.73], w, 2.0),
+        [0.0, 0.5],
+    );
+    is(
+        SlotIndex::offset([1.0 / 6.0, 0.25], [0.5, 0.5], w, 2.0),
         [-1.0, -0.75],
     );
-    assert_eq!(SlotIndex::offset([0.5, 0.5], [0.5, 0.5], w), [0.0, 0.0]);
+    assert_eq!(
+        SlotIndex::offset([0.5, 0.5], [0.5, 0.5], w, 2.0),
+        [0.0, 0.0]
+    );
 
     let mut scenario = Scenario::load("loose").unwrap();
     let cfg = policies::PpoConfig {

@@ -90,6 +90,22 @@ pub struct IslandConfig {
     /// being trained. Empty (the default) is each island's own world. Not in the paper.
     #[serde(default)]
     pub respond: Vec<env_sim::Species>,
+    /// What an island's first policies are: `fresh` networks (the paper), or `greedy`, each a
+    /// clone of the `greedy` script's play of its species (behaviour cloning: the script's
+    /// actions on what the policy reads in its place, over the scenario's team and teams of
+    /// other sizes), the population its mutated copies. Beyond the paper, off by default and
+    /// in `configs/paper.toml`; `mcaa experiment`'s method `mcaa-greedy-start`.
+    #[serde(default)]
+    pub start: IslandStart,
+}
+
+/// What an island starts from (`islands.start`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IslandStart {
+    #[default]
+    Fresh,
+    Greedy,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -270,6 +286,7 @@ impl Default for IslandConfig {
             eval_seeds: EvalSeeds::Fresh,
             search: Search::Qd,
             respond: Vec::new(),
+            start: IslandStart::Fresh,
         }
     }
 }
@@ -348,6 +365,7 @@ impl TrainConfig {
         cfg.islands.respond.clear();
         cfg.islands.sustainable_start = false;
         cfg.islands.anchor_means = false;
+        cfg.islands.start = IslandStart::Fresh;
         cfg.mainland.keep_elites = false;
         cfg.mainland.ranking = Ranking::Mean;
         cfg.mainland.island_migration = 0.0;

@@ -3,13 +3,13 @@
 //! scheduler (`Island::qd_iterations`) that runs the ask/tell loop.
 
 use crate::archive::{Archive, Entry, Insert};
-use crate::config::{EvalSeeds, IslandConfig, Search, TrainConfig};
+use crate::config::{EvalSeeds, IslandConfig, IslandStart, Search, TrainConfig};
 use crate::descriptor::island_rollout;
 use crate::parallel::par_map;
 use crate::pca::Pca;
 use env_sim::{ACTION_DIM, Scenario, Species};
 use policies::operators::mutate;
-use policies::{Critic, Noise, Partners, Policy, PpoTrainer};
+use policies::{Critic, Noise, Partners, Policy, PolicySpec, PpoTrainer};
 use serde::{Deserialize, Serialize};
 
 /// Proposes new policies: a random archived one, mutated; `Candidate::train` retrains it with
@@ -153,6 +153,28 @@ pub(crate) fn start_means(
     b
 }
 
+/// A policy of `spec` cloned from the `greedy` script's play of its species
+/// (`islands.start = "greedy"`), on one episode of each of the demonstration teams, their seeds
+/// drawn from `noise` so that runs of different seeds see different play.
+pub(crate) fn greedy_clone(scenario: &Scenario, spec: &PolicySpec, noise: &mut Noise) -> Policy {
+    let teams: Vec<_> = (0..CLONE_EPISODES_PER_TEAM)
+        .flat_map(|_| policies::demonstration_teams(scenario, spec.species))
+        .collect();
+    let seed = (noise.uniform() as f64 * 1e9) as u64 + CLONE_SEEDS;
+    let mut teacher = env_sim::scripted::GreedyTeam::new(scenario);
+    let cfg = policies::CloneConfig::default();
+    let (policy, _error) =
+        policies::clone_policy(scenario, spec, &mut teacher, &teams, seed, &cfg, noise)
+            .expect("the scenario's own teams play");
+    policy
+}
+
+/// Episodes of each demonstration team a clone learns from. With one, a station's clone fits
+/// its rows (squared error 0.008 on `loose`) and misses held-out play (0.20); with six, 0.10.
+const CLONE_EPISODES_PER_TEAM: usize = 6;
+/// Demonstration episodes are seeded from here up, clear of the islands' evaluation seeds.
+const CLONE_SEEDS: u64 = 3_000_000_000;
+
 /// What one ecological step's QD iterations did on an island.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct QdReport {
@@ -193,16 +215,34 @@ impl Island {
             .ppo
             .new_spec(scenario, s)
             .expect("a config checked against its scenario");
-        let policies: Vec<Policy> = (0..n)
-            .map(|_| {
-                let mut p = Policy::new(spec.clone(), &mut noise);
-                let head = p.actor.layers.last_mut().expect("an output layer");
-                for (b, start) in head.b.iter_mut().zip(start_means(scenario, s, cfg)) {
-                    *b = start.unwrap_or(*b);
+        let policies: Vec<Policy> = match cfg.islands.start {
+            IslandStart::Fresh => (0..n)
+                .map(|_| {
+                    let mut p = Policy::new(spec.clone(), &mut noise);
+                    let head = p.actor.layers.last_mut().expect("an output layer");
+                    for (b, start) in head.b.iter_mut().zip(start_means(scenario, s, cfg)) {
+                        *b = start.unwrap_or(*b);
+                    }
+                    p
+                })
+                .collect(),
+            IslandStart::Greedy => {
+                let clone = greedy_clone(scenario, &spec, &mut noise);
+                // The clone, then mutated copies of it: the archive's first diversity.
+                let mut policies = vec![clone.clone()];
+                for _ in 1..n {
+                    let mut p = clone.clone();
+                    mutate(
+                        &mut p,
+                        cfg.islands.mutation_prob,
+                        cfg.islands.mutation_sigma,
+                        &mut noise,
+                    );
+                    policies.push(p);
                 }
-                p
-            })
-            .collect();
+                policies
+            }
+        };
         let mut island = Island {
             species: s,
             archive: Archive::default(),

@@ -54,6 +54,8 @@ mod candle_net;
 #[cfg(feature = "train")]
 mod curiosity;
 mod error;
+#[cfg(feature = "train")]
+mod imitation;
 mod memory;
 mod mlp;
 mod noise;
@@ -67,6 +69,8 @@ pub use bundle::{BundleError, TeamBundle};
 #[cfg(feature = "train")]
 pub use candle_net::TrainableMlp;
 pub use error::{Error, ObsLengthError};
+#[cfg(feature = "train")]
+pub use imitation::{CloneConfig, Demonstrations, clone_policy, demonstration_teams, fit};
 pub use memory::{AgentMemory, Memory, MemoryFeature, TRAIL_DIM, TRAIL_HERE, TRAIL_NEAR};
 pub use mlp::{Features, InputMap, Mlp, Scratch};
 pub use noise::Noise;

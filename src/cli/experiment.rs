@@ -108,6 +108,9 @@ impl Experiment {
 pub enum Method {
     /// MCAA with the shipped defaults.
     Mcaa,
+    /// MCAA with its islands started from clones of the `greedy` script (`islands.start =
+    /// "greedy"`, behaviour cloning): beyond the paper, and not among the default methods.
+    McaaGreedyStart,
     /// MCAA as the paper states it: every option beyond it at the paper's value.
     Paper,
     /// MERL: evolution on the team fitness plus a PPO learner on the dense reward migrating
@@ -127,6 +130,7 @@ impl Method {
     fn name(self) -> &'static str {
         match self {
             Method::Mcaa => "mcaa",
+            Method::McaaGreedyStart => "mcaa-greedy-start",
             Method::Paper => "paper",
             Method::Merl => "merl",
             Method::MerlMu => "merl-mu",
@@ -140,6 +144,11 @@ impl Method {
         let base = base.clone();
         match self {
             Method::Mcaa => base,
+            Method::McaaGreedyStart => {
+                let mut cfg = base;
+                cfg.islands.start = learner::config::IslandStart::Greedy;
+                cfg
+            }
             Method::Paper => base.with_paper_options(),
             Method::Merl => {
                 let mut cfg = base.with_merl();
@@ -157,9 +166,21 @@ impl Method {
     }
 }
 
-/// Every method, MCAA first (MERL with MCAA's composition needs its runs).
+/// The methods run when `--methods` is not given, MCAA first (MERL with MCAA's composition
+/// needs its runs).
 const ALL_METHODS: [Method; 6] = [
     Method::Mcaa,
+    Method::Paper,
+    Method::Merl,
+    Method::MerlMu,
+    Method::Malthusian,
+    Method::Icm,
+];
+
+/// The order methods run and report in: the defaults', with the greedy start after MCAA.
+const ORDER: [Method; 7] = [
+    Method::Mcaa,
+    Method::McaaGreedyStart,
     Method::Paper,
     Method::Merl,
     Method::MerlMu,
@@ -218,7 +239,7 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     };
     // MCAA first: MERL with MCAA's composition is configured from its runs.
     let mut methods = args.methods.clone();
-    methods.sort_by_key(|m| ALL_METHODS.iter().position(|x| x == m));
+    methods.sort_by_key(|m| ORDER.iter().position(|x| x == m));
     methods.dedup();
     if methods.contains(&Method::MerlMu) && !methods.contains(&Method::Mcaa) {
         bail!("--methods: merl-mu runs with the composition mcaa learns; add mcaa");

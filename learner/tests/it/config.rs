@@ -70,6 +70,15 @@ fn toml_round_trips_and_partial_files_keep_defaults() {
         p.islands.comms_descriptor,
         learner::config::CommsDescriptor::Place
     );
+    // The greedy start (behaviour cloning) is asked for; fresh islands are the default and
+    // the paper's.
+    use learner::config::IslandStart;
+    assert_eq!(c.islands.start, IslandStart::Fresh);
+    let g = TrainConfig::from_toml("[islands]\nstart = \"greedy\"\n", "g").unwrap();
+    assert_eq!(g.islands.start, IslandStart::Greedy);
+    assert_eq!(g.with_paper_options().islands.start, IslandStart::Fresh);
+    let e = refused("[islands]\nstart = \"oracle\"\n");
+    assert!(e.contains("islands.start") && e.contains("greedy"), "{e}");
 }
 
 fn refused(text: &str) -> String {

@@ -249,3 +249,39 @@ fn eval_seeds_are_fresh_or_common() {
     cfg.islands.eval_seeds = EvalSeeds::Common;
     assert!(seeds(&cfg).iter().all(|&s| s == FIRST_EVAL_SEED));
 }
+
+/// `islands.start = "greedy"`: the island's first policy is a clone of the `greedy` script's
+/// stations (on loose their error on play it never saw is a small part of a fresh network's),
+/// the rest of the population mutated copies of it, and the same seed clones the same policy.
+#[test]
+fn a_greedy_start_island_holds_the_scripts_clone_and_its_mutants() {
+    let scenario = Scenario::load("loose").unwrap();
+    let mut cfg = common::tiny();
+    cfg.islands.start = learner::config::IslandStart::Greedy;
+    let island = Island::new(&scenario, Species::Comms, &cfg, Noise::new(4), 2);
+    assert_eq!(island.archive.len(), cfg.islands.population);
+    let again = Island::new(&scenario, Species::Comms, &cfg, Noise::new(4), 1);
+    assert!(
+        island.archive.policies().eq(again.archive.policies()),
+        "the same seed clones the same policies on any threads"
+    );
+    let spec = island.archive.entries[0].policy.spec.clone();
+    let teams = policies::demonstration_teams(&scenario, Species::Comms);
+    let mut teacher = env_sim::scripted::GreedyTeam::new(&scenario);
+    let unseen =
+        policies::Demonstrations::record(&scenario, &spec, &mut teacher, &teams, 77).unwrap();
+    let fresh = Island::new(&scenario, Species::Comms, &common::tiny(), Noise::new(4), 1);
+    let fresh_error = unseen.error(&fresh.archive.entries[0].policy);
+    let errors: Vec<f64> = island.archive.policies().map(|p| unseen.error(p)).collect();
+    let best = errors.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        best < fresh_error / 3.0,
+        "clone {errors:?}, fresh {fresh_error}"
+    );
+    let distinct = island
+        .archive
+        .policies()
+        .filter(|p| **p != island.archive.entries[0].policy)
+        .count();
+    assert!(distinct >= 1, "mutated copies, not one policy four times");
+}

@@ -253,28 +253,19 @@ pub fn clone_policy(
 /// teams with one to three agents of each other species moved to or from it. Teams without
 /// an agent of `s`, or with no rover, are left out.
 pub fn demonstration_teams(scenario: &Scenario, s: Species) -> Vec<TeamSpec> {
-    let base = scenario.team.clone();
-    let mut teams = vec![base.clone()];
-    let count = |t: &TeamSpec, x: Species| match x {
-        Species::Rover => t.rovers,
-        Species::Drone => t.drones,
-        Species::Comms => t.comms,
-    };
-    let set = |t: &mut TeamSpec, x: Species, n: usize| match x {
-        Species::Rover => t.rovers = n,
-        Species::Drone => t.drones = n,
-        Species::Comms => t.comms = n,
-    };
+    let base = scenario.team;
+    let mut teams = vec![base];
     for other in Species::ALL.into_iter().filter(|&o| o != s) {
         for k in 1..=3usize {
             for (from, to) in [(other, s), (s, other)] {
-                let mut t = base.clone();
-                if count(&t, from) < k {
+                if base.count(from) < k {
                     continue;
                 }
-                set(&mut t, from, count(&base, from) - k);
-                set(&mut t, to, count(&base, to) + k);
-                if count(&t, s) > 0 && t.rovers > 0 {
+                let mut n = [base.rovers, base.drones, base.comms];
+                n[from.index()] -= k;
+                n[to.index()] += k;
+                let t = TeamSpec::new(n[0], n[1], n[2]);
+                if t.count(s) > 0 && t.rovers > 0 {
                     teams.push(t);
                 }
             }
@@ -316,12 +307,12 @@ mod tests {
     fn the_targets_by_hand() {
         let scenario = Scenario::load("loose").unwrap();
         let spec = rover_spec(&scenario);
-        let team = scenario.team.clone();
+        let team = scenario.team;
         let demos = Demonstrations::record(
             &scenario,
             &spec,
             &mut Constant([1.0, -1.0, 4.0]),
-            &[team.clone()],
+            &[team],
             5,
         )
         .unwrap();
@@ -347,7 +338,7 @@ mod tests {
     fn a_fit_clone_plays_the_teacher_on_new_episodes() {
         let scenario = Scenario::load("loose").unwrap();
         let spec = rover_spec(&scenario);
-        let teams = [scenario.team.clone()];
+        let teams = [scenario.team];
         let teacher = [5.0, -1.0, 4.0];
         let demos =
             Demonstrations::record(&scenario, &spec, &mut Constant(teacher), &teams, 5).unwrap();
@@ -394,7 +385,7 @@ mod tests {
     fn a_driven_recording_labels_the_students_states() {
         let scenario = Scenario::load("loose").unwrap();
         let spec = rover_spec(&scenario);
-        let teams = [scenario.team.clone()];
+        let teams = [scenario.team];
         let student = Policy::new(spec.clone(), &mut Noise::new(2));
         let mut teacher = Constant([1.0, -1.0, 4.0]);
         let own = Demonstrations::record(&scenario, &spec, &mut teacher, &teams, 5).unwrap();

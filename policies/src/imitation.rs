@@ -307,28 +307,17 @@ mod tests {
     fn the_targets_by_hand() {
         let scenario = Scenario::load("loose").unwrap();
         let spec = rover_spec(&scenario);
-        let team = scenario.team;
-        let demos = Demonstrations::record(
-            &scenario,
-            &spec,
-            &mut Constant([1.0, -1.0, 4.0]),
-            &[team],
-            5,
-        )
-        .unwrap();
+        let record = |action| {
+            Demonstrations::record(&scenario, &spec, &mut Constant(action), &[scenario.team], 5)
+                .unwrap()
+        };
+        let demos = record([1.0, -1.0, 4.0]);
         assert_eq!(demos.len(), 10 * 60);
         assert_eq!(demos.inputs.len(), 600 * spec.input_dim());
         for t in demos.targets.chunks_exact(3) {
             assert_eq!(t, [0.5, -0.5, -5.0 / 7.0]);
         }
-        let beyond = Demonstrations::record(
-            &scenario,
-            &spec,
-            &mut Constant([5.0, -1.0, 4.0]),
-            &[team],
-            5,
-        )
-        .unwrap();
+        let beyond = record([5.0, -1.0, 4.0]);
         assert!(beyond.targets.chunks_exact(3).all(|t| t[0] == TARGET_LIMIT));
     }
 

@@ -155,8 +155,7 @@ pub(crate) fn start_means(
 
 /// A policy of `spec` cloned from the `greedy` script's play of its species
 /// (`islands.start = "greedy"`), on [`CLONE_EPISODES_PER_TEAM`] episodes of each demonstration
-/// team, their seeds drawn from `noise` so that runs of different seeds see different play. A
-/// species the scenario's team lacks gives no rows, and its network stays as it started.
+/// team, their seeds drawn from `noise` so that runs of different seeds see different play.
 pub(crate) fn greedy_clone(scenario: &Scenario, spec: &PolicySpec, noise: &mut Noise) -> Policy {
     let teams: Vec<_> = (0..CLONE_EPISODES_PER_TEAM)
         .flat_map(|_| policies::demonstration_teams(scenario, spec.species))

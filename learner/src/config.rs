@@ -381,6 +381,7 @@ impl TrainConfig {
         cfg.ppo.critic_time = false;
         cfg.ppo.max_log_std = None;
         cfg.ppo.mean_penalty = 0.0;
+        cfg.ppo.noise = policies::NoiseSpace::PreSquash;
         cfg
     }
 

@@ -342,6 +342,15 @@ impl Policy {
         self.stretch(action);
     }
 
+    /// Maps a sample drawn around the squashed mean (`ppo.noise = "action"`, in the squash's
+    /// units) into the action ranges: clamped into [-1, 1], then stretched as a squashed value.
+    pub fn clamp_onto_ranges(&self, x: &[f32], action: &mut [f32]) {
+        for c in 0..self.spec.act_dim {
+            action[c] = x[c].clamp(-1.0, 1.0);
+        }
+        self.stretch(action);
+    }
+
     /// tanh values in [-1, 1] onto the action ranges.
     fn stretch(&self, t: &mut [f32]) {
         for c in 0..self.spec.act_dim {

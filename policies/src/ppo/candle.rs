@@ -3,9 +3,9 @@
 //! sizes (an allocation and a dispatch per tensor operation), and the only part of PPO on
 //! candle.
 
-use super::PpoConfig;
 use super::rollout::Rollout;
 use super::update::Gradients;
+use super::{NoiseSpace, PpoConfig};
 use crate::Error;
 use crate::candle_net::TrainableMlp;
 use crate::policy::{Critic, Policy};
@@ -66,7 +66,11 @@ impl CandleLoss {
         let rt = self.ret.index_select(&ix, 0)?;
         let mean = actor.forward(&o)?;
         let log_std = log_std_var.as_tensor().unsqueeze(0)?;
-        let z = uu.sub(&mean)?.broadcast_mul(&log_std.neg()?.exp()?)?;
+        let centre = match cfg.noise {
+            NoiseSpace::PreSquash => mean.clone(),
+            NoiseSpace::Action => mean.tanh()?,
+        };
+        let z = uu.sub(&centre)?.broadcast_mul(&log_std.neg()?.exp()?)?;
         let lp = (z.sqr()? * -0.5)?
             .broadcast_sub(&log_std)?
             .affine(1.0, -half_log_tau)?

@@ -4,8 +4,8 @@
 //! GAE's advantages ([`super::gae`]), normalised over the rollout, and the returns: a
 //! [`Rollout`], the optimisation's input.
 
-use super::PpoTrainer;
 use super::update::{Trajectories, gae};
+use super::{NoiseSpace, PpoTrainer};
 use crate::Error;
 use crate::memory::AgentMemory;
 use crate::policy::SlotIndex;
@@ -28,7 +28,8 @@ impl PpoTrainer {
         self.episode_seed += self.cfg.envs as u64;
         self.batch.reset(&seeds, &mut out)?;
 
-        // Per step and row: transformed obs, pre-squash sample, log-prob, value, reward, valid.
+        // Per step and row: transformed obs, the noise's sample (pre-squash, or in the squash's
+        // units under `noise = "action"`), log-prob, value, reward, valid.
         let mut obs_buf = vec![0.0f32; steps * rows * dim];
         let mut u_buf = vec![0.0f32; steps * rows * a];
         let mut logp = vec![0.0f32; steps * rows];
@@ -109,11 +110,25 @@ impl PpoTrainer {
                 }
                 let mean = &means[j * a..(j + 1) * a];
                 let u = &mut u_buf[k * a..(k + 1) * a];
-                for c in 0..a {
-                    u[c] = mean[c] + std[c] * self.noise.normal();
+                let action = &mut actions[s][r * a..(r + 1) * a];
+                match self.cfg.noise {
+                    NoiseSpace::PreSquash => {
+                        for c in 0..a {
+                            u[c] = mean[c] + std[c] * self.noise.normal();
+                        }
+                        logp[k] = self.policy.log_prob(mean, u);
+                        self.policy.squash(u, action);
+                    }
+                    NoiseSpace::Action => {
+                        let mut centre = [0.0f32; ACTION_DIM];
+                        for c in 0..a {
+                            centre[c] = crate::mlp::tanh(mean[c]);
+                            u[c] = centre[c] + std[c] * self.noise.normal();
+                        }
+                        logp[k] = self.policy.log_prob(&centre, u);
+                        self.policy.clamp_onto_ranges(u, action);
+                    }
                 }
-                logp[k] = self.policy.log_prob(mean, u);
-                self.policy.squash(u, &mut actions[s][r * a..(r + 1) * a]);
                 memory[r].record(
                     &self.policy.spec,
                     &out.obs[s][r * obs_dim..(r + 1) * obs_dim],
@@ -230,8 +245,87 @@ pub(super) struct Rollout {
 
 #[cfg(test)]
 mod tests {
-    use crate::{MemoryFeature, PpoConfig, PpoTrainer};
+    use crate::{MemoryFeature, NoiseSpace, PpoConfig, PpoTrainer};
     use env_sim::{ACTION_DIM, Scenario, Species};
+
+    /// Under `noise = "action"` every sample is drawn around the squashed mean in the squash's
+    /// units: its log-probability is the Gaussian's at tanh(m), m the actor's output on the
+    /// sample's own inputs (by hand); (x - tanh(m)) / s over the rollout has mean 0 and
+    /// deviation 1; and the agents sent the samples clamped into [-1, 1] (the last action the
+    /// next state remembers), some of them beyond it.
+    #[test]
+    fn an_action_noise_rollout_samples_around_the_squashed_mean() {
+        let scenario = Scenario::load("loose").unwrap();
+        let cfg = PpoConfig {
+            envs: 2,
+            memory: vec![MemoryFeature::LastAction],
+            noise: NoiseSpace::Action,
+            ..PpoConfig::default()
+        };
+        let mut ppo = PpoTrainer::new(&scenario, Species::Rover, cfg, 7).unwrap();
+        // Saturate the radius: its mean at tanh(3), where a pre-squash sample never comes back.
+        let last = ppo.policy.actor.layers.len() - 1;
+        ppo.policy.actor.layers[last].b[2] = 3.0;
+        let roll = ppo.rollout().unwrap();
+        let (dim, obs_dim, a) = (roll.dim, ppo.policy.spec.obs_dim, ACTION_DIM);
+        let n = roll.logp.len();
+        let std: Vec<f32> = ppo.policy.log_std.iter().map(|l| l.exp()).collect();
+        let mut tape = crate::backprop::Tape::default();
+        crate::backprop::forward(&ppo.policy.actor, &roll.obs, n, &mut tape);
+        let means = tape.output();
+        let (mut sum, mut sq, mut beyond) = (0.0f64, 0.0f64, 0);
+        for k in 0..n {
+            let mut lp = 0.0f64;
+            for c in 0..a {
+                let centre = (means[k * a + c] as f64).tanh();
+                let z = (roll.u[k * a + c] as f64 - centre) / std[c] as f64;
+                lp += -0.5 * z * z - (std[c] as f64).ln() - 0.5 * std::f64::consts::TAU.ln();
+                sum += z;
+                sq += z * z;
+                beyond += usize::from(roll.u[k * a + c].abs() > 1.0);
+            }
+            assert!(
+                (lp - roll.logp[k] as f64).abs() < 1e-4,
+                "sample {k}: {lp} {}",
+                roll.logp[k]
+            );
+        }
+        let m = (n * a) as f64;
+        assert!((sum / m).abs() < 0.05, "mean z {}", sum / m);
+        assert!(
+            ((sq / m).sqrt() - 1.0).abs() < 0.05,
+            "sd z {}",
+            (sq / m).sqrt()
+        );
+        assert!(
+            beyond > n / 10,
+            "{beyond} of {} components beyond [-1, 1]",
+            n * a
+        );
+        // A sample beyond [-1, 1] is sent at its range's bound, by hand for a rover's ranges
+        // ([-2, 2], [-2, 2], [3, 10]).
+        let mut sent = [0.0f32; ACTION_DIM];
+        ppo.policy.clamp_onto_ranges(&[-1.5, 0.5, 2.0], &mut sent);
+        assert_eq!(sent, [-2.0, 1.0, 10.0]);
+        // Every rover lives through the first ten states, so samples run rows within steps
+        // there: the next state's last-action inputs are the sample clamped, on [0, 1].
+        let rows = ppo.batch.agent_count(Species::Rover);
+        let map = ppo.policy.spec.input_map();
+        for t in 1..10 {
+            for r in 0..rows {
+                let (k, prev) = (t * rows + r, (t - 1) * rows + r);
+                for c in 0..a {
+                    let x = roll.u[prev * a + c].clamp(-1.0, 1.0);
+                    let want = map.apply(obs_dim + c, (0.5 * (x + 1.0)).clamp(0.0, 1.0));
+                    let got = roll.obs[k * dim + obs_dim + c];
+                    assert!(
+                        (got - want).abs() < 1e-5,
+                        "t {t} row {r} c {c}: {got} {want}"
+                    );
+                }
+            }
+        }
+    }
 
     /// A remembering policy's rollout reads, on each state, the action it sampled on the one
     /// before (what the agent sent), not its mean: sample by sample, the last-action inputs

@@ -5,7 +5,7 @@
 
 use super::candle::CandleLoss;
 use super::rollout::Rollout;
-use super::{Backend, PpoConfig, PpoTrainer};
+use super::{Backend, NoiseSpace, PpoConfig, PpoTrainer};
 use crate::Error;
 use crate::backprop::{self, MlpGrad, Tape};
 use crate::mlp::Mlp;
@@ -215,11 +215,23 @@ fn fused_gradients(
     let clip = cfg.clip;
     let mut pl = 0.0f64;
     let mean = w.actor_tape.output();
+    let on_action = cfg.noise == NoiseSpace::Action;
     for r in 0..rows {
         let mut lp = 0.0f32;
         let mut z = [0.0f32; ACTION_DIM];
+        // The Gaussian's centre, and its slope in the network's output m: m itself, or under
+        // `noise = "action"` tanh(m), whose slope 1 - tanh(m)^2 the gradient passes through.
+        let mut slope = [1.0f32; ACTION_DIM];
         for c in 0..a {
-            z[c] = (mb.u[r * a + c] - mean[r * a + c]) * inv_std[c];
+            let m = mean[r * a + c];
+            let centre = if on_action {
+                let t = crate::mlp::tanh(m);
+                slope[c] = 1.0 - t * t;
+                t
+            } else {
+                m
+            };
+            z[c] = (mb.u[r * a + c] - centre) * inv_std[c];
             lp += -0.5 * z[c] * z[c] - policy.log_std[c] - half_log_tau;
         }
         let ratio = (lp - mb.old_logp[r]).exp();
@@ -237,7 +249,8 @@ fn fused_gradients(
         };
         let k = 2.0 * cfg.mean_penalty * inv;
         for c in 0..a {
-            w.d_mean[r * a + c] = g_lp * z[c] * inv_std[c] + k * (mean[r * a + c] - anchor[c]);
+            w.d_mean[r * a + c] =
+                g_lp * z[c] * inv_std[c] * slope[c] + k * (mean[r * a + c] - anchor[c]);
             grads.log_std[c] += g_lp * (z[c] * z[c] - 1.0);
         }
     }
@@ -320,22 +333,26 @@ mod tests {
 
     /// The hand-written gradients equal candle's autograd of the same loss, tensor by tensor,
     /// for a rover (dense inputs), a drone (the sparse camera) and a critic that reads the
-    /// time, on a rollout's minibatch after some training has moved the ratios off 1 (so that
-    /// clipped samples occur).
+    /// time, with the noise before the squash and on the action, on a rollout's minibatch
+    /// after some training has moved the ratios off 1 (so that clipped samples occur).
     #[test]
     fn fused_gradients_equal_candles() {
         let scenario = Scenario::load("loose").unwrap();
-        for (species, critic_time) in [
-            (Species::Rover, false),
-            (Species::Drone, false),
-            (Species::Comms, true),
+        for (species, critic_time, noise) in [
+            (Species::Rover, false, NoiseSpace::PreSquash),
+            (Species::Drone, false, NoiseSpace::PreSquash),
+            (Species::Comms, true, NoiseSpace::PreSquash),
+            // The noise on the action: the centre tanh(m), its slope in the chain.
+            (Species::Rover, false, NoiseSpace::Action),
+            (Species::Comms, true, NoiseSpace::Action),
         ] {
             let cfg = PpoConfig {
                 envs: 1,
                 critic_time,
                 lr: 3e-3,
-                // The comms case also carries the mean penalty, anchored off 0, in both passes.
+                // The comms cases also carry the mean penalty, anchored off 0, in both passes.
                 mean_penalty: if critic_time { 0.5 } else { 0.0 },
+                noise,
                 ..PpoConfig::default()
             };
             let mut ppo = PpoTrainer::new(&scenario, species, cfg.clone(), 11).unwrap();

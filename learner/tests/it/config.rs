@@ -79,13 +79,12 @@ fn toml_round_trips_and_partial_files_keep_defaults() {
     assert_eq!(g.with_paper_options().islands.start, IslandStart::Fresh);
     let e = refused("[islands]\nstart = \"oracle\"\n");
     assert!(e.contains("islands.start") && e.contains("greedy"), "{e}");
-    // PPO's noise on the action is asked for; before the squash is the default and the
-    // paper's.
+    // PPO's noise on the action is the default; before the squash is the paper's.
     use policies::NoiseSpace;
-    assert_eq!(c.ppo.noise, NoiseSpace::PreSquash);
-    let n = TrainConfig::from_toml("[ppo]\nnoise = \"action\"\n", "n").unwrap();
-    assert_eq!(n.ppo.noise, NoiseSpace::Action);
-    assert_eq!(n.with_paper_options().ppo.noise, NoiseSpace::PreSquash);
+    assert_eq!(c.ppo.noise, NoiseSpace::Action);
+    assert_eq!(c.clone().with_paper_options().ppo.noise, NoiseSpace::PreSquash);
+    let n = TrainConfig::from_toml("[ppo]\nnoise = \"pre-squash\"\n", "n").unwrap();
+    assert_eq!(n.ppo.noise, NoiseSpace::PreSquash);
     let paper =
         TrainConfig::from_toml(include_str!("../../../configs/paper.toml"), "paper").unwrap();
     assert_eq!(paper.ppo.noise, NoiseSpace::PreSquash);

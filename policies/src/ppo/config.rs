@@ -84,8 +84,9 @@ pub struct PpoConfig {
     /// 0.1; 0 is no penalty. Not in the paper.
     pub mean_penalty: f32,
     /// Where PPO's exploration noise is added ([`NoiseSpace`]): before the squash (the
-    /// default) or after it, on the action itself. Teams play the squashed mean either way, so
-    /// bundles and the agent nodes are unchanged. Not in the paper.
+    /// paper's) or after it, on the action itself (the default, measured above the other on
+    /// `loose`: docs/RESULTS.md). Teams play the squashed mean either way, so bundles and the
+    /// agent nodes are unchanged. Not in the paper.
     pub noise: NoiseSpace,
 }
 
@@ -95,13 +96,13 @@ pub struct PpoConfig {
 pub enum NoiseSpace {
     /// u ~ N(m, s) on the network's output m, the action the squash of u: a mean deep in the
     /// squash's tails gives every sample the same action.
-    #[default]
     PreSquash,
     /// x ~ N(tanh(m), s) on the squashed mean, in the squash's units [-1, 1], the action x
     /// clamped into [-1, 1] and stretched onto the ranges: a mean at a bound still samples
     /// actions short of it half the time, so the advantages can tell a shorter step from the
     /// bound, and the gradient reaches m through tanh's slope. The log-probability is that of
     /// the unclamped x.
+    #[default]
     Action,
 }
 
@@ -164,7 +165,9 @@ impl Default for PpoConfig {
             hidden: crate::policy::DEFAULT_HIDDEN.to_vec(),
             max_log_std: None,
             mean_penalty: 0.1,
-            noise: NoiseSpace::PreSquash,
+            // PPO's noise on the action, so that a move at its bound still samples shorter
+            // ones (docs/RESULTS.md).
+            noise: NoiseSpace::Action,
         }
     }
 }

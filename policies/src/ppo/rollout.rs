@@ -329,13 +329,15 @@ mod tests {
 
     /// A remembering policy's rollout reads, on each state, the action it sampled on the one
     /// before (what the agent sent), not its mean: sample by sample, the last-action inputs
-    /// are the previous sample's squashed action on the input map.
+    /// are the previous sample's squashed action on the input map (the noise before the
+    /// squash; the test below has it on the action).
     #[test]
     fn a_rollout_remembers_the_sampled_action() {
         let scenario = Scenario::load("loose").unwrap();
         let cfg = PpoConfig {
             envs: 1,
             memory: vec![MemoryFeature::LastAction],
+            noise: NoiseSpace::PreSquash,
             ..PpoConfig::default()
         };
         let mut ppo = PpoTrainer::new(&scenario, Species::Rover, cfg, 3).unwrap();

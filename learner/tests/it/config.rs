@@ -82,7 +82,10 @@ fn toml_round_trips_and_partial_files_keep_defaults() {
     // PPO's noise on the action is the default; before the squash is the paper's.
     use policies::NoiseSpace;
     assert_eq!(c.ppo.noise, NoiseSpace::Action);
-    assert_eq!(c.clone().with_paper_options().ppo.noise, NoiseSpace::PreSquash);
+    assert_eq!(
+        c.clone().with_paper_options().ppo.noise,
+        NoiseSpace::PreSquash
+    );
     let n = TrainConfig::from_toml("[ppo]\nnoise = \"pre-squash\"\n", "n").unwrap();
     assert_eq!(n.ppo.noise, NoiseSpace::PreSquash);
     let paper =

@@ -198,6 +198,28 @@ pub struct MainlandConfig {
     /// composition changes. 0 is the paper's mainland, where a team keeps the composition it
     /// was drawn with and only mu moves compositions.
     pub species_move: f32,
+    /// How the run's few best teams, the candidates for export, are kept: `validation` (the
+    /// default) keeps the best few by the validation score alone and exports the best of them
+    /// on the export episodes; `pooled` ranks each on the mean over every held-out episode it
+    /// has played, validation and export together, and exports the first. Under `validation`,
+    /// hundreds of steps of teams compete on 16 episodes, so the few kept are the luckiest,
+    /// and a team that scored well on the export episodes is dropped as soon as luckier ones
+    /// come (the exported team's export score fell late in most runs); measured, `pooled`
+    /// keeps those teams and exports no better on unseen seeds (docs/RESULTS.md). Training is
+    /// the same under either. Not in the paper.
+    pub leaders: Leaders,
+}
+
+/// How the candidates for export are kept ([`MainlandConfig::leaders`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Leaders {
+    /// The best few by validation; the export the best of them on the export episodes.
+    #[default]
+    Validation,
+    /// The best few by the mean over validation and export episodes together, which the
+    /// export is too.
+    Pooled,
 }
 
 /// How refinement fills the islands' populations ([`MainlandConfig::refine_fill`]).
@@ -310,6 +332,7 @@ impl Default for MainlandConfig {
             ranking: Ranking::Mean,
             refine_fill: RefineFill::Crossover,
             species_move: 0.0,
+            leaders: Leaders::Validation,
         }
     }
 }

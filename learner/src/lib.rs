@@ -53,6 +53,7 @@ pub mod config;
 mod descriptor;
 mod error;
 mod island;
+mod leaders;
 mod mainland;
 mod mcaa;
 mod parallel;

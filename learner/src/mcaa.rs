@@ -2,8 +2,9 @@
 //! time, with metrics and atomic checkpoints.
 
 use crate::balance::TeamBalance;
-use crate::config::{BalanceRule, Composition, SpeciesFitness, TrainConfig};
+use crate::config::{BalanceRule, Composition, Leaders, SpeciesFitness, TrainConfig};
 use crate::island::{Island, QdReport};
+use crate::leaders;
 use crate::mainland::{KeptTeam, MainlandOutcome, TeamSnapshot, evolve_on};
 use crate::parallel::{available_threads, par_map};
 use crate::work::{Executor, WorkContext, WorkError, WorkItem, WorkResult};
@@ -101,7 +102,7 @@ pub type TrainError = crate::Error;
 pub const VALIDATION_SEED: u64 = 0xA11D_0000_0000_0000;
 /// Seeds of the export episodes, on which only the run's few best validated teams are scored.
 pub const EXPORT_SEED: u64 = 0xE8B0_0000_0000_0000;
-/// How many of the best validated teams compete for export.
+/// How many of the run's best teams compete for export (`mainland.leaders`).
 pub const LEADERS: usize = 4;
 
 /// The checkpoint format this build writes and reads. Version 2 added the options beyond the
@@ -174,6 +175,20 @@ pub struct BestTeam {
     pub export_visited: f64,
 }
 
+impl BestTeam {
+    /// What the leaders are ranked by: the validation score, or the mean over the `nv`
+    /// validation and `ne` export episodes together (`pooled`: episode-weighted, so 80
+    /// episodes' evidence rather than 16's).
+    pub fn rank(&self, leaders: Leaders, nv: usize, ne: usize) -> f64 {
+        match leaders {
+            Leaders::Validation => self.validation,
+            Leaders::Pooled => {
+                (self.validation * nv as f64 + self.export * ne as f64) / (nv + ne) as f64
+            }
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Mcaa {
     /// [`CHECKPOINT_VERSION`] when written; absent in the first version's checkpoints.
@@ -187,8 +202,8 @@ pub struct Mcaa {
     pub islands: Vec<Island>,
     pub noise: Noise,
     pub mainland_seed: u64,
-    /// The team to export: of the current stage's best few by validation (`leaders`), the best
-    /// on the export episodes.
+    /// The team to export, of the current stage's best few (`leaders`, kept as
+    /// `mainland.leaders` says).
     pub best: Option<BestTeam>,
     #[serde(default)]
     pub leaders: Vec<BestTeam>,
@@ -556,41 +571,26 @@ impl Mcaa {
         let best = validated[0].1;
         self.partners = Some(validated[0].0.clone());
         for (team, (v, _)) in validated {
-            let worst = self
-                .leaders
-                .iter()
-                .map(|l| l.validation)
-                .fold(f64::INFINITY, f64::min);
-            if self.leaders.len() == LEADERS && v <= worst {
+            if !leaders::wants(&self.leaders, v) {
                 continue;
             }
             let (export, export_visited) =
                 team.evaluate_on(scenario, cfg, m.export_episodes, EXPORT_SEED, exec)?;
-            self.leaders.push(BestTeam {
+            let team = BestTeam {
                 team,
                 validation: v,
                 export,
                 export_visited,
-            });
-            self.leaders
-                .sort_by(|a, b| b.validation.total_cmp(&a.validation));
-            self.leaders.truncate(LEADERS);
+            };
+            let (nv, ne) = (m.validation_episodes, m.export_episodes);
+            leaders::admit(&mut self.leaders, team, m.leaders, nv, ne);
         }
         Ok(best)
     }
 
-    /// The team to export: of the leaders, the best on the export episodes (on a tie, the
-    /// better validated).
+    /// The team to export (`leaders::export_of`).
     fn choose_export(&mut self) {
-        self.best = self
-            .leaders
-            .iter()
-            .max_by(|a, b| {
-                a.export
-                    .total_cmp(&b.export)
-                    .then(b.validation.total_cmp(&a.validation))
-            })
-            .cloned();
+        self.best = leaders::export_of(&self.leaders, self.cfg.mainland.leaders).cloned();
     }
 
     /// The step's row of metrics, after the step (iteration, elapsed time and mu updated).

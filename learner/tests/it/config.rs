@@ -93,6 +93,16 @@ fn toml_round_trips_and_partial_files_keep_defaults() {
     assert_eq!(paper.ppo.noise, NoiseSpace::PreSquash);
     let e = refused("[ppo]\nnoise = \"post-squash\"\n");
     assert!(e.contains("ppo.noise") && e.contains("action"), "{e}");
+    // The export's candidates are kept by validation by default; pooled is asked for.
+    use learner::config::Leaders;
+    assert_eq!(c.mainland.leaders, Leaders::Validation);
+    let v = TrainConfig::from_toml("[mainland]\nleaders = \"pooled\"\n", "v").unwrap();
+    assert_eq!(v.mainland.leaders, Leaders::Pooled);
+    let e = refused("[mainland]\nleaders = \"export\"\n");
+    assert!(
+        e.contains("mainland.leaders") && e.contains("pooled"),
+        "{e}"
+    );
 }
 
 fn refused(text: &str) -> String {

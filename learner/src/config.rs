@@ -35,6 +35,15 @@ pub struct IslandConfig {
     /// Gaussian mutation (ref: MERL).
     pub mutation_prob: f32,
     pub mutation_sigma: f32,
+    /// What a mutation perturbs (islands, mainland and refinement alike): `all`, every weight,
+    /// bias and log-std by sigma (MERL's operator, the default); `hidden`, the hidden layers
+    /// only, the action head and the log-std left to PPO; `relative`, every layer by sigma
+    /// times its weights' root mean square. Under `all` the noise adds up along a lineage
+    /// until every layer's weights have a root mean square near 0.4 (a new head's is 0.003,
+    /// PPO alone keeps it near 0.05), the pre-squash outputs reach several units and the moves
+    /// sit at the squash's bound. Not in the paper, whose mutation is unspecified.
+    #[serde(default)]
+    pub mutation_scope: policies::operators::MutationScope,
     /// Episodes R over which a policy's agent reward and trajectory are measured.
     pub eval_episodes: usize,
     /// The archive keeps at most this many policies (the lowest agent reward goes first).
@@ -297,6 +306,7 @@ impl Default for IslandConfig {
             pca_components: 4,
             mutation_prob: 0.1,
             mutation_sigma: 0.1,
+            mutation_scope: policies::operators::MutationScope::All,
             eval_episodes: 2,
             max_archive: 64,
             comms_qd: true,

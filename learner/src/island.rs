@@ -8,7 +8,7 @@ use crate::descriptor::island_rollout;
 use crate::parallel::par_map;
 use crate::pca::Pca;
 use env_sim::{ACTION_DIM, Scenario, Species};
-use policies::operators::mutate;
+use policies::operators::mutate_scoped;
 use policies::{Critic, Noise, Partners, Policy, PolicySpec, PpoTrainer};
 use serde::{Deserialize, Serialize};
 
@@ -34,10 +34,11 @@ impl Emitter<'_> {
     ) -> Candidate {
         let parent = &archive.entries[noise.below(archive.len())].policy;
         let mut child = parent.clone();
-        mutate(
+        mutate_scoped(
             &mut child,
             self.cfg.mutation_prob,
             self.cfg.mutation_sigma,
+            self.cfg.mutation_scope,
             noise,
         );
         Candidate {
@@ -232,10 +233,11 @@ impl Island {
                 let mut policies = vec![clone.clone()];
                 for _ in 1..n {
                     let mut p = clone.clone();
-                    mutate(
+                    mutate_scoped(
                         &mut p,
                         cfg.islands.mutation_prob,
                         cfg.islands.mutation_sigma,
+                        cfg.islands.mutation_scope,
                         &mut noise,
                     );
                     policies.push(p);

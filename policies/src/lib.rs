@@ -77,7 +77,7 @@ pub use noise::Noise;
 pub use policy::{Critic, DEFAULT_HIDDEN, Policy, PolicySpec, SlotIndex};
 #[cfg(feature = "train")]
 pub use ppo::{
-    Backend, NoiseSpace, Partners, PpoConfig, PpoError, PpoTrainer, SlotEncoding, UpdateStats,
-    evaluate_dense, evaluate_reward, island_batch, island_team, trained_row,
+    Backend, NoiseSpace, Partners, PpoConfig, PpoError, PpoTrainer, SlotEncoding, SquashGradient,
+    UpdateStats, evaluate_dense, evaluate_reward, island_batch, island_team, trained_row,
 };
 pub use team::TeamController;

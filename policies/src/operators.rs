@@ -2,13 +2,65 @@
 
 use crate::noise::Noise;
 use crate::policy::Policy;
+use serde::{Deserialize, Serialize};
 
 /// Gaussian mutation: each weight (and log-std) gets N(0, sigma^2) noise with probability `prob`
 /// (docs/LEARNER.md: sigma 0.1, probability 0.1, after MERL).
 pub fn mutate(policy: &mut Policy, prob: f32, sigma: f32, noise: &mut Noise) {
-    for w in policy.actor.params_mut().chain(policy.log_std.iter_mut()) {
-        if noise.uniform() < prob {
-            *w += sigma * noise.normal();
+    mutate_scoped(policy, prob, sigma, MutationScope::All, noise);
+}
+
+/// Which of a policy's parameters a mutation perturbs, and on what scale
+/// ([`mutate_scoped`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MutationScope {
+    /// Every weight, bias and log-std, sigma in absolute units (MERL's operator). Its noise
+    /// adds up along a lineage: a new network's action head starts near 0.003 (root mean
+    /// square) and sigma 0.1 on a tenth of the weights adds 0.03 at every mutation.
+    #[default]
+    All,
+    /// The hidden layers only: the action head and the log-std are left to PPO, so the
+    /// pre-squash outputs keep the scale the gradient gave them.
+    Hidden,
+    /// Every layer, each weight's and bias's noise sigma times the root mean square of its
+    /// layer's weights (the log-std's sigma itself): a perturbation of the same relative size
+    /// on a head of 0.003 as on a hidden layer of 0.1.
+    Relative,
+}
+
+/// Gaussian mutation over `scope`: each perturbed parameter gets N(0, s^2) noise with
+/// probability `prob`, s = `sigma` (or, under [`MutationScope::Relative`], `sigma` times its
+/// layer's weight scale). Parameters outside the scope draw nothing from `noise`.
+pub fn mutate_scoped(
+    policy: &mut Policy,
+    prob: f32,
+    sigma: f32,
+    scope: MutationScope,
+    noise: &mut Noise,
+) {
+    let layers = policy.actor.layers.len();
+    for (l, layer) in policy.actor.layers.iter_mut().enumerate() {
+        let s = match scope {
+            MutationScope::All => sigma,
+            MutationScope::Hidden if l + 1 == layers => continue,
+            MutationScope::Hidden => sigma,
+            MutationScope::Relative => {
+                let sq: f64 = layer.w.iter().map(|&w| (w as f64) * (w as f64)).sum();
+                sigma * (sq / layer.w.len().max(1) as f64).sqrt() as f32
+            }
+        };
+        for w in layer.w.iter_mut().chain(layer.b.iter_mut()) {
+            if noise.uniform() < prob {
+                *w += s * noise.normal();
+            }
+        }
+    }
+    if scope != MutationScope::Hidden {
+        for w in policy.log_std.iter_mut() {
+            if noise.uniform() < prob {
+                *w += sigma * noise.normal();
+            }
         }
     }
 }
@@ -74,6 +126,80 @@ mod tests {
         let mut same = p.clone();
         mutate(&mut same, 0.0, 0.1, &mut Noise::new(2));
         assert_eq!(same, p);
+    }
+
+    /// How many of `a`'s values `b` changed, and the root mean square of the changes.
+    fn changes(a: &[f32], b: &[f32]) -> (usize, f64) {
+        let d: Vec<f64> = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (*y as f64) - (*x as f64))
+            .collect();
+        let changed = d.iter().filter(|v| **v != 0.0).count();
+        let rms = (d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64).sqrt();
+        (changed, rms)
+    }
+
+    #[test]
+    fn mutation_all_is_the_merl_operator_over_every_parameter() {
+        // The scoped operator's `all` draws what `mutate` always drew, in the same order.
+        let p = policy(1);
+        let (mut a, mut b) = (p.clone(), p.clone());
+        mutate(&mut a, 0.1, 0.1, &mut Noise::new(7));
+        mutate_scoped(&mut b, 0.1, 0.1, MutationScope::All, &mut Noise::new(7));
+        assert_eq!(a, b);
+        // With probability 1 every parameter moves, each by sigma on average: the head's
+        // 192 weights (64 x 3) change by a root mean square near 0.1, log-stds too.
+        let mut m = p.clone();
+        mutate_scoped(&mut m, 1.0, 0.1, MutationScope::All, &mut Noise::new(3));
+        let head = p.actor.layers.len() - 1;
+        let (n, rms) = changes(&p.actor.layers[head].w, &m.actor.layers[head].w);
+        assert_eq!(n, p.actor.layers[head].w.len());
+        assert!((rms - 0.1).abs() < 0.015, "{rms}");
+        assert!(p.log_std.iter().zip(&m.log_std).all(|(x, y)| x != y));
+    }
+
+    #[test]
+    fn mutation_hidden_leaves_the_head_and_the_noise_to_ppo() {
+        let p = policy(1);
+        let mut m = p.clone();
+        mutate_scoped(&mut m, 1.0, 0.1, MutationScope::Hidden, &mut Noise::new(3));
+        let head = p.actor.layers.len() - 1;
+        assert_eq!(m.actor.layers[head], p.actor.layers[head]);
+        assert_eq!(m.log_std, p.log_std);
+        for l in 0..head {
+            let (n, rms) = changes(&p.actor.layers[l].w, &m.actor.layers[l].w);
+            assert_eq!(n, p.actor.layers[l].w.len(), "layer {l}");
+            assert!((rms - 0.1).abs() < 0.015, "layer {l}: {rms}");
+            let (nb, _) = changes(&p.actor.layers[l].b, &m.actor.layers[l].b);
+            assert_eq!(nb, p.actor.layers[l].b.len(), "layer {l}'s biases");
+        }
+    }
+
+    #[test]
+    fn mutation_relative_scales_with_each_layers_weights() {
+        // A head of weights all 0.02 and a first layer of all 0.5 (root mean squares 0.02 and
+        // 0.5): sigma 0.1 relative moves them by 0.002 and 0.05, the log-stds by 0.1.
+        let mut p = policy(1);
+        let head = p.actor.layers.len() - 1;
+        p.actor.layers[head].w.iter_mut().for_each(|w| *w = 0.02);
+        p.actor.layers[0].w.iter_mut().for_each(|w| *w = -0.5);
+        let mut m = p.clone();
+        mutate_scoped(
+            &mut m,
+            1.0,
+            0.1,
+            MutationScope::Relative,
+            &mut Noise::new(3),
+        );
+        let (_, rh) = changes(&p.actor.layers[head].w, &m.actor.layers[head].w);
+        assert!((rh - 0.002).abs() < 0.0003, "head: {rh}");
+        let (_, rb) = changes(&p.actor.layers[head].b, &m.actor.layers[head].b);
+        assert!(rb < 0.005, "head biases on the head's scale: {rb}");
+        let (_, r0) = changes(&p.actor.layers[0].w, &m.actor.layers[0].w);
+        assert!((r0 - 0.05).abs() < 0.005, "first layer: {r0}");
+        let (_, rs) = changes(&p.log_std, &m.log_std);
+        assert!(rs > 0.02 && rs < 0.3, "log-stds by sigma itself: {rs}");
     }
 
     #[test]

@@ -23,7 +23,7 @@ mod island;
 mod rollout;
 mod update;
 
-pub use config::{Backend, NoiseSpace, PpoConfig, SlotEncoding};
+pub use config::{Backend, NoiseSpace, PpoConfig, SlotEncoding, SquashGradient};
 pub use island::{
     Partners, evaluate_dense, evaluate_reward, island_batch, island_team, trained_row,
 };

@@ -6,7 +6,7 @@ use super::evaluate::rank;
 use super::{KeptTeam, Score, Team};
 use crate::config::{Composition, Crossover, RefineFill, TrainConfig};
 use env_sim::{PerSpecies, Species};
-use policies::operators::{crossover, mutate};
+use policies::operators::{crossover, mutate_scoped};
 use policies::{Noise, Policy};
 
 /// Each species' count in a team of `n` with shares `mu`: the floors of mu n, then one more
@@ -119,10 +119,11 @@ pub(super) fn offspring(
         islands[ms][noise.below(islands[ms].len())].clone()
     } else {
         let mut m = pool[mp].clone();
-        mutate(
+        mutate_scoped(
             &mut m,
             cfg.islands.mutation_prob,
             cfg.islands.mutation_sigma,
+            cfg.islands.mutation_scope,
             noise,
         );
         m
@@ -307,10 +308,11 @@ pub(super) fn refine(
                     break;
                 }
                 let mut m = pool[chosen[k % chosen.len()]].clone();
-                mutate(
+                mutate_scoped(
                     &mut m,
                     cfg.islands.mutation_prob,
                     cfg.islands.mutation_sigma,
+                    cfg.islands.mutation_scope,
                     noise,
                 );
                 out.push(m);

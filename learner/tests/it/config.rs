@@ -103,6 +103,16 @@ fn toml_round_trips_and_partial_files_keep_defaults() {
         e.contains("mainland.leaders") && e.contains("pooled"),
         "{e}"
     );
+    // Mutation perturbs every parameter by default; the scope is asked for by name.
+    use policies::operators::MutationScope;
+    assert_eq!(c.islands.mutation_scope, MutationScope::All);
+    let m = TrainConfig::from_toml("[islands]\nmutation_scope = \"hidden\"\n", "m").unwrap();
+    assert_eq!(m.islands.mutation_scope, MutationScope::Hidden);
+    let e = refused("[islands]\nmutation_scope = \"head\"\n");
+    assert!(
+        e.contains("islands.mutation_scope") && e.contains("relative"),
+        "{e}"
+    );
 }
 
 fn refused(text: &str) -> String {

@@ -5,7 +5,7 @@
 
 use super::rollout::Rollout;
 use super::update::Gradients;
-use super::{NoiseSpace, PpoConfig};
+use super::{NoiseSpace, PpoConfig, SquashGradient};
 use crate::Error;
 use crate::candle_net::TrainableMlp;
 use crate::policy::{Critic, Policy};
@@ -68,7 +68,12 @@ impl CandleLoss {
         let log_std = log_std_var.as_tensor().unsqueeze(0)?;
         let centre = match cfg.noise {
             NoiseSpace::PreSquash => mean.clone(),
-            NoiseSpace::Action => mean.tanh()?,
+            NoiseSpace::Action => match cfg.squash_gradient {
+                SquashGradient::Tanh => mean.tanh()?,
+                // tanh(m) forward, m's gradient backward: m + (tanh(m) - m), the bracket
+                // detached from the graph.
+                SquashGradient::Straight => (&mean + (mean.tanh()? - &mean)?.detach())?,
+            },
         };
         let z = uu.sub(&centre)?.broadcast_mul(&log_std.neg()?.exp()?)?;
         let lp = (z.sqr()? * -0.5)?

@@ -88,6 +88,28 @@ pub struct PpoConfig {
     /// `loose`: docs/RESULTS.md). Teams play the squashed mean either way, so bundles and the
     /// agent nodes are unchanged. Not in the paper.
     pub noise: NoiseSpace,
+    /// Under `noise = "action"`, how the policy gradient reaches the network's output m
+    /// through the squash tanh(m), the Gaussian's centre ([`SquashGradient`]): times tanh's
+    /// slope (`tanh`, the exact gradient, the default) or as if the slope were 1
+    /// (`straight`). No effect under `"pre-squash"`. Not in the paper.
+    #[serde(default)]
+    pub squash_gradient: SquashGradient,
+}
+
+/// How PPO's gradient passes the squash of the action's centre ([`PpoConfig::squash_gradient`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SquashGradient {
+    /// The exact gradient, times tanh's slope 1 - tanh(m)^2: a mean deep in a tail (|m| of 3
+    /// gives a slope of 0.01) is all but out of the gradient's reach, however strongly the
+    /// advantages ask for a shorter step.
+    #[default]
+    Tanh,
+    /// The straight-through estimator: the gradient in the centre's units passed to m
+    /// unchanged (the slope taken as 1), so a saturated move is pulled back at the rate an
+    /// unsaturated one is. The sign of each component's gradient is the exact one's (tanh
+    /// rises everywhere); the forward pass, the ratio and the clip are unchanged.
+    Straight,
 }
 
 /// Where PPO's Gaussian noise lies ([`PpoConfig::noise`]).
@@ -168,6 +190,7 @@ impl Default for PpoConfig {
             // PPO's noise on the action, so that a move at its bound still samples shorter
             // ones (docs/RESULTS.md).
             noise: NoiseSpace::Action,
+            squash_gradient: SquashGradient::Tanh,
         }
     }
 }

@@ -5,7 +5,7 @@
 
 use super::candle::CandleLoss;
 use super::rollout::Rollout;
-use super::{Backend, NoiseSpace, PpoConfig, PpoTrainer};
+use super::{Backend, NoiseSpace, PpoConfig, PpoTrainer, SquashGradient};
 use crate::Error;
 use crate::backprop::{self, MlpGrad, Tape};
 use crate::mlp::Mlp;
@@ -216,17 +216,19 @@ fn fused_gradients(
     let mut pl = 0.0f64;
     let mean = w.actor_tape.output();
     let on_action = cfg.noise == NoiseSpace::Action;
+    let straight = cfg.squash_gradient == SquashGradient::Straight;
     for r in 0..rows {
         let mut lp = 0.0f32;
         let mut z = [0.0f32; ACTION_DIM];
         // The Gaussian's centre, and its slope in the network's output m: m itself, or under
-        // `noise = "action"` tanh(m), whose slope 1 - tanh(m)^2 the gradient passes through.
+        // `noise = "action"` tanh(m), whose slope 1 - tanh(m)^2 the gradient passes through
+        // (taken as 1 under `squash_gradient = "straight"`).
         let mut slope = [1.0f32; ACTION_DIM];
         for c in 0..a {
             let m = mean[r * a + c];
             let centre = if on_action {
                 let t = crate::mlp::tanh(m);
-                slope[c] = 1.0 - t * t;
+                slope[c] = if straight { 1.0 } else { 1.0 - t * t };
                 t
             } else {
                 m
@@ -338,13 +340,17 @@ mod tests {
     #[test]
     fn fused_gradients_equal_candles() {
         let scenario = Scenario::load("loose").unwrap();
-        for (species, critic_time, noise) in [
-            (Species::Rover, false, NoiseSpace::PreSquash),
-            (Species::Drone, false, NoiseSpace::PreSquash),
-            (Species::Comms, true, NoiseSpace::PreSquash),
+        let (tanh, straight) = (SquashGradient::Tanh, SquashGradient::Straight);
+        for (species, critic_time, noise, squash_gradient) in [
+            (Species::Rover, false, NoiseSpace::PreSquash, tanh),
+            (Species::Drone, false, NoiseSpace::PreSquash, tanh),
+            (Species::Comms, true, NoiseSpace::PreSquash, tanh),
             // The noise on the action: the centre tanh(m), its slope in the chain.
-            (Species::Rover, false, NoiseSpace::Action),
-            (Species::Comms, true, NoiseSpace::Action),
+            (Species::Rover, false, NoiseSpace::Action, tanh),
+            (Species::Comms, true, NoiseSpace::Action, tanh),
+            // The slope taken as 1 (candle: m + (tanh(m) - m) detached).
+            (Species::Rover, false, NoiseSpace::Action, straight),
+            (Species::Comms, true, NoiseSpace::Action, straight),
         ] {
             let cfg = PpoConfig {
                 envs: 1,
@@ -353,6 +359,7 @@ mod tests {
                 // The comms cases also carry the mean penalty, anchored off 0, in both passes.
                 mean_penalty: if critic_time { 0.5 } else { 0.0 },
                 noise,
+                squash_gradient,
                 ..PpoConfig::default()
             };
             let mut ppo = PpoTrainer::new(&scenario, species, cfg.clone(), 11).unwrap();
@@ -405,6 +412,69 @@ mod tests {
             assert_eq!(tensors, 2 * 3 + 1 + 2 * 3, "{species:?}");
             assert!(fused.square_norm() > 0.0);
         }
+    }
+
+    /// A rover whose move outputs sit deep in the squash's tail (head biases 6, the move
+    /// columns' weights 0: m = 6 on every row): the exact gradient reaches each move's bias
+    /// scaled by tanh's slope there, 1 - tanh(6)^2 = 2.46e-5; the straight-through one
+    /// unscaled. The radius output is the same under both.
+    #[test]
+    fn straight_through_gradient_reaches_a_saturated_move() {
+        let scenario = Scenario::load("loose").unwrap();
+        let cfg = PpoConfig {
+            envs: 1,
+            mean_penalty: 0.0,
+            ..PpoConfig::default()
+        };
+        let mut ppo = PpoTrainer::new(&scenario, Species::Rover, cfg.clone(), 5).unwrap();
+        let head = ppo.policy.actor.layers.len() - 1;
+        let layer = &mut ppo.policy.actor.layers[head];
+        for o in 0..2 {
+            layer.b[o] = 6.0;
+            for i in 0..layer.inputs {
+                layer.w[i * layer.outputs + o] = 0.0;
+            }
+        }
+        let roll = ppo.rollout().unwrap();
+        let mb: Vec<u32> = (0..roll.returns.len() as u32).collect();
+        let mut minibatch = Minibatch::default();
+        minibatch.gather(&roll, &mb);
+        let grads = |squash_gradient| {
+            let cfg = PpoConfig {
+                squash_gradient,
+                ..cfg.clone()
+            };
+            let mut g = Gradients::zeros(&ppo.policy, &ppo.critic);
+            let anchor = [0.0; ACTION_DIM];
+            fused_gradients(
+                &ppo.policy,
+                &ppo.critic,
+                &minibatch,
+                &cfg,
+                anchor,
+                &mut Passes::default(),
+                &mut g,
+            );
+            g.actor.b[head].clone()
+        };
+        let (exact, st) = (grads(SquashGradient::Tanh), grads(SquashGradient::Straight));
+        let t = 6.0f32.tanh();
+        let slope = 1.0 - t * t;
+        for c in 0..2 {
+            assert!(st[c].abs() > 1e-3, "move {c}: {}", st[c]);
+            let ratio = exact[c] / st[c];
+            assert!(
+                (ratio / slope - 1.0).abs() < 1e-3,
+                "move {c}: exact / straight {ratio}, slope {slope}"
+            );
+        }
+        let r = (exact[2] - st[2]).abs();
+        assert!(
+            r <= 1e-6 * exact[2].abs().max(1e-6),
+            "radius: {} {}",
+            exact[2],
+            st[2]
+        );
     }
 
     /// By hand, gamma 0.9, lambda 0.5. Row 0 plays three steps: deltas 1.7 (last, no

@@ -44,6 +44,12 @@ pub struct IslandConfig {
     /// sit at the squash's bound. Not in the paper, whose mutation is unspecified.
     #[serde(default)]
     pub mutation_scope: policies::operators::MutationScope,
+    /// Each mutation first shrinks every weight and bias in its scope by 1 - decay (0, the
+    /// default, never): the noise then no longer adds up without bound, a weight's mean
+    /// square settling at prob sigma^2 / (2 decay) (0.0125: a root mean square of 0.2).
+    /// Not in the paper.
+    #[serde(default)]
+    pub mutation_decay: f32,
     /// Episodes R over which a policy's agent reward and trajectory are measured.
     pub eval_episodes: usize,
     /// The archive keeps at most this many policies (the lowest agent reward goes first).
@@ -307,6 +313,7 @@ impl Default for IslandConfig {
             mutation_prob: 0.1,
             mutation_sigma: 0.1,
             mutation_scope: policies::operators::MutationScope::All,
+            mutation_decay: 0.0,
             eval_episodes: 2,
             max_archive: 64,
             comms_qd: true,
@@ -319,6 +326,18 @@ impl Default for IslandConfig {
             search: Search::Qd,
             respond: Vec::new(),
             start: IslandStart::Fresh,
+        }
+    }
+}
+
+impl IslandConfig {
+    /// The mutation the islands, the mainland's children and refinement all apply.
+    pub fn mutation(&self) -> policies::operators::Mutation {
+        policies::operators::Mutation {
+            prob: self.mutation_prob,
+            sigma: self.mutation_sigma,
+            scope: self.mutation_scope,
+            decay: self.mutation_decay,
         }
     }
 }
@@ -525,6 +544,12 @@ impl TrainConfig {
             return Err((
                 "islands.mutation_prob".into(),
                 format!("{} is not in [0, 1]", i.mutation_prob),
+            ));
+        }
+        if !(0.0..1.0).contains(&i.mutation_decay) {
+            return Err((
+                "islands.mutation_decay".into(),
+                format!("{} is not in [0, 1)", i.mutation_decay),
             ));
         }
         if !(i.mutation_sigma.is_finite() && i.mutation_sigma >= 0.0) {

@@ -8,7 +8,6 @@ use crate::descriptor::island_rollout;
 use crate::parallel::par_map;
 use crate::pca::Pca;
 use env_sim::{ACTION_DIM, Scenario, Species};
-use policies::operators::mutate_scoped;
 use policies::{Critic, Noise, Partners, Policy, PolicySpec, PpoTrainer};
 use serde::{Deserialize, Serialize};
 
@@ -34,13 +33,7 @@ impl Emitter<'_> {
     ) -> Candidate {
         let parent = &archive.entries[noise.below(archive.len())].policy;
         let mut child = parent.clone();
-        mutate_scoped(
-            &mut child,
-            self.cfg.mutation_prob,
-            self.cfg.mutation_sigma,
-            self.cfg.mutation_scope,
-            noise,
-        );
+        self.cfg.mutation().apply(&mut child, noise);
         Candidate {
             policy: child,
             critic: critic.clone(),
@@ -233,13 +226,7 @@ impl Island {
                 let mut policies = vec![clone.clone()];
                 for _ in 1..n {
                     let mut p = clone.clone();
-                    mutate_scoped(
-                        &mut p,
-                        cfg.islands.mutation_prob,
-                        cfg.islands.mutation_sigma,
-                        cfg.islands.mutation_scope,
-                        &mut noise,
-                    );
+                    cfg.islands.mutation().apply(&mut p, &mut noise);
                     policies.push(p);
                 }
                 policies

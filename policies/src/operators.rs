@@ -7,11 +7,15 @@ use serde::{Deserialize, Serialize};
 /// Gaussian mutation: each weight (and log-std) gets N(0, sigma^2) noise with probability `prob`
 /// (docs/LEARNER.md: sigma 0.1, probability 0.1, after MERL).
 pub fn mutate(policy: &mut Policy, prob: f32, sigma: f32, noise: &mut Noise) {
-    mutate_scoped(policy, prob, sigma, MutationScope::All, noise);
+    Mutation {
+        prob,
+        sigma,
+        ..Mutation::default()
+    }
+    .apply(policy, noise);
 }
 
-/// Which of a policy's parameters a mutation perturbs, and on what scale
-/// ([`mutate_scoped`]).
+/// Which of a policy's parameters a mutation perturbs, and on what scale ([`Mutation`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum MutationScope {
@@ -29,37 +33,62 @@ pub enum MutationScope {
     Relative,
 }
 
-/// Gaussian mutation over `scope`: each perturbed parameter gets N(0, s^2) noise with
-/// probability `prob`, s = `sigma` (or, under [`MutationScope::Relative`], `sigma` times its
-/// layer's weight scale). Parameters outside the scope draw nothing from `noise`.
-pub fn mutate_scoped(
-    policy: &mut Policy,
-    prob: f32,
-    sigma: f32,
-    scope: MutationScope,
-    noise: &mut Noise,
-) {
-    let layers = policy.actor.layers.len();
-    for (l, layer) in policy.actor.layers.iter_mut().enumerate() {
-        let s = match scope {
-            MutationScope::All => sigma,
-            MutationScope::Hidden if l + 1 == layers => continue,
-            MutationScope::Hidden => sigma,
-            MutationScope::Relative => {
-                let sq: f64 = layer.w.iter().map(|&w| (w as f64) * (w as f64)).sum();
-                sigma * (sq / layer.w.len().max(1) as f64).sqrt() as f32
-            }
-        };
-        for w in layer.w.iter_mut().chain(layer.b.iter_mut()) {
-            if noise.uniform() < prob {
-                *w += s * noise.normal();
-            }
+/// A Gaussian mutation: each parameter in `scope` gets N(0, s^2) noise with probability
+/// `prob`, s = `sigma` (under [`MutationScope::Relative`], `sigma` times its layer's weight
+/// scale), after every weight and bias in scope is shrunk by the factor 1 - `decay` (the
+/// log-stds never are). With a decay the noise no longer adds up without bound: a weight's
+/// mean square settles where the shrink takes off what the noise adds, prob sigma^2 / (2
+/// decay) (an Ornstein-Uhlenbeck walk), at a root mean square of 0.2 for prob and sigma 0.1
+/// and decay 0.0125. Parameters outside the scope draw nothing from the noise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mutation {
+    pub prob: f32,
+    pub sigma: f32,
+    pub scope: MutationScope,
+    pub decay: f32,
+}
+
+impl Default for Mutation {
+    /// docs/LEARNER.md's: sigma 0.1 on a tenth of every parameter, no decay.
+    fn default() -> Self {
+        Mutation {
+            prob: 0.1,
+            sigma: 0.1,
+            scope: MutationScope::All,
+            decay: 0.0,
         }
     }
-    if scope != MutationScope::Hidden {
-        for w in policy.log_std.iter_mut() {
-            if noise.uniform() < prob {
-                *w += sigma * noise.normal();
+}
+
+impl Mutation {
+    pub fn apply(&self, policy: &mut Policy, noise: &mut Noise) {
+        let (prob, sigma) = (self.prob, self.sigma);
+        let keep = 1.0 - self.decay;
+        let layers = policy.actor.layers.len();
+        for (l, layer) in policy.actor.layers.iter_mut().enumerate() {
+            let s = match self.scope {
+                MutationScope::All => sigma,
+                MutationScope::Hidden if l + 1 == layers => continue,
+                MutationScope::Hidden => sigma,
+                MutationScope::Relative => {
+                    let sq: f64 = layer.w.iter().map(|&w| (w as f64) * (w as f64)).sum();
+                    sigma * (sq / layer.w.len().max(1) as f64).sqrt() as f32
+                }
+            };
+            for w in layer.w.iter_mut().chain(layer.b.iter_mut()) {
+                if self.decay != 0.0 {
+                    *w *= keep;
+                }
+                if noise.uniform() < prob {
+                    *w += s * noise.normal();
+                }
+            }
+        }
+        if self.scope != MutationScope::Hidden {
+            for w in policy.log_std.iter_mut() {
+                if noise.uniform() < prob {
+                    *w += sigma * noise.normal();
+                }
             }
         }
     }
@@ -128,6 +157,15 @@ mod tests {
         assert_eq!(same, p);
     }
 
+    fn scoped(prob: f32, sigma: f32, scope: MutationScope) -> Mutation {
+        Mutation {
+            prob,
+            sigma,
+            scope,
+            decay: 0.0,
+        }
+    }
+
     /// How many of `a`'s values `b` changed, and the root mean square of the changes.
     fn changes(a: &[f32], b: &[f32]) -> (usize, f64) {
         let d: Vec<f64> = a
@@ -146,12 +184,12 @@ mod tests {
         let p = policy(1);
         let (mut a, mut b) = (p.clone(), p.clone());
         mutate(&mut a, 0.1, 0.1, &mut Noise::new(7));
-        mutate_scoped(&mut b, 0.1, 0.1, MutationScope::All, &mut Noise::new(7));
+        scoped(0.1, 0.1, MutationScope::All).apply(&mut b, &mut Noise::new(7));
         assert_eq!(a, b);
         // With probability 1 every parameter moves, each by sigma on average: the head's
         // 192 weights (64 x 3) change by a root mean square near 0.1, log-stds too.
         let mut m = p.clone();
-        mutate_scoped(&mut m, 1.0, 0.1, MutationScope::All, &mut Noise::new(3));
+        scoped(1.0, 0.1, MutationScope::All).apply(&mut m, &mut Noise::new(3));
         let head = p.actor.layers.len() - 1;
         let (n, rms) = changes(&p.actor.layers[head].w, &m.actor.layers[head].w);
         assert_eq!(n, p.actor.layers[head].w.len());
@@ -163,7 +201,7 @@ mod tests {
     fn mutation_hidden_leaves_the_head_and_the_noise_to_ppo() {
         let p = policy(1);
         let mut m = p.clone();
-        mutate_scoped(&mut m, 1.0, 0.1, MutationScope::Hidden, &mut Noise::new(3));
+        scoped(1.0, 0.1, MutationScope::Hidden).apply(&mut m, &mut Noise::new(3));
         let head = p.actor.layers.len() - 1;
         assert_eq!(m.actor.layers[head], p.actor.layers[head]);
         assert_eq!(m.log_std, p.log_std);
@@ -185,13 +223,7 @@ mod tests {
         p.actor.layers[head].w.iter_mut().for_each(|w| *w = 0.02);
         p.actor.layers[0].w.iter_mut().for_each(|w| *w = -0.5);
         let mut m = p.clone();
-        mutate_scoped(
-            &mut m,
-            1.0,
-            0.1,
-            MutationScope::Relative,
-            &mut Noise::new(3),
-        );
+        scoped(1.0, 0.1, MutationScope::Relative).apply(&mut m, &mut Noise::new(3));
         let (_, rh) = changes(&p.actor.layers[head].w, &m.actor.layers[head].w);
         assert!((rh - 0.002).abs() < 0.0003, "head: {rh}");
         let (_, rb) = changes(&p.actor.layers[head].b, &m.actor.layers[head].b);
@@ -200,6 +232,44 @@ mod tests {
         assert!((r0 - 0.05).abs() < 0.005, "first layer: {r0}");
         let (_, rs) = changes(&p.log_std, &m.log_std);
         assert!(rs > 0.02 && rs < 0.3, "log-stds by sigma itself: {rs}");
+    }
+
+    #[test]
+    fn mutation_decay_bounds_the_walk_where_the_noise_meets_the_shrink() {
+        // Without noise a decay of 0.25 takes a quarter off every weight and bias, never the
+        // log-stds.
+        let p = policy(1);
+        let mut m = p.clone();
+        let shrink = Mutation {
+            prob: 0.0,
+            decay: 0.25,
+            ..Mutation::default()
+        };
+        shrink.apply(&mut m, &mut Noise::new(4));
+        for (a, b) in p.actor.params().zip(m.actor.params()) {
+            assert_eq!(*b, *a * 0.75);
+        }
+        assert_eq!(m.log_std, p.log_std);
+        // prob 1, sigma 0.1, decay 0.02: the stationary mean square 0.01 / (2 x 0.02 - 0.02^2)
+        // = 0.2525, a root mean square of 0.5025; without the decay 400 mutations walk to
+        // sqrt(400 x 0.01) = 2.
+        let rms = |p: &Policy| {
+            let v: Vec<f64> = p.actor.params().map(|&x| x as f64).collect();
+            (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+        };
+        let (mut walk, mut ou) = (p.clone(), p.clone());
+        let free = scoped(1.0, 0.1, MutationScope::All);
+        let bounded = Mutation {
+            decay: 0.02,
+            ..free
+        };
+        let mut noise = Noise::new(5);
+        for _ in 0..400 {
+            free.apply(&mut walk, &mut noise);
+            bounded.apply(&mut ou, &mut noise);
+        }
+        assert!((rms(&walk) - 2.0).abs() < 0.1, "{}", rms(&walk));
+        assert!((rms(&ou) - 0.5025).abs() < 0.03, "{}", rms(&ou));
     }
 
     #[test]

@@ -6,7 +6,7 @@ use super::evaluate::rank;
 use super::{KeptTeam, Score, Team};
 use crate::config::{Composition, Crossover, RefineFill, TrainConfig};
 use env_sim::{PerSpecies, Species};
-use policies::operators::{crossover, mutate_scoped};
+use policies::operators::crossover;
 use policies::{Noise, Policy};
 
 /// Each species' count in a team of `n` with shares `mu`: the floors of mu n, then one more
@@ -119,13 +119,7 @@ pub(super) fn offspring(
         islands[ms][noise.below(islands[ms].len())].clone()
     } else {
         let mut m = pool[mp].clone();
-        mutate_scoped(
-            &mut m,
-            cfg.islands.mutation_prob,
-            cfg.islands.mutation_sigma,
-            cfg.islands.mutation_scope,
-            noise,
-        );
+        cfg.islands.mutation().apply(&mut m, noise);
         m
     };
     pool.push(m);
@@ -308,13 +302,7 @@ pub(super) fn refine(
                     break;
                 }
                 let mut m = pool[chosen[k % chosen.len()]].clone();
-                mutate_scoped(
-                    &mut m,
-                    cfg.islands.mutation_prob,
-                    cfg.islands.mutation_sigma,
-                    cfg.islands.mutation_scope,
-                    noise,
-                );
+                cfg.islands.mutation().apply(&mut m, noise);
                 out.push(m);
             }
         }

@@ -113,6 +113,13 @@ fn toml_round_trips_and_partial_files_keep_defaults() {
         e.contains("islands.mutation_scope") && e.contains("relative"),
         "{e}"
     );
+    // No decay by default; a decay of 1 (every weight zeroed) is refused with its field.
+    assert_eq!(c.islands.mutation_decay, 0.0);
+    assert_eq!(c.islands.mutation().decay, 0.0);
+    let d = TrainConfig::from_toml("[islands]\nmutation_decay = 0.0125\n", "d").unwrap();
+    assert_eq!(d.islands.mutation().decay, 0.0125);
+    let e = refused("[islands]\nmutation_decay = 1.0\n");
+    assert!(e.contains("islands.mutation_decay"), "{e}");
 }
 
 fn refused(text: &str) -> String {

@@ -418,6 +418,8 @@ impl TrainConfig {
         cfg.islands.sustainable_start = false;
         cfg.islands.anchor_means = false;
         cfg.islands.start = IslandStart::Fresh;
+        cfg.islands.mutation_scope = policies::operators::MutationScope::All;
+        cfg.islands.mutation_decay = 0.0;
         cfg.mainland.keep_elites = false;
         cfg.mainland.ranking = Ranking::Mean;
         cfg.mainland.island_migration = 0.0;
@@ -434,6 +436,7 @@ impl TrainConfig {
         cfg.ppo.max_log_std = None;
         cfg.ppo.mean_penalty = 0.0;
         cfg.ppo.noise = policies::NoiseSpace::PreSquash;
+        cfg.ppo.squash_gradient = policies::SquashGradient::Tanh;
         cfg
     }
 

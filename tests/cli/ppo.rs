@@ -109,7 +109,44 @@ fn ppo_writes_curve_plot_and_a_bundle_that_simulate_runs() {
     );
     // Seeds it never saw give other figures.
     assert_ne!(r["team_fitness"], run(&["--seed", "1000"])["team_fitness"]);
+    weights_script_reads_what_the_bundle_holds(&bundle);
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `scripts/weights.py` (its own safetensors reader) prints each species' layer sizes as the
+/// crate's loader reads them: the trained drone's one policy, layer by layer, to the printed
+/// three decimals, and its mean log std.
+fn weights_script_reads_what_the_bundle_holds(bundle: &std::path::Path) {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/weights.py");
+    let o = std::process::Command::new("python3")
+        .arg(script)
+        .arg(bundle)
+        .output()
+        .expect("python3 runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let b = policies::TeamBundle::load(bundle).unwrap();
+    let drone = b
+        .policies
+        .iter()
+        .find(|p| p.spec.species == Species::Drone)
+        .unwrap();
+    let rms =
+        |w: &[f32]| (w.iter().map(|&x| x as f64 * x as f64).sum::<f64>() / w.len() as f64).sqrt();
+    let layers: Vec<String> = drone
+        .actor
+        .layers
+        .iter()
+        .map(|l| format!("{:.3}", rms(&l.w)))
+        .collect();
+    let log_std = drone.log_std.iter().map(|&x| x as f64).sum::<f64>() / 3.0;
+    let want = format!(
+        "  drone   1 distinct: layer rms {}, mean log std {:.2}",
+        layers.join(" "),
+        log_std
+    );
+    assert!(text.lines().any(|l| l == want), "want {want:?} in\n{text}");
+    assert!(text.lines().any(|l| l.starts_with("  rover ")), "{text}");
 }
 
 #[test]

@@ -414,19 +414,47 @@ mod tests {
         }
     }
 
+    /// A rover's trainer on `loose` (seed 5, one environment copy) under the mean penalty
+    /// `mean_penalty`, and its config.
+    fn rover_trainer(mean_penalty: f32) -> (PpoConfig, PpoTrainer) {
+        let scenario = Scenario::load("loose").unwrap();
+        let cfg = PpoConfig {
+            envs: 1,
+            mean_penalty,
+            ..PpoConfig::default()
+        };
+        let ppo = PpoTrainer::new(&scenario, Species::Rover, cfg.clone(), 5).unwrap();
+        (cfg, ppo)
+    }
+
+    /// The fused passes' gradient of the loss on `minibatch` with respect to the action head's
+    /// biases, one per action component.
+    fn head_bias_gradient(
+        ppo: &PpoTrainer,
+        minibatch: &Minibatch,
+        cfg: &PpoConfig,
+        anchor: [f32; ACTION_DIM],
+    ) -> Vec<f32> {
+        let mut grads = Gradients::zeros(&ppo.policy, &ppo.critic);
+        fused_gradients(
+            &ppo.policy,
+            &ppo.critic,
+            minibatch,
+            cfg,
+            anchor,
+            &mut Passes::default(),
+            &mut grads,
+        );
+        grads.actor.b.last().unwrap().clone()
+    }
+
     /// A rover whose move outputs sit deep in the squash's tail (head biases 6, the move
     /// columns' weights 0: m = 6 on every row): the exact gradient reaches each move's bias
     /// scaled by tanh's slope there, 1 - tanh(6)^2 = 2.46e-5; the straight-through one
     /// unscaled. The radius output is the same under both.
     #[test]
     fn straight_through_gradient_reaches_a_saturated_move() {
-        let scenario = Scenario::load("loose").unwrap();
-        let cfg = PpoConfig {
-            envs: 1,
-            mean_penalty: 0.0,
-            ..PpoConfig::default()
-        };
-        let mut ppo = PpoTrainer::new(&scenario, Species::Rover, cfg.clone(), 5).unwrap();
+        let (cfg, mut ppo) = rover_trainer(0.0);
         let head = ppo.policy.actor.layers.len() - 1;
         let layer = &mut ppo.policy.actor.layers[head];
         for o in 0..2 {
@@ -444,18 +472,7 @@ mod tests {
                 squash_gradient,
                 ..cfg.clone()
             };
-            let mut g = Gradients::zeros(&ppo.policy, &ppo.critic);
-            let anchor = [0.0; ACTION_DIM];
-            fused_gradients(
-                &ppo.policy,
-                &ppo.critic,
-                &minibatch,
-                &cfg,
-                anchor,
-                &mut Passes::default(),
-                &mut g,
-            );
-            g.actor.b[head].clone()
+            head_bias_gradient(&ppo, &minibatch, &cfg, [0.0; ACTION_DIM])
         };
         let (exact, st) = (grads(SquashGradient::Tanh), grads(SquashGradient::Straight));
         let t = 6.0f32.tanh();
@@ -505,19 +522,12 @@ mod tests {
     /// by hand from the forward pass's means. It vanishes with the anchor at the rows' mean.
     #[test]
     fn the_mean_penalty_pulls_to_its_anchor() {
-        let scenario = Scenario::load("loose").unwrap();
-        let cfg = PpoConfig {
-            envs: 1,
-            mean_penalty: 0.5,
-            ..PpoConfig::default()
-        };
-        let mut ppo = PpoTrainer::new(&scenario, Species::Rover, cfg.clone(), 5).unwrap();
+        let (cfg, mut ppo) = rover_trainer(0.5);
         let roll = ppo.rollout().unwrap();
         let mb: Vec<u32> = (0..64).collect();
         let mut minibatch = Minibatch::default();
         minibatch.gather(&roll, &mb);
         minibatch.adv.fill(0.0);
-        let mut passes = Passes::default();
         let mut means = [0.0f32; ACTION_DIM];
         {
             let mut tape = Tape::default();
@@ -529,17 +539,7 @@ mod tests {
             }
         }
         for anchor in [[0.0; ACTION_DIM], [1.0, -0.5, -1.55], means] {
-            let mut grads = Gradients::zeros(&ppo.policy, &ppo.critic);
-            fused_gradients(
-                &ppo.policy,
-                &ppo.critic,
-                &minibatch,
-                &cfg,
-                anchor,
-                &mut passes,
-                &mut grads,
-            );
-            let bias = grads.actor.b.last().unwrap();
+            let bias = head_bias_gradient(&ppo, &minibatch, &cfg, anchor);
             for c in 0..ACTION_DIM {
                 let want = 2.0 * 0.5 * (means[c] - anchor[c]);
                 assert!((bias[c] - want).abs() < 1e-5, "{c}: {} {want}", bias[c]);

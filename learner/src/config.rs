@@ -223,6 +223,15 @@ pub struct MainlandConfig {
     /// keeps those teams and exports no better on unseen seeds (docs/RESULTS.md). Training is
     /// the same under either. Not in the paper.
     pub leaders: Leaders,
+    /// The exported team's rovers land (`policies::MemoryFeature::Land`): a move of theirs
+    /// that would pass a POI their two readings locate ends on it. Training is unchanged step
+    /// for step (the islands, the generations, the validation that picks the partners and the
+    /// candidates): the candidates are scored on the export episodes as they will be deployed,
+    /// landed, and the bundle's rover policies read `land`, so `simulate`, `launch` and the
+    /// agent nodes play it. Trained with `land` (in `ppo.memory`) the rovers learned slower and
+    /// ended lower; the networks that learned without it head for their POIs and pass them,
+    /// which landing turns into the whole value (docs/RESULTS.md). Not in the paper.
+    pub export_land: bool,
 }
 
 /// How the candidates for export are kept ([`MainlandConfig::leaders`]).
@@ -362,6 +371,8 @@ impl Default for MainlandConfig {
             refine_fill: RefineFill::Crossover,
             species_move: 0.0,
             leaders: Leaders::Validation,
+            // The exported rovers land what they pass (docs/RESULTS.md).
+            export_land: true,
         }
     }
 }
@@ -425,6 +436,7 @@ impl TrainConfig {
         cfg.mainland.island_migration = 0.0;
         cfg.mainland.refine_fill = RefineFill::Crossover;
         cfg.mainland.species_move = 0.0;
+        cfg.mainland.export_land = false;
         cfg.balance.species_fitness = SpeciesFitness::Credit;
         cfg.ppo.features = policies::Features::Log1p;
         cfg.ppo.slot_input.clear();

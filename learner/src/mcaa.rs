@@ -574,6 +574,12 @@ impl Mcaa {
             if !leaders::wants(&self.leaders, v) {
                 continue;
             }
+            // Trained as it is; deployed, and so scored for export, landed if asked.
+            let team = if m.export_land {
+                team.landed(scenario)
+            } else {
+                team
+            };
             let (export, export_visited) =
                 team.evaluate_on(scenario, cfg, m.export_episodes, EXPORT_SEED, exec)?;
             let team = BestTeam {

@@ -99,9 +99,12 @@ impl Demonstrations {
                 }
                 if let Some(student) = student {
                     student.act_batch(&input, &mut action[..spec.act_dim], &mut scratch);
+                }
+                // What is sent is what the memory records (under `land`, the landed move).
+                memory[row].record(spec, obs, &mut action[..spec.act_dim]);
+                if student.is_some() || spec.memory.reads(crate::MemoryFeature::Land) {
                     taught[..spec.act_dim].copy_from_slice(&action[..spec.act_dim]);
                 }
-                memory[row].record(spec, obs, &action[..spec.act_dim]);
             }
             batch.step(&actions, &mut out);
         }

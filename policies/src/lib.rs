@@ -71,7 +71,9 @@ pub use candle_net::TrainableMlp;
 pub use error::{Error, ObsLengthError};
 #[cfg(feature = "train")]
 pub use imitation::{CloneConfig, Demonstrations, clone_policy, demonstration_teams, fit};
-pub use memory::{AgentMemory, Memory, MemoryFeature, TRAIL_DIM, TRAIL_HERE, TRAIL_NEAR};
+pub use memory::{
+    AgentMemory, LAND_CORRIDOR, Memory, MemoryFeature, TRAIL_DIM, TRAIL_HERE, TRAIL_NEAR,
+};
 pub use mlp::{Features, InputMap, Mlp, Scratch};
 pub use noise::Noise;
 pub use policy::{Critic, DEFAULT_HIDDEN, Policy, PolicySpec, SlotIndex};

@@ -49,6 +49,13 @@
 //!   POI it has already scored; with it, homing is what the script does. No inputs are added:
 //!   the observation's POI channels are read as masked, by the network and by `locate` and
 //!   `reach`. Rovers only (stations and drones read their observation unchanged).
+//! - `land`: a rover's move that would pass a POI its two readings locate (ahead of it, within
+//!   [`LAND_CORRIDOR`] of the move's path, within one move) lands on it instead: the move the
+//!   network sent becomes the move onto the POI (its radius is kept). No inputs are added; it
+//!   shapes the action the agent sends and remembers, in every path alike. The network still
+//!   chooses where to go and whether to stop or pass on; the one move it no longer has to
+//!   learn is the step that ends on a POI, which a network whose move sits at the squash's
+//!   bound does not make. Rovers only.
 //!
 //! `trail`, `locate`, `reach` and `served` place things by the agent's own position. Where the
 //! observation does not end with it (`observe_position = false`), the agent dead-reckons it from
@@ -73,10 +80,11 @@ pub enum MemoryFeature {
     Locate,
     Reach,
     Served,
+    Land,
 }
 
 impl MemoryFeature {
-    pub const ALL: [MemoryFeature; 7] = [
+    pub const ALL: [MemoryFeature; 8] = [
         MemoryFeature::Clock,
         MemoryFeature::LastAction,
         MemoryFeature::PreviousSensors,
@@ -84,6 +92,7 @@ impl MemoryFeature {
         MemoryFeature::Locate,
         MemoryFeature::Reach,
         MemoryFeature::Served,
+        MemoryFeature::Land,
     ];
 
     /// Its name in configs and bundles.
@@ -96,12 +105,16 @@ impl MemoryFeature {
             MemoryFeature::Locate => "locate",
             MemoryFeature::Reach => "reach",
             MemoryFeature::Served => "served",
+            MemoryFeature::Land => "land",
         }
     }
 
-    /// Whether it reads what two sightings locate (`locate`, `reach`).
+    /// Whether it reads what two sightings locate (`locate`, `reach`, `land`).
     fn locates(self) -> bool {
-        matches!(self, MemoryFeature::Locate | MemoryFeature::Reach)
+        matches!(
+            self,
+            MemoryFeature::Locate | MemoryFeature::Reach | MemoryFeature::Land
+        )
     }
 }
 
@@ -120,6 +133,10 @@ pub const LOCATE_DIM: usize = 3 * PoiKind::COUNT;
 pub const SERVED_MARGIN: f32 = 1.5;
 /// Within this of an axis a served spot also hides the quadrant across it.
 pub const SERVED_AXIS: f32 = 1.0;
+/// `land`: a move lands on a located POI ahead of it that lies within this of its path, about
+/// a step of travel ([`TRAIL_HERE`]): the learned rovers' full-speed passes go by their POIs at
+/// 2.2 to 2.5, so a corridor of a unit would leave most of them passing.
+pub const LAND_CORRIDOR: f32 = 2.0;
 
 /// What a policy remembers: the feature groups it reads and the scenario's constants they
 /// need. Part of a policy's interface, so a bundle records it; empty (the default, and every
@@ -203,8 +220,8 @@ impl PolicySpec {
                     Species::Drone => 0,
                     _ => LOCATE_DIM,
                 },
-                // It masks the observation and adds nothing.
-                MemoryFeature::Served => 0,
+                // It masks the observation, or shapes the move, and adds nothing.
+                MemoryFeature::Served | MemoryFeature::Land => 0,
             })
             .sum()
     }
@@ -359,7 +376,7 @@ impl AgentMemory {
                     }
                     out.extend(counts.iter().map(|&n| 1.0 - 0.8f32.powi(n as i32)));
                 }
-                MemoryFeature::Served => {}
+                MemoryFeature::Served | MemoryFeature::Land => {}
                 MemoryFeature::Locate | MemoryFeature::Reach => {
                     if spec.species == Species::Drone {
                         continue;
@@ -415,8 +432,11 @@ impl AgentMemory {
         })
     }
 
-    /// The agent saw `obs` and sent `action`: what its next inputs remember.
-    pub fn record(&mut self, spec: &PolicySpec, obs: &[f32], action: &[f32]) {
+    /// The agent saw `obs` (of the state its inputs were last pushed for) and sends `action`:
+    /// under `land` the move is first landed ([`AgentMemory::land`], in place, so that what is
+    /// sent is what is remembered); then what its next inputs remember is recorded. Every path
+    /// that runs a policy calls it between the forward pass and the step.
+    pub fn record(&mut self, spec: &PolicySpec, obs: &[f32], action: &mut [f32]) {
         let m = &spec.memory;
         if m.is_empty() {
             return;
@@ -429,15 +449,66 @@ impl AgentMemory {
             seen.clear();
             seen.extend_from_slice(obs);
             self.hide_served(spec, &mut seen);
+            self.land(spec, &seen, here, action);
             self.record_seen(spec, &seen, here, action);
             self.serve(spec, &seen, here);
             self.radius = action[2].clamp(spec.low[2], spec.high[2]);
             self.seen = seen;
         } else {
+            self.land(spec, obs, here, action);
             self.record_seen(spec, obs, here, action);
         }
         if !observes_position(spec, obs) {
             self.reckon(spec, here, action);
+        }
+    }
+
+    /// `land` (rovers only): where the move of `action` would pass a POI that the two readings
+    /// locate (from the previous sighting and `obs`, as read, taken at `here`), it lands on the
+    /// POI instead. A located POI lands the move when it lies ahead of the move (its offset o
+    /// has a positive projection on the move m), within [`LAND_CORRIDOR`] of the move's path
+    /// (the segment from the rover to m's end), at least 1 away (nearer, its whole value is
+    /// already scored), and within one move (each axis inside the action's range); of several,
+    /// the nearest. The move becomes o, the radius is the network's. A rover that stops (m =
+    /// 0) or turns away lands nowhere, so passing on stays the network's to choose; what the
+    /// network no longer has to learn is the one move a full-speed sweep cannot make, the
+    /// step that ends on a POI. The `greedy` script drives onto what it locates in the same way.
+    fn land(&self, spec: &PolicySpec, obs: &[f32], here: [f32; 2], action: &mut [f32]) {
+        if spec.species != Species::Rover || !spec.memory.reads(MemoryFeature::Land) {
+            return;
+        }
+        let m = [
+            action[0].clamp(spec.low[0], spec.high[0]),
+            action[1].clamp(spec.low[1], spec.high[1]),
+        ];
+        let mm = m[0] * m[0] + m[1] * m[1];
+        if mm <= 0.0 {
+            return;
+        }
+        let mut best: Option<([f32; 2], f32)> = None;
+        for p in self
+            .located(spec, self.step, obs, here)
+            .into_iter()
+            .flatten()
+        {
+            let o = [p[0] - here[0], p[1] - here[1]];
+            let oo = o[0] * o[0] + o[1] * o[1];
+            let ahead = o[0] * m[0] + o[1] * m[1];
+            let within = (0..2).all(|c| (spec.low[c]..=spec.high[c]).contains(&o[c]));
+            if ahead <= 0.0 || oo < 1.0 || !within {
+                continue;
+            }
+            let s = (ahead / mm).min(1.0);
+            let (ex, ey) = (o[0] - s * m[0], o[1] - s * m[1]);
+            if ex * ex + ey * ey <= LAND_CORRIDOR * LAND_CORRIDOR
+                && best.is_none_or(|(_, d)| oo < d)
+            {
+                best = Some((o, oo));
+            }
+        }
+        if let Some((o, _)) = best {
+            action[0] = o[0];
+            action[1] = o[1];
         }
     }
 

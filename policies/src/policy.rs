@@ -262,13 +262,14 @@ impl PolicySpec {
     }
 
     /// Records in each row's memory what it saw and did: `actions` holds, row after row, the
-    /// actions of `rows` in order (nothing when the policy reads no memory).
+    /// actions of `rows` in order (nothing when the policy reads no memory), each landed first
+    /// where the policy reads `land` ([`AgentMemory::record`]).
     pub fn record_rows(
         &self,
         batch: &EnvBatch,
         out: &StepOutput,
         rows: impl IntoIterator<Item = usize>,
-        actions: &[f32],
+        actions: &mut [f32],
         memory: &mut [AgentMemory],
     ) {
         if self.memory.is_empty() {
@@ -280,7 +281,7 @@ impl PolicySpec {
             memory[row].record(
                 self,
                 &obs[row * dim..(row + 1) * dim],
-                &actions[j * ACTION_DIM..(j + 1) * ACTION_DIM],
+                &mut actions[j * ACTION_DIM..(j + 1) * ACTION_DIM],
             );
         }
     }
@@ -422,7 +423,7 @@ impl Policy {
         let mut action = vec![0.0; self.spec.act_dim];
         self.act_batch(&input, &mut action, scratch);
         scratch.input = input;
-        memory.record(&self.spec, obs, &action);
+        memory.record(&self.spec, obs, &mut action);
         Ok(action)
     }
 
@@ -457,7 +458,7 @@ impl Policy {
             memory[r].record(
                 &self.spec,
                 &out.obs[s][r * dim..(r + 1) * dim],
-                &actions[r * ACTION_DIM..(r + 1) * ACTION_DIM],
+                &mut actions[r * ACTION_DIM..(r + 1) * ACTION_DIM],
             );
         }
     }

@@ -86,9 +86,13 @@ impl TeamController {
                         &mut self.obs,
                     );
                     policy.act_batch(&self.obs, &mut self.act, &mut self.scratch);
-                    policy
-                        .spec
-                        .record_rows(batch, out, rows.iter().copied(), &self.act, memory);
+                    policy.spec.record_rows(
+                        batch,
+                        out,
+                        rows.iter().copied(),
+                        &mut self.act,
+                        memory,
+                    );
                 } else {
                     // Straight from the observations: no copy of a drone's 903 values per row.
                     let (obs, dim) = (&out.obs[s], batch.obs_dim(s));

@@ -15,7 +15,7 @@ use breed::{Assembled, assemble, compact, next_generation, refine};
 use env_sim::{PerSpecies, Scenario, Species, TeamSpec};
 pub(crate) use evaluate::evaluate_slice as score_teams;
 use evaluate::{evaluate, mean_sd, rank};
-use policies::{Noise, Policy};
+use policies::{MemoryFeature, Noise, Policy};
 
 /// A team: pool indices of its slots, rovers first, then drones, then comms.
 use crate::work::Team;
@@ -86,6 +86,30 @@ impl TeamSnapshot {
             }
         }
         Ok((f / episodes as f64, v / episodes as f64))
+    }
+
+    /// The same team with its rovers landing their moves (`MemoryFeature::Land` added to each
+    /// rover policy's memory, under `scenario`'s constants where it read none): the team
+    /// `mainland.export_land` exports. Nothing else changes, so it plays as the team does
+    /// until a rover's move would pass a POI it has located.
+    pub fn landed(&self, scenario: &Scenario) -> TeamSnapshot {
+        let mut landed = self.clone();
+        for &p in &self.slots[Species::Rover] {
+            let spec = &mut landed.policies[p].spec;
+            if spec.species == Species::Rover && !spec.memory.reads(MemoryFeature::Land) {
+                let mut features = spec.memory.features.clone();
+                features.push(MemoryFeature::Land);
+                let mut memory = policies::Memory::new(&features, scenario);
+                if !spec.memory.is_empty() {
+                    // The constants the policy was trained under stay its own.
+                    memory.steps = spec.memory.steps;
+                    memory.world = spec.memory.world;
+                    memory.values = spec.memory.values;
+                }
+                spec.memory = memory;
+            }
+        }
+        landed
     }
 
     pub fn team(&self) -> TeamSpec {

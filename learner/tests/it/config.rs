@@ -96,6 +96,10 @@ fn toml_round_trips_and_partial_files_keep_defaults() {
     // The export's candidates are kept by validation by default; pooled is asked for.
     use learner::config::Leaders;
     assert_eq!(c.mainland.leaders, Leaders::Validation);
+    assert!(c.mainland.export_land);
+    assert!(!c.clone().with_paper_options().mainland.export_land);
+    let off = TrainConfig::from_toml("[mainland]\nexport_land = false\n", "v").unwrap();
+    assert!(!off.mainland.export_land);
     let v = TrainConfig::from_toml("[mainland]\nleaders = \"pooled\"\n", "v").unwrap();
     assert_eq!(v.mainland.leaders, Leaders::Pooled);
     let e = refused("[mainland]\nleaders = \"export\"\n");

@@ -545,3 +545,51 @@ fn a_run_whose_work_goes_through_bytes_equals_the_threaded_run() {
         other => panic!("another version's work was taken: {other:?}"),
     }
 }
+
+/// `mainland.export_land`: the run trains the same step for step (every metric but the export's
+/// equal, to the bit), and exports the same networks with its rovers landing their moves; its
+/// export score is the landed bundle's own, replayed through the bundle's controller.
+#[test]
+fn export_land_trains_the_same_and_exports_landing_rovers() {
+    let scenario = Scenario::load("loose").unwrap();
+    let run = |export_land| {
+        let mut cfg = common::tiny();
+        cfg.mainland.export_land = export_land;
+        let mut r = Mcaa::new(&scenario, cfg, 5, 2).unwrap();
+        let ms: Vec<Metrics> = (0..2)
+            .map(|_| without_clock(r.step(|_| {}).unwrap()))
+            .collect();
+        (ms, r.best_bundle().unwrap().unwrap())
+    };
+    let (plain, plain_bundle) = run(false);
+    let (landed, landed_bundle) = run(true);
+    let export_blind = |m: &Metrics| {
+        let mut m = m.clone();
+        m.export_fitness = 0.0;
+        m.export_visited = 0.0;
+        m
+    };
+    for (a, b) in plain.iter().zip(&landed) {
+        assert_eq!(export_blind(a), export_blind(b), "step {}", a.iteration);
+    }
+    let last = landed.last().unwrap();
+    assert_ne!(last.export_fitness, plain.last().unwrap().export_fitness);
+    let (f, v) = replay(&landed_bundle, &scenario, 64);
+    assert!(
+        (f - last.export_fitness).abs() < 1e-9 * f && (v - last.export_visited).abs() < 1e-9,
+        "replayed ({f}, {v}), metrics say ({}, {})",
+        last.export_fitness,
+        last.export_visited
+    );
+    let land = policies::MemoryFeature::Land;
+    for p in &landed_bundle.policies {
+        let rover = p.spec.species == env_sim::Species::Rover;
+        assert_eq!(p.spec.memory.reads(land), rover, "{}", p.spec.species);
+    }
+    assert!(
+        plain_bundle
+            .policies
+            .iter()
+            .all(|p| !p.spec.memory.reads(land))
+    );
+}

@@ -132,7 +132,7 @@ impl PpoTrainer {
                 memory[r].record(
                     &self.policy.spec,
                     &out.obs[s][r * obs_dim..(r + 1) * obs_dim],
-                    &actions[s][r * a..(r + 1) * a],
+                    &mut actions[s][r * a..(r + 1) * a],
                 );
                 valid[k] = true;
             }

@@ -46,7 +46,7 @@ fn each_memory_feature_is_what_the_agent_saw_and_did() {
     let v = inputs(&mut m, 0, &o0);
     assert_eq!(v, nothing);
     // Rover actions: dx, dy in [-2, 2], radius in [3, 10].
-    m.record(&spec, &o0, &[1.0, -2.0, 6.5]);
+    m.record(&spec, &o0, &mut [1.0, -2.0, 6.5]);
 
     // State 1, one step east (21, 20): its last action scaled onto [0, 1], the density it read
     // on state 0 (stored so that the input map gives log(1 + 2)), and state 0's position
@@ -62,7 +62,7 @@ fn each_memory_feature_is_what_the_agent_saw_and_did() {
     let input_map = spec.input_map();
     // Through the input map (2x - 1 past the observation): the network reads log(1 + 2).
     assert!((input_map.apply(27 + 4, v[4]) - 3f32.ln()).abs() < 1e-6);
-    m.record(&spec, &o1, &[0.0, 0.0, 3.0]);
+    m.record(&spec, &o1, &mut [0.0, 0.0, 3.0]);
 
     // State 2 at (26, 24): state 0's (20, 20) and state 1's (21, 20) are 7.2 and 6.4 away to the
     // south-west (quadrant 2), so two there, none here; the radius action 3 is the low end.
@@ -74,7 +74,7 @@ fn each_memory_feature_is_what_the_agent_saw_and_did() {
     assert!(v[4..28].iter().all(|&x| x == 0.5 * (0.0 + 1.0)));
     let two = 1.0 - 0.8f32 * 0.8;
     assert_eq!(&v[28..], &[0.0, 0.0, 0.0, two, 0.0]);
-    m.record(&spec, &o2, &[0.0, 0.0, 3.0]);
+    m.record(&spec, &o2, &mut [0.0, 0.0, 3.0]);
 
     // A far-away state counts nothing; a step-0 observation forgets the episode.
     let v = inputs(&mut m, 3, &obs(0.0, 45.0, 45.0));
@@ -110,7 +110,7 @@ fn locate_finds_a_poi_from_two_readings_as_the_greedy_script_does() {
         m.push_inputs(&spec, 0, first, &mut v);
         // Nothing found on an episode's first reading (state 0 starts the memory afresh).
         assert_eq!(v, [0.0, 0.5, 0.5].repeat(3));
-        m.record(&spec, first, &moved);
+        m.record(&spec, first, &mut moved.clone());
         m
     };
     let next = |m: &mut AgentMemory, step: u32, o: &[f32]| {
@@ -158,7 +158,7 @@ fn locate_finds_a_poi_from_two_readings_as_the_greedy_script_does() {
     // On the POI (density at least its value), it is where the rover stands.
     let mut on = reading(12.0, 10.0, 5);
     on[ne * 6 + vanilla] = 10.0;
-    m.record(&spec, &two1, &east);
+    m.record(&spec, &two1, &mut east.clone());
     let v = next(&mut m, 2, &on);
     assert_eq!(&v[..3], &[1.0, 0.5, 0.5]);
 }
@@ -209,16 +209,16 @@ fn without_the_position_the_agent_reckons_it_from_its_moves() {
     // Trail inputs: here (within 2), then NE, NW, SW, SE out to 10; a count n reads 1 - 0.8^n.
     close(&trail(&mut m, 0), [0.0; 5]);
     // East at full speed (beyond the bound, clamped to 2): (25, 25) -> (27, 25) -> (29, 25).
-    m.record(&rover, &o, &[3.0, 0.0, 3.0]);
+    m.record(&rover, &o, &mut [3.0, 0.0, 3.0]);
     close(&trail(&mut m, 1), [0.2, 0.0, 0.0, 0.0, 0.0]);
-    m.record(&rover, &o, &[2.0, 0.0, 3.0]);
+    m.record(&rover, &o, &mut [2.0, 0.0, 3.0]);
     // (27, 25) is 2 west: here; (25, 25), 4 west on the axis, lies in SW.
     close(&trail(&mut m, 2), [0.2, 0.0, 0.0, 0.2, 0.0]);
     // Twelve more steps east from (29, 25): the estimate stops at the wall, x = 50, so the
     // earlier 49 and 50 lie within 2 of it (unclamped it would stand at 53, by 51 alone), and
     // 41 to 47 in SW.
     for _ in 0..12 {
-        m.record(&rover, &o, &[2.0, 0.0, 3.0]);
+        m.record(&rover, &o, &mut [2.0, 0.0, 3.0]);
     }
     close(
         &trail(&mut m, 14),
@@ -234,9 +234,9 @@ fn without_the_position_the_agent_reckons_it_from_its_moves() {
     let mut m = AgentMemory::default();
     let mut v = Vec::new();
     m.push_inputs(&comms, 0, &o, &mut v);
-    m.record(&comms, &o, &[2.0, 0.0, 0.7]);
+    m.record(&comms, &o, &mut [2.0, 0.0, 0.7]);
     m.push_inputs(&comms, 1, &o, &mut v);
-    m.record(&comms, &o, &[2.0, 2.0, 0.0]);
+    m.record(&comms, &o, &mut [2.0, 2.0, 0.0]);
     v.clear();
     m.push_inputs(&comms, 2, &o, &mut v);
     assert!(
@@ -248,6 +248,11 @@ fn without_the_position_the_agent_reckons_it_from_its_moves() {
 /// Random policies of every species reading every memory feature (stations their slot too),
 /// their heads scaled up so that what they remember moves what they do.
 pub fn remembering_policies(scenario: &Scenario, seed: u64) -> Vec<Policy> {
+    scaled_remembering_policies(scenario, seed, 30.0)
+}
+
+/// [`remembering_policies`] with the action head's weights times `head`.
+fn scaled_remembering_policies(scenario: &Scenario, seed: u64, head: f32) -> Vec<Policy> {
     let mut noise = Noise::new(seed);
     Species::ALL
         .iter()
@@ -258,7 +263,7 @@ pub fn remembering_policies(scenario: &Scenario, seed: u64) -> Vec<Policy> {
                 .with_memory(Memory::new(&MemoryFeature::ALL, scenario));
             let mut p = Policy::new(spec, &mut noise);
             for w in p.actor.layers.last_mut().unwrap().w.iter_mut() {
-                *w *= 30.0;
+                *w *= head;
             }
             p
         })
@@ -276,7 +281,7 @@ fn bits(v: &[f32]) -> Vec<u32> {
 fn a_remembering_agent_acts_alone_as_in_a_batch_over_whole_episodes() {
     let scenario = Scenario::load("loose").unwrap();
     let policies = remembering_policies(&scenario, 5);
-    let teams = vec![TeamSpec::new(3, 1, 2), TeamSpec::new(2, 2, 3)];
+    let teams = vec![TeamSpec::new(8, 1, 2), TeamSpec::new(6, 2, 3)];
     let mut batch = EnvBatch::new(&scenario, teams).unwrap();
     let assignment = PerSpecies::from_fn(|s| vec![s.index(); batch.agent_count(s)]);
     let mut controller = TeamController::new(policies.clone(), assignment);
@@ -331,6 +336,64 @@ fn a_remembering_agent_acts_alone_as_in_a_batch_over_whole_episodes() {
     assert!(differs > 100, "memory moved only {differs} actions");
 }
 
+/// `land` over whole episodes: rovers whose moves follow what they sense land on located POIs
+/// on many states, and each landed move is what the team controller sends for that agent, as
+/// `act` gives it alone (the robot's agent node). The same agent with a copy of its memory and
+/// a policy without `land` sends another move exactly where its move was landed.
+#[test]
+fn landed_moves_are_the_same_alone_as_in_a_batch() {
+    let scenario = Scenario::load("loose").unwrap();
+    // Rovers that head east at 1.8 a step, a little aside as their inputs vary, so that their
+    // paths pass POIs.
+    let mut policies = scaled_remembering_policies(&scenario, 7, 0.5);
+    let head = policies[Species::Rover.index()]
+        .actor
+        .layers
+        .last_mut()
+        .unwrap();
+    head.b[0] = 0.9f32.atanh();
+    let rover = &policies[Species::Rover.index()];
+    let mut unlanded = rover.clone();
+    unlanded
+        .spec
+        .memory
+        .features
+        .retain(|&f| f != MemoryFeature::Land);
+    let teams = vec![TeamSpec::new(8, 1, 2), TeamSpec::new(6, 2, 3)];
+    let mut batch = EnvBatch::new(&scenario, teams).unwrap();
+    let assignment = PerSpecies::from_fn(|s| vec![s.index(); batch.agent_count(s)]);
+    let mut controller = TeamController::new(policies.clone(), assignment);
+    let mut out = batch.new_output();
+    let mut actions = batch.new_actions();
+    let rows = batch.agent_count(Species::Rover);
+    let mut alone = vec![AgentMemory::default(); rows];
+    let mut scratch = Scratch::default();
+    let (mut landed, mut moves) = (0, 0);
+    for seeds in [[41, 42], [43, 44]] {
+        batch.reset(&seeds, &mut out).unwrap();
+        while !batch.is_done() {
+            let t = batch.t();
+            controller.act(&batch, &out, &mut actions);
+            let dim = batch.obs_dim(Species::Rover);
+            for r in (0..rows).filter(|&r| batch.agents(Species::Rover).active[r]) {
+                let o = &out.obs[Species::Rover][r * dim..(r + 1) * dim];
+                let slot = SlotIndex::of_row(&batch, Species::Rover, r);
+                let mut copy = alone[r].clone();
+                let a = rover.act(o, slot, t, &mut alone[r], &mut scratch).unwrap();
+                let got = &actions[Species::Rover][r * 3..(r + 1) * 3];
+                assert_eq!(bits(&a), bits(got), "state {t} row {r}");
+                let free = unlanded.act(o, slot, t, &mut copy, &mut scratch).unwrap();
+                // The radius is the network's either way.
+                assert_eq!(free[2].to_bits(), a[2].to_bits());
+                landed += usize::from(bits(&free) != bits(&a));
+                moves += 1;
+            }
+            batch.step(&actions, &mut out);
+        }
+    }
+    assert!(landed >= 10, "{landed} of {moves} moves landed");
+}
+
 #[test]
 fn a_bundle_records_what_its_policies_remember_and_old_bundles_read_none() {
     let scenario = Scenario::load("loose").unwrap();
@@ -347,7 +410,7 @@ fn a_bundle_records_what_its_policies_remember_and_old_bundles_read_none() {
     let json = serde_json::to_string(&again.meta).unwrap();
     assert!(
         json.contains(
-            r#""features":["clock","last-action","previous-sensors","trail","locate","reach","served"]"#
+            r#""features":["clock","last-action","previous-sensors","trail","locate","reach","served","land"]"#
         ),
         "{json}"
     );
@@ -381,7 +444,7 @@ fn reach_reads_the_located_poi_as_the_move_onto_it() {
         let mut v = Vec::new();
         let first = reading(10.0, 10.0, poi);
         m.push_inputs(&spec, 0, &first, &mut v);
-        m.record(&spec, &first, &[2.0, 0.0, 10.0]);
+        m.record(&spec, &first, &mut [2.0, 0.0, 10.0]);
         v.clear();
         m.push_inputs(&spec, 1, &reading(12.0, 10.0, poi), &mut v);
         v
@@ -398,6 +461,75 @@ fn reach_reads_the_located_poi_as_the_move_onto_it() {
     assert!(close(&v[9..12], &[1.0, 0.625, 0.875]), "{v:?}");
     // The other kinds: none sensed, as in locate.
     assert_eq!(&v[12..18], &[0.0, 0.5, 0.5, 0.0, 0.5, 0.5]);
+}
+
+/// `land` on hand-computed readings: a vanilla POI (worth 10) at (13, 11.5), read from (10, 10)
+/// on state 0 and from (12, 10) on state 1, is located at the offset (1, 1.5). The move the
+/// rover then sends lands on it when the POI lies ahead of the move, within 2 of its path and
+/// within one move; otherwise it is sent as it is. No inputs are added.
+#[test]
+fn land_turns_a_move_that_would_pass_a_located_poi_into_the_move_onto_it() {
+    let scenario = Scenario::load("loose").unwrap();
+    let spec = rover_spec(&scenario, &[MemoryFeature::Land]);
+    assert_eq!(spec.memory_dim(), 0);
+    let (vanilla, ne) = (3, 0);
+    let reading = |x: f32, y: f32, poi: [f32; 2]| {
+        let mut o = obs(0.0, x, y);
+        let d = ((poi[0] - x).powi(2) + (poi[1] - y).powi(2)).sqrt();
+        o[ne * 6 + vanilla] = 10.0 / d;
+        o
+    };
+    // What the rover sends on state 1 when its network asks for `asked`.
+    let sent = |poi: [f32; 2], asked: [f32; 3]| {
+        let mut m = AgentMemory::default();
+        let mut v = Vec::new();
+        let first = reading(10.0, 10.0, poi);
+        m.push_inputs(&spec, 0, &first, &mut v);
+        let mut east = [2.0, 0.0, 10.0];
+        m.record(&spec, &first, &mut east);
+        // Nothing is located on an episode's first reading: the move east is sent unchanged.
+        assert_eq!(east, [2.0, 0.0, 10.0]);
+        let here = reading(12.0, 10.0, poi);
+        m.push_inputs(&spec, 1, &here, &mut v);
+        assert!(v.is_empty(), "{v:?}");
+        let mut action = asked;
+        m.record(&spec, &here, &mut action);
+        action
+    };
+    let close = |a: [f32; 3], b: [f32; 3]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-4);
+    let poi = [13.0, 11.5];
+    // East at full speed: the POI projects onto the path at 1 (half way) and lies 1.5 off it.
+    // The move lands: (1, 1.5), the radius the network's.
+    let a = sent(poi, [2.0, 0.0, 6.0]);
+    assert!(close(a, [1.0, 1.5, 6.0]), "{a:?}");
+    // A short move north-east: the path ends at (0.3, 0.3), 1.39 from the POI.
+    assert!(close(sent(poi, [0.3, 0.3, 4.0]), [1.0, 1.5, 4.0]));
+    // Sent as asked: away from the POI (west, south) and standing still.
+    for asked in [[-2.0, 0.0, 6.0], [0.0, -2.0, 6.0], [0.0, 0.0, 6.0]] {
+        assert_eq!(sent(poi, asked), asked);
+    }
+    // A POI at the offset (1.8, 1.6): the short move (0.2, -0.1) heads a little toward it, but
+    // its path ends 2.33 from it, beyond the corridor; east at full speed passes within 1.6.
+    let aside = [13.8, 11.6];
+    assert_eq!(sent(aside, [0.2, -0.1, 6.0]), [0.2, -0.1, 6.0]);
+    assert!(close(sent(aside, [2.0, 0.0, 6.0]), [1.8, 1.6, 6.0]));
+    // A POI beyond one move, offset (1, 4): located, but one move cannot land on it.
+    assert_eq!(sent([13.0, 14.0], [2.0, 2.0, 6.0]), [2.0, 2.0, 6.0]);
+    // Within 1 of the rover (offset (0.6, 0.6)): already scored whole, nothing to land on.
+    assert_eq!(sent([12.6, 10.6], [2.0, 0.0, 6.0]), [2.0, 0.0, 6.0]);
+    // Only rovers land: a station reading `land` sends what it asked.
+    let comms = PolicySpec::for_scenario(&scenario, Species::Comms, &DEFAULT_HIDDEN)
+        .with_memory(Memory::new(&[MemoryFeature::Land], &scenario));
+    let mut m = AgentMemory::default();
+    let mut v = Vec::new();
+    let first = reading(10.0, 10.0, poi);
+    m.push_inputs(&comms, 0, &first, &mut v);
+    m.record(&comms, &first, &mut [2.0, 0.0, 0.0]);
+    let here = reading(12.0, 10.0, poi);
+    m.push_inputs(&comms, 1, &here, &mut v);
+    let mut action = [2.0, 0.0, 0.0];
+    m.record(&comms, &here, &mut action);
+    assert_eq!(action, [2.0, 0.0, 0.0]);
 }
 
 /// `served` on hand-computed readings: a rover that stood within 1 of a POI (a kind's density at
@@ -443,10 +575,10 @@ fn served_hides_what_the_rover_stood_on_and_nothing_else() {
     on[cell(se, timed)] = 27.0;
     let o = reading(20.0, 20.0);
     assert_eq!(row(&mut m, 0, &o), o);
-    m.record(&spec, &o, &[1.0, 1.0, 5.0]);
+    m.record(&spec, &o, &mut [1.0, 1.0, 5.0]);
     assert_eq!(row(&mut m, 3, &on), on);
     // Radius 5 chosen: the next readings are taken at 5.
-    m.record(&spec, &on, &[2.0, -0.5, 5.0]);
+    m.record(&spec, &on, &mut [2.0, -0.5, 5.0]);
 
     // State 4 at (22, 19.5): the spot (20, 20) is offset (-2, 0.5), north-west and within 1 of
     // the x axis, so the south-west too; vanilla and timed are hidden there, nothing else.
@@ -458,7 +590,7 @@ fn served_hides_what_the_rover_stood_on_and_nothing_else() {
         want[cell(q, timed)] = 0.0;
     }
     assert_eq!(v, want);
-    m.record(&spec, &o, &[2.0, 2.0, 5.0]);
+    m.record(&spec, &o, &mut [2.0, 2.0, 5.0]);
     // Offset (-3.84, -5.12), 6.4 away (within 5 + 1.5): the south-west alone.
     let o = reading(23.84, 25.12);
     let mut want = o.clone();
@@ -466,12 +598,12 @@ fn served_hides_what_the_rover_stood_on_and_nothing_else() {
     want[cell(sw, timed)] = 0.0;
     assert_eq!(row(&mut m, 5, &o), want);
     // 6.6 away: nothing hidden.
-    m.record(&spec, &o, &[0.0, 0.0, 5.0]);
+    m.record(&spec, &o, &mut [0.0, 0.0, 5.0]);
     assert_eq!(row(&mut m, 6, &reading(26.6, 20.0)), reading(26.6, 20.0));
     // A radius of 10 chosen: hidden again from (26.6, 20), now within 10 + 1.5. The spot is on
     // the -x axis, offset (-6.6, 0): quadrant SW (an axis point belongs to the quadrant
     // counter-clockwise of it), and across the axis the same.
-    m.record(&spec, &reading(26.6, 20.0), &[0.0, 0.0, 10.0]);
+    m.record(&spec, &reading(26.6, 20.0), &mut [0.0, 0.0, 10.0]);
     let o = reading(26.6, 20.0);
     let mut want = o.clone();
     want[cell(sw, vanilla)] = 0.0;
@@ -484,7 +616,7 @@ fn served_hides_what_the_rover_stood_on_and_nothing_else() {
     let mut near = reading(20.0, 20.0);
     near[cell(ne, vanilla)] = 8.0;
     row(&mut m2, 0, &near);
-    m2.record(&spec, &near, &[0.0, 0.0, 5.0]);
+    m2.record(&spec, &near, &mut [0.0, 0.0, 5.0]);
     assert_eq!(row(&mut m2, 1, &reading(21.0, 21.0)), reading(21.0, 21.0));
     assert_eq!(row(&mut m, 0, &o), o);
 
@@ -494,7 +626,7 @@ fn served_hides_what_the_rover_stood_on_and_nothing_else() {
     let mut m3 = AgentMemory::default();
     let mut v = Vec::new();
     comms.push_input(&on, slot, 3, &mut m3, &mut v);
-    m3.record(&comms, &on, &[0.0, 0.0, 0.0]);
+    m3.record(&comms, &on, &mut [0.0, 0.0, 0.0]);
     v.clear();
     comms.push_input(&reading(22.0, 19.5), slot, 4, &mut m3, &mut v);
     assert_eq!(v, reading(22.0, 19.5));

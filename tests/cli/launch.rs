@@ -9,8 +9,8 @@ use serde_json::Value;
 use std::process::Command;
 
 /// An untrained bundle of 4 rovers, 2 drones and 2 comms, saved in `dir`. Its policies read
-/// every memory feature (`ppo.memory`), so each agent process keeps its own memory across steps
-/// and starts it again each episode, as `simulate` does in one batch; its stations and rovers
+/// every memory feature (`ppo.memory`, `land` among them), so each agent process keeps its own
+/// memory across steps and starts it again each episode, as `simulate` does in one batch; its stations and rovers
 /// read their slot's cell as the move toward it (`ppo.slot_encoding = "offset"`).
 pub fn bundle_file(dir: &std::path::Path) -> std::path::PathBuf {
     let scenario = Scenario::load("loose").unwrap();
@@ -32,9 +32,16 @@ pub fn bundle_file(dir: &std::path::Path) -> std::path::PathBuf {
                 .with_slot_offset(reads_slot)
                 .with_memory(memory.clone());
             let mut p = policies::Policy::new(spec, &mut noise);
-            // Scaled up so that what an agent remembers moves what it does.
-            for w in p.actor.layers.last_mut().unwrap().w.iter_mut() {
-                *w *= 30.0;
+            let rover = p.spec.species == env_sim::Species::Rover;
+            let head = p.actor.layers.last_mut().unwrap();
+            // Scaled up so that what an agent remembers moves what it does. The rovers instead
+            // head east at 1.8 a step, a little aside as their inputs vary, so that their paths
+            // pass POIs and `land` turns some of their moves into the move onto one.
+            for w in head.w.iter_mut() {
+                *w *= if rover { 0.5 } else { 30.0 };
+            }
+            if rover {
+                head.b[0] = 0.9f32.atanh();
             }
             p
         })

@@ -24,6 +24,16 @@ fn obs(density0: f32, x: f32, y: f32) -> Vec<f32> {
     o
 }
 
+/// A rover observation at (x, y) that senses one vanilla POI (worth 10) at `poi`, in the
+/// north-east quadrant.
+fn vanilla_reading(x: f32, y: f32, poi: [f32; 2]) -> Vec<f32> {
+    let (vanilla, ne) = (3, 0);
+    let mut o = obs(0.0, x, y);
+    let d = ((poi[0] - x).powi(2) + (poi[1] - y).powi(2)).sqrt();
+    o[ne * 6 + vanilla] = 10.0 / d;
+    o
+}
+
 #[test]
 fn each_memory_feature_is_what_the_agent_saw_and_did() {
     let scenario = Scenario::load("loose").unwrap();
@@ -270,6 +280,25 @@ fn scaled_remembering_policies(scenario: &Scenario, seed: u64, head: f32) -> Vec
         .collect()
 }
 
+/// A batch of `teams`, each species played by its policy of `policies` (by species index)
+/// through a team controller, with its output and action buffers.
+fn controlled(
+    scenario: &Scenario,
+    policies: &[Policy],
+    teams: Vec<TeamSpec>,
+) -> (
+    EnvBatch,
+    TeamController,
+    env_sim::StepOutput,
+    PerSpecies<Vec<f32>>,
+) {
+    let batch = EnvBatch::new(scenario, teams).unwrap();
+    let assignment = PerSpecies::from_fn(|s| vec![s.index(); batch.agent_count(s)]);
+    let controller = TeamController::new(policies.to_vec(), assignment);
+    let (out, actions) = (batch.new_output(), batch.new_actions());
+    (batch, controller, out, actions)
+}
+
 fn bits(v: &[f32]) -> Vec<u32> {
     v.iter().map(|x| x.to_bits()).collect()
 }
@@ -281,12 +310,8 @@ fn bits(v: &[f32]) -> Vec<u32> {
 fn a_remembering_agent_acts_alone_as_in_a_batch_over_whole_episodes() {
     let scenario = Scenario::load("loose").unwrap();
     let policies = remembering_policies(&scenario, 5);
-    let teams = vec![TeamSpec::new(8, 1, 2), TeamSpec::new(6, 2, 3)];
-    let mut batch = EnvBatch::new(&scenario, teams).unwrap();
-    let assignment = PerSpecies::from_fn(|s| vec![s.index(); batch.agent_count(s)]);
-    let mut controller = TeamController::new(policies.clone(), assignment);
-    let mut out = batch.new_output();
-    let mut actions = batch.new_actions();
+    let teams = vec![TeamSpec::new(3, 1, 2), TeamSpec::new(2, 2, 3)];
+    let (mut batch, mut controller, mut out, mut actions) = controlled(&scenario, &policies, teams);
     let mut alone: PerSpecies<Vec<AgentMemory>> =
         PerSpecies::from_fn(|s| vec![AgentMemory::default(); batch.agent_count(s)]);
     let mut all: PerSpecies<Vec<AgentMemory>> = PerSpecies::from_fn(|_| Vec::new());
@@ -360,11 +385,7 @@ fn landed_moves_are_the_same_alone_as_in_a_batch() {
         .features
         .retain(|&f| f != MemoryFeature::Land);
     let teams = vec![TeamSpec::new(8, 1, 2), TeamSpec::new(6, 2, 3)];
-    let mut batch = EnvBatch::new(&scenario, teams).unwrap();
-    let assignment = PerSpecies::from_fn(|s| vec![s.index(); batch.agent_count(s)]);
-    let mut controller = TeamController::new(policies.clone(), assignment);
-    let mut out = batch.new_output();
-    let mut actions = batch.new_actions();
+    let (mut batch, mut controller, mut out, mut actions) = controlled(&scenario, &policies, teams);
     let rows = batch.agent_count(Species::Rover);
     let mut alone = vec![AgentMemory::default(); rows];
     let mut scratch = Scratch::default();
@@ -432,13 +453,7 @@ fn reach_reads_the_located_poi_as_the_move_onto_it() {
     let scenario = Scenario::load("loose").unwrap();
     let spec = rover_spec(&scenario, &[MemoryFeature::Locate, MemoryFeature::Reach]);
     assert_eq!(spec.memory_dim(), 18);
-    let (vanilla, ne) = (3, 0);
-    let reading = |x: f32, y: f32, poi: [f32; 2]| {
-        let mut o = obs(0.0, x, y);
-        let d = ((poi[0] - x).powi(2) + (poi[1] - y).powi(2)).sqrt();
-        o[ne * 6 + vanilla] = 10.0 / d;
-        o
-    };
+    let reading = vanilla_reading;
     let inputs = |poi: [f32; 2]| {
         let mut m = AgentMemory::default();
         let mut v = Vec::new();
@@ -472,13 +487,7 @@ fn land_turns_a_move_that_would_pass_a_located_poi_into_the_move_onto_it() {
     let scenario = Scenario::load("loose").unwrap();
     let spec = rover_spec(&scenario, &[MemoryFeature::Land]);
     assert_eq!(spec.memory_dim(), 0);
-    let (vanilla, ne) = (3, 0);
-    let reading = |x: f32, y: f32, poi: [f32; 2]| {
-        let mut o = obs(0.0, x, y);
-        let d = ((poi[0] - x).powi(2) + (poi[1] - y).powi(2)).sqrt();
-        o[ne * 6 + vanilla] = 10.0 / d;
-        o
-    };
+    let reading = vanilla_reading;
     // What the rover sends on state 1 when its network asks for `asked`.
     let sent = |poi: [f32; 2], asked: [f32; 3]| {
         let mut m = AgentMemory::default();

@@ -44,7 +44,10 @@ assert one.checkpoint_bytes(wall_clock=False) == resumed.checkpoint_bytes(wall_c
 assert len(one.history) == 2
 
 bundle = one.best_bundle()
-assert bundle.memory("rover") == ["clock", "last-action", "previous-sensors", "trail", "locate", "reach", "served"]
+# The run's memory, and the exported rovers land their moves (`mainland.export_land`).
+assert bundle.memory("rover") == [
+    "clock", "last-action", "previous-sensors", "trail", "locate", "reach", "served", "land"
+]
 bundle_path = os.path.join(work, "team.safetensors")
 bundle.save(bundle_path)
 seed = 5000003

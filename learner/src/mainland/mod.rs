@@ -95,18 +95,13 @@ impl TeamSnapshot {
     pub fn landed(&self, scenario: &Scenario) -> TeamSnapshot {
         let mut landed = self.clone();
         for &p in &self.slots[Species::Rover] {
-            let spec = &mut landed.policies[p].spec;
-            if spec.species == Species::Rover && !spec.memory.reads(MemoryFeature::Land) {
-                let mut features = spec.memory.features.clone();
-                features.push(MemoryFeature::Land);
-                let mut memory = policies::Memory::new(&features, scenario);
-                if !spec.memory.is_empty() {
-                    // The constants the policy was trained under stay its own.
-                    memory.steps = spec.memory.steps;
-                    memory.world = spec.memory.world;
-                    memory.values = spec.memory.values;
-                }
-                spec.memory = memory;
+            let memory = &mut landed.policies[p].spec.memory;
+            if memory.is_empty() {
+                *memory = policies::Memory::new(&[MemoryFeature::Land], scenario);
+            } else if !memory.reads(MemoryFeature::Land) {
+                // Its own constants kept; the features stay sorted (`Land` sorts last).
+                memory.features.push(MemoryFeature::Land);
+                memory.features.sort();
             }
         }
         landed
